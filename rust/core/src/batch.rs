@@ -1,0 +1,1 @@
+//! Batched stepping (being written).

@@ -1,0 +1,177 @@
+//! Reference trajectories: pure functions of time returning the position and its first three
+//! time-derivatives analytically (the controllers of SPEC §3 need the third, `A = x_d'''`,
+//! `B = y_d'''`).
+
+mod circle;
+mod lawnmower;
+mod lemniscate;
+mod line;
+mod random_smooth;
+
+pub use circle::Circle;
+pub use lawnmower::Lawnmower;
+pub use lemniscate::Lemniscate;
+pub use line::Line;
+pub use random_smooth::{RandomSmooth, RandomSmoothSpec};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::Result;
+use crate::rng::EnvRng;
+
+/// A reference point at time `t` in the inertial frame {I}: position `p` [m] and its first
+/// three derivatives `v` [m/s], `a` [m/s²], `j` [m/s³]; index 0 is x, index 1 is y.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RefPoint {
+    /// Position `(x_d, y_d)` [m].
+    pub p: [f64; 2],
+    /// Velocity `(x_d', y_d')` [m/s].
+    pub v: [f64; 2],
+    /// Acceleration `(x_d'', y_d'')` [m/s²].
+    pub a: [f64; 2],
+    /// Jerk `(x_d''', y_d''')` [m/s³].
+    pub j: [f64; 2],
+}
+
+/// Upper bounds on the magnitude of each component of the reference derivatives over all
+/// `t >= 0`: `|x_d'|, |y_d'| <= vel`, and so on. Used to give the observation finite bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DerivBounds {
+    /// Bound on `|x_d'|` and `|y_d'|` [m/s].
+    pub vel: f64,
+    /// Bound on `|x_d''|` and `|y_d''|` [m/s²].
+    pub acc: f64,
+    /// Bound on `|x_d'''|` and `|y_d'''|` [m/s³].
+    pub jerk: f64,
+}
+
+impl DerivBounds {
+    /// Component-wise maximum.
+    pub fn max(self, o: DerivBounds) -> DerivBounds {
+        DerivBounds { vel: self.vel.max(o.vel), acc: self.acc.max(o.acc), jerk: self.jerk.max(o.jerk) }
+    }
+}
+
+/// A concrete reference trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Trajectory {
+    /// Straight line at constant velocity (paper cases 1 and 3).
+    Line(Line),
+    /// Circle at constant angular speed (paper case 2).
+    Circle(Circle),
+    /// Figure-eight (lemniscate of Gerono).
+    Lemniscate(Lemniscate),
+    /// Lawnmower survey: parallel legs joined by smooth turns.
+    Lawnmower(Lawnmower),
+    /// A sum-of-harmonics smooth random path (sampled by [`RandomSmoothSpec`]).
+    RandomSmooth(RandomSmooth),
+}
+
+impl Trajectory {
+    /// The reference point at time `t` [s].
+    #[inline]
+    pub fn eval(&self, t: f64) -> RefPoint {
+        match self {
+            Trajectory::Line(l) => l.eval(t),
+            Trajectory::Circle(c) => c.eval(t),
+            Trajectory::Lemniscate(l) => l.eval(t),
+            Trajectory::Lawnmower(l) => l.eval(t),
+            Trajectory::RandomSmooth(r) => r.eval(t),
+        }
+    }
+
+    /// Bounds on the derivative components over `t >= 0`.
+    pub fn bounds(&self) -> DerivBounds {
+        match self {
+            Trajectory::Line(l) => l.bounds(),
+            Trajectory::Circle(c) => c.bounds(),
+            Trajectory::Lemniscate(l) => l.bounds(),
+            Trajectory::Lawnmower(l) => l.bounds(),
+            Trajectory::RandomSmooth(r) => r.bounds(),
+        }
+    }
+
+    /// Checks the parameters.
+    ///
+    /// # Errors
+    /// [`crate::error::AuvError::InvalidConfig`] naming the offending field (prefixed
+    /// `trajectory.`).
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            Trajectory::Line(l) => l.validate(),
+            Trajectory::Circle(c) => c.validate(),
+            Trajectory::Lemniscate(l) => l.validate(),
+            Trajectory::Lawnmower(l) => l.validate(),
+            Trajectory::RandomSmooth(r) => r.validate(),
+        }
+    }
+}
+
+/// How an env obtains its reference each episode: a fixed trajectory, or a fresh random one
+/// drawn from a family at every reset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "source", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TrajectorySpec {
+    /// The same trajectory every episode.
+    Fixed {
+        /// The trajectory.
+        trajectory: Trajectory,
+    },
+    /// A random smooth trajectory drawn per episode.
+    Random {
+        /// The family it is drawn from.
+        family: RandomSmoothSpec,
+    },
+}
+
+impl TrajectorySpec {
+    /// Checks the parameters.
+    ///
+    /// # Errors
+    /// [`crate::error::AuvError::InvalidConfig`] naming the offending field.
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            TrajectorySpec::Fixed { trajectory } => trajectory.validate(),
+            TrajectorySpec::Random { family } => family.validate(),
+        }
+    }
+
+    /// The trajectory of a new episode. A fixed spec consumes no random draws.
+    pub fn sample(&self, rng: &mut EnvRng) -> Trajectory {
+        match self {
+            TrajectorySpec::Fixed { trajectory } => trajectory.clone(),
+            TrajectorySpec::Random { family } => Trajectory::RandomSmooth(family.sample(rng)),
+        }
+    }
+
+    /// Bounds valid for every trajectory this spec can produce.
+    pub fn bounds(&self) -> DerivBounds {
+        match self {
+            TrajectorySpec::Fixed { trajectory } => trajectory.bounds(),
+            TrajectorySpec::Random { family } => family.bounds(),
+        }
+    }
+}
+
+/// Test helper: checks every derivative of `traj` against central finite differences of the
+/// next-lower derivative at the given times, with relative-plus-absolute tolerance `tol`.
+/// Returns the largest discrepancy found.
+#[cfg(test)]
+pub(crate) fn max_fd_error(traj: &Trajectory, times: &[f64], h: f64) -> f64 {
+    let mut worst: f64 = 0.0;
+    for &t in times {
+        let (m, c, p) = (traj.eval(t - h), traj.eval(t), traj.eval(t + h));
+        for k in 0..2 {
+            let checks = [
+                ((p.p[k] - m.p[k]) / (2.0 * h), c.v[k]),
+                ((p.v[k] - m.v[k]) / (2.0 * h), c.a[k]),
+                ((p.a[k] - m.a[k]) / (2.0 * h), c.j[k]),
+            ];
+            for (fd, an) in checks {
+                worst = worst.max((fd - an).abs() / (1.0 + an.abs()));
+            }
+        }
+    }
+    worst
+}
