@@ -1,1 +1,90 @@
-//! Controllers (being written).
+//! The paper's controllers (SPEC §2-5; Wang & Du 2024, eqs. 15-31): the DVTER desired-velocity
+//! law, the nonsingular fast terminal sliding-mode controller (NFTSM) and its baseline NTSMC,
+//! plus a closed-loop simulator for reproducing the paper's cases (SPEC §6).
+//!
+//! - [`dvter`]: desired velocities `u_d, v_d` (eq. 15) and their derivatives `u_d', v_d'`
+//!   (eq. 26), `v_d'' = T - u_d r'` (eq. 27, SPEC §3).
+//! - [`params`]: [`ControllerParams`] with the paper's cases and validation (SPEC §4, §6).
+//! - [`nftsm`]: the sliding surfaces `S1, S2` (eqs. 28-29) and the control laws for `tau_u`,
+//!   `tau_r` in the nonsingular form of SPEC §4 ([`control`]), with the controller memory
+//!   `u~_e` ([`ControllerMemory`]).
+//! - [`closed_loop`]: [`simulate`] (SPEC §6 protocol) and [`convergence_time`].
+//!
+//! **NTSMC reading.** The paper's baseline, the NTSMC of its ref. \[21\] (Elmokadem et al. 2017),
+//! is not printed in the paper. Following SPEC §5 it is defined here as the same surfaces and
+//! laws with the fast terms removed, `alpha1 = alpha2 = 0` ([`ControllerParams::ntsmc`]). Every
+//! surface parameter is configurable so other readings of \[21\] can be set up.
+//!
+//! Notation (SPEC, "Notation"): `sig^a(x) = |x|^a sign(x)` ([`sig`]) and
+//! `sat(S) = clamp(S/phi, -1, 1)` ([`sat`], Remark 3), which replaces `sign(S)` everywhere.
+
+pub mod closed_loop;
+pub mod dvter;
+pub mod nftsm;
+pub mod params;
+
+pub use closed_loop::{convergence_time, simulate, Trace};
+pub use dvter::{desired_velocity, second_order_terms, v_d_ddot, DesiredVelocity, DvterGains, SecondOrderTerms};
+pub use nftsm::{control, ControlOutput, ControllerInput, ControllerMemory};
+pub use params::ControllerParams;
+
+/// `sig^a(x) = |x|^a sign(x)` (SPEC "Notation"; the paper's `x^(p/q)` for odd `p, q`).
+///
+/// Defined as 0 at `x = 0` for every `a > 0` (`0^a = 0`), so no `0 * inf` can arise; the
+/// exponents used by the controllers are `gamma1, gamma2 > 1` and `2 - gamma2 in (0, 1)`.
+///
+/// ```
+/// use auv_core::control::sig;
+/// assert_eq!(sig(-8.0, 1.0 / 3.0), -2.0);
+/// assert_eq!(sig(0.0, 1.0 / 3.0), 0.0);
+/// ```
+#[inline(always)]
+pub fn sig(x: f64, a: f64) -> f64 {
+    if x == 0.0 {
+        0.0
+    } else {
+        x.abs().powf(a).copysign(x)
+    }
+}
+
+/// `|x|^a` for the derivative factors `|x|^(gamma1 - 1)` of SPEC §4 (never negative; 0 at
+/// `x = 0` for `a > 0`).
+#[inline(always)]
+pub fn abs_pow(x: f64, a: f64) -> f64 {
+    if x == 0.0 {
+        0.0
+    } else {
+        x.abs().powf(a)
+    }
+}
+
+/// Boundary-layer saturation `sat(S) = clamp(S/phi, -1, 1)` (paper Remark 3, SPEC "Notation"),
+/// `phi > 0` [same units as `S`]. A NaN `S` gives NaN.
+///
+/// ```
+/// use auv_core::control::sat;
+/// assert_eq!(sat(0.005, 0.01), 0.5);
+/// assert_eq!(sat(-3.0, 0.01), -1.0);
+/// ```
+#[inline(always)]
+pub fn sat(s: f64, phi: f64) -> f64 {
+    (s / phi).clamp(-1.0, 1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sig_and_abs_pow_are_finite_at_zero() {
+        for a in [1.0 / 3.0, 4.0 / 3.0, 5.0 / 3.0, 7.0 / 3.0] {
+            assert_eq!(sig(0.0, a), 0.0);
+            assert_eq!(sig(-0.0, a), 0.0);
+            assert_eq!(abs_pow(0.0, a), 0.0);
+            assert!((sig(-2.0, a) + 2f64.powf(a)).abs() < 1e-15);
+            assert!((abs_pow(-2.0, a) - 2f64.powf(a)).abs() < 1e-15);
+        }
+        assert_eq!(sat(0.0, 0.01), 0.0);
+        assert_eq!(sat(1.0, 0.01), 1.0);
+    }
+}
