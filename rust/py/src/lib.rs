@@ -1,1 +1,56 @@
+//! `auv_gym._core`: PyO3 bindings of `auv_core`. Only conversion, validation, error mapping
+//! and GIL handling live here; every equation is in `auv_core`.
 
+mod error;
+mod kernel;
+
+use pyo3::prelude::*;
+
+/// Serialised default task configuration (`auv_gym/Tracking-v0`), as JSON.
+#[pyfunction]
+fn default_config_json() -> String {
+    auv_core::task::TaskConfig::default().to_json()
+}
+
+/// Serialised default random-trajectory family (`auv_gym/RandomTracking-v0`), as JSON.
+#[pyfunction]
+fn default_random_family_json() -> String {
+    serde_json::to_string(&auv_core::trajectories::RandomSmoothSpec::DEFAULT).unwrap_or_default()
+}
+
+/// Parses and validates a JSON task configuration; returns it normalised, as JSON.
+#[pyfunction]
+fn validate_config_json(config_json: &str) -> PyResult<String> {
+    let cfg = auv_core::task::TaskConfig::from_json(config_json).map_err(error::PyAuvError)?;
+    cfg.validate().map_err(error::PyAuvError)?;
+    Ok(cfg.to_json())
+}
+
+/// The reference point `(p, v, a, j)` of a JSON trajectory at the times `t`.
+#[pyfunction]
+fn eval_trajectory_json(trajectory_json: &str, t: Vec<f64>) -> PyResult<Vec<[f64; 8]>> {
+    let traj: auv_core::trajectories::Trajectory = serde_json::from_str(trajectory_json)
+        .map_err(|e| error::PyAuvError(auv_core::AuvError::Parse(e.to_string())))?;
+    traj.validate().map_err(error::PyAuvError)?;
+    Ok(t.iter()
+        .map(|&t| {
+            let r = traj.eval(t);
+            [r.p[0], r.p[1], r.v[0], r.v[1], r.a[0], r.a[1], r.j[0], r.j[1]]
+        })
+        .collect())
+}
+
+#[pymodule(gil_used = false)]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("OBS_DIM", auv_core::task::OBS_DIM)?;
+    m.add("OBS_NAMES", auv_core::task::OBS_NAMES.to_vec())?;
+    m.add("INFO_NAMES", auv_core::task::INFO_NAMES.to_vec())?;
+    m.add("FLAG_NAMES", auv_core::task::FLAG_NAMES.to_vec())?;
+    m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_config_json, m)?)?;
+    m.add_function(wrap_pyfunction!(default_random_family_json, m)?)?;
+    m.add_function(wrap_pyfunction!(eval_trajectory_json, m)?)?;
+    m.add_class::<kernel::Kernel>()?;
+    Ok(())
+}

@@ -1,5 +1,7 @@
 //! State, inputs and the derivative function of SPEC §1.
 
+use serde::{Deserialize, Serialize};
+
 use super::Coeffs;
 
 /// Vehicle state. Inertial frame {I}: `x, y` [m], heading `psi` [rad] (not wrapped).
@@ -78,7 +80,7 @@ pub struct Input {
 /// in {I} [m/s]: `u, v` are then velocities relative to the water and the current is added to
 /// the kinematics, `x' = u cos ψ - v sin ψ + Vc_x` (Fossen 2021, §10.3, constant irrotational
 /// current; the relative-velocity dynamics keep the form of eqs. 4-6).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Medium {
     /// Surge disturbance acceleration [m/s²].
     pub d_u: f64,

@@ -1,1 +1,494 @@
-//! Task (being written).
+//! The tracking task: configuration, observation, reward, termination and initial states.
+//!
+//! One definition serves the single env and the batch (`crate::batch`); nothing here allocates.
+
+use serde::{Deserialize, Serialize};
+
+use crate::disturbances::DisturbanceSpec;
+use crate::dynamics::{ActuatorLimits, Medium, ModelParams, State};
+use crate::error::{check_range, check_range_open_lo, AuvError, Result};
+use crate::rng::EnvRng;
+use crate::trajectories::{Circle, RefPoint, Trajectory, TrajectorySpec};
+
+/// Number of observation components.
+pub const OBS_DIM: usize = 17;
+
+/// Observation components, in order, with their units. The README's table is generated from
+/// the same list (`auv_gym.OBS_NAMES`).
+pub const OBS_NAMES: [&str; OBS_DIM] = [
+    "x_e_m",         // 0  x - x_d, inertial [m]
+    "y_e_m",         // 1  y - y_d, inertial [m]
+    "cos_psi",       // 2  cos of heading
+    "sin_psi",       // 3  sin of heading
+    "u_m_s",         // 4  surge velocity [m/s]
+    "v_m_s",         // 5  sway velocity [m/s]
+    "r_rad_s",       // 6  yaw rate [rad/s]
+    "xd_dot_m_s",    // 7  x_d' [m/s]
+    "yd_dot_m_s",    // 8  y_d' [m/s]
+    "xd_ddot_m_s2",  // 9  x_d'' [m/s^2]
+    "yd_ddot_m_s2",  // 10 y_d'' [m/s^2]
+    "xd_dddot_m_s3", // 11 x_d''' [m/s^3]
+    "yd_dddot_m_s3", // 12 y_d''' [m/s^3]
+    "e_surge_m",     // 13 position error along the body x axis [m]
+    "e_sway_m",      // 14 position error along the body y axis [m]
+    "prev_action_u", // 15 previous normalised surge action [-1, 1]
+    "prev_action_r", // 16 previous normalised yaw action [-1, 1]
+];
+
+/// Number of float info components written per step.
+pub const INFO_DIM: usize = 6;
+/// Names of the float info components: unscaled (saturated) inputs, errors, time.
+pub const INFO_NAMES: [&str; INFO_DIM] = ["tau_u", "tau_r", "x_e", "y_e", "pos_error", "t"];
+
+/// Number of boolean flags written per step.
+pub const FLAG_DIM: usize = 4;
+/// Names of the boolean flags.
+pub const FLAG_NAMES: [&str; FLAG_DIM] = ["terminated", "truncated", "diverged", "lost_track"];
+
+/// Weights and scale of the per-step reward (see [`reward`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardWeights {
+    /// Weight of the tracking term `exp(-|e| / track_scale_m)`.
+    pub w_track: f64,
+    /// Weight of the course term `(1 + cos Δχ) / 2`.
+    pub w_heading: f64,
+    /// Weight of the effort penalty `(a_u² + a_r²) / 2`.
+    pub w_effort: f64,
+    /// Weight of the smoothness penalty `|a - a_prev|² / 8`.
+    pub w_smooth: f64,
+    /// Length scale of the tracking term [m].
+    pub track_scale_m: f64,
+}
+
+impl Default for RewardWeights {
+    fn default() -> Self {
+        RewardWeights { w_track: 1.0, w_heading: 0.2, w_effort: 0.05, w_smooth: 0.1, track_scale_m: 1.0 }
+    }
+}
+
+impl RewardWeights {
+    /// The per-step reward lies in `[lo, hi]` = `[-(w_effort + w_smooth), w_track + w_heading]`.
+    pub fn bounds(&self) -> (f64, f64) {
+        (-(self.w_effort + self.w_smooth), self.w_track + self.w_heading)
+    }
+
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] unless every weight is in [0, 100] and the scale in (0, 100] m.
+    pub fn validate(&self) -> Result<()> {
+        check_range("reward.w_track", self.w_track, 0.0, 100.0)?;
+        check_range("reward.w_heading", self.w_heading, 0.0, 100.0)?;
+        check_range("reward.w_effort", self.w_effort, 0.0, 100.0)?;
+        check_range("reward.w_smooth", self.w_smooth, 0.0, 100.0)?;
+        check_range_open_lo("reward.track_scale_m", self.track_scale_m, 0.0, 100.0)
+    }
+}
+
+/// The initial-state distribution.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum InitSpec {
+    /// Random start relative to the reference at t = 0: position uniform in a disc of radius
+    /// `pos_offset_max_m` around `p_d(0)`; heading = reference course `atan2(y_d'(0), x_d'(0))`
+    /// plus a uniform offset in `±heading_offset_max_rad`; surge uniform in
+    /// `[u_min_m_s, u_max_m_s]`; `v = r = 0`. Draw order: disc radius, disc angle, heading, surge.
+    Random {
+        /// Radius of the start disc [m].
+        pos_offset_max_m: f64,
+        /// Half-width of the heading offset [rad].
+        heading_offset_max_rad: f64,
+        /// Lowest initial surge [m/s].
+        u_min_m_s: f64,
+        /// Highest initial surge [m/s].
+        u_max_m_s: f64,
+    },
+    /// A fixed absolute initial state (the paper starts at rest at the origin).
+    Fixed {
+        /// x [m].
+        x_m: f64,
+        /// y [m].
+        y_m: f64,
+        /// Heading [rad].
+        psi_rad: f64,
+        /// Surge [m/s].
+        u_m_s: f64,
+        /// Sway [m/s].
+        v_m_s: f64,
+        /// Yaw rate [rad/s].
+        r_rad_s: f64,
+    },
+}
+
+impl InitSpec {
+    /// The paper's start: at rest at the origin, heading 0 (SPEC §6).
+    pub const PAPER: InitSpec =
+        InitSpec::Fixed { x_m: 0.0, y_m: 0.0, psi_rad: 0.0, u_m_s: 0.0, v_m_s: 0.0, r_rad_s: 0.0 };
+
+    /// The default random start.
+    pub const DEFAULT: InitSpec = InitSpec::Random {
+        pos_offset_max_m: 1.0,
+        heading_offset_max_rad: std::f64::consts::FRAC_PI_4,
+        u_min_m_s: 0.0,
+        u_max_m_s: 0.5,
+    };
+
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] for non-finite values, negative ranges or `u_min > u_max`.
+    pub fn validate(&self) -> Result<()> {
+        match *self {
+            InitSpec::Random { pos_offset_max_m, heading_offset_max_rad, u_min_m_s, u_max_m_s } => {
+                check_range("init.pos_offset_max_m", pos_offset_max_m, 0.0, 1e3)?;
+                check_range("init.heading_offset_max_rad", heading_offset_max_rad, 0.0, std::f64::consts::PI)?;
+                check_range("init.u_min_m_s", u_min_m_s, -5.0, 5.0)?;
+                check_range("init.u_max_m_s", u_max_m_s, -5.0, 5.0)?;
+                if u_min_m_s > u_max_m_s {
+                    return Err(AuvError::invalid(
+                        "init.u_min_m_s",
+                        u_min_m_s,
+                        format!("must be <= init.u_max_m_s = {u_max_m_s}"),
+                    ));
+                }
+                Ok(())
+            }
+            InitSpec::Fixed { x_m, y_m, psi_rad, u_m_s, v_m_s, r_rad_s } => {
+                check_range("init.x_m", x_m, -1e6, 1e6)?;
+                check_range("init.y_m", y_m, -1e6, 1e6)?;
+                check_range("init.psi_rad", psi_rad, -100.0, 100.0)?;
+                check_range("init.u_m_s", u_m_s, -5.0, 5.0)?;
+                check_range("init.v_m_s", v_m_s, -5.0, 5.0)?;
+                check_range("init.r_rad_s", r_rad_s, -5.0, 5.0)
+            }
+        }
+    }
+
+    /// Draws an initial state for reference `traj`. `Fixed` consumes no random draws.
+    pub fn sample(&self, traj: &Trajectory, rng: &mut EnvRng) -> State {
+        match *self {
+            InitSpec::Random { pos_offset_max_m, heading_offset_max_rad, u_min_m_s, u_max_m_s } => {
+                let r0 = traj.eval(0.0);
+                let (dx, dy) = rng.in_disc(pos_offset_max_m);
+                let course = r0.v[1].atan2(r0.v[0]);
+                let psi = course + rng.uniform(-heading_offset_max_rad, heading_offset_max_rad);
+                let u = rng.uniform(u_min_m_s, u_max_m_s);
+                State { x: r0.p[0] + dx, y: r0.p[1] + dy, psi, u, v: 0.0, r: 0.0 }
+            }
+            InitSpec::Fixed { x_m, y_m, psi_rad, u_m_s, v_m_s, r_rad_s } => {
+                State { x: x_m, y: y_m, psi: psi_rad, u: u_m_s, v: v_m_s, r: r_rad_s }
+            }
+        }
+    }
+}
+
+/// The operating envelope of the body velocities. Leaving it ends the episode as a blow-up
+/// (`diverged`); it is also the observation bound of `u, v, r`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Envelope {
+    /// Largest `|u|` [m/s].
+    pub u_max_m_s: f64,
+    /// Largest `|v|` [m/s].
+    pub v_max_m_s: f64,
+    /// Largest `|r|` [rad/s].
+    pub r_max_rad_s: f64,
+}
+
+impl Default for Envelope {
+    fn default() -> Self {
+        Envelope { u_max_m_s: 10.0, v_max_m_s: 10.0, r_max_rad_s: 10.0 }
+    }
+}
+
+impl Envelope {
+    /// True when `s` is finite and inside the envelope.
+    #[inline]
+    pub fn contains(&self, s: &State) -> bool {
+        s.is_finite() && s.u.abs() <= self.u_max_m_s && s.v.abs() <= self.v_max_m_s && s.r.abs() <= self.r_max_rad_s
+    }
+}
+
+/// Everything that defines a tracking task. `TaskConfig::default()` is `auv_gym/Tracking-v0`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskConfig {
+    /// The reference of each episode.
+    pub trajectory: TrajectorySpec,
+    /// The disturbance of each episode.
+    pub disturbance: DisturbanceSpec,
+    /// The simulated plant's parameters.
+    pub params: ModelParams,
+    /// Actuator limits; the normalised action `a ∈ [-1, 1]²` maps to `(a_u τu_max, a_r τr_max)`.
+    pub limits: ActuatorLimits,
+    /// Control period [s]: the action is held for `dt_s` (zero-order hold).
+    pub dt_s: f64,
+    /// RK4 sub-steps per control period.
+    pub substeps: u32,
+    /// Episode length [s]; the episode is truncated after `round(horizon_s / dt_s)` steps.
+    pub horizon_s: f64,
+    /// Termination distance: the episode ends when `|p - p_d| > lost_track_m`.
+    pub lost_track_m: f64,
+    /// Operating envelope of the body velocities.
+    pub envelope: Envelope,
+    /// Reward weights.
+    pub reward: RewardWeights,
+    /// Initial-state distribution.
+    pub init: InitSpec,
+}
+
+impl Default for TaskConfig {
+    fn default() -> Self {
+        TaskConfig {
+            trajectory: TrajectorySpec::Fixed {
+                trajectory: Trajectory::Circle(Circle {
+                    cx_m: 0.0,
+                    cy_m: 0.0,
+                    radius_m: 5.0,
+                    omega_rad_s: 0.15,
+                    phase_rad: 0.0,
+                }),
+            },
+            disturbance: DisturbanceSpec::None,
+            params: ModelParams::PAPER,
+            limits: ActuatorLimits::DEFAULT,
+            dt_s: 0.05,
+            substeps: 1,
+            horizon_s: 30.0,
+            lost_track_m: 5.0,
+            envelope: Envelope::default(),
+            reward: RewardWeights::default(),
+            init: InitSpec::DEFAULT,
+        }
+    }
+}
+
+impl TaskConfig {
+    /// Parses a JSON document (the Python layer's serialised configuration).
+    ///
+    /// # Errors
+    /// [`AuvError::Parse`] on malformed JSON, unknown fields or wrong types.
+    pub fn from_json(s: &str) -> Result<Self> {
+        serde_json::from_str(s).map_err(|e| AuvError::Parse(e.to_string()))
+    }
+
+    /// The configuration as JSON.
+    pub fn to_json(&self) -> String {
+        // Serialising plain structs of numbers cannot fail.
+        serde_json::to_string(self).unwrap_or_default()
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] naming the first invalid field, its value and the allowed range.
+    pub fn validate(&self) -> Result<()> {
+        self.trajectory.validate()?;
+        self.disturbance.validate()?;
+        self.params.validate()?;
+        self.limits.validate()?;
+        check_range_open_lo("dt_s", self.dt_s, 0.0, 1.0)?;
+        if !(1..=1000).contains(&self.substeps) {
+            return Err(AuvError::invalid("substeps", self.substeps, "must be an integer in [1, 1000]"));
+        }
+        check_range_open_lo("horizon_s", self.horizon_s, 0.0, 1e5)?;
+        if self.max_steps() < 1 {
+            return Err(AuvError::invalid(
+                "horizon_s",
+                self.horizon_s,
+                format!("must be at least one control period dt_s = {}", self.dt_s),
+            ));
+        }
+        check_range_open_lo("lost_track_m", self.lost_track_m, 0.0, 1e4)?;
+        check_range_open_lo("envelope.u_max_m_s", self.envelope.u_max_m_s, 0.0, 100.0)?;
+        check_range_open_lo("envelope.v_max_m_s", self.envelope.v_max_m_s, 0.0, 100.0)?;
+        check_range_open_lo("envelope.r_max_rad_s", self.envelope.r_max_rad_s, 0.0, 100.0)?;
+        self.reward.validate()?;
+        self.init.validate()
+    }
+
+    /// Steps before truncation: `round(horizon_s / dt_s)`.
+    pub fn max_steps(&self) -> u32 {
+        let n = (self.horizon_s / self.dt_s).round();
+        if n.is_finite() && n >= 0.0 && n <= f64::from(u32::MAX) {
+            n as u32
+        } else {
+            0
+        }
+    }
+
+    /// Bound used for the inertial position-error observations (they are clipped to it):
+    /// `2 lost_track_m`. Only a terminal observation can come near it.
+    pub fn error_bound(&self) -> f64 {
+        2.0 * self.lost_track_m
+    }
+
+    /// Lower and upper observation bounds, index by index (see [`OBS_NAMES`]).
+    pub fn obs_bounds(&self) -> [f64; OBS_DIM] {
+        let b = self.trajectory.bounds();
+        let e = self.error_bound();
+        let env = self.envelope;
+        let pad = |x: f64| x * (1.0 + 1e-6) + 1e-6;
+        [
+            e,
+            e,
+            1.0,
+            1.0,
+            env.u_max_m_s,
+            env.v_max_m_s,
+            env.r_max_rad_s,
+            pad(b.vel),
+            pad(b.vel),
+            pad(b.acc),
+            pad(b.acc),
+            pad(b.jerk),
+            pad(b.jerk),
+            e * std::f64::consts::SQRT_2,
+            e * std::f64::consts::SQRT_2,
+            1.0,
+            1.0,
+        ]
+    }
+
+    /// Checks a pinned initial state (`options["state"]` in Python).
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] naming `options.state` when a component is non-finite, the
+    /// velocities are outside the envelope, or the start is already lost (`|e| > lost_track_m`).
+    pub fn validate_pinned(&self, s: &State, traj: &Trajectory) -> Result<()> {
+        if !s.is_finite() {
+            return Err(AuvError::invalid("options.state", format!("{:?}", s.to_array()), "must be finite"));
+        }
+        if !self.envelope.contains(s) {
+            return Err(AuvError::invalid(
+                "options.state",
+                format!("{:?}", s.to_array()),
+                format!(
+                    "velocities must satisfy |u| <= {}, |v| <= {}, |r| <= {}",
+                    self.envelope.u_max_m_s, self.envelope.v_max_m_s, self.envelope.r_max_rad_s
+                ),
+            ));
+        }
+        let r0 = traj.eval(0.0);
+        let e = (s.x - r0.p[0]).hypot(s.y - r0.p[1]);
+        if e > self.lost_track_m {
+            return Err(AuvError::invalid(
+                "options.state",
+                format!("{:?}", s.to_array()),
+                format!("start is {e:.3} m from the reference, more than lost_track_m = {}", self.lost_track_m),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Writes the observation of state `s` against reference `rf` into `out` (f32), clipped to the
+/// bounds `ob` (only position errors of a terminal step can reach them).
+#[inline]
+pub fn observe(
+    s: &State,
+    sin_psi: f64,
+    cos_psi: f64,
+    rf: &RefPoint,
+    prev_a: [f64; 2],
+    ob: &[f64; OBS_DIM],
+    out: &mut [f32; OBS_DIM],
+) {
+    let x_e = s.x - rf.p[0];
+    let y_e = s.y - rf.p[1];
+    let vals = [
+        x_e,
+        y_e,
+        cos_psi,
+        sin_psi,
+        s.u,
+        s.v,
+        s.r,
+        rf.v[0],
+        rf.v[1],
+        rf.a[0],
+        rf.a[1],
+        rf.j[0],
+        rf.j[1],
+        cos_psi * x_e + sin_psi * y_e,
+        -sin_psi * x_e + cos_psi * y_e,
+        prev_a[0],
+        prev_a[1],
+    ];
+    for ((o, v), b) in out.iter_mut().zip(vals).zip(ob) {
+        *o = v.clamp(-*b, *b) as f32;
+    }
+}
+
+/// The per-step reward:
+///
+/// `R = w_track exp(-|e| / track_scale_m) + w_heading (1 + cos Δχ)/2
+///      - w_effort (a_u² + a_r²)/2 - w_smooth |a - a_prev|²/8`,
+///
+/// where `e = p - p_d`, `Δχ` is the angle between the ground velocity `p'` and the reference
+/// velocity `p_d'` (`cos Δχ = 0` when either is below 1e-6 m/s), and `a` the normalised action.
+/// Bounded in [`RewardWeights::bounds`].
+#[inline]
+pub fn reward(
+    w: &RewardWeights,
+    pos_err: f64,
+    ground_vel: [f64; 2],
+    rf: &RefPoint,
+    a: [f64; 2],
+    prev_a: [f64; 2],
+) -> f64 {
+    let track = (-pos_err / w.track_scale_m).exp();
+    let dot = ground_vel[0] * rf.v[0] + ground_vel[1] * rf.v[1];
+    let n2 = (ground_vel[0] * ground_vel[0] + ground_vel[1] * ground_vel[1]) * (rf.v[0] * rf.v[0] + rf.v[1] * rf.v[1]);
+    let cos_dchi = if n2 > 1e-24 { (dot / n2.sqrt()).clamp(-1.0, 1.0) } else { 0.0 };
+    let effort = 0.5 * (a[0] * a[0] + a[1] * a[1]);
+    let (du, dr) = (a[0] - prev_a[0], a[1] - prev_a[1]);
+    let smooth = 0.125 * (du * du + dr * dr);
+    w.w_track * track + w.w_heading * 0.5 * (1.0 + cos_dchi) - w.w_effort * effort - w.w_smooth * smooth
+}
+
+/// Ground velocity `p'` of state `s` in {I} (includes the current).
+#[inline]
+pub fn ground_velocity(s: &State, sin_psi: f64, cos_psi: f64, m: &Medium) -> [f64; 2] {
+    [s.u * cos_psi - s.v * sin_psi + m.vc_x, s.u * sin_psi + s.v * cos_psi + m.vc_y]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_config_is_valid_and_round_trips_json() {
+        let c = TaskConfig::default();
+        c.validate().unwrap();
+        let back = TaskConfig::from_json(&c.to_json()).unwrap();
+        assert_eq!(c, back);
+        assert_eq!(c.max_steps(), 600);
+    }
+
+    #[test]
+    fn unknown_fields_and_bad_values_are_rejected() {
+        let mut v: serde_json::Value = serde_json::from_str(&TaskConfig::default().to_json()).unwrap();
+        v["bogus"] = serde_json::json!(1);
+        assert!(matches!(TaskConfig::from_json(&v.to_string()), Err(AuvError::Parse(_))));
+        let c = TaskConfig { dt_s: -0.1, ..TaskConfig::default() };
+        assert!(matches!(c.validate(), Err(AuvError::InvalidConfig { field, .. }) if field == "dt_s"));
+        let c = TaskConfig { substeps: 0, ..TaskConfig::default() };
+        assert!(matches!(c.validate(), Err(AuvError::InvalidConfig { field, .. }) if field == "substeps"));
+    }
+
+    #[test]
+    fn reward_stays_in_its_bounds() {
+        let w = RewardWeights::default();
+        let (lo, hi) = w.bounds();
+        let mut rng = EnvRng::new(1);
+        let rf = RefPoint { v: [0.3, -0.4], ..RefPoint::default() };
+        for _ in 0..10_000 {
+            let a = [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)];
+            let pa = [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)];
+            let gv = [rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0)];
+            let r = reward(&w, rng.uniform(0.0, 10.0), gv, &rf, a, pa);
+            assert!(r >= lo && r <= hi, "{r} outside [{lo}, {hi}]");
+        }
+        // perfect tracking at rest-free motion gives the maximum
+        let r = reward(&w, 0.0, [0.3, -0.4], &rf, [0.0, 0.0], [0.0, 0.0]);
+        assert!((r - hi).abs() < 1e-12);
+    }
+}
