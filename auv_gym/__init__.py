@@ -1,0 +1,62 @@
+"""auv-gym: a reinforcement-learning benchmark for trajectory tracking of an underactuated AUV.
+
+``import auv_gym`` registers the environments with Gymnasium:
+
+- ``auv_gym/Tracking-v0``: the configurable task (default: 5 m circle at 0.75 m/s);
+- ``auv_gym/PaperLine-v0``, ``auv_gym/PaperCircle-v0``, ``auv_gym/PaperLineDisturbed-v0``:
+  the paper's three cases (Wang & Du 2024) under the benchmark's actuator limits;
+- ``auv_gym/RandomTracking-v0``: the training distribution (random smooth references, random
+  starts, random constant disturbances).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+
+from auv_gym import _core
+from auv_gym.config import build_config, default_config
+from auv_gym.envs.tracking import INFO_NAMES, OBS_NAMES, TrackingEnv
+
+__version__: str = _core.__version__
+
+__all__ = [
+    "ENV_IDS",
+    "INFO_NAMES",
+    "OBS_NAMES",
+    "PRESETS",
+    "TrackingEnv",
+    "__version__",
+    "build_config",
+    "default_config",
+]
+
+#: Keyword arguments of each registered id.
+PRESETS: dict[str, dict[str, Any]] = {
+    "auv_gym/Tracking-v0": {},
+    "auv_gym/PaperLine-v0": {"trajectory": "paper_line", "init": "paper", "disturbance": "none", "horizon_s": 20.0},
+    "auv_gym/PaperCircle-v0": {"trajectory": "paper_circle", "init": "paper", "disturbance": "none",
+                               "horizon_s": 20.0},
+    "auv_gym/PaperLineDisturbed-v0": {"trajectory": "paper_line", "init": "paper", "disturbance": "paper",
+                                      "horizon_s": 20.0},
+    "auv_gym/RandomTracking-v0": {"trajectory": "random", "init": "random", "disturbance": "random",
+                                  "horizon_s": 30.0},
+}
+
+ENV_IDS: tuple[str, ...] = tuple(PRESETS)
+
+
+def _register() -> None:
+    for env_id, kwargs in PRESETS.items():
+        if env_id in gym.registry:
+            continue
+        gym.register(
+            id=env_id,
+            entry_point="auv_gym.envs.tracking:TrackingEnv",
+            kwargs=dict(kwargs),
+            disable_env_checker=False,
+        )
+
+
+_register()

@@ -1,0 +1,294 @@
+"""The trajectory-tracking task as a :class:`gymnasium.Env` whose step runs in Rust."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from auv_gym import _core
+from auv_gym.config import build_config
+
+__all__ = ["OBS_NAMES", "TrackingEnv"]
+
+OBS_NAMES: tuple[str, ...] = tuple(_core.OBS_NAMES)
+INFO_NAMES: tuple[str, ...] = tuple(_core.INFO_NAMES)
+OBS_DIM: int = int(_core.OBS_DIM)
+_UINT64_SPAN = 2**64
+_OPTION_KEYS = frozenset({"state"})
+
+
+def _as_action(action: Any, n: int) -> NDArray[np.floating[Any]]:
+    """Validates one action (``n == 0``: shape ``(2,)``) or a batch (shape ``(n, 2)``) and
+    returns a C-contiguous float32/float64 array of shape ``(max(n, 1), 2)``."""
+    a = action
+    if not (type(a) is np.ndarray and a.dtype in (np.float32, np.float64)):
+        a = np.asarray(action)
+        if a.dtype.kind not in "fiu" or a.dtype.kind == "b":
+            raise TypeError(
+                f"action must hold real numbers (float32 expected), got dtype {a.dtype}"
+            )
+        if a.dtype not in (np.float32, np.float64):
+            a = a.astype(np.float64)
+    want = (2,) if n == 0 else (n, 2)
+    if a.shape != want:
+        raise ValueError(f"action has shape {a.shape}, expected {want}")
+    if not a.flags.c_contiguous:
+        a = np.ascontiguousarray(a)
+    out: NDArray[np.floating[Any]] = a.reshape(max(n, 1), 2)
+    return out
+
+
+class TrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    """Trajectory tracking with an underactuated AUV in the horizontal plane.
+
+    ## Description
+
+    A REMUS-class AUV (3-DOF surge/sway/yaw, SPEC §1 of the paper Wang & Du 2024) must follow a
+    moving reference point ``p_d(t)``. It has a surge thruster and a yaw moment but no sway
+    actuator. The dynamics, the reference, the reward and the termination run in Rust
+    (``auv_gym._core``); the single env is the batch kernel at ``n = 1``.
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)``, clipped to ``[-1, 1]`` and scaled inside Rust:
+
+    | index | name | unit after scaling | scaling |
+    |---|---|---|---|
+    | 0 | surge thrust ``tau_u`` | N | ``a_0 * tau_u_max_n`` (default 80 N) |
+    | 1 | yaw moment ``tau_r`` | N m | ``a_1 * tau_r_max_nm`` (default 40 N m) |
+
+    The action is held for one control period ``dt_s`` (zero-order hold). NaN/inf actions
+    raise ``ValueError``; a wrong shape raises ``ValueError``, a non-numeric dtype ``TypeError``.
+
+    ## Observation Space
+
+    ``Box(-b, b, (17,), float32)`` in physical units (bounds ``b`` depend on the configuration:
+    ``env.observation_space.high``). Everything a full-state feedback law needs:
+
+    | index | name | unit | bound |
+    |---|---|---|---|
+    | 0 | ``x_e = x - x_d`` | m | ``2 lost_track_m`` (clipped) |
+    | 1 | ``y_e = y - y_d`` | m | ``2 lost_track_m`` (clipped) |
+    | 2 | ``cos psi`` | - | 1 |
+    | 3 | ``sin psi`` | - | 1 |
+    | 4 | surge ``u`` | m/s | ``envelope.u_max_m_s`` |
+    | 5 | sway ``v`` | m/s | ``envelope.v_max_m_s`` |
+    | 6 | yaw rate ``r`` | rad/s | ``envelope.r_max_rad_s`` |
+    | 7, 8 | ``x_d'``, ``y_d'`` | m/s | reference speed bound |
+    | 9, 10 | ``x_d''``, ``y_d''`` | m/s² | reference acceleration bound |
+    | 11, 12 | ``x_d'''``, ``y_d'''`` | m/s³ | reference jerk bound |
+    | 13 | error along the body x axis, ``cos psi x_e + sin psi y_e`` | m | ``2√2 lost_track_m`` |
+    | 14 | error along the body y axis, ``-sin psi x_e + cos psi y_e`` | m | ``2√2 lost_track_m`` |
+    | 15, 16 | previous normalised action ``(a_u, a_r)`` | - | 1 |
+
+    ## Rewards
+
+    ``R = w_track exp(-|e|/track_scale_m) + w_heading (1 + cos Δχ)/2
+    - w_effort (a_u² + a_r²)/2 - w_smooth |a - a_prev|²/8`` with ``e = p - p_d`` and ``Δχ``
+    the angle between the ground velocity and the reference velocity. Defaults
+    ``w_track = 1, w_heading = 0.2, w_effort = 0.05, w_smooth = 0.1, track_scale_m = 1``.
+    Each step's reward lies in ``[-(w_effort + w_smooth), w_track + w_heading]``; a diverged
+    step gets the lower bound.
+
+    ## Starting State
+
+    Default (``init="random"``): position uniform in a disc of radius 1 m around ``p_d(0)``,
+    heading = reference course at t = 0 plus U(-π/4, π/4), surge U(0, 0.5) m/s, ``v = r = 0``.
+    ``init="paper"``: at rest at the origin, heading 0. ``reset(options={"state": [x, y, psi,
+    u, v, r]})`` pins the initial state.
+
+    ## Episode End
+
+    - *termination*, lost track: ``|p - p_d| > lost_track_m`` (default 5 m);
+      ``info["lost_track"]``.
+    - *termination*, blow-up: a non-finite state or body velocities outside the envelope
+      (default 10 m/s, 10 m/s, 10 rad/s); the state is rolled back to the last valid one and
+      ``info["diverged"]`` is set. Never a NaN, never a panic.
+    - *truncation*: after ``round(horizon_s / dt_s)`` steps (default 30 s / 0.05 s = 600).
+
+    ## Arguments
+
+    | keyword | type | default | meaning |
+    |---|---|---|---|
+    | ``trajectory`` | str or dict | ``"circle"`` | preset name (see below) or a dict |
+    | ``disturbance`` | str or dict | ``"none"`` | ``none``, ``paper`` (d_u 0.7, d_r 0.45), ``random``, or a dict |
+    | ``tau_u_max_n`` | float | 80 | surge thrust limit [N] |
+    | ``tau_r_max_nm`` | float | 40 | yaw moment limit [N m] |
+    | ``dt_s`` | float | 0.05 | control period [s] |
+    | ``substeps`` | int | 1 | RK4 steps per control period |
+    | ``horizon_s`` | float | 30 | episode length [s] |
+    | ``lost_track_m`` | float | 5 | termination distance [m] |
+    | ``init`` | str or dict | ``"random"`` | initial-state distribution |
+    | ``reward`` | dict | see Rewards | reward weights |
+    | ``params`` | str or dict | ``"paper"`` | plant parameters (``prestero``: Nr_dot = -4.88) |
+    | ``envelope`` | dict | 10, 10, 10 | velocity envelope |
+
+    Trajectory presets: ``paper_line``, ``paper_circle``, ``line``, ``circle`` (R 5 m,
+    0.15 rad/s), ``lemniscate``, ``lawnmower``, ``random`` (:data:`auv_gym.config.TRAJECTORY_PRESETS`).
+
+    >>> import gymnasium as gym, auv_gym
+    >>> env = gym.make("auv_gym/Tracking-v0", trajectory="lemniscate", horizon_s=60.0)
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape
+    (17,)
+
+    Invalid values raise ``ValueError`` naming the field, the value and the allowed range.
+
+    ## Vectorized Environment
+
+    ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")`` returns
+    the native batch (:class:`auv_gym.envs.TrackingVectorEnv`): one Rust call per batch step.
+
+    ## Version History
+
+    - v0: initial release.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 20}  # noqa: RUF012
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"invalid render_mode = {render_mode!r}: expected one of {self.metadata['render_modes']} or None"
+            )
+        self.config: dict[str, Any] = build_config(**kwargs)
+        self._kernel = _core.Kernel(json.dumps(self.config), 1, "disabled")
+        self.dt_s: float = float(self.config["dt_s"])
+        self.max_episode_steps: int = int(self._kernel.max_steps)
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.dt_s)}
+        high = np.asarray(self._kernel.obs_bounds(), dtype=np.float32)
+        self.observation_space = spaces.Box(-high, high, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.render_mode = render_mode
+        w = self.config["reward"]
+        #: Bounds of the per-step reward: ``[-(w_effort + w_smooth), w_track + w_heading]``.
+        self.reward_bounds: tuple[float, float] = (-(w["w_effort"] + w["w_smooth"]), w["w_track"] + w["w_heading"])
+        self._obs = np.zeros((1, OBS_DIM), dtype=np.float32)
+        self._rew = np.zeros(1, dtype=np.float64)
+        self._flags = np.zeros((1, 4), dtype=np.bool_)
+        self._info = np.zeros((1, len(INFO_NAMES)), dtype=np.float64)
+        self._seeded = False
+        self._renderer: Any = None
+
+    # --- Gymnasium API -------------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        super().reset(seed=seed)
+        state = _parse_options(options)
+        kseed: int | None = None
+        if seed is not None or not self._seeded:
+            kseed = int(self.np_random.integers(_UINT64_SPAN, dtype=np.uint64))
+            self._seeded = True
+        self._kernel.reset_env(0, kseed, state, self._obs, self._rew, self._flags, self._info)
+        if self._renderer is not None:
+            self._renderer.reset(self)
+        if self.render_mode == "human":
+            self.render()
+        return self._obs[0].copy(), self._make_info()
+
+    def step(
+        self, action: Any
+    ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
+        self._kernel.step(_as_action(action, 0), self._obs, self._rew, self._flags, self._info)
+        flags = self._flags[0]
+        if self._renderer is not None:
+            self._renderer.record(self)
+        if self.render_mode == "human":
+            self.render()
+        return self._obs[0].copy(), float(self._rew[0]), bool(flags[0]), bool(flags[1]), self._make_info()
+
+    def render(self) -> NDArray[np.uint8] | None:
+        if self.render_mode is None:
+            gym.logger.warn(
+                "You are calling render method without specifying any render mode. "
+                'Set render_mode="rgb_array" or "human" at construction.'
+            )
+            return None
+        if self._renderer is None:
+            from auv_gym.render import Renderer
+
+            self._renderer = Renderer(self)
+        frame: NDArray[np.uint8] = self._renderer.frame(self)
+        if self.render_mode == "human":
+            self._renderer.show(frame)
+            return None
+        return frame
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # --- helpers -------------------------------------------------------------------------
+
+    def _make_info(self) -> dict[str, Any]:
+        v = self._info[0].tolist()
+        f = self._flags[0]
+        return {
+            "tau_u": v[0],
+            "tau_r": v[1],
+            "x_e": v[2],
+            "y_e": v[3],
+            "pos_error": v[4],
+            "t": v[5],
+            "diverged": bool(f[2]),
+            "lost_track": bool(f[3]),
+        }
+
+    @property
+    def state(self) -> NDArray[np.float64]:
+        """The true vehicle state ``[x, y, psi, u, v, r]`` (float64)."""
+        return np.asarray(self._kernel.state(0), dtype=np.float64)
+
+    @property
+    def elapsed_steps(self) -> int:
+        """Steps taken in the current episode."""
+        return int(self._kernel.elapsed_steps(0))
+
+    def reference(self, t: float | None = None) -> NDArray[np.float64]:
+        """The reference ``[x_d, y_d, x_d', y_d', x_d'', y_d'', x_d''', y_d''']`` at time ``t``
+        (default: now)."""
+        if t is None:
+            t = self.elapsed_steps * self.dt_s
+        return np.asarray(self._kernel.reference(0, float(t)), dtype=np.float64)
+
+    def trajectory(self) -> dict[str, Any]:
+        """The current episode's reference trajectory, as a dict."""
+        traj: dict[str, Any] = json.loads(self._kernel.trajectory_json(0))
+        return traj
+
+    def disturbance(self) -> dict[str, float]:
+        """The current episode's disturbance accelerations and current."""
+        d = self._kernel.medium(0)
+        return {"d_u": d[0], "d_v": d[1], "d_r": d[2], "vc_x": d[3], "vc_y": d[4]}
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
+
+def _parse_options(options: Mapping[str, Any] | None) -> list[float] | None:
+    if options is None:
+        return None
+    if not isinstance(options, Mapping):
+        raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
+    unknown = set(options) - _OPTION_KEYS
+    if unknown:
+        raise ValueError(f"unknown reset options {sorted(unknown)}; allowed: {sorted(_OPTION_KEYS)}")
+    if "state" not in options or options["state"] is None:
+        return None
+    s = np.asarray(options["state"])
+    if s.dtype.kind not in "fiu":
+        raise TypeError(f"options['state'] must hold real numbers, got dtype {s.dtype}")
+    if s.shape != (6,):
+        raise ValueError(f"options['state'] must have shape (6,) = [x, y, psi, u, v, r], got {s.shape}")
+    return [float(x) for x in s]

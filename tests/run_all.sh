@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# The whole test suite: builds and installs the package (Rust extension via maturin, Python
+# dependencies from PyPI), then runs every lint gate, the Rust tests and the Python tests.
+# Usage: bash tests/run_all.sh   (from a fresh clone; idempotent)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export PIP_DISABLE_PIP_VERSION_CHECK=1
+
+echo "== install (maturin build of rust/py + Python deps)"
+python3 -m pip install --quiet -e ".[test]"
+
+echo "== lint"
+cargo fmt --all -- --check
+cargo clippy --workspace --all-targets -- -D warnings
+python3 -m ruff check .
+python3 -m mypy auv_gym
+python3 -m mypy.stubtest auv_gym._core
+
+echo "== rust tests"
+cargo test --workspace --release
+
+echo "== python tests"
+python3 -m pytest -q tests
