@@ -1,6 +1,7 @@
 //! `auv_gym._core`: PyO3 bindings of `auv_core`. Only conversion, validation, error mapping
 //! and GIL handling live here; every equation is in `auv_core`.
 
+mod controllers;
 mod error;
 mod kernel;
 
@@ -52,5 +53,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_random_family_json, m)?)?;
     m.add_function(wrap_pyfunction!(eval_trajectory_json, m)?)?;
     m.add_class::<kernel::Kernel>()?;
+    controllers::register(m)?;
     Ok(())
 }
