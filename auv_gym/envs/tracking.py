@@ -61,7 +61,7 @@ class TrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | index | name | unit after scaling | scaling |
     |---|---|---|---|
     | 0 | surge thrust ``tau_u`` | N | ``a_0 * tau_u_max_n`` (default 80 N) |
-    | 1 | yaw moment ``tau_r`` | N m | ``a_1 * tau_r_max_nm`` (default 40 N m) |
+    | 1 | yaw moment ``tau_r`` | N m | ``a_1 * tau_r_max_nm`` (default 50 N m) |
 
     The action is held for one control period ``dt_s`` (zero-order hold). NaN/inf actions
     raise ``ValueError``; a wrong shape raises ``ValueError``, a non-numeric dtype ``TypeError``.
@@ -119,7 +119,7 @@ class TrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | ``trajectory`` | str or dict | ``"circle"`` | preset name (see below) or a dict |
     | ``disturbance`` | str or dict | ``"none"`` | ``none``, ``paper`` (d_u 0.7, d_r 0.45), ``random``, or a dict |
     | ``tau_u_max_n`` | float | 80 | surge thrust limit [N] |
-    | ``tau_r_max_nm`` | float | 40 | yaw moment limit [N m] |
+    | ``tau_r_max_nm`` | float | 50 | yaw moment limit [N m] |
     | ``dt_s`` | float | 0.05 | control period [s] |
     | ``substeps`` | int | 1 | RK4 steps per control period |
     | ``horizon_s`` | float | 30 | episode length [s] |

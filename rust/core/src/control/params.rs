@@ -92,6 +92,52 @@ impl ControllerParams {
         ControllerParams { alpha1: 0.0, alpha2: 0.0, ..self }
     }
 
+    /// Names accepted by [`ControllerParams::preset`].
+    pub const PRESET_NAMES: [&'static str; 2] = ["paper_case1", "paper_case2"];
+
+    /// A named parameter set: `"paper_case1"` ([`ControllerParams::PAPER_CASE1`], lines and
+    /// case 3) or `"paper_case2"` ([`ControllerParams::PAPER_CASE2`], circles). These are the
+    /// NFTSM sets; apply [`ControllerParams::ntsmc`] for the baseline.
+    ///
+    /// ```
+    /// use auv_core::control::ControllerParams;
+    /// assert_eq!(ControllerParams::preset("paper_case2").unwrap(), ControllerParams::PAPER_CASE2);
+    /// assert!(ControllerParams::preset("paper").is_err());
+    /// ```
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] (field `controller.preset`) for an unknown name, listing the
+    /// known ones.
+    pub fn preset(name: &str) -> Result<Self> {
+        match name {
+            "paper_case1" => Ok(ControllerParams::PAPER_CASE1),
+            "paper_case2" => Ok(ControllerParams::PAPER_CASE2),
+            other => Err(AuvError::invalid(
+                "controller.preset",
+                format!("{other:?}"),
+                format!("expected one of {:?}", ControllerParams::PRESET_NAMES),
+            )),
+        }
+    }
+
+    /// Parses a JSON object holding every field (unknown fields are rejected) and validates it.
+    ///
+    /// # Errors
+    /// [`AuvError::Parse`] for malformed JSON, a missing or unknown field or a wrong type;
+    /// [`AuvError::InvalidConfig`] from [`ControllerParams::validate`].
+    pub fn from_json(s: &str) -> Result<Self> {
+        let p: ControllerParams =
+            serde_json::from_str(s).map_err(|e| AuvError::Parse(e.to_string()))?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// The parameters as a JSON object (field names as in the struct).
+    pub fn to_json(&self) -> String {
+        // Serialising a flat struct of numbers cannot fail (non-finite values become null).
+        serde_json::to_string(self).unwrap_or_default()
+    }
+
     /// The DVTER gains `(g_x, g_y, h_x, h_y)`.
     #[inline]
     pub fn dvter_gains(&self) -> DvterGains {
@@ -157,6 +203,24 @@ mod tests {
         }
         let c2 = ControllerParams::PAPER_CASE2;
         assert_eq!((c2.alpha1, c2.alpha2, c2.beta1, c2.beta2), (1.0, 1.5, 1.5, 2.0));
+    }
+
+    #[test]
+    fn presets_and_json_helpers() {
+        for name in ControllerParams::PRESET_NAMES {
+            let p = ControllerParams::preset(name).unwrap();
+            assert_eq!(ControllerParams::from_json(&p.to_json()).unwrap(), p);
+        }
+        assert!(matches!(
+            ControllerParams::preset("case3"),
+            Err(AuvError::InvalidConfig { field, .. }) if field == "controller.preset"
+        ));
+        let bad = ControllerParams { k1: -1.0, ..ControllerParams::PAPER_CASE1 }.to_json();
+        assert!(matches!(
+            ControllerParams::from_json(&bad),
+            Err(AuvError::InvalidConfig { field, .. }) if field == "controller.k1"
+        ));
+        assert!(matches!(ControllerParams::from_json("{\"k1\": 1.0}"), Err(AuvError::Parse(_))));
     }
 
     #[test]

@@ -134,8 +134,10 @@ pub struct ActuatorLimits {
 }
 
 impl ActuatorLimits {
-    /// The benchmark default (see README, "Defaults and why"): 80 N, 40 N m.
-    pub const DEFAULT: ActuatorLimits = ActuatorLimits { tau_u_max_n: 80.0, tau_r_max_nm: 40.0 };
+    /// The benchmark default (see README, "Defaults and why"): 80 N, 50 N m. The steady demand
+    /// of every preset with the paper's disturbance stays under half of each limit (the paper
+    /// circle needs 36.5 N; cancelling d_r = 0.45 on it needs 24.3 N m).
+    pub const DEFAULT: ActuatorLimits = ActuatorLimits { tau_u_max_n: 80.0, tau_r_max_nm: 50.0 };
 
     /// # Errors
     /// [`AuvError::InvalidConfig`] unless both limits are finite and in (0, 1e5].
