@@ -188,8 +188,13 @@ class TrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             kseed = int(self.np_random.integers(_UINT64_SPAN, dtype=np.uint64))
             self._seeded = True
         self._kernel.reset_env(0, kseed, state, self._obs, self._rew, self._flags, self._info)
-        if self._renderer is not None:
-            self._renderer.reset(self)
+        if self.render_mode is not None:
+            if self._renderer is None:
+                from auv_gym.render import Renderer
+
+                self._renderer = Renderer(self)
+            else:
+                self._renderer.reset(self)
         if self.render_mode == "human":
             self.render()
         return self._obs[0].copy(), self._make_info()

@@ -44,15 +44,20 @@ class Renderer:
         self._trail: list[tuple[float, float]] = []
         s = env.state
         self._trail.append((float(s[0]), float(s[1])))
-        pts = np.vstack([ref, s[None, :2]])
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        centre = (lo + hi) / 2
-        half = max(float((hi - lo).max()) / 2 * 1.15, 2.0)
-        self._centre, self._half = centre, half
+        self._lo, self._hi = ref.min(axis=0), ref.max(axis=0)
+        self._fit(float(s[0]), float(s[1]))
+
+    def _fit(self, x: float, y: float) -> None:
+        """Grows the view so that it holds the reference path and the whole trail."""
+        self._lo = np.minimum(self._lo, [x, y])
+        self._hi = np.maximum(self._hi, [x, y])
+        self._centre = (self._lo + self._hi) / 2
+        self._half = max(float((self._hi - self._lo).max()) / 2 * 1.15, 2.0)
 
     def record(self, env: Any) -> None:
         s = env.state
         self._trail.append((float(s[0]), float(s[1])))
+        self._fit(float(s[0]), float(s[1]))
 
     def _px(self, x: float, y: float) -> tuple[float, float]:
         scale = SIZE / (2 * self._half)
