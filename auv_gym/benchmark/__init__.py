@@ -1,0 +1,141 @@
+"""The benchmark: a versioned scenario suite, control-engineering metrics, normalised scores
+against the tuned NFTSM, and reports. ``auv-gym bench`` is its command line.
+
+>>> from auv_gym.benchmark import run_benchmark
+>>> result = run_benchmark(["nftsm", "zero"], scenarios=["paper_line"], progress=False)
+>>> round(result.scores["NFTSM"]["suite_score"], 6)
+1.0
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from auv_gym.benchmark.metrics import EpisodeMetrics, aggregate, episode_metrics, iqm
+from auv_gym.benchmark.policies import PolicySpec, from_object, load_policy
+from auv_gym.benchmark.runner import ScenarioRun, run_scenario, score_runs
+from auv_gym.benchmark.suite import SUITES, Scenario, get_suite
+
+__all__ = [
+    "SUITES",
+    "BenchmarkResult",
+    "EpisodeMetrics",
+    "PolicySpec",
+    "Scenario",
+    "aggregate",
+    "episode_metrics",
+    "from_object",
+    "get_suite",
+    "iqm",
+    "load_policy",
+    "run_benchmark",
+    "run_scenario",
+]
+
+#: The score reference: the tuned NFTSM (its score is 1.0 by definition).
+REFERENCE = "nftsm"
+
+
+def _clean(x: Any) -> Any:
+    """JSON-safe copy: inf/nan become strings so the output is strict JSON."""
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_clean(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    return x
+
+
+@dataclass
+class BenchmarkResult:
+    """Plain-data results: per (policy, scenario) aggregates and episodes, and the scores."""
+
+    suite: str
+    policies: list[str]
+    scenarios: list[dict[str, Any]]
+    #: policy -> scenario -> metric -> aggregate dict
+    summary: dict[str, dict[str, dict[str, Any]]]
+    #: policy -> scenario -> list of per-episode metric dicts
+    episodes: dict[str, dict[str, list[dict[str, Any]]]]
+    #: policy -> {"suite_score", "ci_low", "ci_high", "scenarios": {...}}
+    scores: dict[str, Any]
+    runs: dict[tuple[str, str], ScenarioRun] = field(repr=False, default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = {
+            "suite": self.suite,
+            "reference": "NFTSM (tuned gains)",
+            "policies": self.policies,
+            "scenarios": self.scenarios,
+            "scores": self.scores,
+            "summary": self.summary,
+            "episodes": self.episodes,
+        }
+        cleaned: dict[str, Any] = _clean(d)
+        return cleaned
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=1, sort_keys=False, allow_nan=False)
+
+    def write(self, out: str | Path, plots: bool = True) -> list[Path]:
+        """Writes results.json, scoreboard.csv, scoreboard.md and (optionally) PNG plots."""
+        from auv_gym.benchmark.report import write_report
+
+        return write_report(self, Path(out), plots=plots)
+
+
+def run_benchmark(
+    policies: Sequence[str | PolicySpec | Any],
+    suite: str = "v0",
+    scenarios: Sequence[str] | None = None,
+    episodes: int | None = None,
+    progress: bool = True,
+) -> BenchmarkResult:
+    """Scores ``policies`` (specs, names accepted by :func:`load_policy`, or Python objects) on
+    a suite. The tuned NFTSM is always run as the score reference.
+
+    Raises:
+        ValueError: unknown suite, scenario or policy name; unreadable model file.
+    """
+    if episodes is not None and (not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1):
+        raise ValueError(f"invalid episodes = {episodes!r}: must be a positive integer")
+    specs: list[PolicySpec] = []
+    for p in policies:
+        if isinstance(p, PolicySpec):
+            specs.append(p)
+        elif isinstance(p, str):
+            specs.append(load_policy(p))
+        else:
+            specs.append(from_object(p, name=getattr(p, "name", type(p).__name__)))
+    ref = load_policy(REFERENCE)
+    if ref.name not in [s.name for s in specs]:
+        specs.insert(0, ref)
+    names = [s.name for s in specs]
+    if len(set(names)) != len(names):
+        raise ValueError(f"policy names must be unique, got {names}")
+    scen = get_suite(suite, list(scenarios) if scenarios is not None else None)
+    jobs = [(p, s) for p in specs for s in scen]
+    it: Any = jobs
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(jobs, desc="bench", unit="run", leave=False)
+    runs: dict[tuple[str, str], ScenarioRun] = {}
+    for p, s in it:
+        if progress:
+            it.set_postfix_str(f"{p.name} / {s.name}")
+        runs[(p.name, s.name)] = run_scenario(s, p, episodes)
+    scen_names = [s.name for s in scen]
+    summary = {p: {s: runs[(p, s)].summary() for s in scen_names} for p in names}
+    eps = {p: {s: [dict(m.to_dict(), seed=seed, score_error_m=float(runs[(p, s)].score_error_m[i]))
+                   for i, (m, seed) in enumerate(zip(runs[(p, s)].metrics, runs[(p, s)].seeds, strict=True))]
+               for s in scen_names} for p in names}
+    scores = score_runs(runs, ref.name, names, scen_names)
+    return BenchmarkResult(suite=suite, policies=names, scenarios=[s.to_dict() for s in scen], summary=summary,
+                           episodes=eps, scores=scores, runs=runs)

@@ -1,0 +1,195 @@
+"""Policies the benchmark can score, behind one batched interface.
+
+A policy is *built* per scenario from the scenario's validated configuration (so controllers
+see the documented constants: limits, control period) and then *acts* on a batch of
+observations ``(n, 17)``, returning normalised actions ``(n, 2)``. ``episode_start`` marks the
+rows whose episode has just begun (all of them at the first step).
+
+Policy specs accepted by :func:`load_policy` and ``auv-gym bench --policy``:
+
+- ``nftsm``, ``ntsmc``: the built-in baselines with the tuned gains; ``nftsm-paper``,
+  ``ntsmc-paper``: with the paper's gains;
+- ``zero``: zero action; ``random``: uniform random actions (seeded per scenario);
+- a path to a stable-baselines3 ``.zip`` (PPO, SAC, TD3 or A2C), with ``vecnormalize.pkl``
+  beside it applied to the observations if present;
+- ``module:attribute``: a Python callable ``f(obs_batch) -> action_batch`` or an object with
+  SB3's ``predict(observation, state=None, episode_start=None, deterministic=True)``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import pickle
+import zipfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["BuiltPolicy", "PolicySpec", "load_policy"]
+
+Obs = NDArray[np.float32]
+Act = NDArray[np.float32]
+
+
+class BuiltPolicy(Protocol):
+    """A policy bound to one scenario configuration."""
+
+    def act(self, obs: Obs, episode_start: NDArray[np.bool_]) -> Act: ...
+
+
+class PolicySpec:
+    """A named policy and how to build it for a scenario."""
+
+    def __init__(self, name: str, build: Callable[[dict[str, Any], int], BuiltPolicy], kind: str) -> None:
+        self.name = name
+        self.kind = kind
+        self._build = build
+
+    def build(self, config: dict[str, Any], seed: int) -> BuiltPolicy:
+        """The policy for a scenario with validated ``config``; ``seed`` seeds any randomness."""
+        return self._build(config, seed)
+
+    def __repr__(self) -> str:
+        return f"PolicySpec({self.name!r}, kind={self.kind!r})"
+
+
+class _Zero:
+    def act(self, obs: Obs, episode_start: NDArray[np.bool_]) -> Act:
+        return np.zeros((obs.shape[0], 2), dtype=np.float32)
+
+
+class _Random:
+    def __init__(self, seed: int) -> None:
+        self._rng = np.random.default_rng(seed)
+
+    def act(self, obs: Obs, episode_start: NDArray[np.bool_]) -> Act:
+        return self._rng.uniform(-1.0, 1.0, size=(obs.shape[0], 2)).astype(np.float32)
+
+
+class _Predictor:
+    """Any object with SB3's ``predict``; optional observation normalisation."""
+
+    def __init__(self, model: Any, normalize: Callable[[Obs], Obs] | None = None) -> None:
+        self._model = model
+        self._normalize = normalize
+        self._state: Any = None
+
+    def act(self, obs: Obs, episode_start: NDArray[np.bool_]) -> Act:
+        x = self._normalize(obs) if self._normalize is not None else obs
+        action, self._state = self._model.predict(x, state=self._state, episode_start=episode_start,
+                                                  deterministic=True)
+        return np.asarray(action, dtype=np.float32).reshape(obs.shape[0], 2)
+
+
+class _Callable:
+    def __init__(self, fn: Callable[[Obs], Any]) -> None:
+        self._fn = fn
+
+    def act(self, obs: Obs, episode_start: NDArray[np.bool_]) -> Act:
+        return np.asarray(self._fn(obs), dtype=np.float32).reshape(obs.shape[0], 2)
+
+
+def _baseline(kind: str, gains: str) -> Callable[[dict[str, Any], int], BuiltPolicy]:
+    def build(config: dict[str, Any], seed: int) -> BuiltPolicy:
+        from auv_gym import controllers
+
+        cls = controllers.NFTSM if kind == "nftsm" else controllers.NTSMC
+        return _Predictor(cls.from_config(config, gains=gains))
+
+    return build
+
+
+_SB3_ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "a2c": "A2C", "dqn": "DQN", "ddpg": "DDPG"}
+
+
+def sb3_algorithm(path: Path) -> str:
+    """The SB3 algorithm class name stored in a model ``.zip``."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            data = json.loads(zf.read("data"))
+    except (OSError, zipfile.BadZipFile, KeyError, json.JSONDecodeError) as e:
+        raise ValueError(f"{path}: not a readable stable-baselines3 model archive ({e})") from e
+    module = str(data.get("policy_class", {}).get("__module__", ""))
+    for key, cls in _SB3_ALGOS.items():
+        if f".{key}." in module or module.endswith(f".{key}"):
+            return cls
+    raise ValueError(f"{path}: cannot tell the algorithm from policy module {module!r}")
+
+
+def _sb3(path: Path) -> Callable[[dict[str, Any], int], BuiltPolicy]:
+    algo = sb3_algorithm(path)
+    norm_path = path.with_name("vecnormalize.pkl")
+
+    def build(config: dict[str, Any], seed: int) -> BuiltPolicy:
+        import stable_baselines3
+
+        model = getattr(stable_baselines3, algo).load(str(path), device="cpu")
+        normalize = None
+        if norm_path.exists():
+            with norm_path.open("rb") as f:
+                vn = pickle.load(f)
+            vn.training = False
+
+            def normalize(obs: Obs) -> Obs:
+                out: Obs = np.asarray(vn.normalize_obs(obs), dtype=np.float32)
+                return out
+
+        return _Predictor(model, normalize)
+
+    return build
+
+
+def load_policy(spec: str) -> PolicySpec:
+    """Resolves a policy spec (see the module docstring).
+
+    Raises:
+        ValueError: unknown name, unreadable model file or unimportable callable.
+    """
+    s = spec.strip()
+    low = s.lower()
+    if low in ("nftsm", "ntsmc"):
+        return PolicySpec(low.upper(), _baseline(low, "tuned"), "baseline")
+    if low in ("nftsm-paper", "ntsmc-paper"):
+        kind = low.split("-")[0]
+        return PolicySpec(f"{kind.upper()} (paper gains)", _baseline(kind, "paper"), "baseline")
+    if low == "zero":
+        return PolicySpec("zero", lambda c, s_: _Zero(), "reference")
+    if low == "random":
+        return PolicySpec("random", lambda c, s_: _Random(s_), "reference")
+    if low.endswith(".zip"):
+        path = Path(s)
+        if not path.is_file():
+            raise ValueError(f"policy file {s!r} does not exist")
+        return PolicySpec(path.stem, _sb3(path), "sb3")
+    if ":" in s:
+        mod_name, _, attr = s.partition(":")
+        try:
+            obj = getattr(importlib.import_module(mod_name), attr)
+        except (ImportError, AttributeError) as e:
+            raise ValueError(f"cannot import policy {s!r}: {e}") from e
+        if hasattr(obj, "predict"):
+            return PolicySpec(s, lambda c, s_: _Predictor(obj), "python")
+        if callable(obj):
+            return PolicySpec(s, lambda c, s_: _Callable(obj), "python")
+        raise ValueError(f"{s!r} is neither callable nor has a predict method")
+    raise ValueError(
+        f"unknown policy {spec!r}: expected nftsm, ntsmc, nftsm-paper, ntsmc-paper, zero, random, "
+        "a path to an SB3 .zip, or module:attribute"
+    )
+
+
+def from_object(obj: Any, name: str = "policy") -> PolicySpec:
+    """A policy spec for a Python object: an SB3 model or predictor (has ``predict``), a
+    callable on observation batches, or a factory ``f(config) -> predictor`` marked by the
+    attribute ``per_scenario = True``."""
+    if getattr(obj, "per_scenario", False):
+        return PolicySpec(name, lambda c, s_: _Predictor(obj(c)), "python")
+    if hasattr(obj, "predict"):
+        return PolicySpec(name, lambda c, s_: _Predictor(obj), "python")
+    if callable(obj):
+        return PolicySpec(name, lambda c, s_: _Callable(obj), "python")
+    raise TypeError(f"cannot score {type(obj).__name__}: need predict(), a callable, or a PolicySpec")

@@ -1,0 +1,185 @@
+"""Runs policies on scenarios with the batched Rust kernel and scores them.
+
+All episodes of a scenario run in one kernel batch (one Rust call per control step for all
+episodes); episode ``j`` is exactly what ``gym.make(...)`` with the scenario's keyword arguments
+gives after ``reset(seed=seeds[j])``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+from numpy.typing import NDArray
+
+from auv_gym import _core
+from auv_gym.benchmark.metrics import EpisodeMetrics, aggregate, episode_metrics, iqm
+from auv_gym.benchmark.policies import PolicySpec
+from auv_gym.benchmark.suite import Scenario
+from auv_gym.config import build_config
+
+__all__ = ["ScenarioRun", "kernel_seed", "run_scenario", "score_runs"]
+
+OBS_DIM = int(_core.OBS_DIM)
+#: Metric names aggregated in the results, with their per-episode field.
+REPORTED = (
+    "rms_error_m", "max_error_m", "rms_error_settled_m", "max_error_settled_m", "iae_m_s", "itae_m_s2",
+    "convergence_time_s", "final_error_m", "effort_u_n2s", "effort_r_n2m2s", "chattering_u_n",
+    "chattering_r_nm", "saturated_fraction", "success", "score_error_m",
+)
+
+
+def kernel_seed(seed: int) -> int:
+    """The kernel seed a single env draws after ``reset(seed=seed)`` (see TrackingEnv.reset)."""
+    rng, _ = seeding.np_random(seed)
+    return int(rng.integers(2**64, dtype=np.uint64))
+
+
+@dataclass
+class ScenarioRun:
+    """The episodes of one policy on one scenario."""
+
+    scenario: str
+    policy: str
+    seeds: list[int]
+    dt_s: float
+    metrics: list[EpisodeMetrics]
+    #: RMS error over the full horizon, steps after an early termination charged at
+    #: ``lost_track_m`` (what the normalised score compares) [m]
+    score_error_m: NDArray[np.float64]
+    #: per-episode error curves, NaN after the episode ended, shape (episodes, K + 1) [m]
+    errors: NDArray[np.float64] = field(repr=False)
+    #: path of the first episode: columns x, y, x_d, y_d [m]
+    path: NDArray[np.float64] = field(repr=False)
+
+    def summary(self) -> dict[str, Any]:
+        vals: dict[str, list[float]] = {k: [] for k in REPORTED}
+        for i, m in enumerate(self.metrics):
+            d = m.to_dict()
+            for k in REPORTED:
+                vals[k].append(float(self.score_error_m[i]) if k == "score_error_m" else float(d[k]))
+        out: dict[str, Any] = {}
+        for k, v in vals.items():
+            finite = [x for x in v if math.isfinite(x)]
+            agg = aggregate(finite).to_dict() if finite else {"mean": math.inf, "n": 0}
+            if k == "convergence_time_s":
+                agg["converged_fraction"] = len(finite) / len(v)
+            out[k] = agg
+        return out
+
+
+def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = None) -> ScenarioRun:
+    """Runs ``policy`` on every evaluation episode of ``scenario``.
+
+    Raises:
+        ValueError: the policy returned actions of the wrong shape or non-finite actions.
+    """
+    cfg = build_config(**scenario.env_kwargs)
+    seeds = scenario.seeds(episodes)
+    n = len(seeds)
+    kernel = _core.Kernel(json.dumps(cfg), n, "disabled")
+    obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+    rew = np.zeros(n, dtype=np.float64)
+    flags = np.zeros((n, 4), dtype=np.bool_)
+    info = np.zeros((n, len(_core.INFO_NAMES)), dtype=np.float64)
+    kernel.reset_all([kernel_seed(s) for s in seeds], obs, rew, flags, info)
+    big_k = int(kernel.max_steps)
+    dt = float(cfg["dt_s"])
+    lim_u, lim_r = cfg["limits"]["tau_u_max_n"], cfg["limits"]["tau_r_max_nm"]
+    err = np.full((n, big_k + 1), np.nan)
+    err[:, 0] = info[:, 4]
+    tau_u = np.zeros((n, big_k))
+    tau_r = np.zeros((n, big_k))
+    sat = np.zeros((n, big_k), dtype=np.bool_)
+    alive = np.ones(n, dtype=np.bool_)
+    length = np.full(n, big_k)
+    term = np.zeros(n, dtype=np.bool_)
+    div = np.zeros(n, dtype=np.bool_)
+    lost = np.zeros(n, dtype=np.bool_)
+    episode_start = np.ones(n, dtype=np.bool_)
+    built = policy.build(cfg, scenario.seed_base)
+
+    def path_row(k: int) -> list[float]:
+        s = kernel.state(0)
+        r = kernel.reference(0, k * dt)
+        return [s[0], s[1], r[0], r[1]]
+
+    path = [path_row(0)]
+    for k in range(big_k):
+        a = np.asarray(built.act(obs.copy(), episode_start.copy()))
+        if a.shape != (n, 2):
+            raise ValueError(f"policy {policy.name!r} returned actions of shape {a.shape}, expected {(n, 2)}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"policy {policy.name!r} returned non-finite actions on scenario {scenario.name!r}")
+        kernel.step(np.ascontiguousarray(a, dtype=np.float32), obs, rew, flags, info)
+        episode_start[:] = False
+        live = alive.copy()
+        err[live, k + 1] = info[live, 4]
+        tau_u[live, k] = info[live, 0]
+        tau_r[live, k] = info[live, 1]
+        sat[live, k] = (np.abs(info[live, 0]) >= lim_u * (1 - 1e-12)) | (np.abs(info[live, 1]) >= lim_r * (1 - 1e-12))
+        if alive[0]:
+            path.append(path_row(k + 1))
+        ended = live & (flags[:, 0] | flags[:, 1])
+        length[ended] = k + 1
+        term[ended] = flags[ended, 0]
+        div[ended] = flags[ended, 2]
+        lost[ended] = flags[ended, 3]
+        alive &= ~ended
+        if not alive.any():
+            break
+    metrics = []
+    score_err = np.zeros(n)
+    lost_m = float(cfg["lost_track_m"])
+    for i in range(n):
+        ln = int(length[i])
+        metrics.append(episode_metrics(
+            err[i, : ln + 1], tau_u[i, :ln], tau_r[i, :ln], sat[i, :ln], dt,
+            settle_s=scenario.settle_s, eps_m=scenario.eps_m, success_bound_m=scenario.success_bound_m,
+            horizon_steps=big_k, terminated=bool(term[i]), diverged=bool(div[i]), lost_track=bool(lost[i]),
+        ))
+        e2 = np.sum(err[i, 1 : ln + 1] ** 2) + (big_k - ln) * lost_m**2
+        score_err[i] = math.sqrt(e2 / big_k)
+    return ScenarioRun(scenario=scenario.name, policy=policy.name, seeds=seeds, dt_s=dt, metrics=metrics,
+                       score_error_m=score_err, errors=err, path=np.array(path))
+
+
+def _ratio_scores(ref: NDArray[np.float64], pol: NDArray[np.float64]) -> float:
+    return float(np.mean(ref) / max(float(np.mean(pol)), 1e-12))
+
+
+def score_runs(
+    runs: dict[tuple[str, str], ScenarioRun], reference: str, policies: list[str], scenarios: list[str],
+    *, n_boot: int = 1000, seed: int = 0,
+) -> dict[str, Any]:
+    """Normalised scores: per scenario, ``mean score_error(reference) / mean score_error(policy)``
+    over the same seeds (1.0 is the reference, higher is better); the suite score is the IQM of
+    the per-scenario scores. 95% CIs by a paired, seed-stratified bootstrap (fixed seed)."""
+    rng = np.random.default_rng(seed)
+    boot_idx = {s: rng.integers(0, len(runs[(reference, s)].seeds), size=(n_boot, len(runs[(reference, s)].seeds)))
+                for s in scenarios}
+    out: dict[str, Any] = {}
+    for p in policies:
+        per: dict[str, Any] = {}
+        boot = np.zeros((n_boot, len(scenarios)))
+        for j, s in enumerate(scenarios):
+            ref = runs[(reference, s)].score_error_m
+            pol = runs[(p, s)].score_error_m
+            idx = boot_idx[s]
+            b = np.array([_ratio_scores(ref[ix], pol[ix]) for ix in idx])
+            boot[:, j] = b
+            per[s] = {"score": _ratio_scores(ref, pol), "ci_low": float(np.quantile(b, 0.025)),
+                      "ci_high": float(np.quantile(b, 0.975))}
+        scores = np.array([per[s]["score"] for s in scenarios])
+        suite_boot = np.array([iqm(row) for row in boot])
+        out[p] = {
+            "suite_score": iqm(scores),
+            "ci_low": float(np.quantile(suite_boot, 0.025)),
+            "ci_high": float(np.quantile(suite_boot, 0.975)),
+            "scenarios": per,
+        }
+    return out

@@ -1,0 +1,126 @@
+"""The versioned standard suite of evaluation scenarios.
+
+A scenario is a task configuration (reference, initial-state distribution, disturbance,
+horizon, under the benchmark's default actuator limits and control period) plus fixed
+evaluation seeds. Evaluation seeds start at 10 000; training and tuning use seeds below that
+(``baselines/`` uses 0-9 999), so the evaluation episodes are never trained on.
+
+Splits:
+
+- ``paper``: the paper's three cases under the benchmark limits (deterministic: one episode).
+- ``in_distribution``: the training distribution of ``auv_gym/RandomTracking-v0``, on evaluation
+  seeds.
+- ``heldout``: shapes that the random training family does not contain (circle, figure-eight,
+  lawnmower) and disturbance levels beyond its training range (the paper's ``d_u = 0.7,
+  d_r = 0.45`` and a stronger adverse one), plus faster random references.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from auv_gym.config import DISTURBANCE_PRESETS, INIT_PRESETS, TRAJECTORY_PRESETS, default_family
+
+__all__ = ["SUITES", "Scenario", "get_suite"]
+
+EVAL_SEED_BASE = 10_000
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One evaluation scenario."""
+
+    name: str
+    split: str
+    env_kwargs: dict[str, Any]
+    episodes: int
+    seed_base: int
+    #: metrics "after settling" use t >= settle_s
+    settle_s: float = 10.0
+    #: error band of the convergence time [m]
+    eps_m: float = 0.1
+    #: success: max error after settling at most this [m], full horizon, no divergence
+    success_bound_m: float = 0.5
+    description: str = ""
+    tags: tuple[str, ...] = field(default_factory=tuple)
+
+    def seeds(self, episodes: int | None = None) -> list[int]:
+        n = self.episodes if episodes is None else (1 if self.episodes == 1 else episodes)
+        return [self.seed_base + j for j in range(n)]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "split": self.split,
+            "env_kwargs": self.env_kwargs,
+            "episodes": self.episodes,
+            "seeds": self.seeds(),
+            "settle_s": self.settle_s,
+            "eps_m": self.eps_m,
+            "success_bound_m": self.success_bound_m,
+            "description": self.description,
+        }
+
+
+def _suite_v0() -> list[Scenario]:
+    calm = DISTURBANCE_PRESETS["none"]
+    paper_d = DISTURBANCE_PRESETS["paper"]
+    train_d = DISTURBANCE_PRESETS["random"]
+    strong = {"kind": "constant", "d_u": -0.9, "d_v": 0.1, "d_r": -0.5}
+    rnd = INIT_PRESETS["random"]
+    paper_init = INIT_PRESETS["paper"]
+    circle = {**TRAJECTORY_PRESETS["circle"], "radius_m": 10.0, "omega_rad_s": 0.08}
+    fast = {**default_family(), "speed_min_m_s": 1.2, "speed_max_m_s": 1.6}
+    specs: list[tuple[str, str, dict[str, Any], int, str]] = [
+        ("paper_line", "paper", {"trajectory": "paper_line", "init": paper_init, "disturbance": calm,
+                                 "horizon_s": 20.0}, 1, "paper case 1"),
+        ("paper_circle", "paper", {"trajectory": "paper_circle", "init": paper_init, "disturbance": calm,
+                                   "horizon_s": 20.0}, 1, "paper case 2"),
+        ("paper_line_disturbed", "paper", {"trajectory": "paper_line", "init": paper_init,
+                                           "disturbance": paper_d, "horizon_s": 20.0}, 1, "paper case 3"),
+        ("random_calm", "in_distribution", {"trajectory": "random", "init": rnd, "disturbance": calm,
+                                            "horizon_s": 30.0}, 32, "training references, calm"),
+        ("random_disturbed", "in_distribution", {"trajectory": "random", "init": rnd, "disturbance": train_d,
+                                                 "horizon_s": 30.0}, 32, "training distribution"),
+        ("circle_calm", "heldout", {"trajectory": circle, "init": rnd, "disturbance": calm, "horizon_s": 30.0},
+         16, "circle R 10 m at 0.8 m/s"),
+        ("circle_disturbed", "heldout", {"trajectory": circle, "init": rnd, "disturbance": paper_d,
+                                         "horizon_s": 30.0}, 16, "circle R 10 m, paper disturbance"),
+        ("lemniscate_calm", "heldout", {"trajectory": "lemniscate", "init": rnd, "disturbance": calm,
+                                        "horizon_s": 30.0}, 16, "figure-eight 20 m x 8 m"),
+        ("lemniscate_disturbed", "heldout", {"trajectory": "lemniscate", "init": rnd, "disturbance": paper_d,
+                                             "horizon_s": 30.0}, 16, "figure-eight, paper disturbance"),
+        ("lawnmower_calm", "heldout", {"trajectory": "lawnmower", "init": rnd, "disturbance": calm,
+                                       "horizon_s": 40.0}, 16, "survey legs 20 m, 6 m apart"),
+        ("lawnmower_disturbed", "heldout", {"trajectory": "lawnmower", "init": rnd, "disturbance": paper_d,
+                                            "horizon_s": 40.0}, 16, "survey, paper disturbance"),
+        ("random_fast", "heldout", {"trajectory": {"source": "random", "family": fast}, "init": rnd,
+                                    "disturbance": train_d, "horizon_s": 30.0}, 32,
+         "random references at 1.2-1.6 m/s"),
+        ("random_strong_disturbance", "heldout", {"trajectory": "random", "init": rnd, "disturbance": strong,
+                                                  "horizon_s": 30.0}, 32, "adverse d_u -0.9, d_v 0.1, d_r -0.5"),
+    ]
+    out = []
+    for k, (name, split, kwargs, episodes, desc) in enumerate(specs):
+        out.append(Scenario(name=name, split=split, env_kwargs=kwargs, episodes=episodes,
+                            seed_base=EVAL_SEED_BASE + 1000 * k, description=desc))
+    return out
+
+
+#: Registered suites by name.
+SUITES: dict[str, list[Scenario]] = {"v0": _suite_v0()}
+
+
+def get_suite(name: str = "v0", scenarios: list[str] | None = None) -> list[Scenario]:
+    """The scenarios of suite ``name``, optionally only those named in ``scenarios``."""
+    if name not in SUITES:
+        raise ValueError(f"unknown suite {name!r}; available: {sorted(SUITES)}")
+    suite = SUITES[name]
+    if scenarios is None:
+        return list(suite)
+    known = {s.name: s for s in suite}
+    unknown = [s for s in scenarios if s not in known]
+    if unknown:
+        raise ValueError(f"unknown scenarios {unknown} in suite {name!r}; available: {sorted(known)}")
+    return [known[s] for s in scenarios]
