@@ -1,0 +1,436 @@
+//! The domain-randomisation schema ([`RandomizationConfig`]), the per-env state
+//! ([`RandomizationState`]) and the driver that advances it ([`Randomizer`]).
+
+use serde::{Deserialize, Serialize};
+
+use super::actuator::{ActuatorProcess, ActuatorState};
+use super::current::{CurrentProcess, CurrentState};
+use super::params::{apply_scales, PARAM_DIM};
+use super::processes::{AccelProcess, AccelState};
+use super::{ActuatorSpec, CurrentSpec, DisturbanceSpec, NoiseSpec, ParamRandomization};
+use crate::dynamics::{Medium, ModelParams, State};
+use crate::error::{check_range_open_lo, AuvError, Result};
+use crate::rng::EnvRng;
+
+/// Where the CARL-style context vector ([`Randomizer::context`]) goes. JSON: `"off"`,
+/// `"info"` or `"observation"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContextSpec {
+    /// Not exposed (the default).
+    #[default]
+    Off,
+    /// Returned in the step info.
+    Info,
+    /// Appended to the observation.
+    Observation,
+}
+
+/// Everything that is randomised, in one validated schema. Every field is optional in JSON
+/// (missing fields take their default, which is "off"), unknown fields are rejected. Example:
+///
+/// ```json
+/// {
+///   "accel": {"kind": "gauss_markov", "sigma_u": 0.2, "sigma_v": 0.05, "sigma_r": 0.1, "tau_s": 5.0},
+///   "current": {"kind": "random", "speed_m_s": [0.0, 0.3], "direction_rad": [-3.14159, 3.14159],
+///               "speed_sigma_m_s": 0.02, "speed_tau_s": 60.0},
+///   "obs_noise": {"pos_std_m": 0.05, "heading_std_rad": 0.01},
+///   "actuator": {"lag_tau_s": 0.2, "delay_steps": 1},
+///   "params": {"m_kg": {"kind": "uniform", "lo": 0.9, "hi": 1.1},
+///              "xu_kg_s": {"kind": "normal", "std": 0.1, "clip": 0.3}},
+///   "context": "info"
+/// }
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RandomizationConfig {
+    /// Where the context vector goes. (First so that a TOML serialiser writes this plain value
+    /// before the tables.)
+    pub context: ContextSpec,
+    /// Disturbance accelerations `d_u, d_v, d_r`.
+    pub accel: DisturbanceSpec,
+    /// Ocean current.
+    pub current: CurrentSpec,
+    /// Measurement noise on the observed state.
+    pub obs_noise: NoiseSpec,
+    /// Actuator lag and delay.
+    pub actuator: ActuatorSpec,
+    /// Per-episode scaling of the plant parameters.
+    pub params: ParamRandomization,
+}
+
+impl RandomizationConfig {
+    /// The prefix of every field path in errors.
+    pub const PREFIX: &'static str = "randomization";
+
+    /// Parses a JSON document.
+    ///
+    /// # Errors
+    /// [`AuvError::Parse`] on malformed JSON, unknown fields or wrong types.
+    pub fn from_json(s: &str) -> Result<Self> {
+        serde_json::from_str(s).map_err(|e| AuvError::Parse(e.to_string()))
+    }
+
+    /// The configuration as JSON.
+    pub fn to_json(&self) -> String {
+        // Serialising plain structs of numbers cannot fail.
+        serde_json::to_string(self).unwrap_or_default()
+    }
+
+    /// True when nothing is randomised (the default): no process, no noise, no actuator
+    /// dynamics, nominal parameters.
+    pub fn is_off(&self) -> bool {
+        matches!(self.accel, DisturbanceSpec::None)
+            && matches!(self.current, CurrentSpec::None)
+            && !self.obs_noise.is_on()
+            && !self.actuator.is_on()
+            && !self.params.is_on()
+    }
+
+    /// Checks every field on its own (ranges that do not depend on the control period or on
+    /// the nominal parameters; [`Randomizer::new`] checks those too). Fields are named by their
+    /// dotted path, e.g. `randomization.current.speed_m_s`, `randomization.params.m_kg.lo`.
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] naming the first invalid field, its value and the rule.
+    pub fn validate(&self) -> Result<()> {
+        let p = Self::PREFIX;
+        self.accel.validate_at(&format!("{p}.accel"))?;
+        self.current.validate_at(&format!("{p}.current"))?;
+        self.obs_noise.validate_at(&format!("{p}.obs_noise"))?;
+        self.actuator.validate_at(&format!("{p}.actuator"))?;
+        self.params.validate_at(&format!("{p}.params"))
+    }
+
+    /// [`RandomizationConfig::validate`] plus the checks that need the control period `dt_s`
+    /// and the nominal parameters: sinusoid frequencies below the Nyquist frequency `1/(2 dt)`,
+    /// and every reachable scaled parameter set physical
+    /// ([`ParamRandomization::validate_for`]).
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] naming the first invalid field (`dt_s` itself if it is not
+    /// in `(0, 1]`).
+    pub fn validate_for(&self, dt_s: f64, nominal: &ModelParams) -> Result<()> {
+        self.validate()?;
+        check_range_open_lo("dt_s", dt_s, 0.0, 1.0)?;
+        if let DisturbanceSpec::Sinusoidal { freq_hz, .. } = self.accel {
+            let nyquist = 0.5 / dt_s;
+            if freq_hz[1] >= nyquist {
+                return Err(AuvError::invalid(
+                    format!("{}.accel.freq_hz", Self::PREFIX),
+                    format!("[{}, {}]", freq_hz[0], freq_hz[1]),
+                    format!("frequencies must be below the Nyquist frequency 1/(2 dt_s) = {nyquist} Hz"),
+                ));
+            }
+        }
+        self.params.validate_for(&format!("{}.params", Self::PREFIX), nominal)
+    }
+}
+
+/// Length of the context vector.
+pub const CONTEXT_DIM: usize = 22;
+
+/// The context vector's components, in order (see [`Randomizer::context`]).
+pub const CONTEXT_NAMES: [&str; CONTEXT_DIM] = [
+    "scale_m",              // 0  m / m_nominal
+    "scale_iz",             // 1  Iz / Iz_nominal
+    "scale_xu",             // 2  Xu / Xu_nominal
+    "scale_yv",             // 3  Yv / Yv_nominal
+    "scale_nr",             // 4  Nr / Nr_nominal
+    "scale_xu_dot",         // 5  Xu_dot / Xu_dot_nominal
+    "scale_yv_dot",         // 6  Yv_dot / Yv_dot_nominal
+    "scale_nr_dot",         // 7  Nr_dot / Nr_dot_nominal
+    "d_u_mean",             // 8  [m/s^2]
+    "d_v_mean",             // 9  [m/s^2]
+    "d_r_mean",             // 10 [rad/s^2]
+    "d_u_amp",              // 11 [m/s^2]
+    "d_v_amp",              // 12 [m/s^2]
+    "d_r_amp",              // 13 [rad/s^2]
+    "d_u_freq_hz",          // 14 [Hz]
+    "d_v_freq_hz",          // 15 [Hz]
+    "d_r_freq_hz",          // 16 [Hz]
+    "current_speed_m_s",    // 17 episode mean speed [m/s]
+    "current_dir_cos",      // 18 cos of the episode mean direction
+    "current_dir_sin",      // 19 sin of the episode mean direction
+    "actuator_lag_tau_s",   // 20 [s]
+    "actuator_delay_steps", // 21 [steps]
+];
+
+/// The per-env randomisation state: everything the processes carry between steps and the
+/// episode's settings. Fixed size (no heap), `Clone` and serde for snapshots; restoring it
+/// (with the env's episode stream) reproduces the following steps bit for bit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RandomizationState {
+    scales: [f64; PARAM_DIM],
+    accel: AccelState,
+    current: CurrentState,
+    actuator: ActuatorState,
+    /// Stream of within-episode process draws (switching, Gauss-Markov innovations).
+    proc_rng: EnvRng,
+    /// Stream of observation-noise draws.
+    noise_rng: EnvRng,
+}
+
+impl Default for RandomizationState {
+    fn default() -> Self {
+        RandomizationState {
+            scales: [1.0; PARAM_DIM],
+            accel: AccelState { gain: [1.0; 3], ..AccelState::default() },
+            current: CurrentState::default(),
+            actuator: ActuatorState::default(),
+            proc_rng: EnvRng::new(0),
+            noise_rng: EnvRng::new(0),
+        }
+    }
+}
+
+impl RandomizationState {
+    /// The episode's parameter scale factors, in [`super::PARAM_NAMES`] order (dimensionless).
+    pub fn scales(&self) -> [f64; PARAM_DIM] {
+        self.scales
+    }
+
+    /// The episode's plant parameters for the nominal set `nominal`: `s_i p_i,nominal`.
+    pub fn plant_params(&self, nominal: &ModelParams) -> ModelParams {
+        apply_scales(nominal, &self.scales)
+    }
+
+    /// The actuator lag state `τ_a` at the next step boundary, `[τ_u \[N\], τ_r [N m]]`.
+    pub fn lag_state(&self) -> [f64; 2] {
+        self.actuator.lag
+    }
+
+    /// The accelerations `[d_u, d_v, d_r]` the next [`Randomizer::medium`] call will hold for
+    /// the constant, piecewise-constant and Gauss-Markov kinds [m/s², m/s², rad/s²] (0 for
+    /// sinusoids, which are evaluated from the time).
+    pub fn accel_value(&self) -> [f64; 3] {
+        self.accel.value
+    }
+
+    /// The episode's mean current speed `V̄` [m/s] and direction `β̄` \[rad\].
+    pub fn current_mean(&self) -> (f64, f64) {
+        (self.current.mean_speed, self.current.mean_dir)
+    }
+
+    /// The current's Gauss-Markov variations `(δV [m/s], δβ \[rad\])` held over the next step.
+    pub fn current_variation(&self) -> (f64, f64) {
+        (self.current.d_speed, self.current.d_dir)
+    }
+
+    /// The sinusoid settings per channel `u, v, r`: amplitudes `A` [m/s² or rad/s²],
+    /// frequencies `f` \[Hz\] and phases `φ` \[rad\] (zeros for the other kinds).
+    pub fn sinusoid(&self) -> ([f64; 3], [f64; 3], [f64; 3]) {
+        (self.accel.amp, self.accel.omega.map(|w| w / std::f64::consts::TAU), self.accel.phase)
+    }
+}
+
+/// A validated [`RandomizationConfig`] bound to a control period and nominal parameters, with
+/// the per-step constants precomputed. One per batch (the config is shared by its envs); it
+/// holds no per-env state, so `&self` methods can run for every env in any order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Randomizer {
+    cfg: RandomizationConfig,
+    dt_s: f64,
+    nominal: ModelParams,
+    accel: AccelProcess,
+    current: CurrentProcess,
+    actuator: ActuatorProcess,
+    uses_proc_rng: bool,
+    uses_noise_rng: bool,
+}
+
+impl Randomizer {
+    /// Validates `cfg` against the control period `dt_s` \[s\] and the nominal parameters
+    /// ([`RandomizationConfig::validate_for`]) and precomputes the per-step constants.
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] naming the first invalid field.
+    ///
+    /// ```
+    /// use approx::assert_relative_eq;
+    /// use auv_core::disturbances::{RandomizationConfig, Randomizer, RandomizationState};
+    /// use auv_core::dynamics::ModelParams;
+    /// use auv_core::rng::EnvRng;
+    /// let cfg = RandomizationConfig::from_json(r#"{"accel": {"kind": "constant", "d_u": 0.7, "d_v": 0.0, "d_r": 0.45}}"#)?;
+    /// let rz = Randomizer::new(&cfg, 0.05, ModelParams::PAPER)?;
+    /// let mut st = RandomizationState::default();
+    /// let plant = rz.begin_episode(&mut st, &mut EnvRng::new(1));
+    /// assert_eq!(plant, ModelParams::PAPER);
+    /// let m = rz.medium(&mut st, 0.0);
+    /// assert_relative_eq!(m.d_u, 0.7, epsilon = 0.0);
+    /// assert_relative_eq!(m.d_r, 0.45, epsilon = 0.0);
+    /// # Ok::<(), auv_core::AuvError>(())
+    /// ```
+    pub fn new(cfg: &RandomizationConfig, dt_s: f64, nominal: ModelParams) -> Result<Self> {
+        cfg.validate_for(dt_s, &nominal)?;
+        let accel = AccelProcess::new(cfg.accel, dt_s);
+        let current = CurrentProcess::new(cfg.current, dt_s);
+        Ok(Randomizer {
+            cfg: *cfg,
+            dt_s,
+            nominal,
+            accel,
+            current,
+            actuator: ActuatorProcess::new(cfg.actuator, dt_s),
+            uses_proc_rng: accel.uses_process_stream() || cfg.current.is_time_varying(),
+            uses_noise_rng: cfg.obs_noise.is_on(),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &RandomizationConfig {
+        &self.cfg
+    }
+
+    /// The control period \[s\].
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// The nominal parameters (what the controllers use).
+    pub fn nominal(&self) -> &ModelParams {
+        &self.nominal
+    }
+
+    /// Starts a new episode: draws its settings from the env's episode stream `rng`, reseeds
+    /// the state's process and noise streams, draws the processes' initial values, clears the
+    /// actuator (lag 0, delay line full of zero commands), and returns the plant parameters of
+    /// the episode (`s_i p_i,nominal`; always valid, see [`ParamRandomization::validate_for`]).
+    ///
+    /// Draw order from `rng` (fixed; the count depends on the config only; a uniform is one
+    /// 64-bit word):
+    /// 1. parameter scales, in [`super::PARAM_NAMES`] order (0 / 1 / 2 words each for fixed /
+    ///    uniform / normal, the normal by [`EnvRng::normal`]);
+    /// 2. acceleration settings: `uniform_constant` d_u, d_v, d_r; `sinusoidal` u: A, f, φ,
+    ///    v: A, f, φ, r: A, f, φ (others none);
+    /// 3. current settings: `random` mean speed, then mean direction;
+    /// 4. one `u64` seeding the process stream, only if a process uses it
+    ///    (`piecewise_constant`, `gauss_markov`, or a `random` current with a non-zero std);
+    /// 5. one `u64` seeding the noise stream, only if observation noise is on.
+    ///
+    /// Then from the process stream: `piecewise_constant` initial values (3 uniforms) or
+    /// `gauss_markov` stationary initial values (3 normals, 4 words), then the current's
+    /// stationary initial `δV`, `δβ` (one Box-Muller pair, 2 words). With only constant kinds (`none`, `constant`,
+    /// `uniform_constant`) this consumes exactly what [`DisturbanceSpec::sample`] does.
+    pub fn begin_episode(&self, st: &mut RandomizationState, rng: &mut EnvRng) -> ModelParams {
+        st.scales = self.cfg.params.sample(rng);
+        self.accel.begin_settings(&mut st.accel, rng);
+        self.current.begin_settings(&mut st.current, rng);
+        if self.uses_proc_rng {
+            st.proc_rng = EnvRng::new(rng.next_u64());
+        }
+        if self.uses_noise_rng {
+            st.noise_rng = EnvRng::new(rng.next_u64());
+        }
+        self.accel.begin_process(&mut st.accel, &mut st.proc_rng);
+        self.current.begin_process(&mut st.current, &mut st.proc_rng);
+        st.actuator = ActuatorState::default();
+        apply_scales(&self.nominal, &st.scales)
+    }
+
+    /// The medium to hold over the control step `[t_s, t_s + dt]` (`t_s = k dt` \[s\], the time
+    /// at the start of step `k`), then the advance of the processes to step `k + 1`. Call it
+    /// exactly once per control step, in order, starting with `t_s = 0` after
+    /// [`Randomizer::begin_episode`]. Per step it draws from the process stream: 4 uniforms (4
+    /// words) for `piecewise_constant`, 3 normals (4 words) for `gauss_markov`, then 2 normals
+    /// (2 words) for a time-varying current; nothing else. `d_u, d_v` in [m/s²], `d_r` in [rad/s²], `vc_x, vc_y` in {I} [m/s].
+    #[inline]
+    pub fn medium(&self, st: &mut RandomizationState, t_s: f64) -> Medium {
+        let [d_u, d_v, d_r] = self.accel.step(&mut st.accel, t_s, &mut st.proc_rng);
+        let [vc_x, vc_y] = self.current.step(&mut st.current, &mut st.proc_rng);
+        Medium { d_u, d_v, d_r, vc_x, vc_y }
+    }
+
+    /// The input applied to the plant over this step for the commanded (already saturated)
+    /// input `tau_cmd = [τ_u \[N\], τ_r [N m]]`: delay by `delay_steps`, then the first-order lag
+    /// (step average; see [`super::actuator`]). Call exactly once per control step. Identity
+    /// when the actuator model is off. No random draws.
+    #[inline]
+    pub fn actuate(&self, st: &mut RandomizationState, tau_cmd: [f64; 2]) -> [f64; 2] {
+        self.actuator.apply(&mut st.actuator, tau_cmd)
+    }
+
+    /// The measured state to build an observation from (true state plus measurement noise;
+    /// see [`super::noise`]). Call once per observation, including the first one after a
+    /// reset; draws 6 normals (12 words) from the noise stream when noise is on, nothing
+    /// otherwise.
+    #[inline]
+    pub fn measure(&self, st: &mut RandomizationState, s: &State) -> State {
+        self.cfg.obs_noise.measure(s, &mut st.noise_rng)
+    }
+
+    /// Bounds `b` of the context, `|context_i| <= b_i` for every episode this configuration can
+    /// draw (an observation space for [`ContextSpec::Observation`] is `[-b, b]`, padded by the
+    /// caller where a bound is 0): the largest scale of each distribution, the largest
+    /// `|mean|`, amplitude and frequency the acceleration spec allows, the largest current
+    /// speed, 1 for the direction's cos and sin, and the actuator's lag and delay.
+    pub fn context_bounds(&self) -> [f64; CONTEXT_DIM] {
+        let mut b = [0.0; CONTEXT_DIM];
+        let scales = self.cfg.params.dists().map(|d| d.bounds().1);
+        let [mean, amp, freq] = self.accel.context_bounds();
+        let speed = match self.cfg.current {
+            CurrentSpec::None => 0.0,
+            CurrentSpec::Constant { speed_m_s, .. } => speed_m_s,
+            CurrentSpec::Random { speed_m_s, .. } => speed_m_s[1],
+        };
+        let tail = [speed, 1.0, 1.0, self.cfg.actuator.lag_tau_s, f64::from(self.cfg.actuator.delay_steps)];
+        let all = scales.iter().chain(&mean).chain(&amp).chain(&freq).chain(&tail);
+        for (o, v) in b.iter_mut().zip(all) {
+            *o = *v;
+        }
+        b
+    }
+
+    /// The CARL-style context of the episode (layout [`CONTEXT_NAMES`]), whatever
+    /// [`RandomizationConfig::context`] says (that field only tells the caller where to put it):
+    ///
+    /// - 0..8: the parameter scale factors;
+    /// - 8..11 `d_*_mean`: the constant value (`constant`, `uniform_constant`), the range
+    ///   midpoint (`piecewise_constant`), the offset (`sinusoidal`) or the mean (`gauss_markov`);
+    /// - 11..14 `d_*_amp`: the amplitude `A` (`sinusoidal`), the stationary std `σ`
+    ///   (`gauss_markov`), the half-range (`piecewise_constant`), else 0;
+    /// - 14..17 `d_*_freq_hz`: `f` (`sinusoidal`), `1/(2π τ)` (`gauss_markov`),
+    ///   `1/mean_dwell_s` (`piecewise_constant`), else 0;
+    /// - 17..20: the episode's mean current speed and the cos, sin of its mean direction
+    ///   (0, 1, 0 without current);
+    /// - 20, 21: the actuator lag time constant \[s\] and delay \[steps\].
+    ///
+    /// Episode-level settings only (no within-episode realisation), so it is constant over an
+    /// episode. No random draws. Every component `c_i` satisfies `|c_i| <= b_i` with `b` from
+    /// [`Randomizer::context_bounds`].
+    pub fn context(&self, st: &RandomizationState) -> [f64; CONTEXT_DIM] {
+        let s = st.scales;
+        let a = &st.accel;
+        let f = self.accel.context_freq(a);
+        let (sn, cs) = st.current.mean_dir.sin_cos();
+        let (speed, cs, sn) = if matches!(self.cfg.current, CurrentSpec::None) {
+            (0.0, 1.0, 0.0)
+        } else {
+            (st.current.mean_speed, cs, sn)
+        };
+        [
+            s[0],
+            s[1],
+            s[2],
+            s[3],
+            s[4],
+            s[5],
+            s[6],
+            s[7],
+            a.mean[0],
+            a.mean[1],
+            a.mean[2],
+            a.amp[0],
+            a.amp[1],
+            a.amp[2],
+            f[0],
+            f[1],
+            f[2],
+            speed,
+            cs,
+            sn,
+            self.cfg.actuator.lag_tau_s,
+            f64::from(self.cfg.actuator.delay_steps),
+        ]
+    }
+}
