@@ -17,6 +17,7 @@ import gymnasium as gym
 
 from auv_gym import _core
 from auv_gym.config import build_config, default_config
+from auv_gym.controllers import NFTSM, NTSMC
 from auv_gym.envs.tracking import INFO_NAMES, OBS_NAMES, TrackingEnv
 
 __version__: str = _core.__version__
@@ -24,6 +25,8 @@ __version__: str = _core.__version__
 __all__ = [
     "ENV_IDS",
     "INFO_NAMES",
+    "NFTSM",
+    "NTSMC",
     "OBS_NAMES",
     "PRESETS",
     "TrackingEnv",

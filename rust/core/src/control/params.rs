@@ -126,8 +126,7 @@ impl ControllerParams {
     /// [`AuvError::Parse`] for malformed JSON, a missing or unknown field or a wrong type;
     /// [`AuvError::InvalidConfig`] from [`ControllerParams::validate`].
     pub fn from_json(s: &str) -> Result<Self> {
-        let p: ControllerParams =
-            serde_json::from_str(s).map_err(|e| AuvError::Parse(e.to_string()))?;
+        let p: ControllerParams = serde_json::from_str(s).map_err(|e| AuvError::Parse(e.to_string()))?;
         p.validate()?;
         Ok(p)
     }

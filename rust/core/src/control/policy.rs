@@ -3,8 +3,8 @@
 //! on the nominal model. Used by the Python predictors and the batched evaluation.
 
 use crate::dynamics::{ActuatorLimits, Coeffs, ModelParams};
-use crate::error::{check_range_open_lo, Result};
-use crate::task::OBS_DIM;
+use crate::error::{check_range_open_lo, AuvError, Result};
+use crate::task::{OBS_DIM, OBS_NAMES};
 
 use super::{control, ControlOutput, ControllerInput, ControllerMemory, ControllerParams};
 
@@ -78,6 +78,189 @@ impl BaselinePolicy {
     }
 }
 
+/// Counters of a [`PolicyBatch`] since construction or [`PolicyBatch::reset_stats`], summed
+/// over its rows: one `step` per row per [`PolicyBatch::act`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct PolicyStats {
+    /// Decisions taken (rows times calls).
+    pub steps: u64,
+    /// Decisions whose `tau_u` was clipped to `±tau_u_max_n`.
+    pub saturated_u: u64,
+    /// Decisions whose `tau_r` was clipped to `±tau_r_max_nm`.
+    pub saturated_r: u64,
+    /// Decisions with at least one channel clipped.
+    pub saturated_any: u64,
+    /// Decisions at which the `tau_r` denominator guard engaged (SPEC §4).
+    pub guard: u64,
+}
+
+/// A [`BaselinePolicy`] acting on `n` envs at once, with one [`ControllerMemory`] per env
+/// (row) and [`PolicyStats`] counters. This is what the Python predictors drive: one call per
+/// batch step, observations as `n × OBS_DIM` float32 rows, normalised actions as `n × 2`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicyBatch {
+    policy: BaselinePolicy,
+    mem: Vec<ControllerMemory>,
+    stats: PolicyStats,
+}
+
+/// Largest batch a [`PolicyBatch`] accepts.
+pub const MAX_POLICY_ROWS: usize = 1 << 24;
+
+fn check_rows(n: usize) -> Result<()> {
+    if n == 0 || n > MAX_POLICY_ROWS {
+        return Err(AuvError::invalid("num_envs", n, format!("must be in [1, {MAX_POLICY_ROWS}]")));
+    }
+    Ok(())
+}
+
+fn shape(what: &str, expected: usize, got: usize) -> AuvError {
+    AuvError::ShapeMismatch { what: what.into(), expected: expected.to_string(), got: got.to_string() }
+}
+
+impl PolicyBatch {
+    /// `n` fresh memories ([`ControllerMemory::new`]) for `policy`.
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] (field `num_envs`) unless `1 <= n <= MAX_POLICY_ROWS`.
+    pub fn new(policy: BaselinePolicy, n: usize) -> Result<Self> {
+        check_rows(n)?;
+        Ok(PolicyBatch { policy, mem: vec![ControllerMemory::new(&policy.params); n], stats: PolicyStats::default() })
+    }
+
+    /// The policy (parameters, nominal model, limits, period).
+    pub fn policy(&self) -> &BaselinePolicy {
+        &self.policy
+    }
+
+    /// Number of rows (envs).
+    pub fn len(&self) -> usize {
+        self.mem.len()
+    }
+
+    /// Always false (a batch has at least one row); for API symmetry with `len`.
+    pub fn is_empty(&self) -> bool {
+        self.mem.is_empty()
+    }
+
+    /// The memories, one per row.
+    pub fn memories(&self) -> &[ControllerMemory] {
+        &self.mem
+    }
+
+    /// Replaces every memory (restoring a saved batch).
+    ///
+    /// # Errors
+    /// [`AuvError::ShapeMismatch`] unless `mem.len() == self.len()`; [`AuvError::NonFinite`]
+    /// for a non-finite integral.
+    pub fn set_memories(&mut self, mem: &[ControllerMemory]) -> Result<()> {
+        if mem.len() != self.mem.len() {
+            return Err(shape("memories", self.mem.len(), mem.len()));
+        }
+        if let Some((i, m)) = mem.iter().enumerate().find(|(_, m)| !m.ue_int.is_finite()) {
+            return Err(AuvError::NonFinite { quantity: "memory ue_int".into(), env_index: i, value: m.ue_int });
+        }
+        self.mem.copy_from_slice(mem);
+        Ok(())
+    }
+
+    /// Changes the number of rows; every memory starts fresh (the counters are kept).
+    ///
+    /// # Errors
+    /// As [`PolicyBatch::new`].
+    pub fn resize(&mut self, n: usize) -> Result<()> {
+        check_rows(n)?;
+        self.mem = vec![ControllerMemory::new(&self.policy.params); n];
+        Ok(())
+    }
+
+    /// Resets the memory of the rows where `mask` is true (all rows for `None`).
+    ///
+    /// # Errors
+    /// [`AuvError::ShapeMismatch`] unless `mask.len() == self.len()`.
+    pub fn reset(&mut self, mask: Option<&[bool]>) -> Result<()> {
+        let p = self.policy.params;
+        match mask {
+            None => self.mem.iter_mut().for_each(|m| m.reset(&p)),
+            Some(mask) => {
+                if mask.len() != self.mem.len() {
+                    return Err(shape("mask", self.mem.len(), mask.len()));
+                }
+                self.mem.iter_mut().zip(mask).filter(|(_, r)| **r).for_each(|(m, _)| m.reset(&p));
+            }
+        }
+        Ok(())
+    }
+
+    /// The counters.
+    pub fn stats(&self) -> PolicyStats {
+        self.stats
+    }
+
+    /// Sets the counters to zero.
+    pub fn reset_stats(&mut self) {
+        self.stats = PolicyStats::default();
+    }
+
+    /// Overwrites the counters (restoring a saved batch).
+    pub fn set_stats(&mut self, stats: PolicyStats) {
+        self.stats = stats;
+    }
+
+    /// One decision per row: where `episode_start[i]` is true, row `i`'s memory is reset
+    /// **before** acting (SB3's `episode_start` convention); then [`BaselinePolicy::act`] on
+    /// row `i` of `obs` writes the normalised action to row `i` of `actions` and advances the
+    /// memory by one control period. Counts every decision in [`PolicyStats`].
+    ///
+    /// `obs`: `n × OBS_DIM` row-major float32 observations (`OBS_NAMES` order); `actions`:
+    /// `n × 2` output in [-1, 1]. Does not allocate.
+    ///
+    /// # Errors
+    /// [`AuvError::ShapeMismatch`] for wrongly sized buffers; [`AuvError::NonFinite`] (naming
+    /// `observation[k]` and the row) for a NaN/inf observation. Nothing changes on error.
+    pub fn act(&mut self, obs: &[f32], episode_start: Option<&[bool]>, actions: &mut [f32]) -> Result<()> {
+        let n = self.mem.len();
+        if obs.len() != n * OBS_DIM {
+            return Err(shape("observation", n * OBS_DIM, obs.len()));
+        }
+        if actions.len() != n * 2 {
+            return Err(shape("actions", n * 2, actions.len()));
+        }
+        if let Some(es) = episode_start {
+            if es.len() != n {
+                return Err(shape("episode_start", n, es.len()));
+            }
+        }
+        if let Some(k) = obs.iter().position(|x| !x.is_finite()) {
+            let value = obs.get(k).map_or(f64::NAN, |x| f64::from(*x));
+            return Err(AuvError::NonFinite {
+                quantity: format!("observation[{}] ({})", k % OBS_DIM, OBS_NAMES.get(k % OBS_DIM).unwrap_or(&"?")),
+                env_index: k / OBS_DIM,
+                value,
+            });
+        }
+        let p = self.policy.params;
+        let rows = obs.chunks_exact(OBS_DIM).zip(actions.chunks_exact_mut(2)).zip(self.mem.iter_mut());
+        for (i, ((o, a), m)) in rows.enumerate() {
+            if episode_start.and_then(|es| es.get(i)).copied().unwrap_or(false) {
+                m.reset(&p);
+            }
+            let Ok(o) = <&[f32; OBS_DIM]>::try_from(o) else { continue };
+            let d = self.policy.act(m, o);
+            for (dst, src) in a.iter_mut().zip(d.action) {
+                *dst = src as f32;
+            }
+            let st = &mut self.stats;
+            st.steps += 1;
+            st.saturated_u += u64::from(d.saturated[0]);
+            st.saturated_r += u64::from(d.saturated[1]);
+            st.saturated_any += u64::from(d.saturated[0] || d.saturated[1]);
+            st.guard += u64::from(d.raw.guard_active);
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -112,6 +295,79 @@ mod tests {
         assert!((d.action[0] - d.raw.tau_u / 1e5).abs() < 1e-15);
     }
 
+    fn batch(n: usize, limits: ActuatorLimits) -> PolicyBatch {
+        let pol = BaselinePolicy::new(ControllerParams::PAPER_CASE1, &ModelParams::PAPER, limits, 0.05).unwrap();
+        PolicyBatch::new(pol, n).unwrap()
+    }
+
+    fn some_obs(n: usize) -> Vec<f32> {
+        let mut obs = vec![0f32; n * OBS_DIM];
+        for (i, row) in obs.chunks_exact_mut(OBS_DIM).enumerate() {
+            row[0] = -1.0 + 0.1 * i as f32;
+            row[1] = 0.5;
+            row[2] = 1.0;
+            row[7] = 0.5;
+            row[8] = 0.25;
+        }
+        obs
+    }
+
+    #[test]
+    fn batch_rows_equal_single_policies_and_episode_start_resets_first() {
+        let lim = ActuatorLimits::DEFAULT;
+        let mut b = batch(3, lim);
+        let obs = some_obs(3);
+        let mut act = vec![0f32; 6];
+        for _ in 0..5 {
+            b.act(&obs, None, &mut act).unwrap();
+        }
+        // row by row, the same as a single policy with its own memory
+        let pol = *b.policy();
+        for (i, m) in b.memories().iter().enumerate() {
+            let mut mi = ControllerMemory::new(&pol.params);
+            let row: &[f32; OBS_DIM] = obs[i * OBS_DIM..(i + 1) * OBS_DIM].try_into().unwrap();
+            for _ in 0..5 {
+                pol.act(&mut mi, row);
+            }
+            assert_eq!(*m, mi);
+        }
+        // episode_start resets row 1 before acting: its action equals a fresh memory's
+        let before = b.memories().to_vec();
+        b.act(&obs, Some(&[false, true, false]), &mut act).unwrap();
+        let mut fresh = batch(3, lim);
+        let mut act_fresh = vec![0f32; 6];
+        fresh.act(&obs, None, &mut act_fresh).unwrap();
+        assert_eq!(act[2..4], act_fresh[2..4]);
+        assert_eq!(b.memories()[1], fresh.memories()[1]);
+        assert_ne!(b.memories()[0], fresh.memories()[0]);
+        assert_eq!(b.memories()[0].steps, before[0].steps + 1);
+        assert_eq!(b.stats().steps, 18);
+        b.reset(None).unwrap();
+        assert!(b.memories().iter().all(|m| *m == ControllerMemory::new(&pol.params)));
+    }
+
+    #[test]
+    fn batch_rejects_bad_shapes_and_non_finite_observations_without_changes() {
+        let mut b = batch(2, ActuatorLimits::DEFAULT);
+        let mut obs = some_obs(2);
+        let mut act = vec![0f32; 4];
+        assert!(matches!(b.act(&obs[..OBS_DIM], None, &mut act), Err(AuvError::ShapeMismatch { .. })));
+        assert!(matches!(b.act(&obs, None, &mut act[..2]), Err(AuvError::ShapeMismatch { .. })));
+        assert!(matches!(b.act(&obs, Some(&[true]), &mut act), Err(AuvError::ShapeMismatch { .. })));
+        assert!(matches!(b.reset(Some(&[true])), Err(AuvError::ShapeMismatch { .. })));
+        obs[OBS_DIM + 4] = f32::NAN;
+        match b.act(&obs, None, &mut act) {
+            Err(AuvError::NonFinite { quantity, env_index, .. }) => {
+                assert_eq!(env_index, 1);
+                assert!(quantity.contains("u_m_s"), "{quantity}");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(b.stats(), PolicyStats::default());
+        assert_eq!(act, vec![0f32; 4]);
+        assert!(PolicyBatch::new(*b.policy(), 0).is_err());
+    }
+
     #[test]
     fn saturation_is_reported_and_actions_stay_in_range() {
         let p = ControllerParams::PAPER_CASE1;
@@ -126,5 +382,14 @@ mod tests {
         let d = pol.act(&mut mem, &obs);
         assert!(d.saturated[0]);
         assert!(d.action.iter().all(|a| a.abs() <= 1.0));
+        let mut b = PolicyBatch::new(pol, 1).unwrap();
+        let mut act = [0f32; 2];
+        b.act(&obs, None, &mut act).unwrap();
+        let st = b.stats();
+        assert_eq!((st.steps, st.saturated_u, st.saturated_any), (1, 1, 1));
+        assert_eq!(st.saturated_r, u64::from(d.saturated[1]));
+        assert!(act.iter().all(|a| a.abs() <= 1.0));
+        b.reset_stats();
+        assert_eq!(b.stats(), PolicyStats::default());
     }
 }
