@@ -112,7 +112,8 @@ def run_benchmark(
         elif isinstance(p, str):
             specs.append(load_policy(p))
         else:
-            specs.append(from_object(p, name=getattr(p, "name", type(p).__name__)))
+            name = getattr(p, "name", None) or getattr(p, "__name__", None) or type(p).__name__
+            specs.append(from_object(p, name=str(name)))
     ref = load_policy(REFERENCE)
     if ref.name not in [s.name for s in specs]:
         specs.insert(0, ref)

@@ -103,21 +103,26 @@ def _baseline(kind: str, gains: str) -> Callable[[dict[str, Any], int], BuiltPol
     return build
 
 
-_SB3_ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "a2c": "A2C", "dqn": "DQN", "ddpg": "DDPG"}
-
-
 def sb3_algorithm(path: Path) -> str:
-    """The SB3 algorithm class name stored in a model ``.zip``."""
+    """The SB3 algorithm class name of a model ``.zip``, told from the hyperparameters stored in
+    its ``data`` record (PPO: ``clip_range``; SAC: ``target_entropy``; TD3: ``policy_delay``;
+    A2C: ``n_steps`` without ``clip_range``; DDPG: a replay buffer without those)."""
     try:
         with zipfile.ZipFile(path) as zf:
             data = json.loads(zf.read("data"))
     except (OSError, zipfile.BadZipFile, KeyError, json.JSONDecodeError) as e:
         raise ValueError(f"{path}: not a readable stable-baselines3 model archive ({e})") from e
-    module = str(data.get("policy_class", {}).get("__module__", ""))
-    for key, cls in _SB3_ALGOS.items():
-        if f".{key}." in module or module.endswith(f".{key}"):
-            return cls
-    raise ValueError(f"{path}: cannot tell the algorithm from policy module {module!r}")
+    if "clip_range" in data:
+        return "PPO"
+    if "target_entropy" in data:
+        return "SAC"
+    if "policy_delay" in data:
+        return "TD3"
+    if "n_steps" in data:
+        return "A2C"
+    if "buffer_size" in data:
+        return "DDPG"
+    raise ValueError(f"{path}: cannot tell which stable-baselines3 algorithm saved this model")
 
 
 def _sb3(path: Path) -> Callable[[dict[str, Any], int], BuiltPolicy]:

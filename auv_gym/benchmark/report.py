@@ -121,9 +121,11 @@ def _plots(res: BenchmarkResult, out: Path) -> list[Path]:
             run = res.runs[(p, s)]
             e = run.errors
             t = np.arange(e.shape[1]) * run.dt_s
-            with np.errstate(all="ignore"):
-                med = np.nanmedian(e, axis=0) if np.isfinite(e).any() else e[0]
-                q1, q3 = np.nanquantile(e, 0.25, axis=0), np.nanquantile(e, 0.75, axis=0)
+            # columns after every episode ended are all-NaN: leave them out of the curve
+            seen = np.isfinite(e).any(axis=0)
+            e, t = e[:, seen], t[seen]
+            med = np.nanmedian(e, axis=0)
+            q1, q3 = np.nanquantile(e, 0.25, axis=0), np.nanquantile(e, 0.75, axis=0)
             ax.semilogy(t, np.maximum(med, 1e-4), color=f"C{j}", lw=1.0, label=p)
             ax.fill_between(t, np.maximum(q1, 1e-4), np.maximum(q3, 1e-4), color=f"C{j}", alpha=0.2)
         ax.set_title(s, fontsize=9)

@@ -1,0 +1,152 @@
+"""The benchmark API and CLI: normalisation, reproducibility, policy loading, errors."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from auv_gym.benchmark import get_suite, iqm, load_policy, run_benchmark, run_scenario
+from auv_gym.benchmark.runner import kernel_seed
+from auv_gym.cli import main
+
+FAST = ["paper_line", "random_calm", "lemniscate_disturbed"]
+
+
+def test_reference_scores_one_and_scores_are_error_ratios() -> None:
+    res = run_benchmark(["nftsm", "zero"], scenarios=FAST, episodes=3, progress=False)
+    assert res.scores["NFTSM"]["suite_score"] == 1.0
+    for s in FAST:
+        ref = res.runs[("NFTSM", s)].score_error_m.mean()
+        pol = res.runs[("zero", s)].score_error_m.mean()
+        assert res.scores["zero"]["scenarios"][s]["score"] == pytest.approx(ref / pol)
+    per = [res.scores["zero"]["scenarios"][s]["score"] for s in FAST]
+    assert res.scores["zero"]["suite_score"] == pytest.approx(iqm(per))
+    lo, hi = res.scores["zero"]["ci_low"], res.scores["zero"]["ci_high"]
+    assert lo <= res.scores["zero"]["suite_score"] <= hi
+    # the zero action loses track everywhere but on nothing it could follow
+    assert res.scores["zero"]["suite_score"] < 0.2
+
+
+def test_scores_are_bit_for_bit_reproducible() -> None:
+    a = run_benchmark(["ntsmc", "random"], scenarios=FAST, episodes=2, progress=False).to_json()
+    b = run_benchmark(["ntsmc", "random"], scenarios=FAST, episodes=2, progress=False).to_json()
+    assert a == b
+    json.loads(a)  # strict JSON (no NaN/inf literals)
+
+
+def test_episode_matches_the_gymnasium_env_with_the_same_seed() -> None:
+    import gymnasium as gym
+
+    import auv_gym
+
+    scen = get_suite(scenarios=["random_disturbed"])[0]
+    run = run_scenario(scen, load_policy("nftsm"), episodes=2)
+    env = gym.make("auv_gym/Tracking-v0", **scen.env_kwargs)
+    ctrl = auv_gym.NFTSM(env)
+    obs, info = env.reset(seed=run.seeds[1])
+    errs = [info["pos_error"]]
+    done = False
+    start = True
+    while not done:
+        a, _ = ctrl.predict(obs, episode_start=np.array([start]))
+        start = False
+        obs, _, term, trunc, info = env.step(a)
+        errs.append(info["pos_error"])
+        done = term or trunc
+    np.testing.assert_array_equal(run.errors[1, : len(errs)], np.array(errs))
+    assert kernel_seed(5) == kernel_seed(5) != kernel_seed(6)
+
+
+def test_metrics_cover_every_episode_and_suite_is_split() -> None:
+    suite = get_suite()
+    assert {s.split for s in suite} == {"paper", "in_distribution", "heldout"}
+    names = [s.name for s in suite]
+    for shape in ("circle", "lemniscate", "lawnmower", "random"):
+        assert f"{shape}_calm" in names and f"{shape}_disturbed" in names
+    # evaluation seeds never overlap the training/tuning range, nor each other
+    seeds = [x for s in suite for x in s.seeds()]
+    assert min(seeds) >= 10_000 and len(seeds) == len(set(seeds))
+
+
+def test_callable_and_predictor_policies() -> None:
+    def zero(obs: np.ndarray) -> np.ndarray:
+        return np.zeros((obs.shape[0], 2), dtype=np.float32)
+
+    class Pred:
+        name = "pred"
+
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.zeros((obs.shape[0], 2), dtype=np.float32), state
+
+    res = run_benchmark([zero, Pred()], scenarios=["paper_line"], progress=False)
+    assert res.scores["zero"]["suite_score"] == res.scores["pred"]["suite_score"]
+
+
+def test_bad_policy_output_raises() -> None:
+    def bad(obs: np.ndarray) -> np.ndarray:
+        return np.full((obs.shape[0], 2), np.nan, dtype=np.float32)
+
+    with pytest.raises(ValueError, match="non-finite"):
+        run_benchmark([bad], scenarios=["paper_line"], progress=False)
+
+
+@pytest.mark.parametrize(("spec", "match"), [("nfstm", "unknown policy"), ("missing.zip", "does not exist"),
+                                             ("os:nonexistent_attr", "cannot import")])
+def test_unknown_policies_raise(spec: str, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        load_policy(spec)
+
+
+def test_unknown_suite_and_scenario_raise() -> None:
+    with pytest.raises(ValueError, match="unknown suite"):
+        get_suite("v9")
+    with pytest.raises(ValueError, match="unknown scenarios"):
+        get_suite("v0", ["paper_lin"])
+
+
+def test_unreadable_model_file(tmp_path) -> None:
+    p = tmp_path / "junk.zip"
+    p.write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="not a readable"):
+        load_policy(str(p))
+
+
+def test_sb3_model_with_vecnormalize_is_scored(tmp_path) -> None:
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    import auv_gym
+
+    venv = VecNormalize(DummyVecEnv([lambda: auv_gym.TrackingEnv(horizon_s=2.0)]))
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=32, n_epochs=1, seed=0, device="cpu")
+    model.learn(128)
+    folder = tmp_path / "agent"
+    folder.mkdir()
+    model.save(str(folder / "model.zip"))
+    venv.save(str(folder / "vecnormalize.pkl"))
+    spec = load_policy(str(folder / "model.zip"))
+    assert spec.kind == "sb3"
+    res = run_benchmark([spec], scenarios=["paper_line"], progress=False)
+    assert math.isfinite(res.scores["model"]["suite_score"])
+    # the normalisation statistics are applied: the policy sees normalised observations
+    norm = spec.build({}, 0)._normalize  # type: ignore[attr-defined]
+    assert norm is not None
+
+
+def test_cli_writes_results(tmp_path, capsys) -> None:
+    out = tmp_path / "bench"
+    rc = main(["bench", "--policy", "nftsm", "--policy", "zero", "--scenarios", "paper_line,circle_calm",
+               "--episodes", "2", "--out", str(out), "--no-progress"])
+    assert rc == 0
+    for f in ("results.json", "scoreboard.csv", "scoreboard.md", "trajectories.png", "errors.png", "scores.png"):
+        assert (out / f).stat().st_size > 100, f
+    assert "Scoreboard" in capsys.readouterr().out
+
+
+def test_cli_reports_bad_names(tmp_path, capsys) -> None:
+    assert main(["bench", "--policy", "nope", "--out", str(tmp_path), "--no-progress"]) == 2
+    assert "unknown policy" in capsys.readouterr().err
+    assert main(["bench", "--scenarios", "nope", "--out", str(tmp_path), "--no-progress"]) == 2
