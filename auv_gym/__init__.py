@@ -57,6 +57,7 @@ def _register() -> None:
         gym.register(
             id=env_id,
             entry_point="auv_gym.envs.tracking:TrackingEnv",
+            vector_entry_point="auv_gym.envs.vector:TrackingVectorEnv",
             kwargs=dict(kwargs),
             disable_env_checker=False,
         )

@@ -1,5 +1,6 @@
 """Gymnasium environments of auv-gym."""
 
 from auv_gym.envs.tracking import TrackingEnv
+from auv_gym.envs.vector import TrackingVectorEnv
 
-__all__ = ["TrackingEnv"]
+__all__ = ["TrackingEnv", "TrackingVectorEnv"]
