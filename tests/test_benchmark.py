@@ -130,7 +130,7 @@ def test_sb3_model_with_vecnormalize_is_scored(tmp_path) -> None:
     spec = load_policy(str(folder / "model.zip"))
     assert spec.kind == "sb3"
     res = run_benchmark([spec], scenarios=["paper_line"], progress=False)
-    assert math.isfinite(res.scores["model"]["suite_score"])
+    assert math.isfinite(res.scores["agent"]["suite_score"])  # named after its folder
     # the normalisation statistics are applied: the policy sees normalised observations
     norm = spec.build({}, 0)._normalize  # type: ignore[attr-defined]
     assert norm is not None

@@ -169,7 +169,9 @@ def load_policy(spec: str) -> PolicySpec:
         path = Path(s)
         if not path.is_file():
             raise ValueError(f"policy file {s!r} does not exist")
-        return PolicySpec(path.stem, _sb3(path), "sb3")
+        # agents are stored as <name>/model.zip: name them after their folder
+        name = path.parent.name if path.stem == "model" and path.parent.name else path.stem
+        return PolicySpec(name, _sb3(path), "sb3")
     if ":" in s:
         mod_name, _, attr = s.partition(":")
         try:

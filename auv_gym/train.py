@@ -1,0 +1,261 @@
+"""``auv-gym train``: train PPO or SAC (stable-baselines3) on the native vector env.
+
+Hyperparameters come from a versioned TOML config (``baselines/configs/<algo>.toml`` by
+default). A run folder holds ``model.zip`` and ``vecnormalize.pkl`` (the observation and
+reward normalisation statistics, saved beside every checkpoint), ``checkpoints/``,
+TensorBoard logs under ``tb/``, ``evaluations.csv`` (periodic scores on held-out benchmark
+scenarios) and ``run.json`` (the exact command, config, versions, hardware and wall time).
+``--resume`` continues from the newest checkpoint of the run folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import tomllib
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def default_config_path(algo: str) -> Path:
+    """``baselines/configs/<algo>.toml`` in the working directory, else in the source tree."""
+    for root in (Path.cwd(), REPO):
+        p = root / "baselines" / "configs" / f"{algo}.toml"
+        if p.is_file():
+            return p
+    raise FileNotFoundError(f"no config baselines/configs/{algo}.toml; pass --config")
+
+
+def load_config(path: Path) -> dict[str, Any]:
+    with path.open("rb") as f:
+        cfg = tomllib.load(f)
+    for key in ("version", "algo", "env", "vec", "hyperparameters"):
+        if key not in cfg:
+            raise ValueError(f"{path}: missing key {key!r}")
+    if cfg["algo"] not in ("ppo", "sac"):
+        raise ValueError(f"{path}: invalid algo = {cfg['algo']!r}: expected 'ppo' or 'sac'")
+    return cfg
+
+
+def cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any], vec: dict[str, Any],
+                 norm_path: Path | None = None, training: bool = True) -> Any:
+    """The SB3 adapter over one native batch, wrapped in VecNormalize as configured."""
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from auv_gym.wrappers.sb3 import make_sb3_vec_env
+
+    venv: Any = VecMonitor(make_sb3_vec_env(env_id, num_envs=n_envs, seed=seed, **env_kwargs))
+    if norm_path is not None and norm_path.is_file():
+        venv = VecNormalize.load(str(norm_path), venv)
+        venv.training = training
+        return venv
+    if vec.get("normalize_obs", False) or vec.get("normalize_reward", False):
+        gamma = 0.99
+        venv = VecNormalize(venv, norm_obs=bool(vec.get("normalize_obs", False)),
+                            norm_reward=bool(vec.get("normalize_reward", False)),
+                            clip_obs=float(vec.get("clip_obs", 10.0)), gamma=gamma, training=training)
+    return venv
+
+
+def build_model(cfg: dict[str, Any], venv: Any, seed: int, tb: str | None) -> Any:
+    import torch
+    from stable_baselines3 import PPO, SAC
+
+    hp = dict(cfg["hyperparameters"])
+    net_arch = hp.pop("net_arch", [64, 64])
+    policy_kwargs: dict[str, Any] = {"net_arch": net_arch, "activation_fn": torch.nn.Tanh}
+    if cfg["algo"] == "ppo":
+        if "log_std_init" in hp:
+            policy_kwargs["log_std_init"] = hp.pop("log_std_init")
+        return PPO("MlpPolicy", venv, seed=seed, verbose=0, tensorboard_log=tb, device="cpu",
+                   policy_kwargs=policy_kwargs, **hp)
+    policy_kwargs["activation_fn"] = torch.nn.ReLU
+    return SAC("MlpPolicy", venv, seed=seed, verbose=0, tensorboard_log=tb, device="cpu",
+               policy_kwargs=policy_kwargs, **hp)
+
+
+class _Callbacks:
+    """Progress bar, periodic held-out evaluation and checkpoints (with VecNormalize stats)."""
+
+    @staticmethod
+    def make(total: int, out: Path, cfg: dict[str, Any], every_ckpt: int, progress: bool, seed: int) -> Any:
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        class Cb(BaseCallback):
+            def __init__(self) -> None:
+                super().__init__()
+                self.bar: Any = None
+                self.next_eval = int(cfg.get("eval", {}).get("every_steps", 0)) or None
+                self.next_ckpt = every_ckpt
+
+            def _on_training_start(self) -> None:
+                if progress:
+                    from tqdm import tqdm
+
+                    self.bar = tqdm(total=total, initial=self.model.num_timesteps, unit="step",
+                                    desc=f"{cfg['algo']} seed {seed}", file=sys.stderr)
+
+            def _on_step(self) -> bool:
+                n = self.model.num_timesteps
+                if self.bar is not None:
+                    self.bar.update(n - self.bar.n)
+                if self.next_eval is not None and n >= self.next_eval:
+                    self.next_eval += int(cfg["eval"]["every_steps"])
+                    evaluate_into(self.model, out, cfg, n, self.logger)
+                if n >= self.next_ckpt:
+                    self.next_ckpt += every_ckpt
+                    save_run(self.model, out / "checkpoints" / f"step_{n:09d}")
+                return True
+
+            def _on_training_end(self) -> None:
+                if self.bar is not None:
+                    self.bar.close()
+
+        return Cb()
+
+
+def save_run(model: Any, folder: Path) -> None:
+    """Saves ``model.zip`` and, when the env is normalised, ``vecnormalize.pkl`` beside it."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    folder.mkdir(parents=True, exist_ok=True)
+    model.save(str(folder / "model.zip"))
+    env = model.get_env()
+    if isinstance(env, VecNormalize):
+        env.save(str(folder / "vecnormalize.pkl"))
+
+
+def evaluate_into(model: Any, out: Path, cfg: dict[str, Any], step: int, logger: Any = None) -> float:
+    """Scores the current model on the config's held-out scenarios and appends to evaluations.csv."""
+    import numpy as np
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from auv_gym.benchmark import run_benchmark
+    from auv_gym.benchmark.policies import PolicySpec, _Predictor
+
+    env = model.get_env()
+    norm = env.normalize_obs if isinstance(env, VecNormalize) else None
+
+    def build(config: dict[str, Any], seed: int) -> Any:
+        return _Predictor(model, (lambda o: np.asarray(norm(o), dtype=np.float32)) if norm else None)
+
+    spec = PolicySpec("agent", build, "sb3")
+    ev = cfg.get("eval", {})
+    res = run_benchmark([spec], scenarios=ev.get("scenarios"), episodes=int(ev.get("episodes", 4)), progress=False)
+    score = float(res.scores["agent"]["suite_score"])
+    rms = float(np.mean([res.summary["agent"][s]["score_error_m"]["mean"] for s in res.summary["agent"]]))
+    path = out / "evaluations.csv"
+    new = not path.exists()
+    with path.open("a") as f:
+        if new:
+            f.write("timesteps,heldout_score,heldout_rms_error_m\n")
+        f.write(f"{step},{score:.6f},{rms:.6f}\n")
+    if logger is not None:
+        logger.record("eval/heldout_score", score)
+        logger.record("eval/heldout_rms_error_m", rms)
+    return score
+
+
+def latest_checkpoint(out: Path) -> Path | None:
+    ck = sorted((out / "checkpoints").glob("step_*/model.zip"))
+    return ck[-1].parent if ck else None
+
+
+def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, config: Path | None = None,
+          resume: bool = False, progress: bool = True, tensorboard: bool = True, eval_enabled: bool = True,
+          checkpoint_every: int = 100_000) -> dict[str, Any]:
+    """Trains one agent and returns its run record (also written to ``run.json``)."""
+    import stable_baselines3
+    import torch
+
+    cfg_path = config or default_config_path(algo)
+    cfg = load_config(cfg_path)
+    if cfg["algo"] != algo:
+        raise ValueError(f"config {cfg_path} is for {cfg['algo']!r}, not {algo!r}")
+    env_id = env_id or str(cfg["env"])
+    if not eval_enabled:
+        cfg = {**cfg, "eval": {}}
+    torch.set_num_threads(1)
+    out.mkdir(parents=True, exist_ok=True)
+    tb = str(out / "tb") if tensorboard and _has_tensorboard() else None
+    t0 = time.perf_counter()
+    ckpt = latest_checkpoint(out) if resume else None
+    vec = cfg["vec"]
+    if ckpt is not None:
+        from stable_baselines3 import PPO, SAC
+
+        venv = make_vec_env(env_id, int(vec["n_envs"]), seed, cfg.get("env_kwargs", {}), vec,
+                            norm_path=ckpt / "vecnormalize.pkl")
+        model = (PPO if algo == "ppo" else SAC).load(str(ckpt / "model.zip"), env=venv, device="cpu",
+                                                     tensorboard_log=tb)
+    else:
+        venv = make_vec_env(env_id, int(vec["n_envs"]), seed, cfg.get("env_kwargs", {}), vec)
+        model = build_model(cfg, venv, seed, tb)
+    cb = _Callbacks.make(timesteps, out, cfg, checkpoint_every, progress, seed)
+    remaining = max(0, timesteps - int(model.num_timesteps))
+    model.learn(total_timesteps=remaining, callback=cb, reset_num_timesteps=ckpt is None,
+                tb_log_name=f"{algo}_seed{seed}")
+    save_run(model, out)
+    wall = time.perf_counter() - t0
+    record = {
+        "command": "auv-gym " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("auv-gym") else None,
+        "algo": algo, "env": env_id, "seed": seed, "timesteps": int(model.num_timesteps),
+        "wall_time_s": round(wall, 1), "config_file": str(cfg_path), "config": cfg,
+        "resumed_from": str(ckpt) if ckpt else None,
+        "versions": {"python": platform.python_version(), "torch": torch.__version__,
+                     "stable_baselines3": stable_baselines3.__version__},
+        "hardware": {"cpu": cpu_name(), "cores": os.cpu_count(), "torch_threads": torch.get_num_threads()},
+    }
+    (out / "run.json").write_text(json.dumps(record, indent=1) + "\n")
+    return record
+
+
+def _has_tensorboard() -> bool:
+    try:
+        import tensorboard  # type: ignore[import-untyped]  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--algo", choices=["ppo", "sac"], required=True)
+    p.add_argument("--env", default=None, help="registered id (default: the config's)")
+    p.add_argument("--timesteps", type=float, required=True, help="total environment steps")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--config", type=Path, default=None, help="TOML config (default baselines/configs/<algo>.toml)")
+    p.add_argument("--out", type=Path, default=None, help="run folder (default runs/<algo>_seed<seed>)")
+    p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in --out")
+    p.add_argument("--no-eval", action="store_true", help="skip the periodic held-out evaluation")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--checkpoint-every", type=int, default=100_000)
+
+
+def run(args: argparse.Namespace) -> int:
+    out = args.out or Path("runs") / f"{args.algo}_seed{args.seed}"
+    try:
+        rec = train(args.algo, args.env, int(args.timesteps), args.seed, out, config=args.config,
+                    resume=args.resume, progress=not args.no_progress, eval_enabled=not args.no_eval,
+                    checkpoint_every=args.checkpoint_every)
+    except (ValueError, FileNotFoundError) as e:
+        print(f"auv-gym train: error: {e}", file=sys.stderr)
+        return 2
+    print(f"trained {rec['algo']} seed {rec['seed']}: {rec['timesteps']} steps in {rec['wall_time_s']} s -> {out}")
+    return 0

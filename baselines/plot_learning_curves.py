@@ -1,0 +1,53 @@
+"""Learning curves of the reference agents: held-out benchmark score against environment steps,
+from each run's evaluations.csv (written by `auv-gym train`). Usage:
+
+    python baselines/plot_learning_curves.py            # -> baselines/results/learning_curves.png
+"""
+
+from __future__ import annotations
+
+import csv
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+
+
+def main(out: Path = ROOT / "results" / "learning_curves.png") -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = sorted((ROOT / "agents").glob("*/evaluations.csv"))
+    if not runs:
+        print("no evaluations.csv under baselines/agents", file=sys.stderr)
+        return 1
+    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 4))
+    for k, path in enumerate(runs):
+        with path.open() as f:
+            rows = list(csv.DictReader(f))
+        steps = [int(r["timesteps"]) for r in rows]
+        color = "C0" if path.parent.name.startswith("ppo") else "C3"
+        style = ["-", "--", ":"][k % 3]
+        ax0.plot(steps, [float(r["heldout_score"]) for r in rows], style, color=color, label=path.parent.name)
+        ax1.semilogy(steps, [float(r["heldout_rms_error_m"]) for r in rows], style, color=color,
+                     label=path.parent.name)
+    ax0.axhline(1.0, color="0.3", lw=0.8, ls="--", label="tuned NFTSM")
+    ax0.set_xlabel("environment steps")
+    ax0.set_ylabel("held-out score (IQM of 4 scenarios)")
+    ax1.set_xlabel("environment steps")
+    ax1.set_ylabel("held-out mean RMS error [m]")
+    for ax in (ax0, ax1):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Reference agents on auv_gym/RandomTracking-v0 (evaluated on held-out scenarios)")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

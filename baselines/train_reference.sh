@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# The reference runs committed under baselines/agents (issue 6). Each line is one run;
+# `auv-gym train` writes run.json (command, config, wall time, CPU) beside the model.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+for seed in 0 1 2; do
+  auv-gym train --algo ppo --timesteps 2000000 --seed "$seed" --out "baselines/agents/ppo_seed$seed" --no-progress
+done
+auv-gym train --algo sac --timesteps 400000 --seed 0 --out baselines/agents/sac_seed0 --no-progress

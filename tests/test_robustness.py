@@ -1,0 +1,55 @@
+"""auv-gym robustness: factor parsing, the sweep, its outputs, graceful degradation."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from auv_gym.cli import main
+from auv_gym.robustness import parse_factor, sweep
+
+
+def test_parse_factor() -> None:
+    f = parse_factor("disturbance=0:2:5")
+    assert f.name == "disturbance" and f.values == (0.0, 0.5, 1.0, 1.5, 2.0)
+    assert parse_factor("mass_scale=0.9,1.1").values == (0.9, 1.1)
+    for bad in ("wind=0:1:3", "disturbance", "disturbance=0:1:0", "disturbance=a,b", "disturbance=0,inf"):
+        with pytest.raises(ValueError):
+            parse_factor(bad)
+
+
+def test_nominal_controllers_degrade_gracefully_over_the_documented_range() -> None:
+    # Documented range: up to the paper's disturbance (scale 1) and +-30 % damping mismatch.
+    study = sweep(["nftsm", "ntsmc"], [parse_factor("disturbance=0,1"), parse_factor("damping_scale=0.7,1.3")],
+                  episodes=4, progress=False)
+    # graceful: no episode diverges or loses track, and the mean RMS error stays within 10 % of the
+    # 5 m termination distance (measured: 0.19 m nominal, at most 0.29 m at the corners)
+    for r in study["rows"]:
+        assert r["diverged_fraction"] == 0.0 and r["lost_fraction"] == 0.0, r
+        assert r["rms_error_m"]["mean"] < 0.5, r
+    # more disturbance never helps the mean error (same seeds)
+    for pol in study["policies"]:
+        for d in (0.7, 1.3):
+            e0 = next(r for r in study["rows"] if r["policy"] == pol and r["disturbance"] == 0 and r["damping_scale"] == d)
+            e1 = next(r for r in study["rows"] if r["policy"] == pol and r["disturbance"] == 1 and r["damping_scale"] == d)
+            assert e1["rms_error_m"]["mean"] >= e0["rms_error_m"]["mean"]
+
+
+def test_sweep_is_reproducible() -> None:
+    a = sweep(["nftsm"], [parse_factor("mass_scale=0.8,1.2")], episodes=2, progress=False)
+    b = sweep(["nftsm"], [parse_factor("mass_scale=0.8,1.2")], episodes=2, progress=False)
+    assert json.dumps(a) == json.dumps(b)
+
+
+def test_cli_writes_tables_and_plots(tmp_path, capsys) -> None:
+    out = tmp_path / "r"
+    assert main(["robustness", "--factor", "disturbance=0:1:3", "--episodes", "2", "--out", str(out),
+                 "--no-progress"]) == 0
+    for f in ("robustness.json", "robustness.csv", "robustness.md", "robustness_disturbance.png"):
+        assert (out / f).stat().st_size > 100
+    assert main(["robustness", "--factor", "disturbance=0:1:2", "--factor", "mass_scale=0.9,1.1", "--episodes", "1",
+                 "--out", str(out), "--no-progress"]) == 0
+    assert (out / "robustness_disturbance_mass_scale.png").is_file()
+    assert main(["robustness", "--factor", "bogus=0:1:2", "--out", str(out), "--no-progress"]) == 2
+    assert "unknown factor" in capsys.readouterr().err
