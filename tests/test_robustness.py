@@ -31,8 +31,8 @@ def test_nominal_controllers_degrade_gracefully_over_the_documented_range() -> N
     # more disturbance never helps the mean error (same seeds)
     for pol in study["policies"]:
         for d in (0.7, 1.3):
-            e0 = next(r for r in study["rows"] if r["policy"] == pol and r["disturbance"] == 0 and r["damping_scale"] == d)
-            e1 = next(r for r in study["rows"] if r["policy"] == pol and r["disturbance"] == 1 and r["damping_scale"] == d)
+            e0, e1 = (next(r for r in study["rows"]
+                           if r["policy"] == pol and r["disturbance"] == x and r["damping_scale"] == d) for x in (0, 1))
             assert e1["rms_error_m"]["mean"] >= e0["rms_error_m"]["mean"]
 
 
