@@ -258,9 +258,10 @@ def test_evaluate_policy_on_every_id(env_id: str, cls: type[SlidingModeControlle
 
 @pytest.mark.parametrize("env_id", auv_gym.ENV_IDS)
 def test_evaluate_policy_on_the_native_vector_env(env_id: str) -> None:
-    """Through the SB3 adapter of the native batch (auv_gym.wrappers.sb3), once it exists."""
-    sb3_adapter = pytest.importorskip("auv_gym.wrappers.sb3", reason="native SB3 adapter not available yet")
+    """Through the SB3 adapter of the native batch (auv_gym.wrappers.sb3)."""
     from stable_baselines3.common.evaluation import evaluate_policy
+
+    from auv_gym.wrappers import sb3 as sb3_adapter
     from stable_baselines3.common.vec_env import VecMonitor
 
     kwargs = {**auv_gym.PRESETS[env_id], "horizon_s": 3.0}
