@@ -1,15 +1,17 @@
 """Type stubs of the compiled extension ``auv_gym._core`` (rust/py)."""
 
-from typing import final
+from typing import Any, final
 
 import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "EVAL_NAMES",
     "FLAG_NAMES",
     "INFO_NAMES",
     "OBS_DIM",
     "OBS_NAMES",
+    "PARALLEL_MIN_ENVS",
     "Controller",
     "Kernel",
     "__version__",
@@ -29,6 +31,8 @@ OBS_DIM: int
 OBS_NAMES: list[str]
 INFO_NAMES: list[str]
 FLAG_NAMES: list[str]
+EVAL_NAMES: list[str]
+PARALLEL_MIN_ENVS: int
 
 def default_config_json() -> str: ...
 def default_random_family_json() -> str: ...
@@ -37,14 +41,34 @@ def eval_trajectory_json(trajectory_json: str, t: list[float]) -> list[list[floa
 
 @final
 class Kernel:
-    def __new__(cls, config_json: str, num_envs: int, autoreset: str = "disabled") -> Kernel: ...
+    def __new__(
+        cls, config_json: str, num_envs: int, autoreset: str = "disabled", num_threads: int | None = None
+    ) -> Kernel: ...
     @property
     def num_envs(self) -> int: ...
     @property
     def max_steps(self) -> int: ...
+    @property
+    def autoreset(self) -> str: ...
+    @property
+    def num_threads(self) -> int: ...
+    def set_num_threads(self, num_threads: int | None) -> None: ...
+    @property
+    def simd_level(self) -> str: ...
+    def set_simd_level(self, level: str) -> None: ...
     def obs_bounds(self) -> list[float]: ...
     def config_json(self) -> str: ...
     def reset_env(
+        self,
+        i: int,
+        seed: int | None,
+        state: list[float] | None,
+        obs: NDArray[np.float32],
+        reward: NDArray[np.float64],
+        flags: NDArray[np.bool_],
+        info: NDArray[np.float64],
+    ) -> None: ...
+    def reset_env_cols(
         self,
         i: int,
         seed: int | None,
@@ -62,6 +86,14 @@ class Kernel:
         flags: NDArray[np.bool_],
         info: NDArray[np.float64],
     ) -> None: ...
+    def reset_all_cols(
+        self,
+        seeds: list[int | None] | None,
+        obs: NDArray[np.float32],
+        reward: NDArray[np.float64],
+        flags: NDArray[np.bool_],
+        info: NDArray[np.float64],
+    ) -> None: ...
     def step(
         self,
         actions: NDArray[np.floating],
@@ -73,15 +105,48 @@ class Kernel:
         final_info: NDArray[np.float64] | None = None,
         final_flags: NDArray[np.bool_] | None = None,
     ) -> None: ...
+    def step_cols(
+        self,
+        actions: NDArray[np.floating],
+        obs: NDArray[np.float32],
+        reward: NDArray[np.float64],
+        flags: NDArray[np.bool_],
+        info: NDArray[np.float64],
+        final_obs: NDArray[np.float32] | None = None,
+        final_flags: NDArray[np.bool_] | None = None,
+        final_info: NDArray[np.float64] | None = None,
+    ) -> None: ...
+    def step_fresh(
+        self,
+        actions: NDArray[np.floating],
+        final_obs: NDArray[np.float32] | None = None,
+        final_flags: NDArray[np.bool_] | None = None,
+        final_info: NDArray[np.float64] | None = None,
+    ) -> tuple[NDArray[Any], ...]: ...
+    def step_single(
+        self, action: object
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]] | None: ...
+    def reset_single(
+        self, seed: int | None, state: list[float] | None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]: ...
+    def evaluate_baseline(
+        self,
+        params_json: str,
+        nominal_json: str | None = None,
+        episodes_per_env: int = 1,
+        seeds: list[int] | None = None,
+        record_trace: bool = False,
+    ) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.float64] | None, int]: ...
     def state(self, i: int) -> list[float]: ...
     def set_state(self, i: int, state: list[float]) -> None: ...
     def elapsed_steps(self, i: int) -> int: ...
+    def pending_reset(self, i: int) -> bool: ...
     def trajectory_json(self, i: int) -> str: ...
     def medium(self, i: int) -> list[float]: ...
     def reference(self, i: int, t: float) -> list[float]: ...
     def snapshot_json(self) -> str: ...
     def restore_json(self, snapshot: str) -> None: ...
-    def __getnewargs__(self) -> tuple[str, int, str]: ...
+    def __getnewargs__(self) -> tuple[str, int, str, int | None]: ...
     def __getstate__(self) -> str: ...
     def __setstate__(self, state: str) -> None: ...
 

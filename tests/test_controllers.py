@@ -260,9 +260,9 @@ def test_evaluate_policy_on_every_id(env_id: str, cls: type[SlidingModeControlle
 def test_evaluate_policy_on_the_native_vector_env(env_id: str) -> None:
     """Through the SB3 adapter of the native batch (auv_gym.wrappers.sb3)."""
     from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import VecMonitor
 
     from auv_gym.wrappers import sb3 as sb3_adapter
-    from stable_baselines3.common.vec_env import VecMonitor
 
     kwargs = {**auv_gym.PRESETS[env_id], "horizon_s": 3.0}
     venv = VecMonitor(sb3_adapter.make_sb3_vec_env(env_id, num_envs=3, seed=10_000, horizon_s=3.0))

@@ -1,5 +1,6 @@
-"""Shared plumbing of the batched envs: one Rust kernel, preallocated buffers, and seeding that
-matches the single env (sub-env ``i`` behaves as ``TrackingEnv.reset(seed=seed + i)``)."""
+"""Shared plumbing of the native batched envs (:mod:`auv_gym.envs.vector` and
+:mod:`auv_gym.wrappers.sb3`): one Rust kernel, argument checks, seeding that matches the single
+env, and per-env read-only views with :class:`~auv_gym.TrackingEnv`'s query methods."""
 
 from __future__ import annotations
 
@@ -8,82 +9,155 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 from gymnasium.utils import seeding
 from numpy.typing import NDArray
 
 from auv_gym import _core
 from auv_gym.config import build_config
 
-OBS_DIM = int(_core.OBS_DIM)
+OBS_DIM: int = int(_core.OBS_DIM)
 INFO_NAMES: tuple[str, ...] = tuple(_core.INFO_NAMES)
+#: The info keys of :class:`~auv_gym.TrackingEnv`, in order: the float values, then the flags.
+INFO_KEYS: tuple[str, ...] = (*INFO_NAMES, "diverged", "lost_track")
 _UINT64_SPAN = 2**64
 
 
+def kernel_seed(seed: int) -> int:
+    """The kernel seed that ``TrackingEnv.reset(seed=seed)`` draws from its ``np_random``."""
+    rng, _ = seeding.np_random(seed)
+    return int(rng.integers(_UINT64_SPAN, dtype=np.uint64))
+
+
+def _check_int(name: str, value: Any, lo: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise TypeError(f"{name} must be an int, got {type(value).__name__} {value!r}")
+    if value < lo:
+        raise ValueError(f"invalid {name} = {value}: must be >= {lo}")
+    return int(value)
+
+
+def check_num_threads(num_threads: Any) -> int | None:
+    """``None`` (automatic) or an int >= 1."""
+    if num_threads is None:
+        return None
+    return _check_int("num_threads", num_threads, 1)
+
+
 class BatchKernel:
-    """A ``_core.Kernel`` of ``n`` envs with its output buffers and per-env ``np_random``."""
+    """A ``_core.Kernel`` of ``num_envs`` envs built from :class:`~auv_gym.TrackingEnv` keyword
+    arguments, with the seeding state of each sub-env."""
 
-    def __init__(self, num_envs: int, autoreset: str, **kwargs: Any) -> None:
-        if not isinstance(num_envs, int) or isinstance(num_envs, bool):
-            raise TypeError(f"num_envs must be an int, got {type(num_envs).__name__}")
-        if num_envs < 1:
-            raise ValueError(f"invalid num_envs = {num_envs}: must be >= 1")
-        self.config: dict[str, Any] = build_config(**kwargs)
-        self.n = num_envs
-        self.kernel = _core.Kernel(json.dumps(self.config), num_envs, autoreset)
-        self.obs = np.zeros((num_envs, OBS_DIM), dtype=np.float32)
-        self.rew = np.zeros(num_envs, dtype=np.float64)
-        self.flags = np.zeros((num_envs, 4), dtype=np.bool_)
-        self.info = np.zeros((num_envs, len(INFO_NAMES)), dtype=np.float64)
-        self.final_obs = np.zeros_like(self.obs)
-        self.final_info = np.zeros_like(self.info)
-        self.final_flags = np.zeros_like(self.flags)
-        self.np_randoms: list[np.random.Generator | None] = [None] * num_envs
+    def __init__(self, num_envs: Any, autoreset: str, num_threads: Any, kwargs: dict[str, Any],
+                 config: dict[str, Any] | None = None) -> None:
+        self.n = _check_int("num_envs", num_envs, 1)
+        self.config: dict[str, Any] = build_config(**kwargs) if config is None else config
+        self.kernel = _core.Kernel(json.dumps(self.config), self.n, autoreset, check_num_threads(num_threads))
+        self.dt_s: float = float(self.config["dt_s"])
+        self.max_episode_steps: int = int(self.kernel.max_steps)
+        high = np.asarray(self.kernel.obs_bounds(), dtype=np.float32)
+        self.single_observation_space = spaces.Box(-high, high, dtype=np.float32)
+        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        w = self.config["reward"]
+        self.reward_bounds: tuple[float, float] = (-(w["w_effort"] + w["w_smooth"]), w["w_track"] + w["w_heading"])
+        #: whether sub-env ``i`` has drawn a kernel seed (a single env's first reset draws one)
+        self.seeded = np.zeros(self.n, dtype=np.bool_)
 
-    def reset(self, seed: int | Sequence[int | None] | None = None,
-              state: Sequence[float] | None = None) -> None:
-        """Resets every env. ``seed``: an int (env ``i`` gets ``seed + i``), a list (one per
-        env, ``None`` continues that env's stream), or ``None``. Like the single env, a new
-        kernel seed is drawn from the env's ``np_random`` when it is seeded or on its first reset."""
+    def per_env_seeds(self, seed: Any) -> list[int | None]:
+        """``seed`` as one entry per sub-env, as Gymnasium's vector envs read it: ``None``,
+        an int (sub-env ``i`` gets ``seed + i``) or a list of ints or ``None``."""
         if seed is None:
-            seeds: list[int | None] = [None] * self.n
-        elif isinstance(seed, int | np.integer) and not isinstance(seed, bool):
-            seeds = [int(seed) + i for i in range(self.n)]
-        elif isinstance(seed, bool):
-            raise TypeError("seed must be an int, a list of ints/None, or None")
-        else:
+            return [None] * self.n
+        if isinstance(seed, int | np.integer) and not isinstance(seed, bool):
+            s = _check_int("seed", seed, 0)
+            return [s + i for i in range(self.n)]
+        if isinstance(seed, Sequence | np.ndarray) and not isinstance(seed, str | bytes):
             seeds = list(seed)
             if len(seeds) != self.n:
-                raise ValueError(f"seed list has length {len(seeds)}, expected num_envs = {self.n}")
-        kseeds: list[int | None] = []
-        for i, s in enumerate(seeds):
-            if s is not None or self.np_randoms[i] is None:
-                self.np_randoms[i], _ = seeding.np_random(s)
-                rng = self.np_randoms[i]
-                assert rng is not None
-                kseeds.append(int(rng.integers(_UINT64_SPAN, dtype=np.uint64)))
-            else:
-                kseeds.append(None)
-        if state is None and all(k is not None for k in kseeds):
-            self.kernel.reset_all([int(k) for k in kseeds if k is not None], self.obs, self.rew, self.flags,
-                                  self.info)
-        elif state is None and all(k is None for k in kseeds):
-            self.kernel.reset_all(None, self.obs, self.rew, self.flags, self.info)
-        else:
-            pinned = None if state is None else [float(x) for x in state]
-            for i, k in enumerate(kseeds):
-                self.kernel.reset_env(i, k, pinned, self.obs, self.rew, self.flags, self.info)
+                raise ValueError(f"seed has {len(seeds)} entries, expected num_envs = {self.n} (or an int or None)")
+            return [None if s is None else _check_int(f"seed[{i}]", s, 0) for i, s in enumerate(seeds)]
+        raise TypeError(f"seed must be None, an int or a list of ints/None, got {type(seed).__name__}")
 
-    def actions(self, actions: Any) -> NDArray[np.floating[Any]]:
-        """Validates a batch of actions: shape ``(n, 2)``, real dtype, C-contiguous."""
-        a = actions
-        if not (type(a) is np.ndarray and a.dtype in (np.float32, np.float64)):
-            a = np.asarray(actions)
-            if a.dtype.kind not in "fiu":
-                raise TypeError(f"actions must hold real numbers (float32 expected), got dtype {a.dtype}")
-            a = a.astype(np.float64)
-        if a.shape != (self.n, 2):
-            raise ValueError(f"actions have shape {a.shape}, expected ({self.n}, 2)")
-        if not a.flags.c_contiguous:
-            a = np.ascontiguousarray(a)
-        out: NDArray[np.floating[Any]] = a
+    def kernel_seeds(self, seeds: Sequence[int | None], mask: NDArray[np.bool_] | None = None) -> list[int | None]:
+        """The kernel seed of each sub-env's reset, exactly as :meth:`TrackingEnv.reset` draws it:
+        from ``np_random`` seeded with ``seeds[i]`` when given, from fresh entropy on the first
+        reset, otherwise ``None`` (the env's stream continues). ``mask`` limits it to some envs."""
+        out: list[int | None] = []
+        fresh: np.random.Generator | None = None
+        for i, s in enumerate(seeds):
+            if mask is not None and not mask[i]:
+                out.append(None)
+            elif s is not None:
+                out.append(kernel_seed(s))
+                self.seeded[i] = True
+            elif not self.seeded[i]:
+                if fresh is None:
+                    fresh = np.random.default_rng()
+                out.append(int(fresh.integers(_UINT64_SPAN, dtype=np.uint64)))
+                self.seeded[i] = True
+            else:
+                out.append(None)
         return out
+
+    def view(self, i: int, render_mode: str | None = None) -> SubEnv:
+        """A read-only view of sub-env ``i``."""
+        return SubEnv(self, _check_index(i, self.n), render_mode)
+
+
+def _check_index(i: Any, n: int) -> int:
+    j = _check_int("index", i, 0)
+    if j >= n:
+        raise ValueError(f"invalid index = {j}: must be < num_envs = {n}")
+    return j
+
+
+class SubEnv:
+    """Sub-env ``i`` of a native batch, with the attributes and query methods of
+    :class:`~auv_gym.TrackingEnv` (``state``, ``elapsed_steps``, ``reference``, ``trajectory``,
+    ``disturbance``, spaces, ``config``): what ``get_attr``/``env_method`` and the renderer see.
+    It cannot step or reset on its own; the batch does that."""
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 20}  # noqa: RUF012
+
+    def __init__(self, batch: BatchKernel, i: int, render_mode: str | None) -> None:
+        self._batch = batch
+        self._kernel = batch.kernel
+        self.index = i
+        self.render_mode = render_mode
+        self.config = batch.config
+        self.dt_s = batch.dt_s
+        self.max_episode_steps = batch.max_episode_steps
+        self.reward_bounds = batch.reward_bounds
+        self.observation_space = batch.single_observation_space
+        self.action_space = batch.single_action_space
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.dt_s)}
+
+    @property
+    def state(self) -> NDArray[np.float64]:
+        """The true vehicle state ``[x, y, psi, u, v, r]`` (float64)."""
+        return np.asarray(self._kernel.state(self.index), dtype=np.float64)
+
+    @property
+    def elapsed_steps(self) -> int:
+        """Steps taken in the current episode."""
+        return int(self._kernel.elapsed_steps(self.index))
+
+    def reference(self, t: float | None = None) -> NDArray[np.float64]:
+        """The reference ``[x_d, y_d, x_d', y_d', x_d'', y_d'', x_d''', y_d''']`` at ``t``
+        (default: now)."""
+        if t is None:
+            t = self.elapsed_steps * self.dt_s
+        return np.asarray(self._kernel.reference(self.index, float(t)), dtype=np.float64)
+
+    def trajectory(self) -> dict[str, Any]:
+        """The current episode's reference trajectory, as a dict."""
+        traj: dict[str, Any] = json.loads(self._kernel.trajectory_json(self.index))
+        return traj
+
+    def disturbance(self) -> dict[str, float]:
+        """The current episode's disturbance accelerations and current."""
+        d = self._kernel.medium(self.index)
+        return {"d_u": d[0], "d_v": d[1], "d_r": d[2], "vc_x": d[3], "vc_y": d[4]}
+
+    def __repr__(self) -> str:
+        return f"SubEnv(index={self.index}, num_envs={self._batch.n})"

@@ -169,10 +169,6 @@ class TrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         w = self.config["reward"]
         #: Bounds of the per-step reward: ``[-(w_effort + w_smooth), w_track + w_heading]``.
         self.reward_bounds: tuple[float, float] = (-(w["w_effort"] + w["w_smooth"]), w["w_track"] + w["w_heading"])
-        self._obs = np.zeros((1, OBS_DIM), dtype=np.float32)
-        self._rew = np.zeros(1, dtype=np.float64)
-        self._flags = np.zeros((1, 4), dtype=np.bool_)
-        self._info = np.zeros((1, len(INFO_NAMES)), dtype=np.float64)
         self._seeded = False
         self._renderer: Any = None
 
@@ -187,7 +183,7 @@ class TrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if seed is not None or not self._seeded:
             kseed = int(self.np_random.integers(_UINT64_SPAN, dtype=np.uint64))
             self._seeded = True
-        self._kernel.reset_env(0, kseed, state, self._obs, self._rew, self._flags, self._info)
+        obs, info = self._kernel.reset_single(kseed, state)
         if self.render_mode is not None:
             if self._renderer is None:
                 from auv_gym.render import Renderer
@@ -197,18 +193,23 @@ class TrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 self._renderer.reset(self)
         if self.render_mode == "human":
             self.render()
-        return self._obs[0].copy(), self._make_info()
+        return obs, info
 
     def step(
         self, action: Any
     ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
-        self._kernel.step(_as_action(action, 0), self._obs, self._rew, self._flags, self._info)
-        flags = self._flags[0]
+        # One Rust call steps and builds (obs, reward, terminated, truncated, info); it returns
+        # None for anything but a float32/float64 array of shape (2,), which is validated here.
+        out = self._kernel.step_single(action)
+        if out is None:
+            out = self._kernel.step_single(_as_action(action, 0)[0])
+            if out is None:  # pragma: no cover - _as_action returns a float array of shape (2,)
+                raise TypeError(f"action could not be converted to float32, got {type(action).__name__}")
         if self._renderer is not None:
             self._renderer.record(self)
         if self.render_mode == "human":
             self.render()
-        return self._obs[0].copy(), float(self._rew[0]), bool(flags[0]), bool(flags[1]), self._make_info()
+        return out
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
@@ -233,20 +234,6 @@ class TrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self._renderer = None
 
     # --- helpers -------------------------------------------------------------------------
-
-    def _make_info(self) -> dict[str, Any]:
-        v = self._info[0].tolist()
-        f = self._flags[0]
-        return {
-            "tau_u": v[0],
-            "tau_r": v[1],
-            "x_e": v[2],
-            "y_e": v[3],
-            "pos_error": v[4],
-            "t": v[5],
-            "diverged": bool(f[2]),
-            "lost_track": bool(f[3]),
-        }
 
     @property
     def state(self) -> NDArray[np.float64]:

@@ -1,141 +1,442 @@
-"""The native Gymnasium vector env: all sub-envs step in one Rust call."""
+"""The tracking task as a native :class:`gymnasium.vector.VectorEnv`: all sub-envs live in one
+Rust batch kernel, stepped in one call (no Python per sub-env)."""
 
 from __future__ import annotations
 
+import json
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from auv_gym.envs._batch import INFO_NAMES, BatchKernel
+from auv_gym import _core
+from auv_gym.config import build_config
+from auv_gym.envs._batch import INFO_KEYS, INFO_NAMES, OBS_DIM, BatchKernel, SubEnv
+from auv_gym.envs.tracking import _parse_options
 
-__all__ = ["TrackingVectorEnv"]
+__all__ = ["EVAL_NAMES", "TrackingVectorEnv"]
 
-_FLOAT_KEYS = INFO_NAMES
-_BOOL_KEYS = ("diverged", "lost_track")
-_MODES = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
+#: Per-episode statistics of :meth:`TrackingVectorEnv.evaluate_baseline` (see its docstring).
+EVAL_NAMES: tuple[str, ...] = tuple(_core.EVAL_NAMES)
+_OPTION_KEYS = frozenset({"state", "reset_mask"})
+_FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
+_MODES = {
+    AutoresetMode.NEXT_STEP: "next_step",
+    AutoresetMode.SAME_STEP: "same_step",
+    AutoresetMode.DISABLED: "disabled",
+}
 
 
-class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], Any]):
-    """``num_envs`` tracking envs (see :class:`auv_gym.TrackingEnv`) stepped by one batch kernel.
+def _autoreset_mode(mode: Any) -> AutoresetMode:
+    if isinstance(mode, AutoresetMode):
+        return mode
+    if isinstance(mode, str):
+        try:
+            return AutoresetMode(mode)
+        except ValueError:
+            pass
+    raise ValueError(
+        f"invalid autoreset_mode = {mode!r}: expected an AutoresetMode or one of "
+        f"{[m.value for m in AutoresetMode]}"
+    )
 
-    ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")`` returns it
-    for every ``auv_gym`` id; keyword arguments are those of the single env plus
-    ``autoreset_mode`` (``NEXT_STEP`` by default, or ``SAME_STEP``) and ``copy`` (return
-    copies of the observation buffer, default True). Sub-env ``i`` reset with ``seed`` behaves
-    exactly as a single env reset with ``seed + i`` (bit-identical to a ``SyncVectorEnv``), and
-    each sub-env has its own random stream. ``info`` is a dict of arrays with ``_key`` masks, as
-    Gymnasium's vector envs return it.
+
+class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[Any]]):
+    """``num_envs`` copies of :class:`~auv_gym.TrackingEnv` stepped together in Rust.
+
+    ## Description
+
+    The sub-envs are the single env's task (same dynamics, reward, observation, termination and
+    reset code: the single env is this kernel at ``n = 1``), held as struct-of-arrays in one
+    Rust batch. A step is one call into Rust that releases the GIL; large batches run on
+    several cores (``num_threads``). Returned by
+    ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")`` for every
+    ``auv_gym`` id.
+
+    ## Spaces
+
+    ``single_action_space`` is ``Box(-1, 1, (2,), float32)``, ``single_observation_space`` the
+    single env's ``Box(-b, b, (17,), float32)``; ``action_space`` and ``observation_space`` are
+    their batched versions (``(num_envs, 2)``, ``(num_envs, 17)``). Actions may be float32 or
+    float64; NaN/inf raise ``ValueError`` and nothing is stepped.
+
+    ## Autoreset
+
+    ``autoreset_mode = NEXT_STEP`` (default): after a sub-env terminates or truncates, the
+    next ``step`` resets it, ignores its action and returns its first observation with reward 0,
+    ``terminated = truncated = False`` and the reset info. ``SAME_STEP``: the sub-env is reset
+    in the step that ended it; the step returns the new first observation and the reset info
+    with the step's reward and flags, and ``info["final_obs"]`` (object array),
+    ``info["final_info"]`` (dict of arrays) with masks ``_final_obs``/``_final_info``.
+    ``DISABLED``: the caller resets ended envs with ``reset(options={"reset_mask": mask})``.
+    This is ``gymnasium.vector.SyncVectorEnv``'s behaviour over ``TrackingEnv``, bit for bit
+    (``tests/test_vector.py``).
+
+    ## Info
+
+    A dict of arrays with the single env's keys: ``tau_u, tau_r, x_e, y_e, pos_error, t``
+    (float64) and ``diverged, lost_track`` (bool), each with its mask ``_key`` (bool). Every
+    sub-env reports every key, so the masks are all true; they are one shared read-only array
+    (``SyncVectorEnv`` builds one writable array per key and step: same values).
+
+    ## Seeding
+
+    ``reset(seed=s)`` seeds sub-env ``i`` as ``TrackingEnv.reset(seed=s + i)`` would; a list
+    gives one seed (or ``None``) per sub-env. Each sub-env has its own random stream (ChaCha8 in
+    Rust) for its trajectories, disturbances and initial states; an unseeded reset continues it.
+
+    ## Arguments
+
+    | keyword | type | default | meaning |
+    |---|---|---|---|
+    | ``num_envs`` | int | 1 | number of sub-envs |
+    | ``autoreset_mode`` | ``AutoresetMode`` or str | ``NEXT_STEP`` | see Autoreset |
+    | ``copy`` | bool | True | fresh arrays; ``False``: views that the next call overwrites |
+    | ``num_threads`` | int or None | None | threads per step; ``None``: automatic (see below) |
+    | ``render_mode`` | str or None | None | ``"rgb_array"``: ``render()`` returns one frame per sub-env |
+    | ``max_episode_steps`` | int or None | None | truncate after this many steps (at most the horizon's) |
+    | other keywords | | | as for :class:`~auv_gym.TrackingEnv` |
+
+    ``num_threads=None`` steps on one thread below ``auv_gym._core.PARALLEL_MIN_ENVS`` sub-envs
+    and on all cores from there on (where the measured gain starts, ``auv-gym perf``).
+
+    >>> import gymnasium as gym, auv_gym
+    >>> envs = gym.make_vec("auv_gym/Tracking-v0", num_envs=8, vectorization_mode="vector_entry_point")
+    >>> obs, info = envs.reset(seed=0)
+    >>> obs.shape, sorted(info)[:2]
+    ((8, 17), ['_diverged', '_lost_track'])
+
+    ## Version History
+
+    - v0: initial release.
     """
 
-    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012
+    metadata: dict[str, Any] = {  # noqa: RUF012
+        "render_modes": ["rgb_array"],
+        "render_fps": 20,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
 
-    def __init__(self, num_envs: int = 1, *, autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
-                 copy: bool = True, render_mode: str | None = None, max_episode_steps: int | None = None,
-                 **kwargs: Any) -> None:
-        mode = AutoresetMode(autoreset_mode)
-        if mode not in _MODES:
-            raise ValueError(f"invalid autoreset_mode = {mode!r}: expected NEXT_STEP or SAME_STEP")
-        if render_mode is not None:
-            raise ValueError("TrackingVectorEnv does not render; use TrackingEnv(render_mode=...) for videos")
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        copy: bool = True,
+        num_threads: int | None = None,
+        render_mode: str | None = None,
+        max_episode_steps: int | None = None,
+        **kwargs: Any,
+    ) -> None:
+        mode = _autoreset_mode(autoreset_mode)
+        if not isinstance(copy, bool):
+            raise TypeError(f"copy must be a bool, got {type(copy).__name__}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"invalid render_mode = {render_mode!r}: expected one of {self.metadata['render_modes']} or None"
+            )
         if max_episode_steps is not None:
-            raise ValueError("the episode length is set with horizon_s (the env counts its own steps)")
-        self._b = BatchKernel(num_envs, _MODES[mode], **kwargs)
-        self.num_envs = num_envs
-        self.config = self._b.config
-        self.copy = copy
+            kwargs = _with_step_limit(kwargs, max_episode_steps)
+        self._b = BatchKernel(num_envs, _MODES[mode], num_threads, kwargs)
+        self._kernel = self._b.kernel
+        n = self._b.n
+        self.num_envs = n
         self.autoreset_mode = mode
-        self.metadata = {**self.metadata, "autoreset_mode": mode}
-        self.render_mode = None
-        high = np.asarray(self._b.kernel.obs_bounds(), dtype=np.float32)
-        self.single_observation_space = spaces.Box(-high, high, dtype=np.float32)
-        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        self.observation_space = batch_space(self.single_observation_space, num_envs)
-        self.action_space = batch_space(self.single_action_space, num_envs)
-        self.dt_s = float(self.config["dt_s"])
-        self.max_episode_steps = int(self._b.kernel.max_steps)
-        self._ones = np.ones(num_envs, dtype=np.bool_)
+        self.copy = copy
+        self.render_mode = render_mode
+        self.config: dict[str, Any] = self._b.config
+        self.dt_s: float = self._b.dt_s
+        self.max_episode_steps: int = self._b.max_episode_steps
+        #: Bounds of the per-step reward: ``[-(w_effort + w_smooth), w_track + w_heading]``.
+        self.reward_bounds: tuple[float, float] = self._b.reward_bounds
+        self.single_observation_space = self._b.single_observation_space
+        self.single_action_space = self._b.single_action_space
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.action_space = batch_space(self.single_action_space, n)
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.dt_s), "autoreset_mode": mode}
+        self._same_step = mode == AutoresetMode.SAME_STEP
+        self._obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        self._rew = np.zeros(n, dtype=np.float64)
+        self._flags = np.zeros((4, n), dtype=np.bool_)
+        self._info = np.zeros((len(INFO_NAMES), n), dtype=np.float64)
+        self._fobs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        self._fflags = np.zeros((4, n), dtype=np.bool_)
+        self._finfo = np.zeros((len(INFO_NAMES), n), dtype=np.float64)
+        # views of the buffers for copy=False: info rows, then flag rows
+        self._views_nocopy = (*(self._info[k] for k in range(6)), *(self._flags[k] for k in range(4)))
+        # every sub-env reports every key: one all-true mask, read-only, shared by the keys
+        self._mask = np.ones(n, dtype=np.bool_)
+        self._mask.flags.writeable = False
+        self._action_shape = (n, 2)
+        self._views: list[SubEnv] | None = None
+        self._renderers: list[Any] | None = None
 
-    def reset(self, *, seed: int | list[int | None] | None = None,
-              options: dict[str, Any] | None = None) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        state = None
-        if options:
-            unknown = set(options) - {"state"}
-            if unknown:
-                raise ValueError(f"unknown reset options {sorted(unknown)}; allowed: ['state']")
-            state = options.get("state")
-            if state is not None:
-                s = np.asarray(state)
-                if s.dtype.kind not in "fiu":
-                    raise TypeError(f"options['state'] must hold real numbers, got dtype {s.dtype}")
-                if s.shape != (6,):
-                    raise ValueError(f"options['state'] must have shape (6,) = [x, y, psi, u, v, r], got {s.shape}")
-                state = [float(x) for x in s]
-        self._b.reset(seed, state)
-        return self._out_obs(), self._infos(self._b.info, self._b.flags)
+    # --- Gymnasium API -------------------------------------------------------------------
 
-    def step(self, actions: Any) -> tuple[NDArray[np.float32], Any, Any, Any, dict[str, Any]]:
-        b = self._b
-        a = b.actions(actions)
-        if self.autoreset_mode == AutoresetMode.SAME_STEP:
-            b.kernel.step(a, b.obs, b.rew, b.flags, b.info, b.final_obs, b.final_info, b.final_flags)
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        seeds = self._b.per_env_seeds(seed)
+        state, mask = self._parse_reset_options(options)
+        if isinstance(seed, int) and not isinstance(seed, bool):
+            super().reset(seed=seed)
+        kseeds = self._b.kernel_seeds(seeds, mask)
+        obs, rew, flags, info = self._obs, self._rew, self._flags, self._info
+        k = self._kernel
+        if mask is None and state is None:
+            k.reset_all_cols(kseeds, obs, rew, flags, info)
         else:
-            b.kernel.step(a, b.obs, b.rew, b.flags, b.info)
-        infos = self._infos(b.info, b.flags)
-        term, trunc = b.flags[:, 0].copy(), b.flags[:, 1].copy()
-        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            for i in range(self.num_envs) if mask is None else np.flatnonzero(mask).tolist():
+                k.reset_env_cols(i, kseeds[i], state, obs, rew, flags, info)
+        if mask is None:
+            infos = self._infos(info.copy(), flags.copy(), [self._mask] * len(INFO_KEYS))
+        else:
+            infos = self._masked_infos(info, flags, mask)
+        self._render_reset(mask)
+        return (obs.copy() if self.copy else obs), infos
+
+    def step(
+        self, actions: Any
+    ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        a = actions
+        if not (type(a) is np.ndarray and a.dtype in _FLOATS and a.shape == self._action_shape):
+            a = self._as_actions(a)
+        k = self._kernel
+        if self.copy:
+            # the kernel creates the output arrays and writes straight into them: no copy
+            if self._same_step:
+                out = k.step_fresh(a, self._fobs, self._fflags, self._finfo)
+            else:
+                out = k.step_fresh(a)
+            obs, rew, term, trunc, diverged, lost_track, tau_u, tau_r, x_e, y_e, pos_error, t = out
+        else:
+            obs, rew = self._obs, self._rew
+            if self._same_step:
+                k.step_cols(a, obs, rew, self._flags, self._info, self._fobs, self._fflags, self._finfo)
+            else:
+                k.step_cols(a, obs, rew, self._flags, self._info)
+            tau_u, tau_r, x_e, y_e, pos_error, t, term, trunc, diverged, lost_track = self._views_nocopy
+        m = self._mask
+        infos = {
+            "tau_u": tau_u, "_tau_u": m, "tau_r": tau_r, "_tau_r": m, "x_e": x_e, "_x_e": m, "y_e": y_e, "_y_e": m,
+            "pos_error": pos_error, "_pos_error": m, "t": t, "_t": m, "diverged": diverged, "_diverged": m,
+            "lost_track": lost_track, "_lost_track": m,
+        }
+        if self._same_step:
             ended = term | trunc
             if ended.any():
-                final_obs = np.full(self.num_envs, None, dtype=object)
-                for i in np.flatnonzero(ended):
-                    final_obs[i] = b.final_obs[i].copy()
-                final = self._infos(b.final_info, b.final_flags, mask=ended)
-                infos["final_obs"], infos["_final_obs"] = final_obs, ended.copy()
-                infos["final_info"], infos["_final_info"] = final, ended.copy()
-        return self._out_obs(), b.rew.copy(), term, trunc, infos
+                self._add_final(infos, ended)
+        if self._renderers is not None:
+            self._render_step()
+        return obs, rew, term, trunc, infos
 
-    def _out_obs(self) -> NDArray[np.float32]:
-        return self._b.obs.copy() if self.copy else self._b.obs
+    def render(self) -> tuple[NDArray[np.uint8], ...] | None:
+        """One ``rgb_array`` frame per sub-env (``render_mode="rgb_array"``), else ``None``."""
+        if self.render_mode is None:
+            from gymnasium import logger
 
-    def _infos(self, info: NDArray[np.float64], flags: NDArray[np.bool_],
-               mask: NDArray[np.bool_] | None = None) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        m = self._ones if mask is None else mask
-        for k, name in enumerate(_FLOAT_KEYS):
-            v = info[:, k].copy()
-            if mask is not None:
-                v[~mask] = 0.0
-            out[name], out[f"_{name}"] = v, m.copy()
-        for k, name in zip((2, 3), _BOOL_KEYS, strict=True):
-            f = flags[:, k].copy()
-            if mask is not None:
-                f[~mask] = False
-            out[name], out[f"_{name}"] = f, m.copy()
-        return out
+            logger.warn(
+                "You are calling render method without specifying any render mode. "
+                'Set render_mode="rgb_array" at construction.'
+            )
+            return None
+        if self._renderers is None:
+            from auv_gym.render import Renderer
+
+            self._renderers = [Renderer(v) for v in self._sub_envs()]
+        return tuple(r.frame(v) for r, v in zip(self._renderers, self._sub_envs(), strict=True))
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._renderers = None
+
+    # --- sub-env access (as SyncVectorEnv.call/get_attr/set_attr) ---------------------------
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
-        """Per-env queries: ``state``, ``reference``, ``trajectory``, ``disturbance``,
-        ``elapsed_steps``; any other name returns the shared attribute for every env."""
-        import json
-
-        k = self._b.kernel
-        per_env: dict[str, Any] = {
-            "state": lambda i: np.asarray(k.state(i)),
-            "elapsed_steps": lambda i: int(k.elapsed_steps(i)),
-            "reference": lambda i: np.asarray(k.reference(i, float(args[0]) if args else k.elapsed_steps(i)
-                                                           * self.dt_s)),
-            "trajectory": lambda i: json.loads(k.trajectory_json(i)),
-            "disturbance": lambda i: dict(zip(("d_u", "d_v", "d_r", "vc_x", "vc_y"), k.medium(i), strict=True)),
-        }
-        if name in per_env:
-            return tuple(per_env[name](i) for i in range(self.num_envs))
-        if hasattr(self, name):
-            attr = getattr(self, name)
-            return tuple((attr(*args, **kwargs) if callable(attr) else attr) for _ in range(self.num_envs))
-        raise AttributeError(f"TrackingVectorEnv has no attribute or per-env query {name!r}")
+        """Calls method ``name`` of every sub-env view (:class:`auv_gym.envs._batch.SubEnv`:
+        ``reference``, ``trajectory``, ``disturbance``), or reads attribute ``name``."""
+        out = []
+        for v in self._sub_envs():
+            attr = getattr(v, name)
+            out.append(attr(*args, **kwargs) if callable(attr) else attr)
+        return tuple(out)
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
-        return self.call(name)
+        """Attribute ``name`` of every sub-env (``state``, ``elapsed_steps``, ``config``, ...)."""
+        return tuple(getattr(v, name) for v in self._sub_envs())
+
+    def set_attr(self, name: str, values: list[Any] | tuple[Any, ...] | Any) -> None:
+        """Sets attribute ``name`` on every sub-env view (a plain Python attribute: the
+        kernel's configuration is fixed at construction)."""
+        views = self._sub_envs()
+        if not isinstance(values, list | tuple):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(f"set_attr got {len(values)} values, expected num_envs = {self.num_envs}")
+        for v, x in zip(views, values, strict=True):
+            setattr(v, name, x)
+
+    @property
+    def num_threads(self) -> int:
+        """Threads a step runs on."""
+        return int(self._kernel.num_threads)
+
+    # --- batched baseline evaluation -------------------------------------------------------
+
+    def evaluate_baseline(
+        self,
+        params: Mapping[str, float] | str,
+        *,
+        nominal: Mapping[str, float] | str | None = None,
+        episodes_per_env: int = 1,
+        seed: int | list[int | None] | None = None,
+        record_trace: bool = False,
+    ) -> dict[str, NDArray[np.float64]]:
+        """Scores NFTSM or NTSMC (``alpha1 = alpha2 = 0``) on ``num_envs`` copies of this env,
+        ``episodes_per_env`` episodes each, entirely in Rust (one call, GIL released, this env's
+        threads). It runs on a separate kernel: this env's state is untouched.
+
+        ``params``: every field of ``auv_core::control::ControllerParams`` (``g_x, g_y, h_x,
+        h_y, alpha1, alpha2, beta1, beta2, gamma1, gamma2, k1, k2, l1, l2, phi, ue_int0,
+        den_min``) as a dict or JSON. ``nominal``: the controller's model (``ModelParams``
+        fields), default the paper's. ``seed``: as for :meth:`reset`; episode ``e`` of sub-env
+        ``i`` is then the ``e``-th episode a single env reset with ``seed + i`` would play.
+
+        Returns one ``(num_envs, episodes_per_env)`` float64 array per name of
+        :data:`EVAL_NAMES` (return, length, termination reasons, RMS/max/final error, IAE,
+        ITAE, sums of squared inputs, input variation, saturated and guard steps), plus
+        ``"trace"`` (``(num_envs, episodes_per_env, max_episode_steps, 4)``: ``x_e, y_e, tau_u,
+        tau_r`` per step, NaN after the episode's end) with ``record_trace``.
+        """
+        params_json = params if isinstance(params, str) else json.dumps(dict(params))
+        nominal_json = None if nominal is None else nominal if isinstance(nominal, str) else json.dumps(dict(nominal))
+        if isinstance(episodes_per_env, bool) or not isinstance(episodes_per_env, int):
+            raise TypeError(f"episodes_per_env must be an int, got {type(episodes_per_env).__name__}")
+        if episodes_per_env < 1:
+            raise ValueError(f"invalid episodes_per_env = {episodes_per_env}: must be >= 1")
+        ev = BatchKernel(self.num_envs, "disabled", _threads_setting(self._kernel), {}, config=self.config)
+        # a fresh kernel: every env draws a kernel seed (from `seed + i`, or fresh entropy)
+        kseeds = [0 if s is None else s for s in ev.kernel_seeds(ev.per_env_seeds(seed))]
+        stats, trace, _ = ev.kernel.evaluate_baseline(params_json, nominal_json, episodes_per_env, kseeds, record_trace)
+        out: dict[str, NDArray[np.float64]] = dict(stats)
+        if trace is not None:
+            out["trace"] = trace
+        return out
+
+    # --- helpers -----------------------------------------------------------------------
+
+    def _as_actions(self, actions: Any) -> NDArray[np.floating[Any]]:
+        a = np.asarray(actions)
+        if a.dtype.kind not in "fiu" or a.dtype.kind == "b":
+            raise TypeError(f"actions must hold real numbers (float32 expected), got dtype {a.dtype}")
+        if a.shape != self._action_shape:
+            raise ValueError(f"actions have shape {a.shape}, expected {self._action_shape}")
+        if a.dtype not in _FLOATS:
+            a = a.astype(np.float64)
+        return a
+
+    def _infos(self, info: NDArray[np.float64], flags: NDArray[np.bool_],
+               m: NDArray[np.bool_] | list[NDArray[np.bool_]]) -> dict[str, Any]:
+        return {
+            "tau_u": info[0],
+            "_tau_u": m[0],
+            "tau_r": info[1],
+            "_tau_r": m[1],
+            "x_e": info[2],
+            "_x_e": m[2],
+            "y_e": info[3],
+            "_y_e": m[3],
+            "pos_error": info[4],
+            "_pos_error": m[4],
+            "t": info[5],
+            "_t": m[5],
+            "diverged": flags[2],
+            "_diverged": m[6],
+            "lost_track": flags[3],
+            "_lost_track": m[7],
+        }
+
+    def _masked_infos(self, info: NDArray[np.float64], flags: NDArray[np.bool_],
+                      mask: NDArray[np.bool_]) -> dict[str, Any]:
+        """Infos of only the envs in ``mask`` (zeros elsewhere), as SyncVectorEnv builds them."""
+        masks = np.repeat(mask[None, :], len(INFO_KEYS), axis=0)
+        return self._infos(np.where(mask, info, 0.0), flags & mask, masks)
+
+    def _add_final(self, infos: dict[str, Any], ended: NDArray[np.bool_]) -> None:
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        for i in np.flatnonzero(ended).tolist():
+            final_obs[i] = self._fobs[i].copy()
+        infos["final_obs"] = final_obs
+        infos["_final_obs"] = ended.copy()
+        infos["final_info"] = self._masked_infos(self._finfo, self._fflags, ended)
+        infos["_final_info"] = ended.copy()
+
+    def _parse_reset_options(self, options: Mapping[str, Any] | None) -> tuple[list[float] | None,
+                                                                                 NDArray[np.bool_] | None]:
+        if options is None:
+            return None, None
+        if not isinstance(options, Mapping):
+            raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
+        unknown = set(options) - _OPTION_KEYS
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; allowed: {sorted(_OPTION_KEYS)}")
+        state = _parse_options({"state": options.get("state")})
+        mask = options.get("reset_mask")
+        if mask is None:
+            return state, None
+        if not isinstance(mask, np.ndarray):
+            raise TypeError(f"options['reset_mask'] must be a numpy array, got {type(mask).__name__}")
+        if mask.shape != (self.num_envs,):
+            raise ValueError(f"options['reset_mask'] must have shape ({self.num_envs},), got {mask.shape}")
+        if mask.dtype != np.bool_:
+            raise TypeError(f"options['reset_mask'] must have dtype bool, got {mask.dtype}")
+        if not mask.any():
+            raise ValueError("options['reset_mask'] must contain at least one True value")
+        return state, mask.copy()
+
+    def _sub_envs(self) -> list[SubEnv]:
+        if self._views is None:
+            self._views = [self._b.view(i, self.render_mode) for i in range(self.num_envs)]
+        return self._views
+
+    def _render_reset(self, mask: NDArray[np.bool_] | None) -> None:
+        if self._renderers is None:
+            return
+        for i, (r, v) in enumerate(zip(self._renderers, self._sub_envs(), strict=True)):
+            if mask is None or mask[i]:
+                r.reset(v)
+
+    def _render_step(self) -> None:
+        if self._renderers is None:
+            return
+        for r, v in zip(self._renderers, self._sub_envs(), strict=True):
+            if v.elapsed_steps == 0:
+                r.reset(v)
+            else:
+                r.record(v)
+
+    def __repr__(self) -> str:
+        name = self.spec.id if self.spec is not None else "auv_gym"
+        return f"TrackingVectorEnv({name}, num_envs={self.num_envs})"
+
+
+def _threads_setting(kernel: Any) -> int | None:
+    """The thread count to give a kernel built like ``kernel``."""
+    threads: int | None = kernel.__getnewargs__()[3]
+    return threads
+
+
+def _with_step_limit(kwargs: dict[str, Any], max_episode_steps: Any) -> dict[str, Any]:
+    """``kwargs`` with the horizon cut to ``max_episode_steps`` control periods (as Gymnasium's
+    ``TimeLimit`` over the single env: the earlier of the two limits truncates)."""
+    if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int):
+        raise TypeError(f"max_episode_steps must be an int or None, got {type(max_episode_steps).__name__}")
+    if max_episode_steps < 1:
+        raise ValueError(f"invalid max_episode_steps = {max_episode_steps}: must be >= 1")
+    cfg = build_config(**kwargs)
+    dt = float(cfg["dt_s"])
+    steps = min(max_episode_steps, round(float(cfg["horizon_s"]) / dt))
+    return {**kwargs, "horizon_s": steps * dt}
+

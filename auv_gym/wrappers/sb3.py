@@ -1,151 +1,207 @@
-"""A stable-baselines3 ``VecEnv`` over one native batch kernel (no Python env per sub-env).
+"""A stable-baselines3 ``VecEnv`` over one native batch kernel: no Python env per sub-env.
 
-It follows SB3's conventions: autoreset in the same step, ``terminal_observation`` and
-``TimeLimit.truncated`` in the infos, seeds passed with :meth:`seed` and used at the next
-reset (sub-env ``i`` gets ``seed + i``, as with a ``DummyVecEnv`` of :class:`TrackingEnv`).
+It follows SB3's ``DummyVecEnv`` over :class:`~auv_gym.TrackingEnv` exactly (a test checks
+it bit for bit): autoreset in the same step, the terminal step's info with
+``terminal_observation`` and ``TimeLimit.truncated`` for the envs that ended, ``reset_infos``,
+float32 rewards, and seeds given by :meth:`~TrackingSB3VecEnv.seed` applied at the next reset
+(sub-env ``i`` gets ``seed + i``, as ``TrackingEnv.reset(seed=seed + i)``).
+
+>>> from auv_gym.wrappers.sb3 import make_sb3_vec_env
+>>> venv = make_sb3_vec_env("auv_gym/Tracking-v0", num_envs=4, seed=0)
+>>> venv.reset().shape
+(4, 17)
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from numpy.typing import NDArray
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
-import auv_gym
-from auv_gym.envs._batch import INFO_NAMES, BatchKernel
+from auv_gym.envs._batch import INFO_NAMES, OBS_DIM, BatchKernel, SubEnv
+from auv_gym.envs.tracking import _parse_options
 
 __all__ = ["TrackingSB3VecEnv", "make_sb3_vec_env"]
 
+_FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
+_RENDER_MODES = ("rgb_array",)
+
 
 class TrackingSB3VecEnv(VecEnv):
-    """``num_envs`` tracking envs as an SB3 ``VecEnv``; keyword arguments as for
-    :class:`auv_gym.TrackingEnv`. ``get_attr`` returns the shared configuration attributes
-    (``config``, ``dt_s``, ``max_episode_steps``, ``render_mode``, spaces); ``env_method``
-    supports the per-env queries ``state``, ``reference``, ``trajectory``, ``disturbance`` and
-    ``elapsed_steps``."""
+    """``num_envs`` tracking envs in one Rust kernel, as an SB3 ``VecEnv``.
 
-    def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
-        self._b = BatchKernel(num_envs, "same_step", **kwargs)
-        high = np.asarray(self._b.kernel.obs_bounds(), dtype=np.float32)
-        self.config = self._b.config
-        self.dt_s = float(self.config["dt_s"])
-        self.max_episode_steps = int(self._b.kernel.max_steps)
-        self.render_mode: str | None = None
+    Keyword arguments are those of :class:`~auv_gym.TrackingEnv`, plus ``num_threads``
+    (``None``: automatic, see :class:`~auv_gym.envs.vector.TrackingVectorEnv`) and
+    ``render_mode`` (``None`` or ``"rgb_array"``). ``get_attr``, ``set_attr`` and
+    ``env_method`` act on per-env views with the single env's attributes and query methods
+    (``state``, ``elapsed_steps``, ``reference``, ``trajectory``, ``disturbance``, ``config``,
+    ``dt_s``, spaces, ...; :class:`auv_gym.envs._batch.SubEnv`). ``env_is_wrapped`` is false:
+    there is no Python env to wrap (use ``VecMonitor`` for episode statistics).
+    """
+
+    def __init__(self, num_envs: int = 1, *, num_threads: int | None = None, render_mode: str | None = None,
+                 **kwargs: Any) -> None:
+        if render_mode is not None and render_mode not in _RENDER_MODES:
+            raise ValueError(f"invalid render_mode = {render_mode!r}: expected one of {list(_RENDER_MODES)} or None")
+        self._b = BatchKernel(num_envs, "same_step", num_threads, kwargs)
+        self._kernel = self._b.kernel
+        n = self._b.n
+        self.config: dict[str, Any] = self._b.config
+        self.dt_s: float = self._b.dt_s
+        self.max_episode_steps: int = self._b.max_episode_steps
+        self._render_mode = render_mode
+        self._views: list[SubEnv] | None = None
+        self._renderers: list[Any] | None = None
+        self._obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        self._rew = np.zeros(n, dtype=np.float64)
+        self._flags = np.zeros((4, n), dtype=np.bool_)
+        self._info = np.zeros((len(INFO_NAMES), n), dtype=np.float64)
+        self._fobs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        self._fflags = np.zeros((4, n), dtype=np.bool_)
+        self._finfo = np.zeros((len(INFO_NAMES), n), dtype=np.float64)
         self._actions: NDArray[np.floating[Any]] | None = None
-        super().__init__(num_envs, spaces.Box(-high, high, dtype=np.float32),
-                         spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32))
+        super().__init__(n, self._b.single_observation_space, self._b.single_action_space)
 
     # --- VecEnv API --------------------------------------------------------------------
 
     def reset(self) -> NDArray[np.float32]:
-        seeds = list(self._seeds)
-        self._b.reset(seeds if any(s is not None for s in seeds) else None)
-        self.reset_infos = [self._info_row(self._b.info, self._b.flags, i) for i in range(self.num_envs)]
+        k = self._kernel
+        kseeds = self._b.kernel_seeds(list(self._seeds))
+        states = [_parse_options(o) if o else None for o in self._options]
+        obs, rew, flags, info = self._obs, self._rew, self._flags, self._info
+        if all(s is None for s in states):
+            k.reset_all_cols(kseeds, obs, rew, flags, info)
+        else:
+            for i, (kseed, state) in enumerate(zip(kseeds, states, strict=True)):
+                k.reset_env_cols(i, kseed, state, obs, rew, flags, info)
+        self.reset_infos = _info_dicts(info, flags)
         self._reset_seeds()
         self._reset_options()
-        return self._b.obs.copy()
+        if self._renderers is not None:
+            for r, v in zip(self._renderers, self._sub_envs(), strict=True):
+                r.reset(v)
+        return obs.copy()
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = self._b.actions(actions)
+        a = actions
+        shape = (self.num_envs, 2)
+        if not (type(a) is np.ndarray and a.dtype in _FLOATS and a.shape == shape):
+            a = np.asarray(actions)
+            if a.dtype.kind not in "fiu" or a.dtype.kind == "b":
+                raise TypeError(f"actions must hold real numbers (float32 expected), got dtype {a.dtype}")
+            if a.shape != shape:
+                raise ValueError(f"actions have shape {a.shape}, expected {shape}")
+            if a.dtype not in _FLOATS:
+                a = a.astype(np.float64)
+        self._actions = a
 
     def step_wait(self) -> VecEnvStepReturn:
-        b = self._b
         if self._actions is None:
             raise RuntimeError("step_wait() called without step_async()")
-        b.kernel.step(self._actions, b.obs, b.rew, b.flags, b.info, b.final_obs, b.final_info, b.final_flags)
+        obs, rew, flags, info = self._obs, self._rew, self._flags, self._info
+        self._kernel.step_cols(self._actions, obs, rew, flags, info, self._fobs, self._fflags, self._finfo)
         self._actions = None
-        term, trunc = b.flags[:, 0], b.flags[:, 1]
+        term, trunc = flags[0], flags[1]
         dones = term | trunc
-        infos: list[dict[str, Any]] = []
-        for i in range(self.num_envs):
+        infos = _info_dicts(info, flags)
+        if dones.any():
+            final = _info_dicts(self._finfo, self._fflags)
+            for i in np.flatnonzero(dones).tolist():
+                # the terminal step's info (DummyVecEnv keeps it; the reset info goes to reset_infos)
+                self.reset_infos[i] = infos[i]
+                infos[i] = final[i]
+        timeout = (trunc & ~term).tolist()
+        for i, d in enumerate(infos):
+            d["TimeLimit.truncated"] = timeout[i]
             if dones[i]:
-                info = self._info_row(b.final_info, b.final_flags, i)
-                info["terminal_observation"] = b.final_obs[i].copy()
-                info["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
-                self.reset_infos[i] = self._info_row(b.info, b.flags, i)
-            else:
-                info = self._info_row(b.info, b.flags, i)
-                info["TimeLimit.truncated"] = False
-            infos.append(info)
-        return b.obs.copy(), b.rew.astype(np.float32), dones.copy(), infos
+                d["terminal_observation"] = self._fobs[i].copy()
+        if self._renderers is not None:
+            for r, v in zip(self._renderers, self._sub_envs(), strict=True):
+                if v.elapsed_steps == 0:
+                    r.reset(v)
+                else:
+                    r.record(v)
+        return obs.copy(), rew.astype(np.float32), dones, infos
 
     def close(self) -> None:
-        pass
+        self._renderers = None
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        idx = self._indices(indices)
-        if attr_name in ("render_mode", "config", "dt_s", "max_episode_steps", "observation_space",
-                         "action_space", "metadata"):
-            value = getattr(self, attr_name) if attr_name != "metadata" else TrackingEnv_metadata()
-            return [value for _ in idx]
-        raise AttributeError(f"TrackingSB3VecEnv has no shared attribute {attr_name!r}")
+        return [getattr(v, attr_name) for v in self._targets(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        raise AttributeError(
-            f"cannot set {attr_name!r}: the sub-envs of the native batch share one configuration; "
-            "create a new env with different keyword arguments instead"
-        )
+        for v in self._targets(indices):
+            setattr(v, attr_name, value)
 
     def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
                    **method_kwargs: Any) -> list[Any]:
-        k = self._b.kernel
-        idx = self._indices(indices)
-        if method_name == "state":
-            return [np.asarray(k.state(i)) for i in idx]
-        if method_name == "elapsed_steps":
-            return [int(k.elapsed_steps(i)) for i in idx]
-        if method_name == "reference":
-            t = method_args[0] if method_args else method_kwargs.get("t")
-            return [np.asarray(k.reference(i, float(t) if t is not None else k.elapsed_steps(i) * self.dt_s))
-                    for i in idx]
-        if method_name == "trajectory":
-            import json
-
-            return [json.loads(k.trajectory_json(i)) for i in idx]
-        if method_name == "disturbance":
-            return [dict(zip(("d_u", "d_v", "d_r", "vc_x", "vc_y"), k.medium(i), strict=True)) for i in idx]
-        raise AttributeError(f"TrackingSB3VecEnv has no per-env method {method_name!r}")
+        if method_name == "render":
+            frames = self.get_images()
+            return [frames[i] for i in self._get_indices(indices)]
+        return [getattr(v, method_name)(*method_args, **method_kwargs) for v in self._targets(indices)]
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
-        return [False for _ in self._indices(indices)]
+        return [False for _ in self._get_indices(indices)]
 
     def get_images(self) -> Sequence[np.ndarray | None]:
-        return [None for _ in range(self.num_envs)]
+        if self._render_mode != "rgb_array":
+            return [None for _ in range(self.num_envs)]
+        views = self._sub_envs()
+        if self._renderers is None:
+            from auv_gym.render import Renderer
+
+            self._renderers = [Renderer(v) for v in views]
+        frames: list[np.ndarray | None] = [r.frame(v) for r, v in zip(self._renderers, views, strict=True)]
+        return frames
+
+    @property
+    def num_threads(self) -> int:
+        """Threads a step runs on."""
+        return int(self._kernel.num_threads)
 
     # --- helpers -----------------------------------------------------------------------
 
-    def _indices(self, indices: VecEnvIndices) -> Iterable[int]:
-        if indices is None:
-            return range(self.num_envs)
-        if isinstance(indices, int):
-            return [indices]
-        return list(indices)
+    def _sub_envs(self) -> list[SubEnv]:
+        if self._views is None:
+            self._views = [self._b.view(i, self._render_mode) for i in range(self._b.n)]
+        return self._views
 
-    @staticmethod
-    def _info_row(info: NDArray[np.float64], flags: NDArray[np.bool_], i: int) -> dict[str, Any]:
-        row = info[i].tolist()
-        d: dict[str, Any] = dict(zip(INFO_NAMES, row, strict=True))
-        d["diverged"] = bool(flags[i, 2])
-        d["lost_track"] = bool(flags[i, 3])
-        return d
+    def _targets(self, indices: VecEnvIndices) -> list[SubEnv]:
+        views = self._sub_envs()
+        return [views[i] for i in self._get_indices(indices)]
 
 
-def TrackingEnv_metadata() -> dict[str, Any]:
-    return dict(auv_gym.TrackingEnv.metadata)
+def _info_dicts(info: NDArray[np.float64], flags: NDArray[np.bool_]) -> list[dict[str, Any]]:
+    """One info dict per env from the column buffers: the single env's keys and types."""
+    vals = info.T.tolist()
+    div = flags[2].tolist()
+    lost = flags[3].tolist()
+    return [
+        {"tau_u": v[0], "tau_r": v[1], "x_e": v[2], "y_e": v[3], "pos_error": v[4], "t": v[5], "diverged": d,
+         "lost_track": lo}
+        for v, d, lo in zip(vals, div, lost, strict=True)
+    ]
 
 
 def make_sb3_vec_env(env_id: str = "auv_gym/Tracking-v0", num_envs: int = 1, seed: int | None = None,
                      **kwargs: Any) -> TrackingSB3VecEnv:
-    """The SB3 adapter for a registered ``auv_gym`` id (its preset keyword arguments, updated
-    by ``kwargs``); ``seed`` is applied at the first reset."""
-    if env_id not in auv_gym.PRESETS:
-        raise ValueError(f"unknown id {env_id!r}; expected one of {list(auv_gym.PRESETS)}")
-    venv = TrackingSB3VecEnv(num_envs, **{**auv_gym.PRESETS[env_id], **kwargs})
+    """The SB3 adapter for a registered ``auv_gym`` id: its registered keyword arguments,
+    updated by ``kwargs``. ``seed`` is applied at the first reset (sub-env ``i``: ``seed + i``).
+
+    Raises:
+        ValueError: ``env_id`` is not an ``auv_gym`` tracking id.
+    """
+    try:
+        spec = gym.spec(env_id)
+    except gym.error.Error as e:
+        raise ValueError(f"unknown env id {env_id!r}: {e}") from None
+    if spec.entry_point != "auv_gym.envs.tracking:TrackingEnv":
+        raise ValueError(f"env id {env_id!r} is not an auv_gym tracking env (entry point {spec.entry_point!r})")
+    venv = TrackingSB3VecEnv(num_envs, **{**spec.kwargs, **kwargs})
     if seed is not None:
         venv.seed(seed)
     return venv

@@ -1,10 +1,37 @@
 //! Struct-of-arrays batched stepping with autoreset. The single env is a batch of one: the
 //! dynamics, reward, observation and reset below are the only implementation.
 //!
-//! A step runs in three passes over the batch: (1) normalised actions to clamped inputs,
-//! (2) RK4 over the state arrays, (3) per env: reference, envelope and lost-track checks,
-//! observation, reward, flags, info and autoreset. Buffers are allocated at construction;
-//! stepping allocates nothing.
+//! **Layout.** Every per-env quantity is one contiguous `n`-long buffer, allocated at
+//! construction (state `x, y, psi, u, v, r`, the cached `sin psi, cos psi`, the previous
+//! action, the step counter, the disturbance, the trajectory and the random stream of each
+//! env). Stepping allocates nothing.
+//!
+//! **Step.** The batch is walked in chunks of [`LANES`] envs (the remainder one env at a
+//! time); every intermediate value of a chunk lives in its own local array, so the compiler
+//! proves that nothing aliases and vectorises each loop over the lanes. Per chunk:
+//!
+//! 1. *vectorised*: actions are clipped and scaled, and RK4 advances the chunk
+//!    ([`rk4_step_with`]) with the branch-free [`fastmath::sin_cos_fast`];
+//! 2. *vectorised*: envelope check and time, the reference at that time (fixed circle,
+//!    lemniscate or line: [`Circle::eval_with`] etc.; other trajectories env by env), tracking
+//!    errors, reward ([`task::reward_with`] with [`fastmath::exp_fast`]), flags, infos and the
+//!    observation ([`task::observation`]);
+//! 3. outputs and state written back (observation rows by an 8 × 8 transpose with AVX), then,
+//!    env by env and only where needed, the autoresets.
+//!
+//! Passes 1-2 also record whether an argument fell outside the fast range of `sin_cos` or
+//! `exp` (huge headings or phases, subnormal exponentials); the chunk is then recomputed with
+//! the checked functions before anything is written. Every element therefore equals
+//! [`fastmath::sin_cos`] and [`fastmath::exp`] exactly, whatever the chunk, the lane, the
+//! instruction set (chosen at run time: AVX-512, AVX2 or portable; no FMA contraction, so the
+//! three give the same bits) or the thread it ran on.
+//!
+//! **Threads.** With more than one thread ([`crate::parallel`]), the batch is cut into
+//! contiguous ranges (multiples of 64 envs) stepped concurrently; nothing crosses ranges.
+//!
+//! **Outputs.** [`SoaOut`] (flags and infos column by column: `FLAG_DIM × n`, `INFO_DIM × n`)
+//! and [`ColumnOut`] (one slice per flag and info) are what the step writes; [`Out`] (row by
+//! row) is kept for callers that want rows and costs a transposition.
 
 // Indices below are bounded by `n`, and every buffer's length is checked against `n` at
 // construction or at the entry of the public method that receives it.
@@ -12,11 +39,14 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{rk4_step, Coeffs, Input, Medium, State};
+use crate::control::{BaselinePolicy, ControllerMemory};
+use crate::dynamics::{rk4_step_with, Coeffs, Input, Medium, State};
 use crate::error::{AuvError, Result};
+use crate::fastmath;
+use crate::parallel::{PartSlot, ThreadSetting, Threads, MAX_THREADS};
 use crate::rng::EnvRng;
-use crate::task::{self, TaskConfig, FLAG_DIM, INFO_DIM, OBS_DIM};
-use crate::trajectories::Trajectory;
+use crate::task::{self, Envelope, RewardWeights, TaskConfig, FLAG_DIM, FLAG_NAMES, INFO_DIM, INFO_NAMES, OBS_DIM};
+use crate::trajectories::{Circle, Lemniscate, Line, RefPoint, Trajectory, TrajectorySpec};
 
 /// What happens to an env whose episode ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -27,8 +57,46 @@ pub enum Autoreset {
     /// first observation with reward 0 and both flags false.
     NextStep,
     /// Gymnasium's SAME_STEP (and SB3's convention): the env is reset within the step that ended
-    /// it; the terminal observation and info go to the `final_*` buffers.
+    /// it; the terminal observation, flags and info go to the `final_*` buffers, and the step
+    /// returns the first observation and the reset info (`diverged = lost_track = false`) with
+    /// the step's reward, `terminated` and `truncated`.
     SameStep,
+}
+
+/// The instruction set the vectorised passes are compiled for. Results do not depend on it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SimdLevel {
+    /// Baseline of the target (SSE2 on x86-64).
+    Portable,
+    /// AVX2 (4 doubles per instruction).
+    Avx2,
+    /// AVX-512F/DQ (8 doubles per instruction).
+    Avx512,
+}
+
+impl SimdLevel {
+    /// The widest level this CPU supports.
+    pub fn detect() -> SimdLevel {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq") {
+                return SimdLevel::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return SimdLevel::Avx2;
+            }
+        }
+        SimdLevel::Portable
+    }
+
+    /// True when this CPU can run `self`.
+    pub fn supported(self) -> bool {
+        match self {
+            SimdLevel::Portable => true,
+            SimdLevel::Avx2 => matches!(SimdLevel::detect(), SimdLevel::Avx2 | SimdLevel::Avx512),
+            SimdLevel::Avx512 => SimdLevel::detect() == SimdLevel::Avx512,
+        }
+    }
 }
 
 /// Output buffers of a step or reset, row-major with one row per env.
@@ -55,78 +123,1057 @@ pub struct FinalOut<'a> {
     pub flags: &'a mut [bool],
 }
 
-/// A batch of `n` tracking envs sharing one [`TaskConfig`].
+/// Output buffers of a step or reset with flags and infos stored column by column: the
+/// layout the step writes directly (and the one Python's dict-of-arrays infos need).
+#[derive(Debug)]
+pub struct SoaOut<'a> {
+    /// `n × OBS_DIM` observations, one row per env.
+    pub obs: &'a mut [f32],
+    /// `n` rewards.
+    pub reward: &'a mut [f64],
+    /// `FLAG_DIM × n`: flag `k` of env `i` at `k n + i` (terminated, truncated, diverged,
+    /// lost_track).
+    pub flags: &'a mut [bool],
+    /// `INFO_DIM × n`: info `k` of env `i` at `k n + i` (tau_u, tau_r, x_e, y_e, pos_error, t).
+    pub info: &'a mut [f64],
+}
+
+/// Terminal data of [`Autoreset::SameStep`], column layout as [`SoaOut`]. Entries of envs
+/// that did not end in the step are left untouched.
+#[derive(Debug)]
+pub struct SoaFinalOut<'a> {
+    /// `n × OBS_DIM` terminal observations.
+    pub obs: &'a mut [f32],
+    /// `FLAG_DIM × n` terminal flags.
+    pub flags: &'a mut [bool],
+    /// `INFO_DIM × n` terminal infos.
+    pub info: &'a mut [f64],
+}
+
+/// Output buffers of a step with every flag and info in its own slice of `n` (what a caller
+/// that hands out one array per info key writes into directly).
+#[derive(Debug)]
+pub struct ColumnOut<'a> {
+    /// `n × OBS_DIM` observations, one row per env.
+    pub obs: &'a mut [f32],
+    /// `n` rewards.
+    pub reward: &'a mut [f64],
+    /// terminated, truncated, diverged, lost_track: `n` each.
+    pub flags: [&'a mut [bool]; FLAG_DIM],
+    /// tau_u, tau_r, x_e, y_e, pos_error, t: `n` each.
+    pub info: [&'a mut [f64]; INFO_DIM],
+}
+
+/// Number of per-episode statistics of [`BatchEnv::evaluate`].
+pub const EVAL_DIM: usize = 19;
+
+/// Names of the per-episode statistics of [`BatchEnv::evaluate`], in storage order. Sums run
+/// over the steps `k = 1..L` of the episode (`L` = `length`), with the step's info values:
+/// `e_k` = `pos_error` \[m\], `t_k = k dt` \[s\], `tau` the saturated inputs \[N, N m\].
+///
+/// - `return`: `Σ r_k`; `length`: `L`; `terminated`, `truncated`, `diverged`,
+///   `lost_track`: 0/1 flags of the last step;
+/// - `rms_error` `sqrt(Σ e_k² / L)`, `max_error`, `final_error` `e_L` \[m\];
+/// - `iae` `Σ e_k dt` \[m s\], `itae` `Σ t_k e_k dt` \[m s²\];
+/// - `sum_tau_u2` `Σ tau_u²` \[N²\], `sum_tau_r2` `Σ tau_r²` \[N² m²\];
+/// - `sum_abs_dtau_u`, `sum_abs_dtau_r`: `Σ_{k>=2} |tau_k - tau_{k-1}|` (chattering);
+/// - `saturated_u_steps`, `saturated_r_steps`, `saturated_any_steps`: decisions clipped by
+///   the actuator limits; `guard_steps`: decisions with the `tau_r` denominator guard active.
+pub const EVAL_NAMES: [&str; EVAL_DIM] = [
+    "return",
+    "length",
+    "terminated",
+    "truncated",
+    "diverged",
+    "lost_track",
+    "rms_error",
+    "max_error",
+    "final_error",
+    "iae",
+    "itae",
+    "sum_tau_u2",
+    "sum_tau_r2",
+    "sum_abs_dtau_u",
+    "sum_abs_dtau_r",
+    "saturated_u_steps",
+    "saturated_r_steps",
+    "saturated_any_steps",
+    "guard_steps",
+];
+
+/// Values per step of the optional trace of [`BatchEnv::evaluate`]: `x_e, y_e` \[m\],
+/// `tau_u` \[N\], `tau_r` \[N m\].
+pub const TRACE_DIM: usize = 4;
+
+/// The reference evaluated inside the vectorised pass: one fixed analytic trajectory shared
+/// by every env, or each env's own (evaluated env by env).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum FastTraj {
+    Circle(Circle),
+    Lemniscate(Lemniscate),
+    Line(Line),
+    PerEnv,
+}
+
+/// Everything the step reads but never writes, derived from the configuration once.
 #[derive(Debug, Clone)]
-pub struct BatchEnv {
-    cfg: TaskConfig,
+struct Params {
     coeffs: Coeffs,
-    obs_bounds: [f64; OBS_DIM],
+    ob: [f64; OBS_DIM],
     max_steps: u32,
-    autoreset: Autoreset,
-    n: usize,
-    // state, struct of arrays
+    dt: f64,
+    h: f64,
+    substeps: u32,
+    tau_u_max: f64,
+    tau_r_max: f64,
+    envelope: Envelope,
+    weights: RewardWeights,
+    lost_m: f64,
+    reward_lo: f64,
+    fast: FastTraj,
+    simd: SimdLevel,
+}
+
+impl Params {
+    fn new(cfg: &TaskConfig) -> Self {
+        let fast = match &cfg.trajectory {
+            TrajectorySpec::Fixed { trajectory: Trajectory::Circle(c) } => FastTraj::Circle(*c),
+            TrajectorySpec::Fixed { trajectory: Trajectory::Lemniscate(l) } => FastTraj::Lemniscate(*l),
+            TrajectorySpec::Fixed { trajectory: Trajectory::Line(l) } => FastTraj::Line(*l),
+            _ => FastTraj::PerEnv,
+        };
+        Params {
+            coeffs: cfg.params.coeffs(),
+            ob: cfg.obs_bounds(),
+            max_steps: cfg.max_steps(),
+            dt: cfg.dt_s,
+            h: cfg.dt_s / f64::from(cfg.substeps),
+            substeps: cfg.substeps,
+            tau_u_max: cfg.limits.tau_u_max_n,
+            tau_r_max: cfg.limits.tau_r_max_nm,
+            envelope: cfg.envelope,
+            weights: cfg.reward,
+            lost_m: cfg.lost_track_m,
+            reward_lo: cfg.reward.bounds().0,
+            fast,
+            simd: SimdLevel::detect(),
+        }
+    }
+}
+
+/// The per-env state, struct of arrays.
+#[derive(Debug, Clone)]
+struct Soa {
     x: Vec<f64>,
     y: Vec<f64>,
     psi: Vec<f64>,
     u: Vec<f64>,
     v: Vec<f64>,
     r: Vec<f64>,
-    // inputs of the current step (normalised action and newtons)
-    actions: Vec<f64>,
-    a_u: Vec<f64>,
-    a_r: Vec<f64>,
+    /// `fastmath::sin_cos(psi)`, kept in step with `psi` (the next step's first RK4 stage and
+    /// the observation need it).
+    sin_psi: Vec<f64>,
+    cos_psi: Vec<f64>,
     prev_a_u: Vec<f64>,
     prev_a_r: Vec<f64>,
     steps: Vec<u32>,
-    pending_reset: Vec<bool>,
-    // per-episode draws
+    pending: Vec<bool>,
+    d_u: Vec<f64>,
+    d_v: Vec<f64>,
+    d_r: Vec<f64>,
+    vc_x: Vec<f64>,
+    vc_y: Vec<f64>,
     traj: Vec<Trajectory>,
-    medium: Vec<Medium>,
     rng: Vec<EnvRng>,
 }
 
-impl BatchEnv {
-    /// A batch of `n >= 1` envs, each seeded with `seed = i` and reset once so that every env
-    /// holds a valid state (callers reset again with their own seeds).
-    ///
-    /// # Errors
-    /// [`AuvError::InvalidConfig`] if `cfg` is invalid or `n` is 0 or above 2^24.
-    pub fn new(cfg: TaskConfig, n: usize, autoreset: Autoreset) -> Result<Self> {
-        cfg.validate()?;
-        if n == 0 || n > (1 << 24) {
-            return Err(AuvError::invalid("num_envs", n, "must be in [1, 16777216]"));
-        }
-        let rng: Vec<EnvRng> = (0..n as u64).map(EnvRng::new).collect();
-        let traj0 = match &cfg.trajectory {
-            crate::trajectories::TrajectorySpec::Fixed { trajectory } => trajectory.clone(),
-            spec => spec.sample(&mut EnvRng::new(0)),
-        };
-        let mut env = BatchEnv {
-            coeffs: cfg.params.coeffs(),
-            obs_bounds: cfg.obs_bounds(),
-            max_steps: cfg.max_steps(),
-            autoreset,
-            n,
+impl Soa {
+    fn new(n: usize, traj0: Trajectory) -> Self {
+        Soa {
             x: vec![0.0; n],
             y: vec![0.0; n],
             psi: vec![0.0; n],
             u: vec![0.0; n],
             v: vec![0.0; n],
             r: vec![0.0; n],
-            actions: vec![0.0; 2 * n],
-            a_u: vec![0.0; n],
-            a_r: vec![0.0; n],
+            sin_psi: vec![0.0; n],
+            cos_psi: vec![1.0; n],
             prev_a_u: vec![0.0; n],
             prev_a_r: vec![0.0; n],
             steps: vec![0; n],
-            pending_reset: vec![false; n],
+            pending: vec![false; n],
+            d_u: vec![0.0; n],
+            d_v: vec![0.0; n],
+            d_r: vec![0.0; n],
+            vc_x: vec![0.0; n],
+            vc_y: vec![0.0; n],
             traj: vec![traj0; n],
-            medium: vec![Medium::default(); n],
-            rng,
+            rng: (0..n as u64).map(EnvRng::new).collect(),
+        }
+    }
+}
+
+/// Splits `K` column slices at `mid`.
+#[allow(clippy::type_complexity)]
+fn split_cols<T, const K: usize>(cols: [&mut [T]; K], mid: usize) -> ([&mut [T]; K], [&mut [T]; K]) {
+    let mut pairs = cols.map(|c| c.split_at_mut(mid));
+    let left = std::array::from_fn(|k| std::mem::take(&mut pairs[k].0));
+    let right = std::array::from_fn(|k| std::mem::take(&mut pairs[k].1));
+    (left, right)
+}
+
+/// Cuts a `K × n` column-major buffer into its `K` columns.
+fn columns<T, const K: usize>(flat: &mut [T], n: usize) -> [&mut [T]; K] {
+    let mut rest = flat;
+    std::array::from_fn(|_| {
+        let (col, tail) = std::mem::take(&mut rest).split_at_mut(n);
+        rest = tail;
+        col
+    })
+}
+
+/// Mutable views of a contiguous range of envs: state, actions and outputs.
+struct Lanes<'a> {
+    x: &'a mut [f64],
+    y: &'a mut [f64],
+    psi: &'a mut [f64],
+    u: &'a mut [f64],
+    v: &'a mut [f64],
+    r: &'a mut [f64],
+    sn: &'a mut [f64],
+    cs: &'a mut [f64],
+    pau: &'a mut [f64],
+    par: &'a mut [f64],
+    steps: &'a mut [u32],
+    pending: &'a mut [bool],
+    d_u: &'a mut [f64],
+    d_v: &'a mut [f64],
+    d_r: &'a mut [f64],
+    vc_x: &'a mut [f64],
+    vc_y: &'a mut [f64],
+    traj: &'a mut [Trajectory],
+    rng: &'a mut [EnvRng],
+    actions: &'a mut [f64],
+    obs: &'a mut [f32],
+    reward: &'a mut [f64],
+    flags: [&'a mut [bool]; FLAG_DIM],
+    info: [&'a mut [f64]; INFO_DIM],
+    fin: Option<FinLanes<'a>>,
+}
+
+struct FinLanes<'a> {
+    obs: &'a mut [f32],
+    flags: [&'a mut [bool]; FLAG_DIM],
+    info: [&'a mut [f64]; INFO_DIM],
+}
+
+impl<'a> FinLanes<'a> {
+    fn new(f: &'a mut SoaFinalOut<'_>, n: usize) -> Self {
+        FinLanes { obs: &mut *f.obs, flags: columns(&mut *f.flags, n), info: columns(&mut *f.info, n) }
+    }
+
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let (oa, ob) = {
+            let whole = self.obs;
+            whole.split_at_mut(mid * OBS_DIM)
+        };
+        let (fa, fb) = split_cols(self.flags, mid);
+        let (ia, ib) = split_cols(self.info, mid);
+        (FinLanes { obs: oa, flags: fa, info: ia }, FinLanes { obs: ob, flags: fb, info: ib })
+    }
+}
+
+impl<'a> Lanes<'a> {
+    /// Views of the whole batch writing into `out`; an `out` with empty buffers gives a view
+    /// for operations that write no outputs (drawing episodes).
+    fn new(st: &'a mut Soa, actions: &'a mut [f64], out: &'a mut SoaOut<'_>, fin: Option<FinLanes<'a>>) -> Self {
+        let n = out.reward.len();
+        let cols = ColumnOut {
+            obs: &mut *out.obs,
+            reward: &mut *out.reward,
+            flags: columns(&mut *out.flags, n),
+            info: columns(&mut *out.info, n),
+        };
+        Lanes::from_columns(st, actions, cols, fin)
+    }
+
+    /// Views of the whole batch writing into the column slices of `out`.
+    fn from_columns(st: &'a mut Soa, actions: &'a mut [f64], out: ColumnOut<'a>, fin: Option<FinLanes<'a>>) -> Self {
+        Lanes {
+            x: &mut st.x,
+            y: &mut st.y,
+            psi: &mut st.psi,
+            u: &mut st.u,
+            v: &mut st.v,
+            r: &mut st.r,
+            sn: &mut st.sin_psi,
+            cs: &mut st.cos_psi,
+            pau: &mut st.prev_a_u,
+            par: &mut st.prev_a_r,
+            steps: &mut st.steps,
+            pending: &mut st.pending,
+            d_u: &mut st.d_u,
+            d_v: &mut st.d_v,
+            d_r: &mut st.d_r,
+            vc_x: &mut st.vc_x,
+            vc_y: &mut st.vc_y,
+            traj: &mut st.traj,
+            rng: &mut st.rng,
+            actions,
+            obs: out.obs,
+            reward: out.reward,
+            flags: out.flags,
+            info: out.info,
+            fin,
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        macro_rules! sp {
+            ($($f:ident),*) => {{
+                $(let $f = { let whole = self.$f; whole.split_at_mut(mid) };)*
+                (($($f.0,)*), ($($f.1,)*))
+            }};
+        }
+        let (
+            (x, y, psi, u, v, r, sn, cs, pau, par, steps, pending),
+            (x2, y2, psi2, u2, v2, r2, sn2, cs2, pau2, par2, steps2, pending2),
+        ) = sp!(x, y, psi, u, v, r, sn, cs, pau, par, steps, pending);
+        let ((d_u, d_v, d_r, vc_x, vc_y, traj, rng, reward), (d_u2, d_v2, d_r2, vc_x2, vc_y2, traj2, rng2, reward2)) =
+            sp!(d_u, d_v, d_r, vc_x, vc_y, traj, rng, reward);
+        let (actions, actions2) = {
+            let whole = self.actions;
+            whole.split_at_mut(2 * mid)
+        };
+        let (obs, obs2) = {
+            let whole = self.obs;
+            whole.split_at_mut(mid * OBS_DIM)
+        };
+        let (flags, flags2) = split_cols(self.flags, mid);
+        let (info, info2) = split_cols(self.info, mid);
+        let (fin, fin2) = match self.fin {
+            Some(f) => {
+                let (a, b) = f.split_at(mid);
+                (Some(a), Some(b))
+            }
+            None => (None, None),
+        };
+        (
+            Lanes {
+                x,
+                y,
+                psi,
+                u,
+                v,
+                r,
+                sn,
+                cs,
+                pau,
+                par,
+                steps,
+                pending,
+                d_u,
+                d_v,
+                d_r,
+                vc_x,
+                vc_y,
+                traj,
+                rng,
+                actions,
+                obs,
+                reward,
+                flags,
+                info,
+                fin,
+            },
+            Lanes {
+                x: x2,
+                y: y2,
+                psi: psi2,
+                u: u2,
+                v: v2,
+                r: r2,
+                sn: sn2,
+                cs: cs2,
+                pau: pau2,
+                par: par2,
+                steps: steps2,
+                pending: pending2,
+                d_u: d_u2,
+                d_v: d_v2,
+                d_r: d_r2,
+                vc_x: vc_x2,
+                vc_y: vc_y2,
+                traj: traj2,
+                rng: rng2,
+                actions: actions2,
+                obs: obs2,
+                reward: reward2,
+                flags: flags2,
+                info: info2,
+                fin: fin2,
+            },
+        )
+    }
+
+    #[inline(always)]
+    fn state(&self, i: usize) -> State {
+        State { x: self.x[i], y: self.y[i], psi: self.psi[i], u: self.u[i], v: self.v[i], r: self.r[i] }
+    }
+
+    /// Sets the state of env `i` and its cached `sin_cos(psi)`.
+    #[inline]
+    fn set_state(&mut self, i: usize, s: State) {
+        self.x[i] = s.x;
+        self.y[i] = s.y;
+        self.psi[i] = s.psi;
+        self.u[i] = s.u;
+        self.v[i] = s.v;
+        self.r[i] = s.r;
+        let (sn, cs) = fastmath::sin_cos(s.psi);
+        self.sn[i] = sn;
+        self.cs[i] = cs;
+    }
+
+    /// Draws the next episode of env `i` from its stream: trajectory, disturbance, initial state.
+    fn draw_episode(&mut self, cfg: &TaskConfig, i: usize) {
+        let rng = &mut self.rng[i];
+        // a fixed trajectory is already in place (it consumes no draws): skip the copy
+        if !matches!(cfg.trajectory, TrajectorySpec::Fixed { .. }) {
+            self.traj[i] = cfg.trajectory.sample(rng);
+        }
+        let m = cfg.disturbance.sample(rng);
+        let s = cfg.init.sample(&self.traj[i], rng);
+        self.d_u[i] = m.d_u;
+        self.d_v[i] = m.d_v;
+        self.d_r[i] = m.d_r;
+        self.vc_x[i] = m.vc_x;
+        self.vc_y[i] = m.vc_y;
+        self.set_state(i, s);
+        self.steps[i] = 0;
+        self.pau[i] = 0.0;
+        self.par[i] = 0.0;
+        self.pending[i] = false;
+    }
+
+    /// Writes the reset outputs of env `i`: the observation at `t = 0` with no previous action,
+    /// reward 0, flags false, `tau = 0`, the errors and `t = 0`.
+    fn write_reset(&mut self, p: &Params, i: usize) {
+        let s = self.state(i);
+        let rf = self.traj[i].eval(0.0);
+        task::observe(&s, self.sn[i], self.cs[i], &rf, [0.0, 0.0], &p.ob, row_mut(self.obs, i));
+        self.reward[i] = 0.0;
+        for f in self.flags.iter_mut() {
+            f[i] = false;
+        }
+        let (x_e, y_e) = (s.x - rf.p[0], s.y - rf.p[1]);
+        let vals = [0.0, 0.0, x_e, y_e, pos_error(x_e, y_e), 0.0];
+        for (col, v) in self.info.iter_mut().zip(vals) {
+            col[i] = v;
+        }
+    }
+}
+
+/// `|p - p_d| = sqrt(x_e² + y_e²)` [m] (no `hypot`: it does not vectorise; positions are
+/// bounded far below overflow).
+#[inline(always)]
+fn pos_error(x_e: f64, y_e: f64) -> f64 {
+    (x_e * x_e + y_e * y_e).sqrt()
+}
+
+/// `if take_old { old } else { new }`: both values are loaded from the chunk's local arrays,
+/// so the compiler emits a lane-wise select.
+#[inline(always)]
+fn blend(take_old: bool, old: f64, new: f64) -> f64 {
+    if take_old {
+        old
+    } else {
+        new
+    }
+}
+
+/// How the vectorised passes evaluate `sin_cos` and `exp`.
+trait MathMode {
+    fn sin_cos(x: f64, out_of_range: &mut bool) -> (f64, f64);
+    fn exp(x: f64, out_of_range: &mut bool) -> f64;
+}
+
+/// Branch-free kernels; records arguments outside their range.
+struct Fast;
+/// The checked functions (the reference the fast path must equal).
+struct Checked;
+
+impl MathMode for Fast {
+    #[inline(always)]
+    fn sin_cos(x: f64, out_of_range: &mut bool) -> (f64, f64) {
+        *out_of_range |= !fastmath::sin_cos_in_range(x);
+        fastmath::sin_cos_fast(x)
+    }
+    #[inline(always)]
+    fn exp(x: f64, out_of_range: &mut bool) -> f64 {
+        *out_of_range |= !fastmath::exp_in_range(x);
+        fastmath::exp_fast(x)
+    }
+}
+
+impl MathMode for Checked {
+    #[inline(always)]
+    fn sin_cos(x: f64, _: &mut bool) -> (f64, f64) {
+        fastmath::sin_cos(x)
+    }
+    #[inline(always)]
+    fn exp(x: f64, _: &mut bool) -> f64 {
+        fastmath::exp(x)
+    }
+}
+
+/// Envs per chunk of the vectorised step: one AVX-512 register of doubles (two AVX2 ones).
+/// Every intermediate value of a chunk lives in its own local array, so the compiler knows
+/// that nothing aliases and vectorises each loop over the lanes without run-time checks.
+pub const LANES: usize = 8;
+
+/// `src[o..o + m]` in the first `m` lanes, zeros in the others (a full chunk is one
+/// fixed-size copy, not a `memcpy` call).
+#[inline(always)]
+fn load<T: Copy + Default, const W: usize>(src: &[T], o: usize, m: usize) -> [T; W] {
+    let mut a = [T::default(); W];
+    if m == W {
+        a.copy_from_slice(&src[o..o + W]);
+    } else {
+        for (d, s) in a.iter_mut().zip(&src[o..o + m]) {
+            *d = *s;
+        }
+    }
+    a
+}
+
+/// The first `m` lanes of `src` into `dst[o..o + m]`.
+#[inline(always)]
+fn store<T: Copy, const W: usize>(dst: &mut [T], src: &[T; W], o: usize, m: usize) {
+    if m == W {
+        dst[o..o + W].copy_from_slice(src);
+    } else {
+        for (d, s) in dst[o..o + m].iter_mut().zip(src) {
+            *d = *s;
+        }
+    }
+}
+
+/// Transposes the observation columns of a chunk (`obs[c][k]`: component `c` of lane `k`)
+/// into the rows of `dst` (`m = dst.len() / OBS_DIM` lanes). Pure data movement.
+#[inline(always)]
+fn write_obs_rows<const W: usize>(simd: SimdLevel, obs: &[[f32; W]; OBS_DIM], dst: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if simd != SimdLevel::Portable && W % 8 == 0 && dst.len() == W * OBS_DIM {
+        for (g, rows) in dst.chunks_exact_mut(8 * OBS_DIM).enumerate() {
+            let cols: [[f32; 8]; OBS_DIM] = std::array::from_fn(|c| std::array::from_fn(|k| obs[c][8 * g + k]));
+            // SAFETY: `simd` is a level this CPU supports (see `run_lanes`), and both imply AVX.
+            unsafe { obs_rows_avx(&cols, rows) };
+        }
+        return;
+    }
+    let _ = simd;
+    for (k, row) in dst.chunks_exact_mut(OBS_DIM).enumerate() {
+        for (x, col) in row.iter_mut().zip(obs) {
+            *x = col[k];
+        }
+    }
+}
+
+/// [`write_obs_rows`] for a full chunk with AVX: two 8 × 8 transposes (components 0-7 and
+/// 8-15, 24 shuffles each) and the last component element by element.
+///
+/// # Safety
+/// The CPU must support AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn obs_rows_avx(obs: &[[f32; 8]; OBS_DIM], dst: &mut [f32]) {
+    use std::arch::x86_64::{
+        __m256, _mm256_loadu_ps, _mm256_permute2f128_ps, _mm256_shuffle_ps, _mm256_storeu_ps, _mm256_unpackhi_ps,
+        _mm256_unpacklo_ps,
+    };
+    if dst.len() != 8 * OBS_DIM {
+        return;
+    }
+    #[inline(always)]
+    unsafe fn transpose(r: [__m256; 8]) -> [__m256; 8] {
+        let t0 = _mm256_unpacklo_ps(r[0], r[1]);
+        let t1 = _mm256_unpackhi_ps(r[0], r[1]);
+        let t2 = _mm256_unpacklo_ps(r[2], r[3]);
+        let t3 = _mm256_unpackhi_ps(r[2], r[3]);
+        let t4 = _mm256_unpacklo_ps(r[4], r[5]);
+        let t5 = _mm256_unpackhi_ps(r[4], r[5]);
+        let t6 = _mm256_unpacklo_ps(r[6], r[7]);
+        let t7 = _mm256_unpackhi_ps(r[6], r[7]);
+        let u0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+        let u1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+        let u2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+        let u3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+        let u4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+        let u5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
+        let u6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+        let u7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
+        [
+            _mm256_permute2f128_ps::<0x20>(u0, u4),
+            _mm256_permute2f128_ps::<0x20>(u1, u5),
+            _mm256_permute2f128_ps::<0x20>(u2, u6),
+            _mm256_permute2f128_ps::<0x20>(u3, u7),
+            _mm256_permute2f128_ps::<0x31>(u0, u4),
+            _mm256_permute2f128_ps::<0x31>(u1, u5),
+            _mm256_permute2f128_ps::<0x31>(u2, u6),
+            _mm256_permute2f128_ps::<0x31>(u3, u7),
+        ]
+    }
+    // SAFETY: every load reads 8 floats of one `[f32; LANES]` column (LANES = 8); every store
+    // writes 8 floats at `17 k` or `17 k + 8` for `k < 8`, inside `dst` (length 136, checked).
+    unsafe {
+        let lo = transpose(std::array::from_fn(|c| _mm256_loadu_ps(obs[c].as_ptr())));
+        let hi = transpose(std::array::from_fn(|c| _mm256_loadu_ps(obs[8 + c].as_ptr())));
+        let d = dst.as_mut_ptr();
+        for k in 0..8 {
+            _mm256_storeu_ps(d.add(k * OBS_DIM), lo[k]);
+            _mm256_storeu_ps(d.add(k * OBS_DIM + 8), hi[k]);
+        }
+    }
+    for (k, row) in dst.chunks_exact_mut(OBS_DIM).enumerate() {
+        row[16] = obs[16][k];
+    }
+}
+
+/// Stores `new` into `dst[o..o + m]` except in the lanes where `keep` is set.
+#[inline(always)]
+fn commit<const W: usize>(dst: &mut [f64], new: &[f64; W], keep: &[bool; W], o: usize, m: usize) {
+    let old = load::<_, W>(dst, o, m);
+    let mut v = [0.0; W];
+    for k in 0..W {
+        v[k] = blend(keep[k], old[k], new[k]);
+    }
+    store(dst, &v, o, m);
+}
+
+/// One step of the chunk `[o, o + m)` (`m <= LANES`). Passes 1-2 compute, lane-wise and
+/// vectorised: RK4, envelope and time, the reference, errors, reward, flags, observation.
+/// With `M = Fast`, if an argument fell outside the fast range of `sin_cos` or `exp` the
+/// function returns `true` before writing anything (the caller then runs it with `Checked`).
+/// Pass 3 writes the outputs and the state, then serves the rare autoresets lane by lane
+/// (pending resets of `NextStep` ignore the computed step).
+#[inline(always)]
+fn step_chunk<M: MathMode, const W: usize>(
+    p: &Params,
+    cfg: &TaskConfig,
+    mode: Autoreset,
+    l: &mut Lanes<'_>,
+    o: usize,
+    m: usize,
+) -> bool {
+    let mut bad = false;
+    let (c, h, tu_max, tr_max) = (p.coeffs, p.h, p.tau_u_max, p.tau_r_max);
+    let (envelope, dt, ob, weights) = (p.envelope, p.dt, p.ob, p.weights);
+    let (lost_m, reward_lo, max_steps) = (p.lost_m, p.reward_lo, p.max_steps);
+    // inputs
+    let mut act_u = [0.0; W];
+    let mut act_r = [0.0; W];
+    for (k, a) in l.actions[2 * o..2 * (o + m)].chunks_exact(2).enumerate() {
+        act_u[k] = a[0];
+        act_r[k] = a[1];
+    }
+    let (x, y, psi) = (load::<_, W>(l.x, o, m), load::<_, W>(l.y, o, m), load::<_, W>(l.psi, o, m));
+    let (u, v, rr) = (load::<_, W>(l.u, o, m), load::<_, W>(l.v, o, m), load::<_, W>(l.r, o, m));
+    let (sn0, cs0) = (load::<_, W>(l.sn, o, m), load::<_, W>(l.cs, o, m));
+    let (du, dv, dr) = (load::<_, W>(l.d_u, o, m), load::<_, W>(l.d_v, o, m), load::<_, W>(l.d_r, o, m));
+    let (vcx, vcy) = (load::<_, W>(l.vc_x, o, m), load::<_, W>(l.vc_y, o, m));
+    let (pau, par) = (load::<_, W>(l.pau, o, m), load::<_, W>(l.par, o, m));
+    let steps = load::<_, W>(l.steps, o, m);
+    // pass 1: inputs and RK4
+    let mut au = [0.0; W];
+    let mut ar = [0.0; W];
+    let mut tu = [0.0; W];
+    let mut tr = [0.0; W];
+    let mut x1 = [0.0; W];
+    let mut y1 = [0.0; W];
+    let mut psi1 = [0.0; W];
+    let mut u1 = [0.0; W];
+    let mut v1 = [0.0; W];
+    let mut r1 = [0.0; W];
+    let mut sn1 = [0.0; W];
+    let mut cs1 = [0.0; W];
+    for k in 0..W {
+        let a_u = act_u[k].clamp(-1.0, 1.0);
+        let a_r = act_r[k].clamp(-1.0, 1.0);
+        let tau = Input { tau_u: a_u * tu_max, tau_r: a_r * tr_max };
+        let w = Medium { d_u: du[k], d_v: dv[k], d_r: dr[k], vc_x: vcx[k], vc_y: vcy[k] };
+        let s0 = State { x: x[k], y: y[k], psi: psi[k], u: u[k], v: v[k], r: rr[k] };
+        let (s1, s, co) = rk4_step_with(&c, &s0, sn0[k], cs0[k], &tau, &w, h, |a| M::sin_cos(a, &mut bad));
+        au[k] = a_u;
+        ar[k] = a_r;
+        tu[k] = tau.tau_u;
+        tr[k] = tau.tau_r;
+        x1[k] = s1.x;
+        y1[k] = s1.y;
+        psi1[k] = s1.psi;
+        u1[k] = s1.u;
+        v1[k] = s1.v;
+        r1[k] = s1.r;
+        sn1[k] = s;
+        cs1[k] = co;
+    }
+    for _ in 1..p.substeps {
+        for k in 0..W {
+            let tau = Input { tau_u: tu[k], tau_r: tr[k] };
+            let w = Medium { d_u: du[k], d_v: dv[k], d_r: dr[k], vc_x: vcx[k], vc_y: vcy[k] };
+            let s = State { x: x1[k], y: y1[k], psi: psi1[k], u: u1[k], v: v1[k], r: r1[k] };
+            let (s1, sn, co) = rk4_step_with(&c, &s, sn1[k], cs1[k], &tau, &w, h, |a| M::sin_cos(a, &mut bad));
+            x1[k] = s1.x;
+            y1[k] = s1.y;
+            psi1[k] = s1.psi;
+            u1[k] = s1.u;
+            v1[k] = s1.v;
+            r1[k] = s1.r;
+            sn1[k] = sn;
+            cs1[k] = co;
+        }
+    }
+    // pass 2a: envelope and time
+    let mut div = [false; W];
+    let mut steps1 = [0u32; W];
+    let mut t = [0.0; W];
+    let mut tobs = [0.0; W];
+    for k in 0..W {
+        let s1 = State { x: x1[k], y: y1[k], psi: psi1[k], u: u1[k], v: v1[k], r: r1[k] };
+        let d = !envelope.contains(&s1);
+        let st1 = steps[k].wrapping_add(1);
+        div[k] = d;
+        steps1[k] = st1;
+        t[k] = f64::from(st1) * dt;
+        // a diverged step is rolled back: its observation is the previous state's
+        tobs[k] = f64::from(st1.wrapping_sub(u32::from(d))) * dt;
+    }
+    // pass 2b: the reference at the observation time
+    let mut rf = [[0.0; W]; 8];
+    {
+        let [px, py, vx, vy, ax, ay, jx, jy] = &mut rf;
+        let mut put = |k: usize, q: RefPoint| {
+            px[k] = q.p[0];
+            py[k] = q.p[1];
+            vx[k] = q.v[0];
+            vy[k] = q.v[1];
+            ax[k] = q.a[0];
+            ay[k] = q.a[1];
+            jx[k] = q.j[0];
+            jy[k] = q.j[1];
+        };
+        match p.fast {
+            FastTraj::Circle(ci) => {
+                for (k, &tk) in tobs.iter().enumerate() {
+                    put(k, ci.eval_with(tk, |a| M::sin_cos(a, &mut bad)));
+                }
+            }
+            FastTraj::Lemniscate(le) => {
+                for (k, &tk) in tobs.iter().enumerate() {
+                    put(k, le.eval_with(tk, |a| M::sin_cos(a, &mut bad)));
+                }
+            }
+            FastTraj::Line(li) => {
+                for (k, &tk) in tobs.iter().enumerate() {
+                    put(k, li.eval_with(tk, |a| M::sin_cos(a, &mut bad)));
+                }
+            }
+            FastTraj::PerEnv => {
+                for (k, traj) in l.traj[o..o + m].iter().enumerate() {
+                    put(k, traj.eval(tobs[k]));
+                }
+            }
+        }
+    }
+    // pass 2c: errors, reward, flags, observation
+    let mut reward = [0.0; W];
+    let mut x_e = [0.0; W];
+    let mut y_e = [0.0; W];
+    let mut pe = [0.0; W];
+    let mut term = [false; W];
+    let mut trunc = [false; W];
+    let mut lost = [false; W];
+    let mut obs = [[0f32; W]; OBS_DIM];
+    let [px, py, rvx, rvy, rax, ray, rjx, rjy] = rf;
+    for k in 0..W {
+        let d = div[k];
+        // a diverged step keeps the previous state
+        let pick = |old: f64, new: f64| blend(d, old, new);
+        let s = State {
+            x: pick(x[k], x1[k]),
+            y: pick(y[k], y1[k]),
+            psi: 0.0,
+            u: pick(u[k], u1[k]),
+            v: pick(v[k], v1[k]),
+            r: pick(rr[k], r1[k]),
+        };
+        let (sn, cs) = (pick(sn0[k], sn1[k]), pick(cs0[k], cs1[k]));
+        let q = RefPoint { p: [px[k], py[k]], v: [rvx[k], rvy[k]], a: [rax[k], ray[k]], j: [rjx[k], rjy[k]] };
+        let (xe, ye) = (s.x - q.p[0], s.y - q.p[1]);
+        let e = pos_error(xe, ye);
+        let lo = !d & (e > lost_m);
+        let w = Medium { vc_x: vcx[k], vc_y: vcy[k], ..Medium::default() };
+        let gv = task::ground_velocity(&s, sn, cs, &w);
+        let a = [au[k], ar[k]];
+        let rw = task::reward_with(&weights, e, gv, &q, a, [pau[k], par[k]], |z| M::exp(z, &mut bad));
+        reward[k] = blend(d, reward_lo, rw);
+        term[k] = d | lo;
+        trunc[k] = steps1[k] >= max_steps;
+        lost[k] = lo;
+        x_e[k] = xe;
+        y_e[k] = ye;
+        pe[k] = e;
+        let ov = task::observation(&s, sn, cs, &q, a, &ob);
+        for (col, val) in obs.iter_mut().zip(ov) {
+            col[k] = val;
+        }
+    }
+    if bad {
+        return true;
+    }
+    // outputs: reward, flags and infos are columns
+    store(l.reward, &reward, o, m);
+    let [f_term, f_trunc, f_div, f_lost] = &mut l.flags;
+    store(f_term, &term, o, m);
+    store(f_trunc, &trunc, o, m);
+    store(f_div, &div, o, m);
+    store(f_lost, &lost, o, m);
+    let [i_tu, i_tr, i_xe, i_ye, i_pe, i_t] = &mut l.info;
+    store(i_tu, &tu, o, m);
+    store(i_tr, &tr, o, m);
+    store(i_xe, &x_e, o, m);
+    store(i_ye, &y_e, o, m);
+    store(i_pe, &pe, o, m);
+    store(i_t, &t, o, m);
+    write_obs_rows(p.simd, &obs, &mut l.obs[o * OBS_DIM..(o + m) * OBS_DIM]);
+    // state: a diverged step is rolled back; pending envs are committed too, the reset below
+    // overwrites them
+    let keep = &div;
+    commit(l.x, &x1, keep, o, m);
+    commit(l.y, &y1, keep, o, m);
+    commit(l.psi, &psi1, keep, o, m);
+    commit(l.u, &u1, keep, o, m);
+    commit(l.v, &v1, keep, o, m);
+    commit(l.r, &r1, keep, o, m);
+    commit(l.sn, &sn1, keep, o, m);
+    commit(l.cs, &cs1, keep, o, m);
+    store(l.pau, &au, o, m);
+    store(l.par, &ar, o, m);
+    store(l.steps, &steps1, o, m);
+    // autoresets
+    let pending = load::<_, W>(l.pending, o, m);
+    let mut any = false;
+    for k in 0..W {
+        any |= pending[k] | term[k] | trunc[k];
+    }
+    if !any {
+        return false;
+    }
+    for k in 0..m {
+        let i = o + k;
+        if pending[k] {
+            l.draw_episode(cfg, i);
+            l.write_reset(p, i);
+            continue;
+        }
+        let (term, trunc) = (term[k], trunc[k]);
+        if !(term || trunc) {
+            continue;
+        }
+        match mode {
+            Autoreset::Disabled => {}
+            Autoreset::NextStep => l.pending[i] = true,
+            Autoreset::SameStep => {
+                if let Some(f) = l.fin.as_mut() {
+                    *row_mut::<f32, OBS_DIM>(f.obs, i) = *row_mut::<f32, OBS_DIM>(l.obs, i);
+                    for (d, s) in f.flags.iter_mut().zip(l.flags.iter()) {
+                        d[i] = s[i];
+                    }
+                    for (d, s) in f.info.iter_mut().zip(l.info.iter()) {
+                        d[i] = s[i];
+                    }
+                }
+                let rew = l.reward[i];
+                l.draw_episode(cfg, i);
+                l.write_reset(p, i);
+                l.reward[i] = rew;
+                l.flags[0][i] = term;
+                l.flags[1][i] = trunc;
+            }
+        }
+    }
+    false
+}
+
+/// Steps every env of `l` (compiled once per instruction set; see [`run_lanes`]).
+#[inline(always)]
+fn run_lanes_impl(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
+    let n = l.len();
+    let mut o = 0;
+    while o < n {
+        // full chunks of LANES envs, the remainder one env at a time
+        if n - o >= LANES {
+            if step_chunk::<Fast, LANES>(p, cfg, mode, l, o, LANES) {
+                step_chunk::<Checked, LANES>(p, cfg, mode, l, o, LANES);
+            }
+            o += LANES;
+        } else {
+            if step_chunk::<Fast, 1>(p, cfg, mode, l, o, 1) {
+                step_chunk::<Checked, 1>(p, cfg, mode, l, o, 1);
+            }
+            o += 1;
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_lanes_avx2(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
+    run_lanes_impl(p, cfg, mode, l);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq")]
+unsafe fn run_lanes_avx512(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
+    run_lanes_impl(p, cfg, mode, l);
+}
+
+#[inline(never)]
+fn run_lanes_portable(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
+    run_lanes_impl(p, cfg, mode, l);
+}
+
+/// Steps every env of `l` on the calling thread with the widest supported instruction set.
+fn run_lanes(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
+    if l.len() < LANES {
+        // no full chunk: the scalar code, without the vector set-up (results are the same)
+        run_lanes_portable(p, cfg, mode, l);
+        return;
+    }
+    match p.simd {
+        // SAFETY: `p.simd` is only ever set to a level that `SimdLevel::supported` confirmed
+        // on this CPU (`Params::new` detects it, `BatchEnv::set_simd_level` checks it).
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx512 => unsafe { run_lanes_avx512(p, cfg, mode, l) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx2 => unsafe { run_lanes_avx2(p, cfg, mode, l) },
+        _ => run_lanes_portable(p, cfg, mode, l),
+    }
+}
+
+/// Granularity of the split across threads (envs).
+const SPLIT: usize = 64;
+
+/// Where to cut `n` envs for `left` of `parts` threads: proportional, in multiples of
+/// [`SPLIT`].
+fn split_point(n: usize, left: usize, parts: usize) -> usize {
+    let blocks = n.div_ceil(SPLIT);
+    (blocks * left / parts) * SPLIT
+}
+
+/// Cuts `l` into `parts` contiguous ranges (block-aligned, proportional) into `slots`.
+fn split_parts<'a>(l: Lanes<'a>, parts: usize, slots: &mut [PartSlot<Lanes<'a>>]) {
+    let n = l.len();
+    let mut rest = l;
+    let mut done = 0;
+    for k in 1..parts {
+        let cut = split_point(n, k, parts).clamp(done, n);
+        let (a, b) = rest.split_at(cut - done);
+        if let Some(s) = slots.get_mut(k - 1) {
+            *s = PartSlot::new(Some(a));
+        }
+        rest = b;
+        done = cut;
+    }
+    if let Some(s) = slots.get_mut(parts - 1) {
+        *s = PartSlot::new(Some(rest));
+    }
+}
+
+/// Steps `l` on the batch's threads, one contiguous range each.
+fn run_parallel(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: Lanes<'_>, threads: &Threads) {
+    let parts = threads.count().clamp(1, MAX_THREADS);
+    let mut slots: [PartSlot<Lanes<'_>>; MAX_THREADS] = std::array::from_fn(|_| PartSlot::new(None));
+    split_parts(l, parts, &mut slots);
+    threads.run(parts, &|k| {
+        // SAFETY: part `k` is the only one that touches slot `k`.
+        if let Some(mut part) = slots.get(k).and_then(|s| unsafe { s.take() }) {
+            run_lanes(p, cfg, mode, &mut part);
+        }
+    });
+}
+
+/// A batch of `n` tracking envs sharing one [`TaskConfig`].
+#[derive(Debug, Clone)]
+pub struct BatchEnv {
+    cfg: TaskConfig,
+    p: Params,
+    autoreset: Autoreset,
+    n: usize,
+    st: Soa,
+    actions: Vec<f64>,
+    threads: Threads,
+    // column-major staging for the row-major [`Out`] API
+    rows_flags: Vec<bool>,
+    rows_info: Vec<f64>,
+    rows_fin_flags: Vec<bool>,
+    rows_fin_info: Vec<f64>,
+}
+
+/// The saved dynamic state of one env (for restoring it after a rejected reset).
+type EnvSave = (State, [f64; 2], u32, bool, Trajectory, Medium, EnvRng);
+
+impl BatchEnv {
+    /// A batch of `n >= 1` envs, each seeded with `seed = i` and reset once so that every env
+    /// holds a valid state (callers reset again with their own seeds). Threads:
+    /// [`ThreadSetting::Auto`].
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] if `cfg` is invalid or `n` is 0 or above 2^24.
+    pub fn new(cfg: TaskConfig, n: usize, autoreset: Autoreset) -> Result<Self> {
+        Self::with_threads(cfg, n, autoreset, ThreadSetting::Auto)
+    }
+
+    /// [`BatchEnv::new`] with a thread setting.
+    ///
+    /// # Errors
+    /// As [`BatchEnv::new`], and [`AuvError::InvalidConfig`] (field `num_threads`) for an
+    /// invalid thread count.
+    pub fn with_threads(cfg: TaskConfig, n: usize, autoreset: Autoreset, threads: ThreadSetting) -> Result<Self> {
+        cfg.validate()?;
+        if n == 0 || n > (1 << 24) {
+            return Err(AuvError::invalid("num_envs", n, "must be in [1, 16777216]"));
+        }
+        let threads = Threads::new(threads, n)?;
+        let traj0 = match &cfg.trajectory {
+            TrajectorySpec::Fixed { trajectory } => trajectory.clone(),
+            spec => spec.sample(&mut EnvRng::new(0)),
+        };
+        let mut env = BatchEnv {
+            p: Params::new(&cfg),
+            autoreset,
+            n,
+            st: Soa::new(n, traj0),
+            actions: vec![0.0; 2 * n],
+            threads,
+            rows_flags: vec![false; FLAG_DIM * n],
+            rows_info: vec![0.0; INFO_DIM * n],
+            rows_fin_flags: vec![false; FLAG_DIM * n],
+            rows_fin_info: vec![0.0; INFO_DIM * n],
             cfg,
         };
+        let mut none = DummyOut::new();
+        let mut out = none.soa();
+        let BatchEnv { cfg, st, actions, .. } = &mut env;
+        let mut lanes = Lanes::new(st, actions, &mut out, None);
         for i in 0..n {
-            env.draw_episode(i);
+            lanes.draw_episode(cfg, i);
         }
         Ok(env)
     }
@@ -148,17 +1195,55 @@ impl BatchEnv {
 
     /// Observation bounds (symmetric: the space is `[-b, b]`), index by index.
     pub fn obs_bounds(&self) -> &[f64; OBS_DIM] {
-        &self.obs_bounds
+        &self.p.ob
     }
 
     /// Steps before truncation.
     pub fn max_steps(&self) -> u32 {
-        self.max_steps
+        self.p.max_steps
     }
 
     /// The autoreset mode.
     pub fn autoreset(&self) -> Autoreset {
         self.autoreset
+    }
+
+    /// Number of threads a step runs on.
+    pub fn num_threads(&self) -> usize {
+        self.threads.count()
+    }
+
+    /// The thread setting.
+    pub fn thread_setting(&self) -> ThreadSetting {
+        self.threads.setting()
+    }
+
+    /// Changes the thread setting (starts or stops the worker threads).
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] (field `num_threads`) for an invalid count; nothing changes then.
+    pub fn set_threads(&mut self, setting: ThreadSetting) -> Result<()> {
+        let threads = Threads::new(setting, self.n)?;
+        self.threads = threads;
+        Ok(())
+    }
+
+    /// The instruction set of the vectorised passes.
+    pub fn simd_level(&self) -> SimdLevel {
+        self.p.simd
+    }
+
+    /// Forces an instruction set (benchmarks and the tests that check that results do not
+    /// depend on it).
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] (field `simd_level`) if this CPU does not support it.
+    pub fn set_simd_level(&mut self, level: SimdLevel) -> Result<()> {
+        if !level.supported() {
+            return Err(AuvError::invalid("simd_level", format!("{level:?}"), "not supported by this CPU"));
+        }
+        self.p.simd = level;
+        Ok(())
     }
 
     /// The normalised action buffer (`n × 2`, row-major: `a_u, a_r` per env) read by the next
@@ -173,7 +1258,8 @@ impl BatchEnv {
     /// [`AuvError::InvalidConfig`] if `i >= n`.
     pub fn state(&self, i: usize) -> Result<State> {
         self.check_index(i)?;
-        Ok(State { x: self.x[i], y: self.y[i], psi: self.psi[i], u: self.u[i], v: self.v[i], r: self.r[i] })
+        let st = &self.st;
+        Ok(State { x: st.x[i], y: st.y[i], psi: st.psi[i], u: st.u[i], v: st.v[i], r: st.r[i] })
     }
 
     /// The reference trajectory of env `i`'s current episode.
@@ -182,7 +1268,7 @@ impl BatchEnv {
     /// [`AuvError::InvalidConfig`] if `i >= n`.
     pub fn trajectory(&self, i: usize) -> Result<&Trajectory> {
         self.check_index(i)?;
-        Ok(&self.traj[i])
+        Ok(&self.st.traj[i])
     }
 
     /// The disturbance medium of env `i`'s current episode.
@@ -191,7 +1277,12 @@ impl BatchEnv {
     /// [`AuvError::InvalidConfig`] if `i >= n`.
     pub fn medium(&self, i: usize) -> Result<Medium> {
         self.check_index(i)?;
-        Ok(self.medium[i])
+        Ok(self.medium_unchecked(i))
+    }
+
+    fn medium_unchecked(&self, i: usize) -> Medium {
+        let st = &self.st;
+        Medium { d_u: st.d_u[i], d_v: st.d_v[i], d_r: st.d_r[i], vc_x: st.vc_x[i], vc_y: st.vc_y[i] }
     }
 
     /// Steps taken in env `i`'s current episode.
@@ -200,16 +1291,26 @@ impl BatchEnv {
     /// [`AuvError::InvalidConfig`] if `i >= n`.
     pub fn elapsed_steps(&self, i: usize) -> Result<u32> {
         self.check_index(i)?;
-        Ok(self.steps[i])
+        Ok(self.st.steps[i])
     }
 
-    /// The whole random stream of env `i` (for pickling); see [`BatchEnv::set_rng`].
+    /// Whether env `i` ended its episode and will be reset by the next step
+    /// ([`Autoreset::NextStep`]).
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] if `i >= n`.
+    pub fn pending_reset(&self, i: usize) -> Result<bool> {
+        self.check_index(i)?;
+        Ok(self.st.pending[i])
+    }
+
+    /// The whole random stream of env `i` (for pickling); see [`BatchEnv::restore`].
     ///
     /// # Errors
     /// [`AuvError::InvalidConfig`] if `i >= n`.
     pub fn rng(&self, i: usize) -> Result<&EnvRng> {
         self.check_index(i)?;
-        Ok(&self.rng[i])
+        Ok(&self.st.rng[i])
     }
 
     fn check_index(&self, i: usize) -> Result<()> {
@@ -220,14 +1321,8 @@ impl BatchEnv {
         }
     }
 
-    fn check_out(&self, out: &Out<'_>) -> Result<()> {
-        let n = self.n;
-        for (what, got, want) in [
-            ("obs", out.obs.len(), n * OBS_DIM),
-            ("reward", out.reward.len(), n),
-            ("flags", out.flags.len(), n * FLAG_DIM),
-            ("info", out.info.len(), n * INFO_DIM),
-        ] {
+    fn check_lens(&self, parts: &[(&str, usize, usize)]) -> Result<()> {
+        for &(what, got, want) in parts {
             if got != want {
                 return Err(AuvError::ShapeMismatch {
                     what: what.into(),
@@ -239,229 +1334,658 @@ impl BatchEnv {
         Ok(())
     }
 
-    /// Draws the next episode of env `i` from its stream: trajectory, disturbance, initial state.
-    fn draw_episode(&mut self, i: usize) {
-        let rng = &mut self.rng[i];
-        self.traj[i] = self.cfg.trajectory.sample(rng);
-        self.medium[i] = self.cfg.disturbance.sample(rng);
-        let s = self.cfg.init.sample(&self.traj[i], rng);
-        self.set_state_unchecked(i, s);
-        self.steps[i] = 0;
-        self.prev_a_u[i] = 0.0;
-        self.prev_a_r[i] = 0.0;
-        self.pending_reset[i] = false;
+    fn check_soa_out(&self, out: &SoaOut<'_>) -> Result<()> {
+        let n = self.n;
+        self.check_lens(&[
+            ("obs", out.obs.len(), n * OBS_DIM),
+            ("reward", out.reward.len(), n),
+            ("flags", out.flags.len(), n * FLAG_DIM),
+            ("info", out.info.len(), n * INFO_DIM),
+        ])
     }
 
-    fn set_state_unchecked(&mut self, i: usize, s: State) {
-        self.x[i] = s.x;
-        self.y[i] = s.y;
-        self.psi[i] = s.psi;
-        self.u[i] = s.u;
-        self.v[i] = s.v;
-        self.r[i] = s.r;
+    fn check_out(&self, out: &Out<'_>) -> Result<()> {
+        let n = self.n;
+        self.check_lens(&[
+            ("obs", out.obs.len(), n * OBS_DIM),
+            ("reward", out.reward.len(), n),
+            ("flags", out.flags.len(), n * FLAG_DIM),
+            ("info", out.info.len(), n * INFO_DIM),
+        ])
     }
 
-    /// Resets env `i`: reseeds its stream if `seed` is given (otherwise continues it), draws the
-    /// episode, optionally pins the initial state, and writes row `i` of `out` (reward 0, flags
-    /// false, `tau = 0`).
+    /// Resets env `i` into column `i` of `out`: reseeds its stream if `seed` is given
+    /// (otherwise continues it), draws the episode, optionally pins the initial state, and
+    /// writes the reset outputs (reward 0, flags false, `tau = 0`).
     ///
     /// # Errors
     /// [`AuvError::InvalidConfig`] for a bad index or an invalid pinned state (nothing changes
     /// then); [`AuvError::ShapeMismatch`] for wrongly sized buffers.
-    pub fn reset_env(&mut self, i: usize, seed: Option<u64>, pinned: Option<State>, out: &mut Out<'_>) -> Result<()> {
+    pub fn reset_env_soa(
+        &mut self,
+        i: usize,
+        seed: Option<u64>,
+        pinned: Option<State>,
+        out: &mut SoaOut<'_>,
+    ) -> Result<()> {
         self.check_index(i)?;
-        self.check_out(out)?;
-        let saved = if pinned.is_some() { Some(self.clone_env(i)) } else { None };
+        self.check_soa_out(out)?;
+        let saved = if pinned.is_some() { Some(self.save_env(i)) } else { None };
         if let Some(s) = seed {
-            self.rng[i] = EnvRng::new(s);
+            self.st.rng[i] = EnvRng::new(s);
         }
-        self.draw_episode(i);
-        if let Some(p) = pinned {
-            if let Err(e) = self.cfg.validate_pinned(&p, &self.traj[i]) {
+        {
+            let BatchEnv { cfg, st, actions, .. } = self;
+            Lanes::new(st, actions, out, None).draw_episode(cfg, i);
+        }
+        if let Some(pin) = pinned {
+            if let Err(e) = self.cfg.validate_pinned(&pin, &self.st.traj[i]) {
                 if let Some(saved) = saved {
                     self.restore_env(i, saved);
                 }
                 return Err(e);
             }
-            self.set_state_unchecked(i, p);
+            self.set_state_unchecked(i, pin);
         }
-        self.write_reset_row(i, out);
+        let BatchEnv { p, st, actions, .. } = self;
+        Lanes::new(st, actions, out, None).write_reset(p, i);
         Ok(())
     }
 
-    fn clone_env(&self, i: usize) -> (State, [f64; 2], u32, bool, Trajectory, Medium, EnvRng) {
+    /// Resets env `i` (see [`BatchEnv::reset_env_soa`]) into row `i` of `out`.
+    ///
+    /// # Errors
+    /// As [`BatchEnv::reset_env_soa`].
+    pub fn reset_env(&mut self, i: usize, seed: Option<u64>, pinned: Option<State>, out: &mut Out<'_>) -> Result<()> {
+        self.check_index(i)?;
+        self.check_out(out)?;
+        let mut flags = std::mem::take(&mut self.rows_flags);
+        let mut info = std::mem::take(&mut self.rows_info);
+        let res = self.reset_env_soa(
+            i,
+            seed,
+            pinned,
+            &mut SoaOut { obs: &mut *out.obs, reward: &mut *out.reward, flags: &mut flags, info: &mut info },
+        );
+        if res.is_ok() {
+            copy_row_from_columns(&flags, out.flags, self.n, i);
+            copy_row_from_columns(&info, out.info, self.n, i);
+        }
+        self.rows_flags = flags;
+        self.rows_info = info;
+        res
+    }
+
+    fn save_env(&self, i: usize) -> EnvSave {
+        let st = &self.st;
         (
-            State { x: self.x[i], y: self.y[i], psi: self.psi[i], u: self.u[i], v: self.v[i], r: self.r[i] },
-            [self.prev_a_u[i], self.prev_a_r[i]],
-            self.steps[i],
-            self.pending_reset[i],
-            self.traj[i].clone(),
-            self.medium[i],
-            self.rng[i].clone(),
+            State { x: st.x[i], y: st.y[i], psi: st.psi[i], u: st.u[i], v: st.v[i], r: st.r[i] },
+            [st.prev_a_u[i], st.prev_a_r[i]],
+            st.steps[i],
+            st.pending[i],
+            st.traj[i].clone(),
+            self.medium_unchecked(i),
+            st.rng[i].clone(),
         )
     }
 
-    fn restore_env(&mut self, i: usize, saved: (State, [f64; 2], u32, bool, Trajectory, Medium, EnvRng)) {
-        let (s, pa, steps, pending, traj, medium, rng) = saved;
+    fn restore_env(&mut self, i: usize, saved: EnvSave) {
+        let (s, pa, steps, pending, traj, m, rng) = saved;
         self.set_state_unchecked(i, s);
-        self.prev_a_u[i] = pa[0];
-        self.prev_a_r[i] = pa[1];
-        self.steps[i] = steps;
-        self.pending_reset[i] = pending;
-        self.traj[i] = traj;
-        self.medium[i] = medium;
-        self.rng[i] = rng;
+        let st = &mut self.st;
+        st.prev_a_u[i] = pa[0];
+        st.prev_a_r[i] = pa[1];
+        st.steps[i] = steps;
+        st.pending[i] = pending;
+        st.traj[i] = traj;
+        st.d_u[i] = m.d_u;
+        st.d_v[i] = m.d_v;
+        st.d_r[i] = m.d_r;
+        st.vc_x[i] = m.vc_x;
+        st.vc_y[i] = m.vc_y;
+        st.rng[i] = rng;
     }
 
-    /// Resets every env (`seeds[i]` reseeds env `i`; `None` continues each stream).
+    fn set_state_unchecked(&mut self, i: usize, s: State) {
+        let st = &mut self.st;
+        st.x[i] = s.x;
+        st.y[i] = s.y;
+        st.psi[i] = s.psi;
+        st.u[i] = s.u;
+        st.v[i] = s.v;
+        st.r[i] = s.r;
+        let (sn, cs) = fastmath::sin_cos(s.psi);
+        st.sin_psi[i] = sn;
+        st.cos_psi[i] = cs;
+    }
+
+    /// Resets every env into `out` (`seeds[i]` reseeds env `i`; `None` continues each stream).
     ///
     /// # Errors
     /// [`AuvError::ShapeMismatch`] for wrongly sized buffers or seeds.
-    pub fn reset_all(&mut self, seeds: Option<&[u64]>, out: &mut Out<'_>) -> Result<()> {
-        self.check_out(out)?;
+    pub fn reset_all_soa(&mut self, seeds: Option<&[u64]>, out: &mut SoaOut<'_>) -> Result<()> {
+        self.check_soa_out(out)?;
         if let Some(s) = seeds {
-            if s.len() != self.n {
-                return Err(AuvError::ShapeMismatch {
-                    what: "seeds".into(),
-                    expected: self.n.to_string(),
-                    got: s.len().to_string(),
-                });
-            }
+            self.check_lens(&[("seeds", s.len(), self.n)])?;
         }
-        for i in 0..self.n {
+        let BatchEnv { cfg, p, st, actions, .. } = self;
+        let mut l = Lanes::new(st, actions, out, None);
+        for i in 0..l.len() {
             if let Some(s) = seeds {
-                self.rng[i] = EnvRng::new(s[i]);
+                l.rng[i] = EnvRng::new(s[i]);
             }
-            self.draw_episode(i);
-            self.write_reset_row(i, out);
+            l.draw_episode(cfg, i);
+            l.write_reset(p, i);
         }
         Ok(())
     }
 
-    fn write_reset_row(&self, i: usize, out: &mut Out<'_>) {
-        let t = 0.0;
-        let rf = self.traj[i].eval(t);
-        let s = State { x: self.x[i], y: self.y[i], psi: self.psi[i], u: self.u[i], v: self.v[i], r: self.r[i] };
-        let (sn, cs) = s.psi.sin_cos();
-        let obs: &mut [f32; OBS_DIM] = row_mut(out.obs, i);
-        task::observe(&s, sn, cs, &rf, [0.0, 0.0], &self.obs_bounds, obs);
-        out.reward[i] = 0.0;
-        let flags: &mut [bool; FLAG_DIM] = row_mut(out.flags, i);
-        *flags = [false; FLAG_DIM];
-        let (x_e, y_e) = (s.x - rf.p[0], s.y - rf.p[1]);
-        let info: &mut [f64; INFO_DIM] = row_mut(out.info, i);
-        *info = [0.0, 0.0, x_e, y_e, x_e.hypot(y_e), t];
+    /// Resets every env into `out`, each with its own optional seed (`seeds[i] = None`
+    /// continues env `i`'s stream).
+    ///
+    /// # Errors
+    /// [`AuvError::ShapeMismatch`] for wrongly sized buffers or seeds.
+    pub fn reset_each_soa(&mut self, seeds: &[Option<u64>], out: &mut SoaOut<'_>) -> Result<()> {
+        self.check_soa_out(out)?;
+        self.check_lens(&[("seeds", seeds.len(), self.n)])?;
+        let BatchEnv { cfg, p, st, actions, .. } = self;
+        let mut l = Lanes::new(st, actions, out, None);
+        for (i, seed) in seeds.iter().enumerate() {
+            if let Some(s) = seed {
+                l.rng[i] = EnvRng::new(*s);
+            }
+            l.draw_episode(cfg, i);
+            l.write_reset(p, i);
+        }
+        Ok(())
     }
 
-    /// Steps every env with the actions in [`BatchEnv::actions_mut`] and writes `out`. Actions
-    /// are clipped to `[-1, 1]`. With [`Autoreset::SameStep`], `fin` receives the terminal rows
-    /// of the envs that ended (it is required in that mode and ignored otherwise).
+    /// Resets every env (see [`BatchEnv::reset_all_soa`]) into the rows of `out`.
+    ///
+    /// # Errors
+    /// As [`BatchEnv::reset_all_soa`].
+    pub fn reset_all(&mut self, seeds: Option<&[u64]>, out: &mut Out<'_>) -> Result<()> {
+        self.check_out(out)?;
+        let mut flags = std::mem::take(&mut self.rows_flags);
+        let mut info = std::mem::take(&mut self.rows_info);
+        let res = self.reset_all_soa(
+            seeds,
+            &mut SoaOut { obs: &mut *out.obs, reward: &mut *out.reward, flags: &mut flags, info: &mut info },
+        );
+        if res.is_ok() {
+            transpose_into_rows(&flags, out.flags, self.n);
+            transpose_into_rows(&info, out.info, self.n);
+        }
+        self.rows_flags = flags;
+        self.rows_info = info;
+        res
+    }
+
+    fn check_actions(&self) -> Result<()> {
+        // a branch-free scan (it vectorises), then the search for the culprit if there is one
+        if !self.actions.iter().fold(false, |bad, a| bad | !a.is_finite()) {
+            return Ok(());
+        }
+        match self.actions.iter().enumerate().find(|(_, a)| !a.is_finite()) {
+            Some((k, a)) => {
+                Err(AuvError::NonFinite { quantity: format!("action[{}]", k % 2), env_index: k / 2, value: *a })
+            }
+            None => Ok(()),
+        }
+    }
+
+    /// Steps every env with the actions in [`BatchEnv::actions_mut`] and writes `out`
+    /// (flags and infos column by column). Actions are clipped to `[-1, 1]`. With
+    /// [`Autoreset::SameStep`], `fin` receives the terminal data of the envs that ended (it is
+    /// required in that mode and ignored otherwise).
     ///
     /// # Errors
     /// [`AuvError::NonFinite`] if an action is NaN or infinite (nothing is stepped then);
     /// [`AuvError::ShapeMismatch`] for wrongly sized buffers.
-    pub fn step(&mut self, out: &mut Out<'_>, mut fin: Option<&mut FinalOut<'_>>) -> Result<()> {
-        self.check_out(out)?;
-        if let Some(f) = fin.as_deref() {
-            let n = self.n;
-            if f.obs.len() != n * OBS_DIM || f.info.len() != n * INFO_DIM || f.flags.len() != n * FLAG_DIM {
+    pub fn step_soa(&mut self, out: &mut SoaOut<'_>, fin: Option<&mut SoaFinalOut<'_>>) -> Result<()> {
+        self.check_soa_out(out)?;
+        let n = self.n;
+        let cols = ColumnOut {
+            obs: &mut *out.obs,
+            reward: &mut *out.reward,
+            flags: columns(&mut *out.flags, n),
+            info: columns(&mut *out.info, n),
+        };
+        self.step_columns(cols, fin)
+    }
+
+    /// [`BatchEnv::step_soa`] into separate column slices.
+    ///
+    /// # Errors
+    /// As [`BatchEnv::step_soa`].
+    pub fn step_columns(&mut self, out: ColumnOut<'_>, fin: Option<&mut SoaFinalOut<'_>>) -> Result<()> {
+        let n = self.n;
+        self.check_lens(&[("obs", out.obs.len(), n * OBS_DIM), ("reward", out.reward.len(), n)])?;
+        for (k, c) in out.flags.iter().enumerate() {
+            self.check_lens(&[(FLAG_NAMES[k], c.len(), n)])?;
+        }
+        for (k, c) in out.info.iter().enumerate() {
+            self.check_lens(&[(INFO_NAMES[k], c.len(), n)])?;
+        }
+        let fin = match (self.autoreset, fin) {
+            (Autoreset::SameStep, Some(f)) => {
+                self.check_lens(&[
+                    ("final_obs", f.obs.len(), n * OBS_DIM),
+                    ("final_flags", f.flags.len(), n * FLAG_DIM),
+                    ("final_info", f.info.len(), n * INFO_DIM),
+                ])?;
+                Some(f)
+            }
+            (Autoreset::SameStep, None) => {
                 return Err(AuvError::ShapeMismatch {
                     what: "final buffers".into(),
-                    expected: format!("{}/{}/{}", n * OBS_DIM, n * INFO_DIM, n * FLAG_DIM),
-                    got: format!("{}/{}/{}", f.obs.len(), f.info.len(), f.flags.len()),
-                });
+                    expected: "present (autoreset = same_step)".into(),
+                    got: "none".into(),
+                })
             }
-        } else if self.autoreset == Autoreset::SameStep {
-            return Err(AuvError::ShapeMismatch {
-                what: "final buffers".into(),
-                expected: "present".into(),
-                got: "none".into(),
-            });
-        }
-        // pass 1: validate and clamp actions
-        for (k, a) in self.actions.iter().enumerate() {
-            if !a.is_finite() {
-                return Err(AuvError::NonFinite {
-                    quantity: format!("action[{}]", k % 2),
-                    env_index: k / 2,
-                    value: *a,
-                });
-            }
-        }
-        for i in 0..self.n {
-            self.a_u[i] = self.actions[2 * i].clamp(-1.0, 1.0);
-            self.a_r[i] = self.actions[2 * i + 1].clamp(-1.0, 1.0);
-        }
-        // pass 2 and 3 per env
-        for i in 0..self.n {
-            if self.pending_reset[i] {
-                self.draw_episode(i);
-                self.write_reset_row(i, out);
-                continue;
-            }
-            let ended = self.step_env(i, out);
-            if ended && self.autoreset != Autoreset::Disabled {
-                match (self.autoreset, fin.as_deref_mut()) {
-                    (Autoreset::SameStep, Some(f)) => {
-                        *row_mut::<f32, OBS_DIM>(f.obs, i) = *row_mut::<f32, OBS_DIM>(out.obs, i);
-                        *row_mut::<f64, INFO_DIM>(f.info, i) = *row_mut::<f64, INFO_DIM>(out.info, i);
-                        *row_mut::<bool, FLAG_DIM>(f.flags, i) = *row_mut::<bool, FLAG_DIM>(out.flags, i);
-                        let flags = *row_mut::<bool, FLAG_DIM>(out.flags, i);
-                        let reward = out.reward[i];
-                        self.draw_episode(i);
-                        self.write_reset_row(i, out);
-                        // SAME_STEP keeps the step's reward and flags with the new observation
-                        out.reward[i] = reward;
-                        *row_mut::<bool, FLAG_DIM>(out.flags, i) = flags;
-                    }
-                    _ => self.pending_reset[i] = true,
-                }
-            }
-        }
+            _ => None,
+        };
+        self.check_actions()?;
+        let mode = self.autoreset;
+        self.run(mode, out, fin);
         Ok(())
     }
 
-    /// Steps env `i` (its clamped action is in `a_u, a_r`). Returns whether the episode ended.
-    #[inline]
-    fn step_env(&mut self, i: usize, out: &mut Out<'_>) -> bool {
-        let cfg = &self.cfg;
-        let lim = cfg.limits;
-        let (au, ar) = (self.a_u[i], self.a_r[i]);
-        let tau = Input { tau_u: au * lim.tau_u_max_n, tau_r: ar * lim.tau_r_max_nm };
-        let s0 = State { x: self.x[i], y: self.y[i], psi: self.psi[i], u: self.u[i], v: self.v[i], r: self.r[i] };
-        let m = self.medium[i];
-        let h = cfg.dt_s / f64::from(cfg.substeps);
-        let mut s1 = s0;
-        for _ in 0..cfg.substeps {
-            s1 = rk4_step(&self.coeffs, &s1, &tau, &m, h);
-        }
-        let steps = self.steps[i] + 1;
-        self.steps[i] = steps;
-        let t = f64::from(steps) * cfg.dt_s;
-        let diverged = !cfg.envelope.contains(&s1);
-        let (s, t_obs) = if diverged { (s0, f64::from(steps - 1) * cfg.dt_s) } else { (s1, t) };
-        let rf = self.traj[i].eval(t_obs);
-        let (sn, cs) = s.psi.sin_cos();
-        let (x_e, y_e) = (s.x - rf.p[0], s.y - rf.p[1]);
-        let pos_err = x_e.hypot(y_e);
-        let lost = !diverged && pos_err > cfg.lost_track_m;
-        let prev = [self.prev_a_u[i], self.prev_a_r[i]];
-        out.reward[i] = if diverged {
-            cfg.reward.bounds().0
+    /// Runs one step of every env on the configured threads (inputs already validated).
+    fn run(&mut self, mode: Autoreset, out: ColumnOut<'_>, fin: Option<&mut SoaFinalOut<'_>>) {
+        let n = self.n;
+        let BatchEnv { cfg, p, st, actions, threads, .. } = self;
+        let fin = fin.map(|f| FinLanes::new(f, n));
+        let mut lanes = Lanes::from_columns(st, actions, out, fin);
+        if threads.count() > 1 && n > SPLIT {
+            run_parallel(p, cfg, mode, lanes, threads);
         } else {
-            task::reward(&cfg.reward, pos_err, task::ground_velocity(&s, sn, cs, &m), &rf, [au, ar], prev)
-        };
-        task::observe(&s, sn, cs, &rf, [au, ar], &self.obs_bounds, row_mut(out.obs, i));
-        let terminated = diverged || lost;
-        let truncated = steps >= self.max_steps;
-        *row_mut::<bool, FLAG_DIM>(out.flags, i) = [terminated, truncated, diverged, lost];
-        *row_mut::<f64, INFO_DIM>(out.info, i) = [tau.tau_u, tau.tau_r, x_e, y_e, pos_err, t];
-        if !diverged {
-            self.set_state_unchecked(i, s1);
+            run_lanes(p, cfg, mode, &mut lanes);
         }
-        self.prev_a_u[i] = au;
-        self.prev_a_r[i] = ar;
-        terminated || truncated
+    }
+
+    /// Steps every env (see [`BatchEnv::step_soa`]) and writes the rows of `out`; with
+    /// [`Autoreset::SameStep`] the rows of `fin` of the envs that ended.
+    ///
+    /// # Errors
+    /// As [`BatchEnv::step_soa`].
+    pub fn step(&mut self, out: &mut Out<'_>, fin: Option<&mut FinalOut<'_>>) -> Result<()> {
+        self.check_out(out)?;
+        let n = self.n;
+        if let Some(f) = fin.as_deref() {
+            self.check_lens(&[
+                ("final_obs", f.obs.len(), n * OBS_DIM),
+                ("final_flags", f.flags.len(), n * FLAG_DIM),
+                ("final_info", f.info.len(), n * INFO_DIM),
+            ])?;
+        }
+        let mut flags = std::mem::take(&mut self.rows_flags);
+        let mut info = std::mem::take(&mut self.rows_info);
+        let mut fflags = std::mem::take(&mut self.rows_fin_flags);
+        let mut finfo = std::mem::take(&mut self.rows_fin_info);
+        let res = match fin {
+            Some(f) => {
+                let mut sf = SoaFinalOut { obs: &mut *f.obs, flags: &mut fflags, info: &mut finfo };
+                let mut so =
+                    SoaOut { obs: &mut *out.obs, reward: &mut *out.reward, flags: &mut flags, info: &mut info };
+                let res = self.step_soa(&mut so, Some(&mut sf));
+                if res.is_ok() && self.autoreset == Autoreset::SameStep {
+                    for i in 0..n {
+                        if flags[i] || flags[n + i] {
+                            copy_row_from_columns(&fflags, f.flags, n, i);
+                            copy_row_from_columns(&finfo, f.info, n, i);
+                        }
+                    }
+                }
+                res
+            }
+            None => {
+                let mut so =
+                    SoaOut { obs: &mut *out.obs, reward: &mut *out.reward, flags: &mut flags, info: &mut info };
+                self.step_soa(&mut so, None)
+            }
+        };
+        if res.is_ok() {
+            transpose_into_rows(&flags, out.flags, n);
+            transpose_into_rows(&info, out.info, n);
+        }
+        self.rows_flags = flags;
+        self.rows_info = info;
+        self.rows_fin_flags = fflags;
+        self.rows_fin_info = finfo;
+        res
+    }
+
+    /// Runs `policy` (NFTSM or NTSMC) on every env for `episodes_per_env` episodes each,
+    /// entirely in Rust: at each step the policy acts on the env's current observation row
+    /// ([`BaselinePolicy::act`]), with a [`ControllerMemory`] reset at the start of every
+    /// episode; ended episodes are reset in the same step. The envs are first reset
+    /// ([`BatchEnv::reset_all_soa`], `seeds` as there) and are left wherever the evaluation
+    /// stopped (reset before stepping again). Envs that finished their episodes keep being
+    /// stepped with zero actions until all have; nothing of them is recorded.
+    ///
+    /// `stats` (`EVAL_DIM × n × episodes_per_env`: statistic `k` of episode `e` of env `i` at
+    /// `(k n + i) E + e`) receives [`EVAL_NAMES`]. `trace`, if given
+    /// (`n × E × max_steps × TRACE_DIM`), receives `x_e, y_e, tau_u, tau_r` at every step, NaN
+    /// after the episode's end. Runs on the configured threads. Returns the number of
+    /// controller decisions recorded.
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] for `episodes_per_env = 0` or a policy whose limits or
+    /// period differ from the env's; [`AuvError::ShapeMismatch`] for wrongly sized buffers.
+    pub fn evaluate(
+        &mut self,
+        policy: &BaselinePolicy,
+        episodes_per_env: u32,
+        seeds: Option<&[u64]>,
+        stats: &mut [f64],
+        trace: Option<&mut [f64]>,
+    ) -> Result<u64> {
+        let n = self.n;
+        let e = episodes_per_env as usize;
+        if e == 0 {
+            return Err(AuvError::invalid("episodes_per_env", 0, "must be >= 1"));
+        }
+        if policy.limits != self.cfg.limits {
+            return Err(AuvError::invalid(
+                "policy.limits",
+                format!("{:?}", policy.limits),
+                format!("must equal the env's limits {:?}", self.cfg.limits),
+            ));
+        }
+        if policy.dt_s != self.cfg.dt_s {
+            return Err(AuvError::invalid(
+                "policy.dt_s",
+                policy.dt_s,
+                format!("must equal the env's dt_s = {}", self.cfg.dt_s),
+            ));
+        }
+        let t_max = self.p.max_steps as usize;
+        self.check_lens(&[("stats", stats.len(), EVAL_DIM * n * e)])?;
+        if let Some(tr) = trace.as_deref() {
+            self.check_lens(&[("trace", tr.len(), n * e * t_max * TRACE_DIM)])?;
+        }
+        if let Some(s) = seeds {
+            self.check_lens(&[("seeds", s.len(), n)])?;
+        }
+        // evaluation buffers: allocated per call, never per step
+        let mut obs = vec![0f32; n * OBS_DIM];
+        let mut reward = vec![0.0; n];
+        let mut flags = vec![false; n * FLAG_DIM];
+        let mut info = vec![0.0; n * INFO_DIM];
+        let mut fobs = vec![0f32; n * OBS_DIM];
+        let mut fflags = vec![false; n * FLAG_DIM];
+        let mut finfo = vec![0.0; n * INFO_DIM];
+        let mut out = SoaOut { obs: &mut obs, reward: &mut reward, flags: &mut flags, info: &mut info };
+        self.reset_all_soa(seeds, &mut out)?;
+        let mut fin = SoaFinalOut { obs: &mut fobs, flags: &mut fflags, info: &mut finfo };
+        let mut ev = EvalState {
+            mem: vec![ControllerMemory::new(&policy.params); n],
+            done: vec![0; n],
+            acc: vec![Acc::default(); n],
+        };
+        let BatchEnv { cfg, p, st, actions, threads, .. } = self;
+        let fin = FinLanes::new(&mut fin, n);
+        let lanes = Lanes::new(st, actions, &mut out, Some(fin));
+        let mut trace_empty: [f64; 0] = [];
+        let trace_on = trace.is_some();
+        let tr = trace.unwrap_or(&mut trace_empty);
+        let ctx = EvalCtx { p, cfg, policy, episodes: e, t_max, trace_on };
+        let el = EvalLanes {
+            mem: &mut ev.mem,
+            done: &mut ev.done,
+            acc: &mut ev.acc,
+            stats: columns::<f64, EVAL_DIM>(stats, n * e),
+            trace: tr,
+        };
+        let decisions = if threads.count() > 1 && n > SPLIT {
+            eval_parallel(&ctx, lanes, el, threads)
+        } else {
+            eval_lanes(&ctx, lanes, el)
+        };
+        Ok(decisions)
+    }
+}
+
+/// Placeholder outputs for lane views that never write outputs.
+struct DummyOut {
+    obs: [f32; 0],
+    reward: [f64; 0],
+    flags: [bool; 0],
+    info: [f64; 0],
+}
+
+impl DummyOut {
+    fn new() -> Self {
+        DummyOut { obs: [], reward: [], flags: [], info: [] }
+    }
+
+    fn soa(&mut self) -> SoaOut<'_> {
+        SoaOut { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
+    }
+}
+
+/// Per-episode accumulators of one env during [`BatchEnv::evaluate`].
+#[derive(Debug, Clone, Copy, Default)]
+struct Acc {
+    ret: f64,
+    len: u32,
+    sum_e2: f64,
+    max_e: f64,
+    iae: f64,
+    itae: f64,
+    tu2: f64,
+    tr2: f64,
+    dtu: f64,
+    dtr: f64,
+    prev_tu: f64,
+    prev_tr: f64,
+    sat_u: u32,
+    sat_r: u32,
+    sat_any: u32,
+    guard: u32,
+}
+
+struct EvalState {
+    mem: Vec<ControllerMemory>,
+    done: Vec<u32>,
+    acc: Vec<Acc>,
+}
+
+struct EvalCtx<'a> {
+    p: &'a Params,
+    cfg: &'a TaskConfig,
+    policy: &'a BaselinePolicy,
+    episodes: usize,
+    t_max: usize,
+    trace_on: bool,
+}
+
+struct EvalLanes<'a> {
+    mem: &'a mut [ControllerMemory],
+    done: &'a mut [u32],
+    acc: &'a mut [Acc],
+    stats: [&'a mut [f64]; EVAL_DIM],
+    trace: &'a mut [f64],
+}
+
+impl<'a> EvalLanes<'a> {
+    fn split_at(self, mid: usize, e: usize, per_env_trace: usize) -> (Self, Self) {
+        let (ma, mb) = {
+            let whole = self.mem;
+            whole.split_at_mut(mid)
+        };
+        let (da, db) = {
+            let whole = self.done;
+            whole.split_at_mut(mid)
+        };
+        let (aa, ab) = {
+            let whole = self.acc;
+            whole.split_at_mut(mid)
+        };
+        let (sa, sb) = split_cols(self.stats, mid * e);
+        let trace = self.trace;
+        let cut = (mid * per_env_trace).min(trace.len());
+        let (ta, tb) = trace.split_at_mut(cut);
+        (
+            EvalLanes { mem: ma, done: da, acc: aa, stats: sa, trace: ta },
+            EvalLanes { mem: mb, done: db, acc: ab, stats: sb, trace: tb },
+        )
+    }
+}
+
+/// Runs the evaluation of `l` on the batch's threads, one contiguous range of envs each.
+fn eval_parallel(ctx: &EvalCtx<'_>, l: Lanes<'_>, el: EvalLanes<'_>, threads: &Threads) -> u64 {
+    let parts = threads.count().clamp(1, MAX_THREADS);
+    let n = l.len();
+    let per_env_trace = if ctx.trace_on { ctx.episodes * ctx.t_max * TRACE_DIM } else { 0 };
+    let mut lanes: [PartSlot<Lanes<'_>>; MAX_THREADS] = std::array::from_fn(|_| PartSlot::new(None));
+    split_parts(l, parts, &mut lanes);
+    let mut evals: [PartSlot<EvalLanes<'_>>; MAX_THREADS] = std::array::from_fn(|_| PartSlot::new(None));
+    let mut rest = el;
+    let mut done = 0;
+    for (k, slot) in evals.iter_mut().enumerate().take(parts) {
+        if k + 1 == parts {
+            *slot = PartSlot::new(Some(rest));
+            break;
+        }
+        let cut = split_point(n, k + 1, parts).clamp(done, n);
+        let (a, b) = rest.split_at(cut - done, ctx.episodes, per_env_trace);
+        *slot = PartSlot::new(Some(a));
+        rest = b;
+        done = cut;
+    }
+    let decisions = std::sync::atomic::AtomicU64::new(0);
+    threads.run(parts, &|k| {
+        // SAFETY: part `k` is the only one that touches slots `k`.
+        let part = unsafe { (lanes.get(k).and_then(|s| s.take()), evals.get(k).and_then(|s| s.take())) };
+        if let (Some(l), Some(e)) = part {
+            decisions.fetch_add(eval_lanes(ctx, l, e), std::sync::atomic::Ordering::Relaxed);
+        }
+    });
+    decisions.into_inner()
+}
+
+/// The evaluation loop of one range of envs (see [`BatchEnv::evaluate`]).
+fn eval_lanes(ctx: &EvalCtx<'_>, mut l: Lanes<'_>, el: EvalLanes<'_>) -> u64 {
+    let n = l.len();
+    let (e, t_max) = (ctx.episodes, ctx.t_max);
+    let pol = ctx.policy;
+    let dt = ctx.p.dt;
+    let EvalLanes { mem, done, acc, mut stats, trace } = el;
+    let mut decisions = 0u64;
+    loop {
+        let mut active = false;
+        for i in 0..n {
+            if (done[i] as usize) < e {
+                active = true;
+                let d = pol.act(&mut mem[i], row_mut(l.obs, i));
+                l.actions[2 * i] = d.action[0];
+                l.actions[2 * i + 1] = d.action[1];
+                let a = &mut acc[i];
+                a.sat_u += u32::from(d.saturated[0]);
+                a.sat_r += u32::from(d.saturated[1]);
+                a.sat_any += u32::from(d.saturated[0] || d.saturated[1]);
+                a.guard += u32::from(d.raw.guard_active);
+            } else {
+                l.actions[2 * i] = 0.0;
+                l.actions[2 * i + 1] = 0.0;
+            }
+        }
+        if !active {
+            break;
+        }
+        run_lanes(ctx.p, ctx.cfg, Autoreset::SameStep, &mut l);
+        let Some(fin) = l.fin.as_ref() else { break };
+        for i in 0..n {
+            let ep = done[i] as usize;
+            if ep >= e {
+                continue;
+            }
+            decisions += 1;
+            let ended = l.flags[0][i] || l.flags[1][i];
+            let info = |k: usize| if ended { fin.info[k][i] } else { l.info[k][i] };
+            let (tu, tr, x_e, y_e, pe, t) = (info(0), info(1), info(2), info(3), info(4), info(5));
+            let a = &mut acc[i];
+            if ctx.trace_on {
+                let base = ((i * e + ep) * t_max + a.len as usize) * TRACE_DIM;
+                if let Some(row) = trace.get_mut(base..base + TRACE_DIM) {
+                    row.copy_from_slice(&[x_e, y_e, tu, tr]);
+                }
+            }
+            a.ret += l.reward[i];
+            if a.len > 0 {
+                a.dtu += (tu - a.prev_tu).abs();
+                a.dtr += (tr - a.prev_tr).abs();
+            }
+            a.len += 1;
+            a.sum_e2 += pe * pe;
+            a.max_e = a.max_e.max(pe);
+            a.iae += pe * dt;
+            a.itae += t * pe * dt;
+            a.tu2 += tu * tu;
+            a.tr2 += tr * tr;
+            a.prev_tu = tu;
+            a.prev_tr = tr;
+            if !ended {
+                continue;
+            }
+            let flag = |k: usize| if fin.flags[k][i] { 1.0 } else { 0.0 };
+            let len = f64::from(a.len);
+            let vals: [f64; EVAL_DIM] = [
+                a.ret,
+                len,
+                flag(0),
+                flag(1),
+                flag(2),
+                flag(3),
+                (a.sum_e2 / len).sqrt(),
+                a.max_e,
+                pe,
+                a.iae,
+                a.itae,
+                a.tu2,
+                a.tr2,
+                a.dtu,
+                a.dtr,
+                f64::from(a.sat_u),
+                f64::from(a.sat_r),
+                f64::from(a.sat_any),
+                f64::from(a.guard),
+            ];
+            for (col, v) in stats.iter_mut().zip(vals) {
+                col[i * e + ep] = v;
+            }
+            if ctx.trace_on {
+                let from = ((i * e + ep) * t_max + a.len as usize) * TRACE_DIM;
+                let to = ((i * e + ep) + 1) * t_max * TRACE_DIM;
+                if let Some(rest) = trace.get_mut(from..to) {
+                    rest.fill(f64::NAN);
+                }
+            }
+            *a = Acc::default();
+            mem[i].reset(&pol.params);
+            done[i] += 1;
+        }
+    }
+    decisions
+}
+
+/// Copies row `i` of a `K × n` column-major buffer into row `i` of an `n × K` row-major one.
+fn copy_row_from_columns<T: Copy>(cols: &[T], rows: &mut [T], n: usize, i: usize) {
+    let k = rows.len() / n.max(1);
+    for c in 0..k {
+        rows[i * k + c] = cols[c * n + i];
+    }
+}
+
+/// Transposes a `K × n` column-major buffer into an `n × K` row-major one.
+fn transpose_into_rows<T: Copy>(cols: &[T], rows: &mut [T], n: usize) {
+    let k = rows.len() / n.max(1);
+    for (c, col) in cols.chunks_exact(n).enumerate().take(k) {
+        for (i, v) in col.iter().enumerate() {
+            rows[i * k + c] = *v;
+        }
     }
 }
 
@@ -487,20 +2011,21 @@ pub struct Snapshot {
 impl BatchEnv {
     /// The dynamic state, see [`Snapshot`].
     pub fn snapshot(&self) -> Snapshot {
+        let st = &self.st;
         Snapshot {
-            x: self.x.clone(),
-            y: self.y.clone(),
-            psi: self.psi.clone(),
-            u: self.u.clone(),
-            v: self.v.clone(),
-            r: self.r.clone(),
-            prev_a_u: self.prev_a_u.clone(),
-            prev_a_r: self.prev_a_r.clone(),
-            steps: self.steps.clone(),
-            pending_reset: self.pending_reset.clone(),
-            traj: self.traj.clone(),
-            medium: self.medium.clone(),
-            rng: self.rng.clone(),
+            x: st.x.clone(),
+            y: st.y.clone(),
+            psi: st.psi.clone(),
+            u: st.u.clone(),
+            v: st.v.clone(),
+            r: st.r.clone(),
+            prev_a_u: st.prev_a_u.clone(),
+            prev_a_r: st.prev_a_r.clone(),
+            steps: st.steps.clone(),
+            pending_reset: st.pending.clone(),
+            traj: st.traj.clone(),
+            medium: (0..self.n).map(|i| self.medium_unchecked(i)).collect(),
+            rng: st.rng.clone(),
         }
     }
 
@@ -532,19 +2057,31 @@ impl BatchEnv {
                 got: bad.to_string(),
             });
         }
-        self.x = s.x;
-        self.y = s.y;
-        self.psi = s.psi;
-        self.u = s.u;
-        self.v = s.v;
-        self.r = s.r;
-        self.prev_a_u = s.prev_a_u;
-        self.prev_a_r = s.prev_a_r;
-        self.steps = s.steps;
-        self.pending_reset = s.pending_reset;
-        self.traj = s.traj;
-        self.medium = s.medium;
-        self.rng = s.rng;
+        let st = &mut self.st;
+        st.x = s.x;
+        st.y = s.y;
+        st.psi = s.psi;
+        st.u = s.u;
+        st.v = s.v;
+        st.r = s.r;
+        st.prev_a_u = s.prev_a_u;
+        st.prev_a_r = s.prev_a_r;
+        st.steps = s.steps;
+        st.pending = s.pending_reset;
+        st.traj = s.traj;
+        st.rng = s.rng;
+        for (i, m) in s.medium.iter().enumerate() {
+            st.d_u[i] = m.d_u;
+            st.d_v[i] = m.d_v;
+            st.d_r[i] = m.d_r;
+            st.vc_x[i] = m.vc_x;
+            st.vc_y[i] = m.vc_y;
+        }
+        for i in 0..n {
+            let (sn, cs) = fastmath::sin_cos(st.psi[i]);
+            st.sin_psi[i] = sn;
+            st.cos_psi[i] = cs;
+        }
         Ok(())
     }
 
@@ -573,7 +2110,10 @@ fn row_mut<T, const N: usize>(buf: &mut [T], i: usize) -> &mut [T; N] {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::ControllerParams;
+    use crate::dynamics::ModelParams;
 
+    /// Column-layout buffers for `n` envs.
     struct Bufs {
         obs: Vec<f32>,
         reward: Vec<f64>,
@@ -593,39 +2133,144 @@ mod tests {
         fn out(&mut self) -> Out<'_> {
             Out { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
         }
+        fn soa(&mut self) -> SoaOut<'_> {
+            SoaOut { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
+        }
+    }
+
+    fn random_cfg() -> TaskConfig {
+        TaskConfig {
+            trajectory: TrajectorySpec::Random { family: crate::trajectories::RandomSmoothSpec::DEFAULT },
+            disturbance: crate::disturbances::DisturbanceSpec::UniformConstant {
+                d_u: [-0.5, 0.5],
+                d_v: [-0.1, 0.1],
+                d_r: [-0.3, 0.3],
+            },
+            horizon_s: 2.0,
+            ..TaskConfig::default()
+        }
+    }
+
+    /// Runs `steps` steps of random actions (seeded by `seed`) and returns every output, bit
+    /// for bit.
+    fn rollout(env: &mut BatchEnv, seeds: &[u64], steps: usize) -> Vec<u64> {
+        let n = env.len();
+        let mut b = Bufs::new(n);
+        let mut fo = vec![0f32; n * OBS_DIM];
+        let mut ff = vec![false; n * FLAG_DIM];
+        let mut fi = vec![0.0; n * INFO_DIM];
+        env.reset_all_soa(Some(seeds), &mut b.soa()).unwrap();
+        let mut rng = EnvRng::new(99);
+        let mut trace = Vec::new();
+        for _ in 0..steps {
+            for i in 0..n {
+                let a = [rng.uniform(-1.3, 1.3), rng.uniform(-1.3, 1.3)];
+                env.actions_mut()[2 * i..2 * i + 2].copy_from_slice(&a);
+            }
+            let mut fin = SoaFinalOut { obs: &mut fo, flags: &mut ff, info: &mut fi };
+            let same = env.autoreset() == Autoreset::SameStep;
+            env.step_soa(&mut b.soa(), if same { Some(&mut fin) } else { None }).unwrap();
+            trace.extend(b.obs.iter().map(|x| u64::from(x.to_bits())));
+            trace.extend(b.reward.iter().map(|x| x.to_bits()));
+            trace.extend(b.flags.iter().map(|&x| u64::from(x)));
+            trace.extend(b.info.iter().map(|x| x.to_bits()));
+        }
+        trace
     }
 
     #[test]
     fn batch_of_n_equals_n_single_envs() {
-        let cfg = TaskConfig::default();
-        let n = 5;
-        let mut batch = BatchEnv::new(cfg.clone(), n, Autoreset::Disabled).unwrap();
-        let mut singles: Vec<BatchEnv> =
-            (0..n).map(|_| BatchEnv::new(cfg.clone(), 1, Autoreset::Disabled).unwrap()).collect();
-        let mut bb = Bufs::new(n);
-        let seeds: Vec<u64> = (100..100 + n as u64).collect();
-        batch.reset_all(Some(&seeds), &mut bb.out()).unwrap();
-        let mut sb: Vec<Bufs> = (0..n).map(|_| Bufs::new(1)).collect();
-        for (i, s) in singles.iter_mut().enumerate() {
-            s.reset_env(0, Some(seeds[i]), None, &mut sb[i].out()).unwrap();
-        }
-        let mut rng = EnvRng::new(9);
-        #[allow(clippy::needless_range_loop)]
-        for _ in 0..200 {
-            for i in 0..n {
-                let a = [rng.uniform(-1.2, 1.2), rng.uniform(-1.2, 1.2)];
-                batch.actions_mut()[2 * i..2 * i + 2].copy_from_slice(&a);
-                singles[i].actions_mut().copy_from_slice(&a);
-                singles[i].step(&mut sb[i].out(), None).unwrap();
+        for cfg in [TaskConfig::default(), random_cfg()] {
+            let n = 5;
+            let mut batch = BatchEnv::new(cfg.clone(), n, Autoreset::Disabled).unwrap();
+            let mut singles: Vec<BatchEnv> =
+                (0..n).map(|_| BatchEnv::new(cfg.clone(), 1, Autoreset::Disabled).unwrap()).collect();
+            let mut bb = Bufs::new(n);
+            let seeds: Vec<u64> = (100..100 + n as u64).collect();
+            batch.reset_all(Some(&seeds), &mut bb.out()).unwrap();
+            let mut sb: Vec<Bufs> = (0..n).map(|_| Bufs::new(1)).collect();
+            for (i, s) in singles.iter_mut().enumerate() {
+                s.reset_env(0, Some(seeds[i]), None, &mut sb[i].out()).unwrap();
             }
-            batch.step(&mut bb.out(), None).unwrap();
-            for i in 0..n {
-                assert_eq!(&bb.obs[i * OBS_DIM..(i + 1) * OBS_DIM], &sb[i].obs[..]);
-                assert_eq!(bb.reward[i].to_bits(), sb[i].reward[0].to_bits());
-                assert_eq!(&bb.flags[i * FLAG_DIM..(i + 1) * FLAG_DIM], &sb[i].flags[..]);
-                assert_eq!(&bb.info[i * INFO_DIM..(i + 1) * INFO_DIM], &sb[i].info[..]);
+            let mut rng = EnvRng::new(9);
+            #[allow(clippy::needless_range_loop)]
+            for _ in 0..30 {
+                for i in 0..n {
+                    let a = [rng.uniform(-1.2, 1.2), rng.uniform(-1.2, 1.2)];
+                    batch.actions_mut()[2 * i..2 * i + 2].copy_from_slice(&a);
+                    singles[i].actions_mut().copy_from_slice(&a);
+                    singles[i].step(&mut sb[i].out(), None).unwrap();
+                }
+                batch.step(&mut bb.out(), None).unwrap();
+                for i in 0..n {
+                    assert_eq!(&bb.obs[i * OBS_DIM..(i + 1) * OBS_DIM], &sb[i].obs[..]);
+                    assert_eq!(bb.reward[i].to_bits(), sb[i].reward[0].to_bits());
+                    assert_eq!(&bb.flags[i * FLAG_DIM..(i + 1) * FLAG_DIM], &sb[i].flags[..]);
+                    assert_eq!(&bb.info[i * INFO_DIM..(i + 1) * INFO_DIM], &sb[i].info[..]);
+                }
             }
         }
+    }
+
+    #[test]
+    fn results_do_not_depend_on_threads_simd_level_or_batch_size() {
+        for mode in [Autoreset::NextStep, Autoreset::SameStep] {
+            for cfg in [TaskConfig { horizon_s: 1.0, ..TaskConfig::default() }, random_cfg()] {
+                let n = 3 * SPLIT + 7;
+                let seeds: Vec<u64> = (0..n as u64).map(|i| 1000 + i).collect();
+                let mut reference = BatchEnv::with_threads(cfg.clone(), n, mode, ThreadSetting::Fixed(1)).unwrap();
+                reference.set_simd_level(SimdLevel::Portable).unwrap();
+                let want = rollout(&mut reference, &seeds, 45);
+                for level in [SimdLevel::Avx2, SimdLevel::Avx512].into_iter().filter(|l| l.supported()) {
+                    let mut e = BatchEnv::with_threads(cfg.clone(), n, mode, ThreadSetting::Fixed(1)).unwrap();
+                    e.set_simd_level(level).unwrap();
+                    assert!(rollout(&mut e, &seeds, 45) == want, "{level:?} differs");
+                }
+                for t in [2, 3] {
+                    let mut e = BatchEnv::with_threads(cfg.clone(), n, mode, ThreadSetting::Fixed(t)).unwrap();
+                    assert!(rollout(&mut e, &seeds, 45) == want, "{t} threads differ");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn fast_path_equals_checked_functions_for_huge_headings_and_phases() {
+        // psi beyond the fast sin/cos range and a circle whose phase leaves it: the block is
+        // redone with the checked functions, so the env equals a portable rollout and the
+        // outputs stay finite.
+        let mut cfg = TaskConfig { lost_track_m: 1e4, ..TaskConfig::default() };
+        cfg.trajectory = TrajectorySpec::Fixed {
+            trajectory: Trajectory::Circle(Circle {
+                cx_m: 0.0,
+                cy_m: 0.0,
+                radius_m: 5.0,
+                omega_rad_s: 0.15,
+                phase_rad: 99.0,
+            }),
+        };
+        let mut e = BatchEnv::new(cfg, 3, Autoreset::Disabled).unwrap();
+        let mut b = Bufs::new(3);
+        e.reset_all_soa(Some(&[1, 2, 3]), &mut b.soa()).unwrap();
+        e.set_state(1, State { x: 0.0, y: 5.0, psi: 3.0e6, u: 0.5, v: 0.0, r: 0.1 }).unwrap();
+        let mut reference = e.clone();
+        reference.set_simd_level(SimdLevel::Portable).unwrap();
+        let mut rb = Bufs::new(3);
+        for _ in 0..5 {
+            e.actions_mut().copy_from_slice(&[0.2, 0.1, 0.3, -0.4, 1.0, 1.0]);
+            reference.actions_mut().copy_from_slice(&[0.2, 0.1, 0.3, -0.4, 1.0, 1.0]);
+            e.step_soa(&mut b.soa(), None).unwrap();
+            reference.step_soa(&mut rb.soa(), None).unwrap();
+            assert_eq!(b.obs, rb.obs);
+            assert_eq!(
+                b.info.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                rb.info.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+            );
+            assert!(b.obs.iter().all(|x| x.is_finite()));
+        }
+        let s = e.state(1).unwrap();
+        let (sn, cs) = s.psi.sin_cos();
+        assert!((f64::from(b.obs[OBS_DIM + 2]) - cs).abs() < 1e-6 && (f64::from(b.obs[OBS_DIM + 3]) - sn).abs() < 1e-6);
     }
 
     #[test]
@@ -651,11 +2296,41 @@ mod tests {
             e.step(&mut b.out(), None).unwrap();
             assert_eq!(b.flags[1], k == 5, "step {k}");
         }
+        assert!(e.pending_reset(0).unwrap());
         e.step(&mut b.out(), None).unwrap();
         assert_eq!(b.reward[0], 0.0);
         assert_eq!(&b.flags[..], &[false; FLAG_DIM]);
         assert_eq!(e.elapsed_steps(0).unwrap(), 0);
         assert_eq!(b.info[5], 0.0);
+    }
+
+    #[test]
+    fn same_step_returns_the_reset_row_with_the_step_reward_and_flags() {
+        let cfg = TaskConfig { horizon_s: 0.1, ..TaskConfig::default() };
+        let mut same = BatchEnv::new(cfg.clone(), 1, Autoreset::SameStep).unwrap();
+        let mut next = BatchEnv::new(cfg, 1, Autoreset::NextStep).unwrap();
+        let (mut bs, mut bn) = (Bufs::new(1), Bufs::new(1));
+        same.reset_all_soa(Some(&[4]), &mut bs.soa()).unwrap();
+        next.reset_all_soa(Some(&[4]), &mut bn.soa()).unwrap();
+        let (mut fo, mut ff, mut fi) = (vec![0f32; OBS_DIM], vec![false; FLAG_DIM], vec![0.0; INFO_DIM]);
+        for _ in 0..2 {
+            same.actions_mut().copy_from_slice(&[0.5, -0.5]);
+            next.actions_mut().copy_from_slice(&[0.5, -0.5]);
+            same.step_soa(&mut bs.soa(), Some(&mut SoaFinalOut { obs: &mut fo, flags: &mut ff, info: &mut fi }))
+                .unwrap();
+            next.step_soa(&mut bn.soa(), None).unwrap();
+        }
+        // the terminal step of NEXT_STEP is SAME_STEP's final data
+        assert_eq!(fo, bn.obs);
+        assert_eq!(ff, bn.flags);
+        assert_eq!(fi, bn.info);
+        assert_eq!(bs.reward, bn.reward);
+        assert_eq!(&bs.flags[..], &[false, true, false, false]);
+        // and NEXT_STEP's reset step is SAME_STEP's observation and info
+        next.step_soa(&mut bn.soa(), None).unwrap();
+        assert_eq!(bs.obs, bn.obs);
+        assert_eq!(bs.info, bn.info);
+        assert_eq!(same.elapsed_steps(0).unwrap(), 0);
     }
 
     #[test]
@@ -684,5 +2359,95 @@ mod tests {
         let bad = State { x: f64::NAN, ..State::default() };
         assert!(e.reset_env(0, Some(6), Some(bad), &mut b.out()).is_err());
         assert_eq!((e.state(0).unwrap(), e.rng(0).unwrap().clone()), before);
+    }
+
+    #[test]
+    fn snapshot_restore_reproduces_the_next_steps() {
+        let mut e = BatchEnv::new(random_cfg(), 4, Autoreset::NextStep).unwrap();
+        let seeds = [1, 2, 3, 4];
+        let _ = rollout(&mut e, &seeds, 3);
+        let mut other = BatchEnv::new(random_cfg(), 4, Autoreset::NextStep).unwrap();
+        other.restore(e.snapshot()).unwrap();
+        let (mut a, mut b) = (Bufs::new(4), Bufs::new(4));
+        for _ in 0..50 {
+            e.actions_mut().fill(0.3);
+            other.actions_mut().fill(0.3);
+            e.step_soa(&mut a.soa(), None).unwrap();
+            other.step_soa(&mut b.soa(), None).unwrap();
+            assert_eq!(a.obs, b.obs);
+            assert_eq!(a.info, b.info);
+        }
+    }
+
+    fn policy(cfg: &TaskConfig) -> BaselinePolicy {
+        BaselinePolicy::new(ControllerParams::PAPER_CASE2, &ModelParams::PAPER, cfg.limits, cfg.dt_s).unwrap()
+    }
+
+    #[test]
+    fn evaluation_matches_a_hand_written_loop_and_does_not_depend_on_threads() {
+        let cfg = TaskConfig { horizon_s: 3.0, lost_track_m: 1.0, ..random_cfg() };
+        let pol = policy(&cfg);
+        let (n, eps) = (SPLIT + 3, 2usize);
+        let seeds: Vec<u64> = (0..n as u64).map(|i| 50 + i).collect();
+        let t_max = cfg.max_steps() as usize;
+        let mut stats = vec![0.0; EVAL_DIM * n * eps];
+        let mut trace = vec![0.0; n * eps * t_max * TRACE_DIM];
+        let mut e = BatchEnv::with_threads(cfg.clone(), n, Autoreset::Disabled, ThreadSetting::Fixed(1)).unwrap();
+        let decisions = e.evaluate(&pol, eps as u32, Some(&seeds), &mut stats, Some(&mut trace)).unwrap();
+        let col = |k: usize, i: usize, ep: usize| stats[(k * n + i) * eps + ep];
+        let total_len: f64 = (0..n).flat_map(|i| (0..eps).map(move |ep| (i, ep))).map(|(i, ep)| col(1, i, ep)).sum();
+        assert_eq!(decisions as f64, total_len);
+        // env 2 by hand: a single env, policy on the observation, memory reset per episode
+        let i = 2;
+        let mut single = BatchEnv::new(cfg.clone(), 1, Autoreset::Disabled).unwrap();
+        let mut b = Bufs::new(1);
+        single.reset_env(0, Some(seeds[i]), None, &mut b.out()).unwrap();
+        for ep in 0..eps {
+            if ep > 0 {
+                single.reset_env(0, None, None, &mut b.out()).unwrap();
+            }
+            let mut mem = ControllerMemory::new(&pol.params);
+            let (mut ret, mut len, mut max_e) = (0.0, 0usize, 0.0f64);
+            loop {
+                let obs: [f32; OBS_DIM] = b.obs[..].try_into().unwrap();
+                let d = pol.act(&mut mem, &obs);
+                single.actions_mut().copy_from_slice(&d.action);
+                single.step(&mut b.out(), None).unwrap();
+                let base = ((i * eps + ep) * t_max + len) * TRACE_DIM;
+                assert_eq!(&trace[base..base + TRACE_DIM], &[b.info[2], b.info[3], b.info[0], b.info[1]]);
+                ret += b.reward[0];
+                max_e = max_e.max(b.info[4]);
+                len += 1;
+                if b.flags[0] || b.flags[1] {
+                    break;
+                }
+            }
+            assert_eq!(col(0, i, ep).to_bits(), ret.to_bits());
+            assert_eq!(col(1, i, ep), len as f64);
+            assert_eq!(col(7, i, ep), max_e);
+            assert_eq!(col(2, i, ep), if b.flags[0] { 1.0 } else { 0.0 });
+            if len < t_max {
+                assert!(trace[((i * eps + ep) * t_max + len) * TRACE_DIM].is_nan());
+            }
+        }
+        let mut e2 = BatchEnv::with_threads(cfg, n, Autoreset::NextStep, ThreadSetting::Fixed(2)).unwrap();
+        let mut stats2 = vec![0.0; EVAL_DIM * n * eps];
+        e2.evaluate(&pol, eps as u32, Some(&seeds), &mut stats2, None).unwrap();
+        assert_eq!(
+            stats.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            stats2.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+        );
+    }
+
+    #[test]
+    fn evaluation_rejects_mismatched_policies_and_buffers() {
+        let cfg = TaskConfig::default();
+        let mut e = BatchEnv::new(cfg.clone(), 2, Autoreset::Disabled).unwrap();
+        let mut stats = vec![0.0; EVAL_DIM * 2];
+        let p = policy(&cfg);
+        assert!(e.evaluate(&p, 0, None, &mut stats, None).is_err());
+        assert!(matches!(e.evaluate(&p, 1, None, &mut stats[1..], None), Err(AuvError::ShapeMismatch { .. })));
+        let other = BaselinePolicy { dt_s: 0.1, ..p };
+        assert!(matches!(e.evaluate(&other, 1, None, &mut stats, None), Err(AuvError::InvalidConfig { .. })));
     }
 }

@@ -6,6 +6,7 @@
 //! - [`control`]: the DVTER desired-velocity law and the NFTSM/NTSMC controllers (SPEC §2-5).
 //! - [`task`]: the tracking task: observation, reward, termination, initial states.
 //! - [`batch`]: struct-of-arrays batched stepping with autoreset; the single env is `n = 1`.
+//! - [`fastmath`]: branch-free, vectorisable `sin_cos` and `exp` used by the step loop.
 #![deny(missing_docs)]
 #![cfg_attr(not(test), deny(clippy::indexing_slicing))]
 
@@ -14,6 +15,8 @@ pub mod control;
 pub mod disturbances;
 pub mod dynamics;
 pub mod error;
+pub mod fastmath;
+pub mod parallel;
 pub mod rng;
 pub mod task;
 pub mod trajectories;

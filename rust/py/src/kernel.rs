@@ -1,16 +1,28 @@
 //! The `Kernel` class: a [`BatchEnv`] driven from Python with preallocated NumPy buffers.
 //!
-//! Protocol of a step: (1) attached, copy the actions (float32 or float64, C-contiguous,
-//! shape `(n, 2)`) into the kernel's own buffer and borrow the output arrays; (2) detached
-//! (GIL released), run the batch; (3) the results are already in the caller's arrays.
+//! Protocol of a step: (1) attached, copy the actions (float32 or float64, shape `(n, 2)`)
+//! into the kernel's own buffer and borrow the output arrays; (2) detached (GIL released), run
+//! the batch; (3) the results are already in the caller's arrays.
+//!
+//! Two output layouts: `step`/`reset_env`/`reset_all` write flags and infos row by row
+//! (`(n, 4)`, `(n, 6)`); `step_cols`/`reset_env_cols`/`reset_all_cols` write them column by
+//! column (`(4, n)`, `(6, n)`), which is what the step computes and what a dict-of-arrays
+//! `info` needs (no transposition). `step_single`/`reset_single` serve the single env
+//! (`n = 1`) and return Python objects directly.
 
-use auv_core::batch::{Autoreset, BatchEnv, FinalOut, Out, Snapshot};
-use auv_core::dynamics::State;
+use auv_core::batch::{
+    Autoreset, BatchEnv, ColumnOut, FinalOut, Out, SimdLevel, Snapshot, SoaFinalOut, SoaOut, EVAL_DIM, EVAL_NAMES,
+    TRACE_DIM,
+};
+use auv_core::control::{BaselinePolicy, ControllerParams};
+use auv_core::dynamics::{ModelParams, State};
+use auv_core::parallel::ThreadSetting;
 use auv_core::task::{TaskConfig, FLAG_DIM, INFO_DIM, OBS_DIM};
 use auv_core::AuvError;
-use numpy::{PyArray2, PyArrayMethods, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
 
 use crate::error::PyAuvError;
 
@@ -18,6 +30,64 @@ use crate::error::PyAuvError;
 #[pyclass(module = "auv_gym._core")]
 pub struct Kernel {
     env: BatchEnv,
+    /// Outputs of `step_single`/`reset_single` (one env).
+    one: One,
+    /// Output arrays handed out by `step_fresh`, recycled once nobody else holds them.
+    fresh: Vec<FreshSet>,
+    /// The ring slot `step_fresh` replaces next when every set is still held.
+    fresh_next: usize,
+}
+
+/// How many output sets `step_fresh` keeps for reuse.
+const FRESH_RING: usize = 4;
+
+/// One set of `step_fresh` outputs.
+struct FreshSet {
+    obs: Py<PyArray2<f32>>,
+    reward: Py<PyArray1<f64>>,
+    flags: [Py<PyArray1<bool>>; FLAG_DIM],
+    info: [Py<PyArray1<f64>>; INFO_DIM],
+}
+
+impl FreshSet {
+    fn new(py: Python<'_>, n: usize) -> Self {
+        // SAFETY (float arrays): `new` leaves the elements uninitialised; every use of a set
+        // writes all of its elements (each env's observation row, reward and infos) before the
+        // arrays are returned; on an error they are not returned. The bool arrays are zeroed
+        // (a bool must hold 0 or 1).
+        FreshSet {
+            obs: unsafe { PyArray2::<f32>::new(py, [n, OBS_DIM], false) }.unbind(),
+            reward: unsafe { PyArray1::<f64>::new(py, n, false) }.unbind(),
+            flags: std::array::from_fn(|_| PyArray1::zeros(py, n, false).unbind()),
+            info: std::array::from_fn(|_| unsafe { PyArray1::new(py, n, false) }.unbind()),
+        }
+    }
+
+    /// True when the kernel holds the only reference to every array: no caller can observe
+    /// them being overwritten.
+    fn unused(&self, _py: Python<'_>) -> bool {
+        fn sole<T>(a: &Py<T>) -> bool {
+            // SAFETY: reading the reference count of a live object (we hold a reference) with
+            // the GIL held (`_py`).
+            unsafe { pyo3::ffi::Py_REFCNT(a.as_ptr()) == 1 }
+        }
+        sole(&self.obs) && sole(&self.reward) && self.flags.iter().all(sole) && self.info.iter().all(sole)
+    }
+}
+
+/// Column-layout outputs of one env.
+#[derive(Default)]
+struct One {
+    obs: [f32; OBS_DIM],
+    reward: [f64; 1],
+    flags: [bool; FLAG_DIM],
+    info: [f64; INFO_DIM],
+}
+
+impl One {
+    fn out(&mut self) -> SoaOut<'_> {
+        SoaOut { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
+    }
 }
 
 fn parse_autoreset(mode: &str) -> PyResult<Autoreset> {
@@ -31,6 +101,21 @@ fn parse_autoreset(mode: &str) -> PyResult<Autoreset> {
     }
 }
 
+fn autoreset_name(a: Autoreset) -> &'static str {
+    match a {
+        Autoreset::Disabled => "disabled",
+        Autoreset::NextStep => "next_step",
+        Autoreset::SameStep => "same_step",
+    }
+}
+
+fn thread_setting(num_threads: Option<usize>) -> ThreadSetting {
+    match num_threads {
+        None => ThreadSetting::Auto,
+        Some(t) => ThreadSetting::Fixed(t),
+    }
+}
+
 fn shape_err(what: &str, expected: String, got: &[usize]) -> PyErr {
     PyValueError::new_err(format!("{what} has the wrong shape: expected {expected}, got {got:?}"))
 }
@@ -40,6 +125,33 @@ fn slice_mut<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
     a: &'a mut numpy::PyReadwriteArray<'_, T, D>,
 ) -> PyResult<&'a mut [T]> {
     a.as_slice_mut().map_err(|_| PyValueError::new_err(format!("{what} must be a C-contiguous array")))
+}
+
+fn parse_err(e: serde_json::Error) -> PyAuvError {
+    PyAuvError(AuvError::Parse(e.to_string()))
+}
+
+/// Reads a 1-D float32/float64 array of two elements; `None` for anything else (the caller
+/// then validates and converts in Python, with the documented errors).
+fn action_pair(action: &Bound<'_, PyAny>) -> Option<[f64; 2]> {
+    if let Ok(a) = action.cast::<PyArray1<f32>>() {
+        // SAFETY: two elements are copied out while attached; no Rust reference to the array's
+        // data exists (the borrow registry is skipped for this 2-element read on the hot path).
+        let v = unsafe { a.as_slice() }.ok()?;
+        return match v {
+            [x, y] => Some([f64::from(*x), f64::from(*y)]),
+            _ => None,
+        };
+    }
+    if let Ok(a) = action.cast::<PyArray1<f64>>() {
+        // SAFETY: as above.
+        let v = unsafe { a.as_slice() }.ok()?;
+        return match v {
+            [x, y] => Some([*x, *y]),
+            _ => None,
+        };
+    }
+    None
 }
 
 impl Kernel {
@@ -66,14 +178,55 @@ impl Kernel {
             if a.shape() != [n, 2] {
                 return Err(shape_err("actions", format!("({n}, 2)"), a.shape()));
             }
-            for (d, s) in buf.iter_mut().zip(a.as_array().iter()) {
-                *d = f64::from(*s);
+            match a.as_slice() {
+                Ok(s) => {
+                    for (d, s) in buf.iter_mut().zip(s) {
+                        *d = f64::from(*s);
+                    }
+                }
+                Err(_) => {
+                    for (d, s) in buf.iter_mut().zip(a.as_array().iter()) {
+                        *d = f64::from(*s);
+                    }
+                }
             }
             Ok(())
         } else {
             Err(PyTypeError::new_err(
                 "actions must be a 2-D numpy array of float32 or float64 with shape (num_envs, 2)",
             ))
+        }
+    }
+
+    fn check_single(&self) -> PyResult<()> {
+        if self.env.len() == 1 {
+            Ok(())
+        } else {
+            Err(PyValueError::new_err(format!(
+                "step_single/reset_single need a kernel of num_envs = 1, this one has {}",
+                self.env.len()
+            )))
+        }
+    }
+
+    /// The single env's `(obs, info)` or `(obs, reward, terminated, truncated, info)`.
+    fn single_result<'py>(&self, py: Python<'py>, with_step: bool) -> PyResult<Bound<'py, PyTuple>> {
+        let o = &self.one;
+        let obs = PyArray1::from_slice(py, &o.obs);
+        let info = PyDict::new(py);
+        let i = &o.info;
+        info.set_item(pyo3::intern!(py, "tau_u"), i[0])?;
+        info.set_item(pyo3::intern!(py, "tau_r"), i[1])?;
+        info.set_item(pyo3::intern!(py, "x_e"), i[2])?;
+        info.set_item(pyo3::intern!(py, "y_e"), i[3])?;
+        info.set_item(pyo3::intern!(py, "pos_error"), i[4])?;
+        info.set_item(pyo3::intern!(py, "t"), i[5])?;
+        info.set_item(pyo3::intern!(py, "diverged"), o.flags[2])?;
+        info.set_item(pyo3::intern!(py, "lost_track"), o.flags[3])?;
+        if with_step {
+            (obs, o.reward[0], o.flags[0], o.flags[1], info).into_pyobject(py)
+        } else {
+            (obs, info).into_pyobject(py)
         }
     }
 }
@@ -87,27 +240,29 @@ struct Bufs<'py> {
 }
 
 impl<'py> Bufs<'py> {
-    fn check(&self, n: usize) -> PyResult<()> {
+    /// Checks the shapes: rows (`(n, 4)`, `(n, 6)`) or columns (`(4, n)`, `(6, n)`).
+    fn check(&self, n: usize, cols: bool) -> PyResult<()> {
         if self.obs.shape() != [n, OBS_DIM] {
             return Err(shape_err("obs", format!("({n}, {OBS_DIM})"), self.obs.shape()));
         }
         if self.reward.shape() != [n] {
             return Err(shape_err("reward", format!("({n},)"), self.reward.shape()));
         }
-        if self.flags.shape() != [n, FLAG_DIM] {
-            return Err(shape_err("flags", format!("({n}, {FLAG_DIM})"), self.flags.shape()));
+        let (fl, inf) = if cols { ([FLAG_DIM, n], [INFO_DIM, n]) } else { ([n, FLAG_DIM], [n, INFO_DIM]) };
+        if self.flags.shape() != fl {
+            return Err(shape_err("flags", format!("({}, {})", fl[0], fl[1]), self.flags.shape()));
         }
-        if self.info.shape() != [n, INFO_DIM] {
-            return Err(shape_err("info", format!("({n}, {INFO_DIM})"), self.info.shape()));
+        if self.info.shape() != inf {
+            return Err(shape_err("info", format!("({}, {})", inf[0], inf[1]), self.info.shape()));
         }
         Ok(())
     }
 }
 
 macro_rules! with_out {
-    ($bufs:expr, $out:ident, $body:block) => {{
+    ($bufs:expr, $ty:ident, $out:ident, $body:block) => {{
         let b = &mut $bufs;
-        let $out = &mut Out {
+        let $out = &mut $ty {
             obs: slice_mut("obs", &mut b.obs)?,
             reward: slice_mut("reward", &mut b.reward)?,
             flags: slice_mut("flags", &mut b.flags)?,
@@ -119,14 +274,17 @@ macro_rules! with_out {
 
 #[pymethods]
 impl Kernel {
-    /// `Kernel(config_json, num_envs, autoreset)`; `autoreset` is 'disabled', 'next_step' or
-    /// 'same_step'. Raises `ValueError` naming the field for an invalid configuration.
+    /// `Kernel(config_json, num_envs, autoreset, num_threads)`; `autoreset` is 'disabled',
+    /// 'next_step' or 'same_step'; `num_threads = None` is automatic (one thread below
+    /// `PARALLEL_MIN_ENVS` envs, all cores from there on). Raises `ValueError` naming the field
+    /// for an invalid configuration.
     #[new]
-    #[pyo3(signature = (config_json, num_envs, autoreset = "disabled"))]
-    fn new(config_json: &str, num_envs: usize, autoreset: &str) -> PyResult<Self> {
+    #[pyo3(signature = (config_json, num_envs, autoreset = "disabled", num_threads = None))]
+    fn new(config_json: &str, num_envs: usize, autoreset: &str, num_threads: Option<usize>) -> PyResult<Self> {
         let cfg = TaskConfig::from_json(config_json).map_err(PyAuvError)?;
-        let env = BatchEnv::new(cfg, num_envs, parse_autoreset(autoreset)?).map_err(PyAuvError)?;
-        Ok(Kernel { env })
+        let env = BatchEnv::with_threads(cfg, num_envs, parse_autoreset(autoreset)?, thread_setting(num_threads))
+            .map_err(PyAuvError)?;
+        Ok(Kernel { env, one: One::default(), fresh: Vec::new(), fresh_next: 0 })
     }
 
     /// Number of envs in the batch.
@@ -139,6 +297,49 @@ impl Kernel {
     #[getter]
     fn max_steps(&self) -> u32 {
         self.env.max_steps()
+    }
+
+    /// The autoreset mode: 'disabled', 'next_step' or 'same_step'.
+    #[getter]
+    fn autoreset(&self) -> &'static str {
+        autoreset_name(self.env.autoreset())
+    }
+
+    /// Number of threads a step runs on.
+    #[getter]
+    fn num_threads(&self) -> usize {
+        self.env.num_threads()
+    }
+
+    /// Sets the thread count (`None`: automatic). Raises `ValueError` for 0 or too many.
+    #[pyo3(signature = (num_threads))]
+    fn set_num_threads(&mut self, num_threads: Option<usize>) -> PyResult<()> {
+        Ok(self.env.set_threads(thread_setting(num_threads)).map_err(PyAuvError)?)
+    }
+
+    /// The instruction set of the vectorised step: 'portable', 'avx2' or 'avx512'.
+    #[getter]
+    fn simd_level(&self) -> &'static str {
+        match self.env.simd_level() {
+            SimdLevel::Portable => "portable",
+            SimdLevel::Avx2 => "avx2",
+            SimdLevel::Avx512 => "avx512",
+        }
+    }
+
+    /// Forces the instruction set ('portable', 'avx2', 'avx512'); results do not depend on it.
+    fn set_simd_level(&mut self, level: &str) -> PyResult<()> {
+        let l = match level {
+            "portable" => SimdLevel::Portable,
+            "avx2" => SimdLevel::Avx2,
+            "avx512" => SimdLevel::Avx512,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "invalid simd_level = {other:?}: expected 'portable', 'avx2' or 'avx512'"
+                )))
+            }
+        };
+        Ok(self.env.set_simd_level(l).map_err(PyAuvError)?)
     }
 
     /// Symmetric observation bounds, one per component.
@@ -166,10 +367,31 @@ impl Kernel {
         info: PyReadwriteArray2<'py, f64>,
     ) -> PyResult<()> {
         let mut bufs = Bufs { obs, reward, flags, info };
-        bufs.check(self.env.len())?;
+        bufs.check(self.env.len(), false)?;
         let pinned = state.map(State::from_array);
         let env = &mut self.env;
-        with_out!(bufs, out, { py.detach(|| env.reset_env(i, seed, pinned, out)).map_err(PyAuvError)? });
+        with_out!(bufs, Out, out, { py.detach(|| env.reset_env(i, seed, pinned, out)).map_err(PyAuvError)? });
+        Ok(())
+    }
+
+    /// `reset_env` writing column `i` of `(4, n)` flags and `(6, n)` infos.
+    #[pyo3(signature = (i, seed, state, obs, reward, flags, info))]
+    #[allow(clippy::too_many_arguments)]
+    fn reset_env_cols<'py>(
+        &mut self,
+        i: usize,
+        seed: Option<u64>,
+        state: Option<[f64; 6]>,
+        obs: PyReadwriteArray2<'py, f32>,
+        reward: PyReadwriteArray1<'py, f64>,
+        flags: PyReadwriteArray2<'py, bool>,
+        info: PyReadwriteArray2<'py, f64>,
+    ) -> PyResult<()> {
+        let mut bufs = Bufs { obs, reward, flags, info };
+        bufs.check(self.env.len(), true)?;
+        let pinned = state.map(State::from_array);
+        let env = &mut self.env;
+        with_out!(bufs, SoaOut, out, { env.reset_env_soa(i, seed, pinned, out).map_err(PyAuvError)? });
         Ok(())
     }
 
@@ -185,14 +407,35 @@ impl Kernel {
         info: PyReadwriteArray2<'py, f64>,
     ) -> PyResult<()> {
         let mut bufs = Bufs { obs, reward, flags, info };
-        bufs.check(self.env.len())?;
+        bufs.check(self.env.len(), false)?;
         let env = &mut self.env;
-        with_out!(bufs, out, { py.detach(|| env.reset_all(seeds.as_deref(), out)).map_err(PyAuvError)? });
+        with_out!(bufs, Out, out, { py.detach(|| env.reset_all(seeds.as_deref(), out)).map_err(PyAuvError)? });
         Ok(())
     }
 
-    /// Steps every env. `actions` is `(n, 2)` float32/float64. The `final_*` arrays are
-    /// required when the kernel autoresets in the same step.
+    /// `reset_all` writing `(4, n)` flags and `(6, n)` infos; `seeds` is `None` (every stream
+    /// continues) or one optional seed per env (`None` continues that env's stream).
+    #[pyo3(signature = (seeds, obs, reward, flags, info))]
+    fn reset_all_cols<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Option<Vec<Option<u64>>>,
+        obs: PyReadwriteArray2<'py, f32>,
+        reward: PyReadwriteArray1<'py, f64>,
+        flags: PyReadwriteArray2<'py, bool>,
+        info: PyReadwriteArray2<'py, f64>,
+    ) -> PyResult<()> {
+        let mut bufs = Bufs { obs, reward, flags, info };
+        let n = self.env.len();
+        bufs.check(n, true)?;
+        let seeds = seeds.unwrap_or_else(|| vec![None; n]);
+        let env = &mut self.env;
+        with_out!(bufs, SoaOut, out, { py.detach(|| env.reset_each_soa(&seeds, out)).map_err(PyAuvError)? });
+        Ok(())
+    }
+
+    /// Steps every env. `actions` is `(n, 2)` float32/float64; outputs are rows. The `final_*`
+    /// arrays are required when the kernel autoresets in the same step.
     #[pyo3(signature = (actions, obs, reward, flags, info, final_obs = None, final_info = None, final_flags = None))]
     #[allow(clippy::too_many_arguments)]
     fn step<'py>(
@@ -210,7 +453,7 @@ impl Kernel {
         self.load_actions(actions)?;
         let n = self.env.len();
         let mut bufs = Bufs { obs, reward, flags, info };
-        bufs.check(n)?;
+        bufs.check(n, false)?;
         let env = &mut self.env;
         match (final_obs, final_info, final_flags) {
             (Some(mut fo), Some(mut fi), Some(mut ff)) => {
@@ -222,14 +465,269 @@ impl Kernel {
                     info: slice_mut("final_info", &mut fi)?,
                     flags: slice_mut("final_flags", &mut ff)?,
                 };
-                with_out!(bufs, out, { py.detach(|| env.step(out, Some(fin))).map_err(PyAuvError)? });
+                with_out!(bufs, Out, out, { py.detach(|| env.step(out, Some(fin))).map_err(PyAuvError)? });
             }
             (None, None, None) => {
-                with_out!(bufs, out, { py.detach(|| env.step(out, None)).map_err(PyAuvError)? });
+                with_out!(bufs, Out, out, { py.detach(|| env.step(out, None)).map_err(PyAuvError)? });
             }
             _ => return Err(PyValueError::new_err("pass all of final_obs, final_info, final_flags or none")),
         }
         Ok(())
+    }
+
+    /// `step` with `(4, n)` flags and `(6, n)` infos (the vector envs' layout; no
+    /// transposition). With autoreset 'same_step' the `final_*` arrays (same layouts) are
+    /// required and receive the terminal data of the envs that ended.
+    #[pyo3(signature = (actions, obs, reward, flags, info, final_obs = None, final_flags = None, final_info = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn step_cols<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+        obs: PyReadwriteArray2<'py, f32>,
+        reward: PyReadwriteArray1<'py, f64>,
+        flags: PyReadwriteArray2<'py, bool>,
+        info: PyReadwriteArray2<'py, f64>,
+        final_obs: Option<PyReadwriteArray2<'py, f32>>,
+        final_flags: Option<PyReadwriteArray2<'py, bool>>,
+        final_info: Option<PyReadwriteArray2<'py, f64>>,
+    ) -> PyResult<()> {
+        self.load_actions(actions)?;
+        let n = self.env.len();
+        let mut bufs = Bufs { obs, reward, flags, info };
+        bufs.check(n, true)?;
+        let env = &mut self.env;
+        match (final_obs, final_flags, final_info) {
+            (Some(mut fo), Some(mut ff), Some(mut fi)) => {
+                if fo.shape() != [n, OBS_DIM] || ff.shape() != [FLAG_DIM, n] || fi.shape() != [INFO_DIM, n] {
+                    return Err(PyValueError::new_err(format!(
+                        "final_obs/final_flags/final_info must have shapes ({n}, {OBS_DIM}), ({FLAG_DIM}, {n}), \
+                         ({INFO_DIM}, {n}); got {:?}, {:?}, {:?}",
+                        fo.shape(),
+                        ff.shape(),
+                        fi.shape()
+                    )));
+                }
+                let fin = &mut SoaFinalOut {
+                    obs: slice_mut("final_obs", &mut fo)?,
+                    flags: slice_mut("final_flags", &mut ff)?,
+                    info: slice_mut("final_info", &mut fi)?,
+                };
+                with_out!(bufs, SoaOut, out, { py.detach(|| env.step_soa(out, Some(fin))).map_err(PyAuvError)? });
+            }
+            (None, None, None) => {
+                with_out!(bufs, SoaOut, out, { py.detach(|| env.step_soa(out, None)).map_err(PyAuvError)? });
+            }
+            _ => return Err(PyValueError::new_err("pass all of final_obs, final_flags, final_info or none")),
+        }
+        Ok(())
+    }
+
+    /// `step_cols` into new arrays, created here and written directly (no copy): returns
+    /// `(obs, reward, terminated, truncated, diverged, lost_track, tau_u, tau_r, x_e, y_e,
+    /// pos_error, t)`, each flag and info a 1-D array of `n`. With autoreset 'same_step' the
+    /// `final_*` arrays (layouts of `step_cols`) are required.
+    #[pyo3(signature = (actions, final_obs = None, final_flags = None, final_info = None))]
+    fn step_fresh<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+        final_obs: Option<PyReadwriteArray2<'py, f32>>,
+        final_flags: Option<PyReadwriteArray2<'py, bool>>,
+        final_info: Option<PyReadwriteArray2<'py, f64>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        self.load_actions(actions)?;
+        let n = self.env.len();
+        // recycle a set nobody holds any more (no allocation, no page faults), else a new one
+        let k = match self.fresh.iter().position(|f| f.unused(py)) {
+            Some(k) => k,
+            None if self.fresh.len() < FRESH_RING => {
+                self.fresh.push(FreshSet::new(py, n));
+                self.fresh.len() - 1
+            }
+            None => {
+                let k = self.fresh_next % FRESH_RING;
+                self.fresh_next = k + 1;
+                if let Some(slot) = self.fresh.get_mut(k) {
+                    *slot = FreshSet::new(py, n);
+                }
+                k
+            }
+        };
+        let Some(set) = self.fresh.get(k) else {
+            return Err(PyValueError::new_err("internal: no output set"));
+        };
+        let obs = set.obs.bind(py).clone();
+        let reward = set.reward.bind(py).clone();
+        let flags: [Bound<'py, PyArray1<bool>>; FLAG_DIM] = std::array::from_fn(|j| set.flags[j].bind(py).clone());
+        let info: [Bound<'py, PyArray1<f64>>; INFO_DIM] = std::array::from_fn(|j| set.info[j].bind(py).clone());
+        {
+            let contiguous = |_| PyValueError::new_err("internal: a new array is not contiguous");
+            // SAFETY: the arrays are new, or recycled with the kernel holding the only reference
+            // (checked above with the GIL held; these `Bound`s are ours): nothing else can read
+            // or write them while these slices live.
+            let (o, r) =
+                unsafe { (obs.as_slice_mut().map_err(contiguous)?, reward.as_slice_mut().map_err(contiguous)?) };
+            let [f0, f1, f2, f3] = &flags;
+            // SAFETY: as above.
+            let fl = unsafe {
+                [
+                    f0.as_slice_mut().map_err(contiguous)?,
+                    f1.as_slice_mut().map_err(contiguous)?,
+                    f2.as_slice_mut().map_err(contiguous)?,
+                    f3.as_slice_mut().map_err(contiguous)?,
+                ]
+            };
+            let [i0, i1, i2, i3, i4, i5] = &info;
+            // SAFETY: as above.
+            let inf = unsafe {
+                [
+                    i0.as_slice_mut().map_err(contiguous)?,
+                    i1.as_slice_mut().map_err(contiguous)?,
+                    i2.as_slice_mut().map_err(contiguous)?,
+                    i3.as_slice_mut().map_err(contiguous)?,
+                    i4.as_slice_mut().map_err(contiguous)?,
+                    i5.as_slice_mut().map_err(contiguous)?,
+                ]
+            };
+            let out = ColumnOut { obs: o, reward: r, flags: fl, info: inf };
+            let env = &mut self.env;
+            match (final_obs, final_flags, final_info) {
+                (Some(mut fo), Some(mut ff), Some(mut fi)) => {
+                    if fo.shape() != [n, OBS_DIM] || ff.shape() != [FLAG_DIM, n] || fi.shape() != [INFO_DIM, n] {
+                        return Err(PyValueError::new_err(format!(
+                            "final_obs/final_flags/final_info must have shapes ({n}, {OBS_DIM}), ({FLAG_DIM}, {n}), \
+                             ({INFO_DIM}, {n})"
+                        )));
+                    }
+                    let fin = &mut SoaFinalOut {
+                        obs: slice_mut("final_obs", &mut fo)?,
+                        flags: slice_mut("final_flags", &mut ff)?,
+                        info: slice_mut("final_info", &mut fi)?,
+                    };
+                    py.detach(|| env.step_columns(out, Some(fin))).map_err(PyAuvError)?;
+                }
+                (None, None, None) => py.detach(|| env.step_columns(out, None)).map_err(PyAuvError)?,
+                _ => return Err(PyValueError::new_err("pass all of final_obs, final_flags, final_info or none")),
+            }
+        }
+        let [f0, f1, f2, f3] = flags;
+        let [i0, i1, i2, i3, i4, i5] = info;
+        PyTuple::new(
+            py,
+            [
+                obs.into_any(),
+                reward.into_any(),
+                f0.into_any(),
+                f1.into_any(),
+                f2.into_any(),
+                f3.into_any(),
+                i0.into_any(),
+                i1.into_any(),
+                i2.into_any(),
+                i3.into_any(),
+                i4.into_any(),
+                i5.into_any(),
+            ],
+        )
+    }
+
+    /// Steps the single env (`num_envs = 1`) and returns `(obs, reward, terminated, truncated,
+    /// info)` as `TrackingEnv.step` does, or `None` when `action` is not a float32/float64
+    /// array of shape `(2,)` (the caller converts it and calls again).
+    fn step_single<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: &Bound<'py, PyAny>,
+    ) -> PyResult<Option<Bound<'py, PyTuple>>> {
+        self.check_single()?;
+        let Some(a) = action_pair(action) else { return Ok(None) };
+        self.env.actions_mut().copy_from_slice(&a);
+        // One env steps in about 0.2 µs, less than releasing and re-taking the GIL would add
+        // (see `auv-gym perf`); the batch methods release it.
+        self.env.step_soa(&mut self.one.out(), None).map_err(PyAuvError)?;
+        Ok(Some(self.single_result(py, true)?))
+    }
+
+    /// Resets the single env (seeded if `seed` is given, pinned if `state` is given) and returns
+    /// `(obs, info)` as `TrackingEnv.reset` does.
+    #[pyo3(signature = (seed, state))]
+    fn reset_single<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+        state: Option<[f64; 6]>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        self.check_single()?;
+        let mut out = self.one.out();
+        self.env.reset_env_soa(0, seed, state.map(State::from_array), &mut out).map_err(PyAuvError)?;
+        self.single_result(py, false)
+    }
+
+    /// Runs the baseline controller (NFTSM, or NTSMC with `alpha1 = alpha2 = 0`) on every env
+    /// for `episodes_per_env` episodes, in Rust with the GIL released and no Python per step
+    /// (see `auv_core::batch::BatchEnv::evaluate`). `params_json`: `ControllerParams`;
+    /// `nominal_json`: the controller's model (`ModelParams`, default the paper's). The envs
+    /// are reset first (`seeds`, one per env, reseed them) and left mid-stream.
+    ///
+    /// Returns `(stats, trace, decisions)`: `stats` maps each of `EVAL_NAMES` to a float64
+    /// array of shape `(num_envs, episodes_per_env)`; `trace` is `None` or, with
+    /// `record_trace`, a float64 array `(num_envs, episodes_per_env, max_steps, 4)` of
+    /// `x_e, y_e, tau_u, tau_r` per step (NaN after the episode's end); `decisions` counts the
+    /// controller steps recorded.
+    #[pyo3(signature = (params_json, nominal_json = None, episodes_per_env = 1, seeds = None, record_trace = false))]
+    #[allow(clippy::type_complexity)]
+    fn evaluate_baseline<'py>(
+        &mut self,
+        py: Python<'py>,
+        params_json: &str,
+        nominal_json: Option<&str>,
+        episodes_per_env: u32,
+        seeds: Option<Vec<u64>>,
+        record_trace: bool,
+    ) -> PyResult<(Bound<'py, PyDict>, Option<Bound<'py, numpy::PyArray4<f64>>>, u64)> {
+        let params: ControllerParams = serde_json::from_str(params_json).map_err(parse_err)?;
+        let nominal: ModelParams = match nominal_json {
+            Some(s) => serde_json::from_str(s).map_err(parse_err)?,
+            None => ModelParams::PAPER,
+        };
+        let cfg = self.env.config();
+        let policy = BaselinePolicy::new(params, &nominal, cfg.limits, cfg.dt_s).map_err(PyAuvError)?;
+        let n = self.env.len();
+        let e = episodes_per_env as usize;
+        if e == 0 {
+            return Err(PyAuvError(AuvError::invalid("episodes_per_env", 0, "must be >= 1")).into());
+        }
+        let t_max = self.env.max_steps() as usize;
+        let total = n.checked_mul(e).and_then(|x| x.checked_mul(EVAL_DIM));
+        let trace_len =
+            if record_trace { n.checked_mul(e).and_then(|x| x.checked_mul(t_max * TRACE_DIM)) } else { Some(0) };
+        let (Some(total), Some(trace_len)) = (total, trace_len) else {
+            return Err(PyValueError::new_err("num_envs * episodes_per_env is too large"));
+        };
+        if trace_len > (1 << 31) {
+            return Err(PyValueError::new_err(format!(
+                "record_trace would need {trace_len} floats (num_envs * episodes_per_env * max_steps * 4); \
+                 evaluate fewer envs or episodes at a time"
+            )));
+        }
+        let mut stats = vec![0.0; total];
+        let mut trace = vec![0.0; trace_len];
+        let env = &mut self.env;
+        let decisions = py
+            .detach(|| {
+                let tr = if record_trace { Some(&mut trace[..]) } else { None };
+                env.evaluate(&policy, episodes_per_env, seeds.as_deref(), &mut stats, tr)
+            })
+            .map_err(PyAuvError)?;
+        let dict = PyDict::new(py);
+        for (name, col) in EVAL_NAMES.iter().zip(stats.chunks_exact(n * e)) {
+            let a = PyArray1::from_slice(py, col).reshape([n, e])?;
+            dict.set_item(*name, a)?;
+        }
+        let trace =
+            if record_trace { Some(PyArray1::from_vec(py, trace).reshape([n, e, t_max, TRACE_DIM])?) } else { None };
+        Ok((dict, trace, decisions))
     }
 
     /// The state `[x, y, psi, u, v, r]` of env `i`.
@@ -248,6 +746,11 @@ impl Kernel {
     /// Steps taken in env `i`'s episode.
     fn elapsed_steps(&self, i: usize) -> PyResult<u32> {
         Ok(self.env.elapsed_steps(i).map_err(PyAuvError)?)
+    }
+
+    /// Whether env `i` ended and is reset by the next step (autoreset 'next_step').
+    fn pending_reset(&self, i: usize) -> PyResult<bool> {
+        Ok(self.env.pending_reset(i).map_err(PyAuvError)?)
     }
 
     /// The trajectory of env `i`'s episode, as JSON.
@@ -275,18 +778,17 @@ impl Kernel {
 
     /// Restores a snapshot taken by `snapshot_json` from a kernel of the same size.
     fn restore_json(&mut self, snapshot: &str) -> PyResult<()> {
-        let s: Snapshot = serde_json::from_str(snapshot).map_err(|e| PyAuvError(AuvError::Parse(e.to_string())))?;
+        let s: Snapshot = serde_json::from_str(snapshot).map_err(parse_err)?;
         Ok(self.env.restore(s).map_err(PyAuvError)?)
     }
 
-    /// `(config_json, num_envs, autoreset)` for pickling.
-    fn __getnewargs__(&self) -> (String, usize, &'static str) {
-        let mode = match self.env.autoreset() {
-            Autoreset::Disabled => "disabled",
-            Autoreset::NextStep => "next_step",
-            Autoreset::SameStep => "same_step",
+    /// `(config_json, num_envs, autoreset, num_threads)` for pickling.
+    fn __getnewargs__(&self) -> (String, usize, &'static str, Option<usize>) {
+        let threads = match self.env.thread_setting() {
+            ThreadSetting::Auto => None,
+            ThreadSetting::Fixed(t) => Some(t),
         };
-        (self.env.config().to_json(), self.env.len(), mode)
+        (self.env.config().to_json(), self.env.len(), autoreset_name(self.env.autoreset()), threads)
     }
 
     fn __getstate__(&self) -> String {

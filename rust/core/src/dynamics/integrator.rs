@@ -3,7 +3,8 @@
 use super::{derivative, Coeffs, Input, Medium, State};
 
 /// One classical RK4 step of length `h` [s] (Hairer, Nørsett & Wanner, *Solving ODEs I*,
-/// §II.1, eq. 1.8), inputs held constant (zero-order hold).
+/// §II.1, eq. 1.8), inputs held constant (zero-order hold). The heading's sine and cosine
+/// are [`crate::fastmath::sin_cos`] (< 1 ulp), as in the env's step.
 ///
 /// ```
 /// use approx::assert_relative_eq;
@@ -16,22 +17,48 @@ use super::{derivative, Coeffs, Input, Medium, State};
 /// ```
 #[inline(always)]
 pub fn rk4_step(c: &Coeffs, s: &State, tau: &Input, w: &Medium, h: f64) -> State {
-    let k1 = derivative(c, s, s.psi.sin(), s.psi.cos(), tau, w);
+    let (sn, cs) = crate::fastmath::sin_cos(s.psi);
+    rk4_step_with(c, s, sn, cs, tau, w, h, crate::fastmath::sin_cos).0
+}
+
+/// [`rk4_step`] with `(sin psi, cos psi)` of the initial state given and the sine/cosine of
+/// the stages supplied by the caller, which also gets `(sin, cos)` of the final heading back:
+/// `(s(t + h), sin psi(t + h), cos psi(t + h))`. The batch passes a vectorised evaluation of
+/// the same function (`crate::fastmath`) and reuses the returned pair for the observation and
+/// for the next step's first stage. This is the only implementation of the integrator.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn rk4_step_with(
+    c: &Coeffs,
+    s: &State,
+    sin_psi: f64,
+    cos_psi: f64,
+    tau: &Input,
+    w: &Medium,
+    h: f64,
+    mut sin_cos: impl FnMut(f64) -> (f64, f64),
+) -> (State, f64, f64) {
+    let k1 = derivative(c, s, sin_psi, cos_psi, tau, w);
     let s2 = s.add_scaled(&k1, 0.5 * h);
-    let k2 = derivative(c, &s2, s2.psi.sin(), s2.psi.cos(), tau, w);
+    let (sn2, cs2) = sin_cos(s2.psi);
+    let k2 = derivative(c, &s2, sn2, cs2, tau, w);
     let s3 = s.add_scaled(&k2, 0.5 * h);
-    let k3 = derivative(c, &s3, s3.psi.sin(), s3.psi.cos(), tau, w);
+    let (sn3, cs3) = sin_cos(s3.psi);
+    let k3 = derivative(c, &s3, sn3, cs3, tau, w);
     let s4 = s.add_scaled(&k3, h);
-    let k4 = derivative(c, &s4, s4.psi.sin(), s4.psi.cos(), tau, w);
+    let (sn4, cs4) = sin_cos(s4.psi);
+    let k4 = derivative(c, &s4, sn4, cs4, tau, w);
     let h6 = h / 6.0;
-    State {
+    let out = State {
         x: s.x + h6 * (k1.x + 2.0 * k2.x + 2.0 * k3.x + k4.x),
         y: s.y + h6 * (k1.y + 2.0 * k2.y + 2.0 * k3.y + k4.y),
         psi: s.psi + h6 * (k1.psi + 2.0 * k2.psi + 2.0 * k3.psi + k4.psi),
         u: s.u + h6 * (k1.u + 2.0 * k2.u + 2.0 * k3.u + k4.u),
         v: s.v + h6 * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v),
         r: s.r + h6 * (k1.r + 2.0 * k2.r + 2.0 * k3.r + k4.r),
-    }
+    };
+    let (sn, cs) = sin_cos(out.psi);
+    (out, sn, cs)
 }
 
 /// Advances `s` by `dt` [s] in `substeps` equal RK4 steps, inputs held (zero-order hold over

@@ -5,6 +5,6 @@ mod integrator;
 mod model;
 mod params;
 
-pub use integrator::{integrate, rk4_step};
+pub use integrator::{integrate, rk4_step, rk4_step_with};
 pub use model::{derivative, Input, Medium, State};
 pub use params::{ActuatorLimits, Coeffs, ModelParams};

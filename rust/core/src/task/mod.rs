@@ -200,7 +200,7 @@ impl Default for Envelope {
 
 impl Envelope {
     /// True when `s` is finite and inside the envelope.
-    #[inline]
+    #[inline(always)]
     pub fn contains(&self, s: &State) -> bool {
         s.is_finite() && s.u.abs() <= self.u_max_m_s && s.v.abs() <= self.v_max_m_s && s.r.abs() <= self.r_max_rad_s
     }
@@ -380,8 +380,9 @@ impl TaskConfig {
 }
 
 /// Writes the observation of state `s` against reference `rf` into `out` (f32), clipped to the
-/// bounds `ob` (only position errors of a terminal step can reach them).
-#[inline]
+/// bounds `ob` (only position errors of a terminal step can reach them); see
+/// [`observation`].
+#[inline(always)]
 pub fn observe(
     s: &State,
     sin_psi: f64,
@@ -391,6 +392,20 @@ pub fn observe(
     ob: &[f64; OBS_DIM],
     out: &mut [f32; OBS_DIM],
 ) {
+    *out = observation(s, sin_psi, cos_psi, rf, prev_a, ob);
+}
+
+/// The observation of state `s` against reference `rf` ([`OBS_NAMES`]), each component
+/// clipped to `[-ob_k, ob_k]` and rounded to f32. The only definition of the observation.
+#[inline(always)]
+pub fn observation(
+    s: &State,
+    sin_psi: f64,
+    cos_psi: f64,
+    rf: &RefPoint,
+    prev_a: [f64; 2],
+    ob: &[f64; OBS_DIM],
+) -> [f32; OBS_DIM] {
     let x_e = s.x - rf.p[0];
     let y_e = s.y - rf.p[1];
     let vals = [
@@ -412,9 +427,15 @@ pub fn observe(
         prev_a[0],
         prev_a[1],
     ];
+    let mut out = [0f32; OBS_DIM];
     for ((o, v), b) in out.iter_mut().zip(vals).zip(ob) {
-        *o = v.clamp(-*b, *b) as f32;
+        // `clamp` without its `min <= max` assertion (the bounds are positive by
+        // construction), so batched loops over envs stay branch-free
+        let lo = -*b;
+        let v = if v < lo { lo } else { v };
+        *o = (if v > *b { *b } else { v }) as f32;
     }
+    out
 }
 
 /// The per-step reward:
@@ -424,7 +445,7 @@ pub fn observe(
 ///
 /// where `e = p - p_d`, `Δχ` is the angle between the ground velocity `p'` and the reference
 /// velocity `p_d'` (`cos Δχ = 0` when either is below 1e-6 m/s), and `a` the normalised action.
-/// Bounded in [`RewardWeights::bounds`].
+/// Bounded in [`RewardWeights::bounds`]. The exponential is [`crate::fastmath::exp`].
 #[inline]
 pub fn reward(
     w: &RewardWeights,
@@ -434,7 +455,22 @@ pub fn reward(
     a: [f64; 2],
     prev_a: [f64; 2],
 ) -> f64 {
-    let track = (-pos_err / w.track_scale_m).exp();
+    reward_with(w, pos_err, ground_vel, rf, a, prev_a, crate::fastmath::exp)
+}
+
+/// [`reward`] with the exponential supplied (the batch passes a vectorised evaluation of
+/// [`crate::fastmath::exp`]); the only implementation of the reward.
+#[inline(always)]
+pub fn reward_with(
+    w: &RewardWeights,
+    pos_err: f64,
+    ground_vel: [f64; 2],
+    rf: &RefPoint,
+    a: [f64; 2],
+    prev_a: [f64; 2],
+    mut exp: impl FnMut(f64) -> f64,
+) -> f64 {
+    let track = exp(-pos_err / w.track_scale_m);
     let dot = ground_vel[0] * rf.v[0] + ground_vel[1] * rf.v[1];
     let n2 = (ground_vel[0] * ground_vel[0] + ground_vel[1] * ground_vel[1]) * (rf.v[0] * rf.v[0] + rf.v[1] * rf.v[1]);
     let cos_dchi = if n2 > 1e-24 { (dot / n2.sqrt()).clamp(-1.0, 1.0) } else { 0.0 };
@@ -445,7 +481,7 @@ pub fn reward(
 }
 
 /// Ground velocity `p'` of state `s` in {I} (includes the current).
-#[inline]
+#[inline(always)]
 pub fn ground_velocity(s: &State, sin_psi: f64, cos_psi: f64, m: &Medium) -> [f64; 2] {
     [s.u * cos_psi - s.v * sin_psi + m.vc_x, s.u * sin_psi + s.v * cos_psi + m.vc_y]
 }

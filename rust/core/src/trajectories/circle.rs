@@ -29,8 +29,15 @@ impl Circle {
     /// The reference point at `t` [s].
     #[inline]
     pub fn eval(&self, t: f64) -> RefPoint {
+        self.eval_with(t, crate::fastmath::sin_cos)
+    }
+
+    /// [`Circle::eval`] with the sine/cosine supplied, so the batch can pass a vectorised,
+    /// range-recording evaluation of the same function.
+    #[inline(always)]
+    pub fn eval_with(&self, t: f64, mut sin_cos: impl FnMut(f64) -> (f64, f64)) -> RefPoint {
         let (r, w) = (self.radius_m, self.omega_rad_s);
-        let (s, c) = (w * t + self.phase_rad).sin_cos();
+        let (s, c) = sin_cos(w * t + self.phase_rad);
         RefPoint {
             p: [self.cx_m + r * c, self.cy_m + r * s],
             v: [-r * w * s, r * w * c],

@@ -28,10 +28,16 @@ impl Lemniscate {
     /// The reference point at `t` [s].
     #[inline]
     pub fn eval(&self, t: f64) -> RefPoint {
+        self.eval_with(t, crate::fastmath::sin_cos)
+    }
+
+    /// [`Lemniscate::eval`] with the sine/cosine supplied (see [`super::Circle::eval_with`]).
+    #[inline(always)]
+    pub fn eval_with(&self, t: f64, mut sin_cos: impl FnMut(f64) -> (f64, f64)) -> RefPoint {
         let (a, b, w) = (self.half_width_m, 0.5 * self.height_m, self.omega_rad_s);
         let th = w * t + self.phase_rad;
-        let (s1, c1) = th.sin_cos();
-        let (s2, c2) = (2.0 * th).sin_cos();
+        let (s1, c1) = sin_cos(th);
+        let (s2, c2) = sin_cos(2.0 * th);
         let w2 = 2.0 * w;
         RefPoint {
             p: [self.cx_m + a * s1, self.cy_m + b * s2],

@@ -34,7 +34,13 @@ impl Line {
     /// The reference point at `t` [s].
     #[inline]
     pub fn eval(&self, t: f64) -> RefPoint {
-        let (s, c) = self.direction_rad.sin_cos();
+        self.eval_with(t, crate::fastmath::sin_cos)
+    }
+
+    /// [`Line::eval`] with the sine/cosine supplied (see [`super::Circle::eval_with`]).
+    #[inline(always)]
+    pub fn eval_with(&self, t: f64, mut sin_cos: impl FnMut(f64) -> (f64, f64)) -> RefPoint {
+        let (s, c) = sin_cos(self.direction_rad);
         let (vx, vy) = (self.speed_m_s * c, self.speed_m_s * s);
         RefPoint { p: [self.x0_m + vx * t, self.y0_m + vy * t], v: [vx, vy], a: [0.0; 2], j: [0.0; 2] }
     }

@@ -70,7 +70,7 @@ fn harmonics(
 ) -> [f64; 4] {
     let (mut p, mut v, mut a, mut j) = (0.0, 0.0, 0.0, 0.0);
     for ((&ak, &wk), &pk) in amp.iter().zip(omega).zip(phase).take(n) {
-        let (s, c) = (wk * t + pk).sin_cos();
+        let (s, c) = crate::fastmath::sin_cos(wk * t + pk);
         let aw = ak * wk;
         let aw2 = aw * wk;
         p += ak * s;

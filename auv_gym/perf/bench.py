@@ -1,0 +1,296 @@
+"""The measurements of ``auv-gym perf`` (see :mod:`auv_gym.perf`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import auv_gym
+from auv_gym import _core
+from auv_gym.envs.vector import TrackingVectorEnv
+from auv_gym.perf.numpy_env import NumpyTrackingVectorEnv, PyTrackingEnv
+
+ENV_ID = "auv_gym/Tracking-v0"
+# ControllerParams::PAPER_CASE2 (SPEC §6): the NFTSM gains of the paper's circle case
+NFTSM = {"g_x": 2.0, "g_y": 2.0, "h_x": 0.5, "h_y": 0.5, "alpha1": 1.0, "alpha2": 1.5, "beta1": 1.5, "beta2": 2.0,
+         "gamma1": 7 / 3, "gamma2": 5 / 3, "k1": 10.0, "k2": 10.0, "l1": 10.0, "l2": 10.0, "phi": 0.01,
+         "ue_int0": 0.05, "den_min": 0.01}
+
+Work = Callable[[int], int]
+"""Runs ``k`` iterations and returns the number of env-steps (or controller steps) done."""
+
+
+def calibrate(work: Work, min_time: float) -> int:
+    """Iterations of ``work`` that take about ``min_time`` seconds (this also warms it up)."""
+    k, elapsed = 1, 0.0
+    while True:
+        t0 = time.perf_counter()
+        work(k)
+        elapsed = time.perf_counter() - t0
+        if elapsed >= min_time / 4 or k >= 1 << 24:
+            break
+        k *= 4
+    return max(1, int(k * min_time / max(elapsed, 1e-9)))
+
+
+def measure_all(works: dict[str, Work], repeats: int, min_time: float) -> dict[str, dict[str, Any]]:
+    """Median rate (steps/s) of every work. The repeats are interleaved (every work once per
+    round), so a slow spell of a shared machine hits all measurements alike."""
+    iters = {}
+    for key, w in works.items():
+        iters[key] = calibrate(w, min_time)
+    rates: dict[str, list[float]] = {key: [] for key in works}
+    for r in range(repeats):
+        for key, w in works.items():
+            t0 = time.perf_counter()
+            steps = w(iters[key])
+            rates[key].append(steps / (time.perf_counter() - t0))
+        print(f"  round {r + 1}/{repeats} done", flush=True)
+    return {key: {"median": statistics.median(v), "rates": v, "iterations": iters[key]} for key, v in rates.items()}
+
+
+def _actions(n: int, count: int, seed: int = 0) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return [a for a in rng.uniform(-1.0, 1.0, size=(count, n, 2)).astype(np.float32)]
+
+
+def _single_steps(env: Any) -> Work:
+    acts = [a[0] for a in _actions(1, 4096)]
+    env.reset(seed=0)
+
+    def work(k: int) -> int:
+        step, reset, m = env.step, env.reset, len(acts)
+        for j in range(k):
+            _, _, term, trunc, _ = step(acts[j % m])
+            if term or trunc:
+                reset()
+        return k
+
+    return work
+
+
+def _single_steps_of(make: Callable[..., Any], *args: Any) -> Work:
+    return _single_steps(make(*args))
+
+
+def _vector_steps_of(n: int, make: Callable[..., Any], *args: Any, **kwargs: Any) -> Work:
+    return _vector_steps(make(*args, **kwargs), n)
+
+
+def _vector_steps(env: Any, n: int) -> Work:
+    acts = _actions(n, 16)
+    env.reset(seed=0)
+
+    def work(k: int) -> int:
+        step, m = env.step, len(acts)
+        for j in range(k):
+            step(acts[j % m])
+        return k * n
+
+    return work
+
+
+class _Noop(gym.Env[np.ndarray, np.ndarray]):
+    """A do-nothing env with the tracking env's spaces and info: the floor of gymnasium.make."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        ref = auv_gym.TrackingEnv(**kwargs)
+        self.observation_space = ref.observation_space
+        self.action_space = ref.action_space
+        self._obs = np.zeros(17, dtype=np.float32)
+
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        return self._obs.copy(), {}
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        return self._obs.copy(), 0.0, False, False, {"tau_u": 0.0, "tau_r": 0.0, "x_e": 0.0, "y_e": 0.0,
+                                                     "pos_error": 0.0, "t": 0.0, "diverged": False,
+                                                     "lost_track": False}
+
+
+def _kernel_cols(n: int, threads: int) -> Work:
+    """``Kernel.step_cols`` into preallocated buffers: the Rust step plus the call."""
+    k = _core.Kernel(json.dumps(auv_gym.default_config()), n, "next_step", threads)
+    obs = np.zeros((n, 17), np.float32)
+    rew = np.zeros(n)
+    flags = np.zeros((4, n), np.bool_)
+    info = np.zeros((6, n))
+    k.reset_all_cols(list(range(n)), obs, rew, flags, info)
+    acts = _actions(n, 16)
+
+    def work(m: int) -> int:
+        step = k.step_cols
+        for j in range(m):
+            step(acts[j % 16], obs, rew, flags, info)
+        return m * n
+
+    return work
+
+
+def _evaluation(n: int, threads: int) -> Work:
+    cfg = auv_gym.default_config()
+    k = _core.Kernel(json.dumps(cfg), n, "disabled", threads)
+    params = json.dumps(NFTSM)
+
+    def work(m: int) -> int:
+        done = 0
+        for j in range(m):
+            _, _, decisions = k.evaluate_baseline(params, None, 1, [j * n + i for i in range(n)], False)
+            done += decisions
+        return done
+
+    return work
+
+
+def cpu_name() -> str:
+    """The CPU model (``lscpu``'s model name) or the platform's description."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def main(args: argparse.Namespace) -> int:
+    sizes = [1, 64] if args.quick else list(args.sizes)
+    repeats = 1 if args.quick else args.repeats
+    min_time = 0.02 if args.quick else args.min_time
+    sync_max = 64 if args.quick else args.sync_max
+    works: dict[str, Work] = {}
+
+    def m(key: str, make: Callable[..., Work], *args: Any, **kwargs: Any) -> None:
+        works[key] = make(*args, **kwargs)
+
+    if "auv_gym_perf/Noop-v0" not in gym.registry:
+        gym.register("auv_gym_perf/Noop-v0", entry_point="auv_gym.perf.bench:_Noop")
+    m("single/bare", _single_steps_of, auv_gym.TrackingEnv)
+    m("single/make", _single_steps_of, gym.make, ENV_ID)
+    m("single/noop_make", _single_steps_of, gym.make, "auv_gym_perf/Noop-v0")
+    m("single/python", _single_steps_of, PyTrackingEnv)
+    for n in sizes:
+        for t in (1, 2):
+            m(f"native/{n}/{t}", _vector_steps_of, n, TrackingVectorEnv, n, num_threads=t)
+        m(f"native_nocopy/{n}/1", _vector_steps_of, n, TrackingVectorEnv, n, num_threads=1, copy=False)
+        m(f"native_auto/{n}", _vector_steps_of, n, TrackingVectorEnv, n)
+        m(f"numpy/{n}", _vector_steps_of, n, NumpyTrackingVectorEnv, n)
+        if n <= sync_max:
+            m(f"sync/{n}", _vector_steps_of, n, gym.make_vec, ENV_ID, num_envs=n, vectorization_mode="sync")
+    for n in sorted({64, *sizes}):
+        m(f"kernel/{n}/1", _kernel_cols, n, 1)
+    big = max(sizes)
+    m(f"kernel/{big}/2", _kernel_cols, big, 2)
+    eval_n = 64 if args.quick else 1024
+    for t in (1, 2):
+        m(f"eval/{eval_n}/{t}", _evaluation, eval_n, t)
+    print(f"{len(works)} measurements, {repeats} interleaved rounds of about {min_time} s each", flush=True)
+    res = measure_all(works, repeats, min_time)
+    report = build_report(res, sizes, sync_max, eval_n)
+    print()
+    print(report["markdown"])
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=1))
+    if args.markdown:
+        Path(args.markdown).write_text(report["markdown"])
+    return 0
+
+
+def _fmt_rate(r: float) -> str:
+    if r >= 1e6:
+        return f"{r / 1e6:.1f} M"
+    if r >= 1e3:
+        return f"{r / 1e3:.0f} k"
+    return f"{r:.0f}"
+
+
+def _fmt_time(seconds: float) -> str:
+    return f"{seconds * 1e6:.2f} µs" if seconds < 1e-3 else f"{seconds * 1e3:.2f} ms"
+
+
+def build_report(res: dict[str, Any], sizes: list[int], sync_max: int, eval_n: int) -> dict[str, Any]:
+    med = {k: v["median"] for k, v in res.items()}
+    probe = _core.Kernel(json.dumps(auv_gym.default_config()), 1)
+    machine = {
+        "cpu": cpu_name(),
+        "cores": os.cpu_count(),
+        "simd": probe.simd_level,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "gymnasium": gym.__version__,
+        "auv_gym": auv_gym.__version__,
+        "parallel_min_envs": _core.PARALLEL_MIN_ENVS,
+    }
+    lines = [
+        f"Machine: {machine['cpu']}, {machine['cores']} cores, SIMD {machine['simd']}; Python "
+        f"{machine['python']}, NumPy {machine['numpy']}, Gymnasium {machine['gymnasium']}. Medians of "
+        f"{len(next(iter(res.values()))['rates'])} interleaved repeats, env-steps per second (higher is better).",
+        "",
+        "| env | " + " | ".join(f"N = {n}" for n in sizes) + " |",
+        "|---|" + "---:|" * len(sizes),
+    ]
+
+    def row(label: str, key: Callable[[int], str]) -> None:
+        cells = [_fmt_rate(med[key(n)]) if key(n) in med else "" for n in sizes]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+
+    row("native vector env, 1 thread", lambda n: f"native/{n}/1")
+    row("native vector env, 2 threads", lambda n: f"native/{n}/2")
+    row("native vector env, automatic threads", lambda n: f"native_auto/{n}")
+    row("native vector env, 1 thread, `copy=False`", lambda n: f"native_nocopy/{n}/1")
+    row("`Kernel.step_cols` (no Python env layer), 1 thread", lambda n: f"kernel/{n}/1")
+    row("NumPy implementation (batched)", lambda n: f"numpy/{n}")
+    row("`SyncVectorEnv` over `TrackingEnv`", lambda n: f"sync/{n}")
+    lines += [
+        "",
+        "| single env | steps/s | time per step |",
+        "|---|---:|---:|",
+    ]
+    for label, key in [("`TrackingEnv.step` (bare)", "single/bare"), ("through `gymnasium.make`", "single/make"),
+                       ("no-op env through `gymnasium.make` (wrapper floor)", "single/noop_make"),
+                       ("pure-Python implementation", "single/python")]:
+        lines.append(f"| {label} | {_fmt_rate(med[key])} | {_fmt_time(1 / med[key])} |")
+    ev1, ev2 = med[f"eval/{eval_n}/1"], med[f"eval/{eval_n}/2"]
+    lines += [
+        f"| batched NFTSM evaluation, {eval_n} envs × 600 steps, 1 thread (controller-steps/s) | "
+        f"{_fmt_rate(ev1)} | {_fmt_time(1 / ev1)} |",
+        f"| batched NFTSM evaluation, 2 threads | {_fmt_rate(ev2)} | {_fmt_time(1 / ev2)} |",
+    ]
+    # targets
+    n_mid = 4096 if 4096 in sizes else sizes[-1]
+    big = max(sizes)
+    per_env = 1 / med[f"kernel/{n_mid}/1"]
+    call64 = 64 / med["kernel/64/1"]
+    vec64 = 64 / med["native/64/1"] if "native/64/1" in med else float("nan")
+    targets = [
+        (f"native N={n_mid} 1 thread / NumPy N={n_mid}", med[f"native/{n_mid}/1"] / med[f"numpy/{n_mid}"], ">= 15"),
+        (f"native N={n_mid} 1 thread, env-steps/s", med[f"native/{n_mid}/1"], ">= 30 M"),
+        (f"native N={big}: 2 threads / 1 thread", med[f"native/{big}/2"] / med[f"native/{big}/1"], ">= 1.7"),
+        (f"kernel N={big}: 2 threads / 1 thread", med[f"kernel/{big}/2"] / med[f"kernel/{big}/1"], ">= 1.7"),
+        ("single env via gymnasium.make / pure Python", med["single/make"] / med["single/python"], ">= 30"),
+        ("single env via gymnasium.make, time per step", 1 / med["single/make"], "<= 1 µs"),
+        ("Kernel.step_cols at N=64: call time - 64 × per-env time at N="
+         f"{n_mid}", call64 - 64 * per_env, "<= 3 µs"),
+        ("native vector env step at N=64: time - 64 × per-env time", vec64 - 64 * per_env, "<= 3 µs"),
+        ("batched NFTSM evaluation, 1 thread, controller-steps/s", ev1, ">= 10 M"),
+    ]
+    lines += ["", "| target | measured | required |", "|---|---:|---:|"]
+    out_targets = []
+    for label, value, need in targets:
+        shown = (_fmt_time(value) if "µs" in need else _fmt_rate(value) if "M" in need else f"{value:.2f}×")
+        lines.append(f"| {label} | {shown} | {need} |")
+        out_targets.append({"target": label, "value": value, "required": need})
+    return {"machine": machine, "results": res, "targets": out_targets, "markdown": "\n".join(lines) + "\n"}

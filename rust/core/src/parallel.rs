@@ -1,0 +1,433 @@
+//! Persistent worker threads for stepping large batches on several cores.
+//!
+//! A [`Threads`] with `t > 1` threads owns `t - 1` workers that live as long as the batch. A
+//! step cuts the batch into `t` contiguous ranges; the calling thread steps range 0 itself and
+//! worker `k` steps range `k + 1`. Each env's arithmetic does not depend on the range it falls
+//! in, so results are bit-identical for every thread count.
+//!
+//! Hand-off: the caller publishes the job by bumping a per-worker sequence number; a worker
+//! that finished its last job spins on it for [`SPIN`], then polls it with `yield_now` until
+//! [`LINGER`] before parking, so consecutive steps cost a cache-line transfer rather than a
+//! wake-up, also with a policy's inference between them. Only the workers of the pool that
+//! ran last linger; those of other batches of the process park at once. (A rayon pool was measured first: in the
+//! reference VM its sleep/wake round trip cost about 40 µs per step, which capped two threads
+//! at 1.3× one thread at 16384 envs.) Publishing and waiting allocate nothing.
+//!
+//! Whether threads pay off depends on the batch size: a step costs about 35 ns per env, a
+//! hand-off about a microsecond when the worker is spinning and tens of microseconds when it
+//! must be woken. [`PARALLEL_MIN_ENVS`] is the batch size from which two threads beat one on
+//! the reference machine (`auv-gym perf`, `cargo bench --bench batch -- threads`); below it
+//! the automatic setting runs on the calling thread.
+
+use std::cell::UnsafeCell;
+use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::{JoinHandle, Thread};
+use std::time::{Duration, Instant};
+
+use crate::error::{AuvError, Result};
+
+/// Smallest batch for which the automatic thread count ([`ThreadSetting::Auto`]) uses more
+/// than one thread. Measured on the reference machine (2-core Xeon, Sapphire Rapids, VM)
+/// through `TrackingVectorEnv.step` with 0, 300 and 1000 µs of other work between steps: two
+/// threads against one gave 0.9-1.3× at 1024 envs and 1.4-2.4× from 2048 envs on.
+pub const PARALLEL_MIN_ENVS: usize = 2048;
+
+/// Most threads a batch accepts.
+pub const MAX_THREADS: usize = 64;
+
+/// How long an idle worker spins (busy) for the next job.
+pub const SPIN: Duration = Duration::from_micros(50);
+
+/// How long an idle worker then keeps polling with `yield_now` (other runnable threads get
+/// the core) before parking. Waking a parked worker costs on the order of 100 µs on the
+/// reference VM (a halted vCPU), so the worker stays awake across the policy's time between
+/// two steps of a training loop.
+pub const LINGER: Duration = Duration::from_millis(2);
+
+/// How many threads a batch steps on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ThreadSetting {
+    /// One thread below [`PARALLEL_MIN_ENVS`] envs, all available cores from there on.
+    Auto,
+    /// Exactly this many threads (1 steps on the calling thread), whatever the batch size.
+    Fixed(usize),
+}
+
+/// The number of cores the process may use (1 if unknown).
+pub fn available_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// A job: `f(k)` runs part `k`. Borrowed from the caller's stack; see [`Pool::run`].
+type Job = *const (dyn Fn(usize) + Sync);
+
+/// The pool that ran a job last. Only its workers linger after a job: the workers of every
+/// other pool (another batch of the same process, idle now) park at once instead of competing
+/// for the cores.
+static ACTIVE_POOL: AtomicU64 = AtomicU64::new(0);
+static NEXT_POOL_ID: AtomicU64 = AtomicU64::new(1);
+
+/// The hand-off cell between the caller and one worker.
+struct Slot {
+    /// Bumped by the caller to post a job.
+    seq: AtomicU64,
+    /// Set by the worker to the `seq` it finished.
+    done: AtomicU64,
+    /// True while the worker is (about to be) parked.
+    sleeping: AtomicBool,
+    /// Set when the worker should exit.
+    stop: AtomicBool,
+    /// The posted job; written before `seq` is bumped, read after it is observed.
+    job: UnsafeCell<Option<Job>>,
+    /// A panic payload of the last job, handed back to the caller.
+    panic: Mutex<Option<Box<dyn std::any::Any + Send>>>,
+    /// The thread waiting for completion, to unpark it.
+    waiter: Mutex<Option<Thread>>,
+    /// The pool this slot belongs to (see [`ACTIVE_POOL`]).
+    pool_id: u64,
+}
+
+// SAFETY: `job` is written only by the caller while the worker is idle (between `done == seq`
+// and the next `seq` bump, with release/acquire ordering on `seq` and `done`), and read only
+// by the worker after it acquired the new `seq`. The job itself is `Sync`.
+unsafe impl Sync for Slot {}
+// SAFETY: as above; the raw pointer is only dereferenced under that protocol.
+unsafe impl Send for Slot {}
+
+/// Worker threads with their hand-off slots.
+struct Pool {
+    id: u64,
+    slots: Vec<Arc<Slot>>,
+    handles: Vec<(JoinHandle<()>, Thread)>,
+    /// Held for a whole `run`: clones of a batch share the pool, and the slots take one job at
+    /// a time.
+    busy: Mutex<()>,
+}
+
+impl std::fmt::Debug for Pool {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Pool {{ workers: {} }}", self.slots.len())
+    }
+}
+
+fn worker_loop(slot: &Slot, part: usize) {
+    let mut seen = 0u64;
+    loop {
+        // wait for a job: spin, then park
+        let t0 = Instant::now();
+        let mut spins = 0u32;
+        let seq = loop {
+            let s = slot.seq.load(Ordering::Acquire);
+            if s != seen {
+                break s;
+            }
+            if slot.stop.load(Ordering::Acquire) {
+                return;
+            }
+            spins = spins.wrapping_add(1);
+            if spins % 64 != 0 {
+                std::hint::spin_loop();
+                continue;
+            }
+            let idle = t0.elapsed();
+            let active = ACTIVE_POOL.load(Ordering::Relaxed) == slot.pool_id;
+            if active && idle < SPIN {
+                continue;
+            }
+            if active && idle < LINGER {
+                std::thread::yield_now();
+                continue;
+            }
+            slot.sleeping.store(true, Ordering::SeqCst);
+            if slot.seq.load(Ordering::SeqCst) == seen && !slot.stop.load(Ordering::SeqCst) {
+                std::thread::park();
+            }
+            slot.sleeping.store(false, Ordering::SeqCst);
+        };
+        // SAFETY: the caller wrote `job` before publishing `seq` (release), we acquired it.
+        let job = unsafe { *slot.job.get() };
+        if let Some(job) = job {
+            // SAFETY: the caller keeps the job alive until it has seen `done == seq`.
+            let result = catch_unwind(AssertUnwindSafe(|| unsafe { (*job)(part) }));
+            if let Err(payload) = result {
+                if let Ok(mut p) = slot.panic.lock() {
+                    *p = Some(payload);
+                }
+            }
+        }
+        slot.done.store(seq, Ordering::SeqCst);
+        if let Ok(w) = slot.waiter.lock() {
+            if let Some(t) = w.as_ref() {
+                t.unpark();
+            }
+        }
+        seen = seq;
+    }
+}
+
+/// Waits for every posted worker, even while unwinding (the job borrows the caller's stack).
+struct WaitAll<'a> {
+    slots: &'a [Arc<Slot>],
+    seqs: [u64; MAX_THREADS],
+    count: usize,
+}
+
+impl Drop for WaitAll<'_> {
+    fn drop(&mut self) {
+        for (slot, &seq) in self.slots.iter().zip(&self.seqs).take(self.count) {
+            let t0 = Instant::now();
+            while slot.done.load(Ordering::Acquire) != seq {
+                if t0.elapsed() < SPIN {
+                    std::hint::spin_loop();
+                } else {
+                    // the worker unparks this thread when done; a timeout guards a lost race
+                    std::thread::park_timeout(Duration::from_micros(200));
+                }
+            }
+            // SAFETY: the worker is done with this job and waits for the next `seq`.
+            unsafe { *slot.job.get() = None };
+        }
+    }
+}
+
+impl Pool {
+    fn new(workers: usize) -> Result<Self> {
+        let id = NEXT_POOL_ID.fetch_add(1, Ordering::Relaxed);
+        let mut slots = Vec::with_capacity(workers);
+        let mut handles = Vec::with_capacity(workers);
+        for k in 0..workers {
+            let slot = Arc::new(Slot {
+                seq: AtomicU64::new(0),
+                done: AtomicU64::new(0),
+                sleeping: AtomicBool::new(false),
+                stop: AtomicBool::new(false),
+                job: UnsafeCell::new(None),
+                panic: Mutex::new(None),
+                waiter: Mutex::new(None),
+                pool_id: id,
+            });
+            let s = Arc::clone(&slot);
+            let h = std::thread::Builder::new()
+                .name(format!("auv-batch-{}", k + 1))
+                .spawn(move || worker_loop(&s, k + 1))
+                .map_err(|e| AuvError::invalid("num_threads", workers + 1, format!("cannot start the threads: {e}")))?;
+            let t = h.thread().clone();
+            slots.push(slot);
+            handles.push((h, t));
+        }
+        Ok(Pool { id, slots, handles, busy: Mutex::new(()) })
+    }
+
+    /// Runs `f(0)` on the calling thread and `f(k)` on worker `k` for `k < parts`, and returns
+    /// when all are done. A panic in a part is resumed here after every part finished.
+    fn run(&self, parts: usize, f: &(dyn Fn(usize) + Sync)) {
+        // a panic of an earlier run leaves the pool consistent (every part was waited for)
+        let _busy = self.busy.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        ACTIVE_POOL.store(self.id, Ordering::Relaxed);
+        let workers = parts.saturating_sub(1).min(self.slots.len());
+        let me = std::thread::current();
+        // SAFETY: only the lifetime is erased. `WaitAll` (also on unwinding) does not return
+        // before every worker has finished with `f`, so `f` outlives every use of the pointer.
+        let job: Job = unsafe { std::mem::transmute::<&(dyn Fn(usize) + Sync), Job>(f) };
+        let mut wait = WaitAll { slots: &self.slots, seqs: [0; MAX_THREADS], count: 0 };
+        for (k, slot) in self.slots.iter().take(workers).enumerate() {
+            if let Ok(mut w) = slot.waiter.lock() {
+                *w = Some(me.clone());
+            }
+            // SAFETY: the worker is idle (its `done` equals its last `seq`, waited for by the
+            // previous `WaitAll`), so nothing reads `job` concurrently.
+            unsafe { *slot.job.get() = Some(job) };
+            let seq = slot.seq.load(Ordering::Relaxed) + 1;
+            if let Some(s) = wait.seqs.get_mut(k) {
+                *s = seq;
+            }
+            wait.count = k + 1;
+            slot.seq.store(seq, Ordering::SeqCst);
+            if slot.sleeping.load(Ordering::SeqCst) {
+                if let Some((_, t)) = self.handles.get(k) {
+                    t.unpark();
+                }
+            }
+        }
+        let mine = catch_unwind(AssertUnwindSafe(|| f(0)));
+        drop(wait);
+        if let Err(payload) = mine {
+            resume_unwind(payload);
+        }
+        for slot in self.slots.iter().take(workers) {
+            let payload = slot.panic.lock().ok().and_then(|mut p| p.take());
+            if let Some(payload) = payload {
+                resume_unwind(payload);
+            }
+        }
+    }
+}
+
+impl Drop for Pool {
+    fn drop(&mut self) {
+        for (slot, (_, t)) in self.slots.iter().zip(&self.handles) {
+            slot.stop.store(true, Ordering::SeqCst);
+            t.unpark();
+        }
+        for (h, _) in self.handles.drain(..) {
+            let _ = h.join();
+        }
+    }
+}
+
+/// The threads of one batch: the calling thread alone, or with a pool of workers.
+#[derive(Debug, Clone)]
+pub struct Threads {
+    setting: ThreadSetting,
+    count: usize,
+    pool: Option<Arc<Pool>>,
+}
+
+impl Threads {
+    /// The threads for `setting` and a batch of `n` envs; starts the workers when more than one
+    /// thread is used.
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] (field `num_threads`) for 0 or more than [`MAX_THREADS`]
+    /// threads, or when the operating system refuses to start them.
+    pub fn new(setting: ThreadSetting, n: usize) -> Result<Self> {
+        let count = match setting {
+            ThreadSetting::Auto => {
+                if n >= PARALLEL_MIN_ENVS {
+                    available_threads().min(MAX_THREADS)
+                } else {
+                    1
+                }
+            }
+            ThreadSetting::Fixed(t) => {
+                if t == 0 || t > MAX_THREADS {
+                    return Err(AuvError::invalid("num_threads", t, format!("must be in [1, {MAX_THREADS}]")));
+                }
+                t
+            }
+        };
+        let pool = if count > 1 { Some(Arc::new(Pool::new(count - 1)?)) } else { None };
+        Ok(Threads { setting, count, pool })
+    }
+
+    /// The setting this was built from.
+    pub fn setting(&self) -> ThreadSetting {
+        self.setting
+    }
+
+    /// Number of threads a step runs on.
+    pub fn count(&self) -> usize {
+        self.count
+    }
+
+    /// Runs `f(k)` for `k < parts` (at most [`Threads::count`]), part 0 on the calling thread.
+    pub(crate) fn run(&self, parts: usize, f: &(dyn Fn(usize) + Sync)) {
+        match &self.pool {
+            Some(pool) if parts > 1 => pool.run(parts, f),
+            _ => {
+                for k in 0..parts.max(1) {
+                    f(k);
+                }
+            }
+        }
+    }
+}
+
+/// A cell handed to exactly one part of a [`Threads::run`]: part `k` takes slot `k`.
+pub(crate) struct PartSlot<T>(UnsafeCell<Option<T>>);
+
+// SAFETY: each slot is taken by one part only (the callers index slots by their part number),
+// so no two threads access the same slot.
+unsafe impl<T: Send> Sync for PartSlot<T> {}
+
+impl<T> PartSlot<T> {
+    pub(crate) fn new(v: Option<T>) -> Self {
+        PartSlot(UnsafeCell::new(v))
+    }
+
+    /// Takes the value.
+    ///
+    /// # Safety
+    /// No other thread may access this slot at the same time.
+    pub(crate) unsafe fn take(&self) -> Option<T> {
+        // SAFETY: exclusive access is the caller's contract.
+        unsafe { (*self.0.get()).take() }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::AtomicUsize;
+
+    #[test]
+    fn auto_uses_one_thread_for_small_batches_and_fixed_is_checked() {
+        assert_eq!(Threads::new(ThreadSetting::Auto, 10).unwrap().count(), 1);
+        assert_eq!(Threads::new(ThreadSetting::Fixed(3), 10).unwrap().count(), 3);
+        assert!(Threads::new(ThreadSetting::Fixed(0), 10).is_err());
+        assert!(Threads::new(ThreadSetting::Fixed(MAX_THREADS + 1), 10).is_err());
+        let big = Threads::new(ThreadSetting::Auto, PARALLEL_MIN_ENVS).unwrap();
+        assert_eq!(big.count(), available_threads().min(MAX_THREADS));
+    }
+
+    #[test]
+    fn every_part_runs_exactly_once_per_call_including_after_parking() {
+        let t = Threads::new(ThreadSetting::Fixed(4), 0).unwrap();
+        let hits: Vec<AtomicUsize> = (0..4).map(|_| AtomicUsize::new(0)).collect();
+        for round in 0..200 {
+            if round % 50 == 0 {
+                std::thread::sleep(SPIN * 4); // let the workers park
+            }
+            t.run(4, &|k| {
+                hits[k].fetch_add(1, Ordering::Relaxed);
+            });
+        }
+        assert!(hits.iter().all(|h| h.load(Ordering::Relaxed) == 200));
+        t.run(2, &|k| assert!(k < 2));
+    }
+
+    #[test]
+    fn clones_sharing_the_pool_can_run_from_two_threads() {
+        let t = Threads::new(ThreadSetting::Fixed(2), 0).unwrap();
+        let u = t.clone();
+        let total = AtomicUsize::new(0);
+        std::thread::scope(|s| {
+            for threads in [&t, &u] {
+                let total = &total;
+                s.spawn(move || {
+                    for _ in 0..500 {
+                        threads.run(2, &|_| {
+                            total.fetch_add(1, Ordering::Relaxed);
+                        });
+                    }
+                });
+            }
+        });
+        assert_eq!(total.load(Ordering::Relaxed), 2000);
+    }
+
+    #[test]
+    fn a_panicking_part_is_resumed_on_the_caller_after_all_parts_finished() {
+        let t = Threads::new(ThreadSetting::Fixed(2), 0).unwrap();
+        let finished = AtomicUsize::new(0);
+        let r = catch_unwind(AssertUnwindSafe(|| {
+            t.run(2, &|k| {
+                if k == 1 {
+                    panic!("part 1 fails");
+                }
+                std::thread::sleep(Duration::from_millis(5));
+                finished.fetch_add(1, Ordering::SeqCst);
+            })
+        }));
+        assert!(r.is_err());
+        assert_eq!(finished.load(Ordering::SeqCst), 1);
+        // the pool still works
+        let n = AtomicUsize::new(0);
+        t.run(2, &|_| {
+            n.fetch_add(1, Ordering::SeqCst);
+        });
+        assert_eq!(n.load(Ordering::SeqCst), 2);
+    }
+}

@@ -1,0 +1,58 @@
+"""The baselines of ``auv-gym perf`` implement the same env (so the ratios compare like with
+like), and the command produces its report. Nothing here is timed."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+import auv_gym
+from auv_gym.cli import main as cli_main
+from auv_gym.envs.vector import TrackingVectorEnv
+from auv_gym.perf.numpy_env import NumpyTrackingVectorEnv, PyTrackingEnv
+
+
+def test_numpy_and_python_baselines_reproduce_the_kernel() -> None:
+    cfg = auv_gym.build_config(lost_track_m=50.0, horizon_s=6.0)
+    n = 6
+    native = TrackingVectorEnv(n, lost_track_m=50.0, horizon_s=6.0)
+    obs, _ = native.reset(seed=4)
+    batched = NumpyTrackingVectorEnv(n, cfg)
+    batched.reset(seed=0)
+    batched.s = np.array(native.get_attr("state")).T.copy()
+    singles = []
+    for i in range(n):
+        p = PyTrackingEnv(cfg)
+        p.reset(seed=i)
+        p.s = list(native.get_attr("state")[i])
+        singles.append(p)
+    rng = np.random.default_rng(1)
+    for k in range(130):  # past the horizon: covers truncation and the NEXT_STEP reset step
+        a = rng.uniform(-1.1, 1.1, size=(n, 2))
+        o, r, te, tr, info = native.step(a)
+        o2, r2, te2, tr2, info2 = batched.step(a)
+        if k == 120:  # the reset step: initial states come from different generators
+            assert np.all(r == 0) and np.all(r2 == 0) and not te2.any() and not tr2.any()
+            break
+        np.testing.assert_allclose(o2, o, rtol=1e-5, atol=1e-5, err_msg=f"step {k}")
+        np.testing.assert_allclose(r2, r, rtol=1e-9, atol=1e-12)
+        np.testing.assert_array_equal(te2, te)
+        np.testing.assert_array_equal(tr2, tr)
+        np.testing.assert_allclose(info2["pos_error"], info["pos_error"], rtol=1e-9)
+        for i, p in enumerate(singles):
+            po, pr, pte, ptr, pinfo = p.step(a[i])
+            np.testing.assert_allclose(po, o[i], rtol=1e-5, atol=1e-5)
+            assert abs(pr - r[i]) <= 1e-9 and pte == te[i] and ptr == tr[i]
+            assert abs(pinfo["t"] - info["t"][i]) < 1e-12
+
+
+def test_perf_quick_writes_the_report(tmp_path) -> None:
+    js, md = tmp_path / "perf.json", tmp_path / "perf.md"
+    assert cli_main(["perf", "--quick", "--json", str(js), "--markdown", str(md)]) == 0
+    report = json.loads(js.read_text())
+    assert report["machine"]["cores"] >= 1 and report["machine"]["cpu"]
+    assert {t["target"].split(",")[0] for t in report["targets"]} >= {"single env via gymnasium.make"}
+    assert all(r["median"] > 0 for r in report["results"].values())
+    text = md.read_text()
+    assert "| native vector env, 1 thread |" in text and "| target | measured | required |" in text
