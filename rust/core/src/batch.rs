@@ -668,7 +668,7 @@ fn store<T: Copy, const W: usize>(dst: &mut [T], src: &[T; W], o: usize, m: usiz
 #[inline(always)]
 fn write_obs_rows<const W: usize>(simd: SimdLevel, obs: &[[f32; W]; OBS_DIM], dst: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
-    if simd != SimdLevel::Portable && W % 8 == 0 && dst.len() == W * OBS_DIM {
+    if simd != SimdLevel::Portable && W.is_multiple_of(8) && dst.len() == W * OBS_DIM {
         for (g, rows) in dst.chunks_exact_mut(8 * OBS_DIM).enumerate() {
             let cols: [[f32; 8]; OBS_DIM] = std::array::from_fn(|c| std::array::from_fn(|k| obs[c][8 * g + k]));
             // SAFETY: `simd` is a level this CPU supports (see `run_lanes`), and both imply AVX.

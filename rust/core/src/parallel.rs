@@ -127,7 +127,7 @@ fn worker_loop(slot: &Slot, part: usize) {
                 return;
             }
             spins = spins.wrapping_add(1);
-            if spins % 64 != 0 {
+            if !spins.is_multiple_of(64) {
                 std::hint::spin_loop();
                 continue;
             }

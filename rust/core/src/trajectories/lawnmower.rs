@@ -127,7 +127,7 @@ impl Lawnmower {
         let tr = t.rem_euclid(seg * per_period as f64);
         let k = ((tr / seg).floor() as u64).min(per_period - 1);
         let tau = tr - k as f64 * seg;
-        let (sigma, s_start) = if k % 2 == 0 { (1.0, 0.0) } else { (-1.0, l) };
+        let (sigma, s_start) = if k.is_multiple_of(2) { (1.0, 0.0) } else { (-1.0, l) };
         let (offset, dir) = if k < legs - 1 { (k as f64, 1.0) } else { ((per_period - k) as f64, -1.0) };
         if tau < t_leg {
             return ([s_start + sigma * v * tau, sigma * v, 0.0, 0.0], [d * offset, 0.0, 0.0, 0.0]);
