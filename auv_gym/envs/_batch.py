@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from auv_gym import _core
 from auv_gym.config import build_config
+from auv_gym.envs._view import KernelView
 
 OBS_DIM: int = int(_core.OBS_DIM)
 INFO_NAMES: tuple[str, ...] = tuple(_core.INFO_NAMES)
@@ -111,7 +112,7 @@ def _check_index(i: Any, n: int) -> int:
     return j
 
 
-class SubEnv:
+class SubEnv(KernelView):
     """Sub-env ``i`` of a native batch, with the attributes and query methods of
     :class:`~auv_gym.TrackingEnv` (``state``, ``elapsed_steps``, ``reference``, ``trajectory``,
     ``disturbance``, spaces, ``config``): what ``get_attr``/``env_method`` and the renderer see.
@@ -131,33 +132,6 @@ class SubEnv:
         self.observation_space = batch.single_observation_space
         self.action_space = batch.single_action_space
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.dt_s)}
-
-    @property
-    def state(self) -> NDArray[np.float64]:
-        """The true vehicle state ``[x, y, psi, u, v, r]`` (float64)."""
-        return np.asarray(self._kernel.state(self.index), dtype=np.float64)
-
-    @property
-    def elapsed_steps(self) -> int:
-        """Steps taken in the current episode."""
-        return int(self._kernel.elapsed_steps(self.index))
-
-    def reference(self, t: float | None = None) -> NDArray[np.float64]:
-        """The reference ``[x_d, y_d, x_d', y_d', x_d'', y_d'', x_d''', y_d''']`` at ``t``
-        (default: now)."""
-        if t is None:
-            t = self.elapsed_steps * self.dt_s
-        return np.asarray(self._kernel.reference(self.index, float(t)), dtype=np.float64)
-
-    def trajectory(self) -> dict[str, Any]:
-        """The current episode's reference trajectory, as a dict."""
-        traj: dict[str, Any] = json.loads(self._kernel.trajectory_json(self.index))
-        return traj
-
-    def disturbance(self) -> dict[str, float]:
-        """The current episode's disturbance accelerations and current."""
-        d = self._kernel.medium(self.index)
-        return {"d_u": d[0], "d_v": d[1], "d_r": d[2], "vc_x": d[3], "vc_y": d[4]}
 
     def __repr__(self) -> str:
         return f"SubEnv(index={self.index}, num_envs={self._batch.n})"

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from auv_gym import _core
 from auv_gym.config import build_config
+from auv_gym.envs._view import KernelView
 
 __all__ = ["OBS_NAMES", "TrackingEnv"]
 
@@ -44,7 +45,7 @@ def _as_action(action: Any, n: int) -> NDArray[np.floating[Any]]:
     return out
 
 
-class TrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """Trajectory tracking with an underactuated AUV in the horizontal plane.
 
     ## Description
@@ -151,6 +152,8 @@ class TrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 20}  # noqa: RUF012
+    #: this env is env 0 of its own kernel
+    index = 0
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -234,33 +237,6 @@ class TrackingEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self._renderer = None
 
     # --- helpers -------------------------------------------------------------------------
-
-    @property
-    def state(self) -> NDArray[np.float64]:
-        """The true vehicle state ``[x, y, psi, u, v, r]`` (float64)."""
-        return np.asarray(self._kernel.state(0), dtype=np.float64)
-
-    @property
-    def elapsed_steps(self) -> int:
-        """Steps taken in the current episode."""
-        return int(self._kernel.elapsed_steps(0))
-
-    def reference(self, t: float | None = None) -> NDArray[np.float64]:
-        """The reference ``[x_d, y_d, x_d', y_d', x_d'', y_d'', x_d''', y_d''']`` at time ``t``
-        (default: now)."""
-        if t is None:
-            t = self.elapsed_steps * self.dt_s
-        return np.asarray(self._kernel.reference(0, float(t)), dtype=np.float64)
-
-    def trajectory(self) -> dict[str, Any]:
-        """The current episode's reference trajectory, as a dict."""
-        traj: dict[str, Any] = json.loads(self._kernel.trajectory_json(0))
-        return traj
-
-    def disturbance(self) -> dict[str, float]:
-        """The current episode's disturbance accelerations and current."""
-        d = self._kernel.medium(0)
-        return {"d_u": d[0], "d_v": d[1], "d_r": d[2], "vc_x": d[3], "vc_y": d[4]}
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
