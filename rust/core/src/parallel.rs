@@ -79,6 +79,8 @@ struct Slot {
     sleeping: AtomicBool,
     /// Set when the worker should exit.
     stop: AtomicBool,
+    /// Set by the worker once its thread runs (see [`Pool::new`]).
+    started: AtomicBool,
     /// The posted job; written before `seq` is bumped, read after it is observed.
     job: UnsafeCell<Option<Job>>,
     /// A panic payload of the last job, handed back to the caller.
@@ -113,6 +115,7 @@ impl std::fmt::Debug for Pool {
 }
 
 fn worker_loop(slot: &Slot, part: usize) {
+    slot.started.store(true, Ordering::Release);
     let mut seen = 0u64;
     loop {
         // wait for a job: spin, then park
@@ -203,6 +206,7 @@ impl Pool {
                 done: AtomicU64::new(0),
                 sleeping: AtomicBool::new(false),
                 stop: AtomicBool::new(false),
+                started: AtomicBool::new(false),
                 job: UnsafeCell::new(None),
                 panic: Mutex::new(None),
                 waiter: Mutex::new(None),
@@ -216,6 +220,13 @@ impl Pool {
             let t = h.thread().clone();
             slots.push(slot);
             handles.push((h, t));
+        }
+        // wait until every worker runs: a thread's start-up (its OS name, its thread-locals)
+        // then happens here, not during the first steps
+        for slot in &slots {
+            while !slot.started.load(Ordering::Acquire) {
+                std::thread::yield_now();
+            }
         }
         Ok(Pool { id, slots, handles, busy: Mutex::new(()) })
     }
