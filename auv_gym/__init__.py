@@ -6,7 +6,10 @@
 - ``auv_gym/PaperLine-v0``, ``auv_gym/PaperCircle-v0``, ``auv_gym/PaperLineDisturbed-v0``:
   the paper's three cases (Wang & Du 2024) under the benchmark's actuator limits;
 - ``auv_gym/RandomTracking-v0``: the training distribution (random smooth references, random
-  starts, random constant disturbances).
+  starts, random constant disturbances);
+- ``auv_gym/RandomTrackingDR-v0``: RandomTracking-v0 under domain randomisation (the ``"dr"``
+  preset of :mod:`auv_gym.randomization`: disturbance processes, ocean current, measurement
+  noise, actuator lag and delay, plant-parameter mismatch).
 """
 
 from __future__ import annotations
@@ -45,6 +48,8 @@ PRESETS: dict[str, dict[str, Any]] = {
                                       "horizon_s": 20.0},
     "auv_gym/RandomTracking-v0": {"trajectory": "random", "init": "random", "disturbance": "random",
                                   "horizon_s": 30.0},
+    "auv_gym/RandomTrackingDR-v0": {"trajectory": "random", "init": "random", "disturbance": "random",
+                                    "horizon_s": 30.0, "randomization": "dr"},
 }
 
 ENV_IDS: tuple[str, ...] = tuple(PRESETS)

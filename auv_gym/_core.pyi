@@ -6,6 +6,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "CONTEXT_DIM",
+    "CONTEXT_NAMES",
     "EVAL_NAMES",
     "FLAG_NAMES",
     "INFO_NAMES",
@@ -32,6 +34,8 @@ OBS_NAMES: list[str]
 INFO_NAMES: list[str]
 FLAG_NAMES: list[str]
 EVAL_NAMES: list[str]
+CONTEXT_DIM: int
+CONTEXT_NAMES: list[str]
 PARALLEL_MIN_ENVS: int
 
 def default_config_json() -> str: ...
@@ -57,6 +61,12 @@ class Kernel:
     def simd_level(self) -> str: ...
     def set_simd_level(self, level: str) -> None: ...
     def obs_bounds(self) -> list[float]: ...
+    @property
+    def obs_dim(self) -> int: ...
+    @property
+    def context_mode(self) -> str: ...
+    def context(self, i: int) -> list[float] | None: ...
+    def contexts_into(self, out: NDArray[np.float64]) -> bool: ...
     def config_json(self) -> str: ...
     def reset_env(
         self,

@@ -173,7 +173,9 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
     Keyword arguments: ``trajectory`` (preset name or dict), ``disturbance`` (``"none"``,
     ``"paper"``, ``"random"`` or dict), ``params`` (``"paper"``, ``"prestero"`` or a partial
     dict), ``init`` (``"paper"``, ``"random"`` or dict), ``reward`` and ``envelope`` (partial
-    dicts), and the scalars ``tau_u_max_n``, ``tau_r_max_nm``, ``dt_s``, ``substeps``,
+    dicts), ``randomization`` (a preset name of :data:`auv_gym.randomization.PRESETS`, a
+    ``.json``/``.toml`` path, or a dict whose fields replace the base's; see
+    :mod:`auv_gym.randomization`), and the scalars ``tau_u_max_n``, ``tau_r_max_nm``, ``dt_s``, ``substeps``,
     ``horizon_s``, ``lost_track_m``.
 
     Raises:
@@ -190,6 +192,10 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
             cfg["init"] = _merge_named(value, INIT_PRESETS, "init", cfg["init"])
         elif key == "params":
             cfg["params"] = _merge_named(value, PARAMS_PRESETS, "params", cfg["params"])
+        elif key == "randomization":
+            from auv_gym.randomization import resolve
+
+            cfg["randomization"] = resolve(value, cfg.get("randomization"))
         elif key in ("reward", "envelope"):
             if not isinstance(value, Mapping):
                 raise TypeError(f"{key} must be a dict, got {type(value).__name__}")
@@ -208,7 +214,11 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
             cfg[key] = float(value)
         else:
             raise TypeError(f"unexpected keyword argument {key!r}")
-    _check_types({k: v for k, v in cfg.items() if k != "substeps"}, "")
+    _check_types({k: v for k, v in cfg.items() if k not in ("substeps", "randomization")}, "")
+    if "randomization" in cfg:
+        from auv_gym.randomization import resolve
+
+        resolve(cfg["randomization"])  # types (ranges are checked by the kernel)
     if isinstance(cfg.get("substeps"), int) and cfg["substeps"] < 0:
         raise ValueError(f"invalid substeps = {cfg['substeps']}: must be an integer in [1, 1000]")
     validated: dict[str, Any] = json.loads(_core.validate_config_json(_dumps(cfg)))

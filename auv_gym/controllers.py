@@ -72,6 +72,7 @@ GAIN_SETS: tuple[str, ...] = ("tuned", "paper", "paper_case1", "paper_case2")
 
 _KINDS = ("nftsm", "ntsmc")
 _OBS_DIM = int(_core.OBS_DIM)
+_CONTEXT_DIM = int(_core.CONTEXT_DIM)
 
 
 @cache
@@ -214,10 +215,13 @@ class SlidingModeController:
         single = obs.ndim == 1
         if single:
             obs = obs.reshape(1, -1)
-        if obs.ndim != 2 or obs.shape[1] != _OBS_DIM:
+        if obs.ndim != 2 or obs.shape[1] not in (_OBS_DIM, _OBS_DIM + _CONTEXT_DIM):
             raise ValueError(
-                f"observation has shape {np.shape(observation)}, expected ({_OBS_DIM},) or (n, {_OBS_DIM})"
+                f"observation has shape {np.shape(observation)}, expected ({_OBS_DIM},) or (n, {_OBS_DIM}) "
+                f"(or {_OBS_DIM + _CONTEXT_DIM} columns with the randomisation context appended)"
             )
+        # the controllers use the nominal model, never the context: drop it
+        obs = obs[:, :_OBS_DIM]
         n = obs.shape[0]
         if n < 1:
             raise ValueError("observation batch is empty")

@@ -82,7 +82,7 @@ def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = 
     seeds = scenario.seeds(episodes)
     n = len(seeds)
     kernel = _core.Kernel(json.dumps(cfg), n, "disabled")
-    obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+    obs = np.zeros((n, int(kernel.obs_dim)), dtype=np.float32)
     rew = np.zeros(n, dtype=np.float64)
     flags = np.zeros((n, 4), dtype=np.bool_)
     info = np.zeros((n, len(_core.INFO_NAMES)), dtype=np.float64)

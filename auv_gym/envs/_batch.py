@@ -18,6 +18,7 @@ from auv_gym.config import build_config
 from auv_gym.envs._view import KernelView
 
 OBS_DIM: int = int(_core.OBS_DIM)
+CONTEXT_DIM: int = int(_core.CONTEXT_DIM)
 INFO_NAMES: tuple[str, ...] = tuple(_core.INFO_NAMES)
 #: The info keys of :class:`~auv_gym.TrackingEnv`, in order: the float values, then the flags.
 INFO_KEYS: tuple[str, ...] = (*INFO_NAMES, "diverged", "lost_track")

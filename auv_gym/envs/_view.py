@@ -13,7 +13,8 @@ from auv_gym import _core
 
 
 class KernelView:
-    """Mixin: ``state``, ``elapsed_steps``, ``reference``, ``trajectory``, ``disturbance`` of env
+    """Mixin: ``state``, ``elapsed_steps``, ``reference``, ``trajectory``, ``disturbance``,
+    ``context`` of env
     ``self.index`` of ``self._kernel``; needs ``_kernel``, ``index`` and ``dt_s``."""
 
     _kernel: _core.Kernel
@@ -43,6 +44,16 @@ class KernelView:
         return traj
 
     def disturbance(self) -> dict[str, float]:
-        """The current episode's disturbance accelerations and current."""
+        """The current episode's constant disturbance accelerations and current (the task's
+        ``disturbance``; with ``randomization`` its processes and current add to these, and
+        :meth:`context` describes them)."""
         d = self._kernel.medium(self.index)
         return {"d_u": d[0], "d_v": d[1], "d_r": d[2], "vc_x": d[3], "vc_y": d[4]}
+
+    def context(self) -> NDArray[np.float64] | None:
+        """The current episode's randomisation context (22 values named by
+        :data:`auv_gym.randomization.CONTEXT_NAMES`: parameter scales, mean/amplitude/frequency
+        of the disturbance accelerations, current, actuator lag and delay), or ``None`` when
+        randomisation is off. Available whatever ``randomization.context`` says."""
+        c = self._kernel.context(self.index)
+        return None if c is None else np.asarray(c, dtype=np.float64)

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 from auv_gym import _core
 from auv_gym.config import build_config
-from auv_gym.envs._batch import INFO_KEYS, INFO_NAMES, OBS_DIM, BatchKernel, SubEnv
+from auv_gym.envs._batch import CONTEXT_DIM, INFO_KEYS, INFO_NAMES, BatchKernel, SubEnv
 from auv_gym.envs.tracking import _parse_options
 
 __all__ = ["EVAL_NAMES", "TrackingVectorEnv"]
@@ -158,11 +158,16 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self.action_space = batch_space(self.single_action_space, n)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.dt_s), "autoreset_mode": mode}
         self._same_step = mode == AutoresetMode.SAME_STEP
-        self._obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        od = int(self._kernel.obs_dim)
+        self._obs = np.zeros((n, od), dtype=np.float32)
         self._rew = np.zeros(n, dtype=np.float64)
         self._flags = np.zeros((4, n), dtype=np.bool_)
         self._info = np.zeros((len(INFO_NAMES), n), dtype=np.float64)
-        self._fobs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        self._fobs = np.zeros((n, od), dtype=np.float32)
+        # the randomisation context in the infos (context="info"): the episodes' contexts,
+        # refreshed after every call (they change only at resets)
+        self._ctx_info = self._kernel.context_mode == "info"
+        self._ctx = np.zeros((n, CONTEXT_DIM), dtype=np.float64)
         self._fflags = np.zeros((4, n), dtype=np.bool_)
         self._finfo = np.zeros((len(INFO_NAMES), n), dtype=np.float64)
         # views of the buffers for copy=False: info rows, then flag rows
@@ -195,6 +200,10 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
             infos = self._infos(info.copy(), flags.copy(), [self._mask] * len(INFO_KEYS))
         else:
             infos = self._masked_infos(info, flags, mask)
+        if self._ctx_info:
+            k.contexts_into(self._ctx)
+            infos["context"] = self._ctx.copy() if mask is None else np.where(mask[:, None], self._ctx, 0.0)
+            infos["_context"] = self._mask if mask is None else mask.copy()
         self._render_reset(mask)
         return (obs.copy() if self.copy else obs), infos
 
@@ -225,10 +234,17 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
             "pos_error": pos_error, "_pos_error": m, "t": t, "_t": m, "diverged": diverged, "_diverged": m,
             "lost_track": lost_track, "_lost_track": m,
         }
+        prev_ctx = None
+        if self._ctx_info:
+            if self._same_step:
+                prev_ctx = self._ctx.copy()
+            k.contexts_into(self._ctx)
+            infos["context"] = self._ctx.copy() if self.copy else self._ctx
+            infos["_context"] = m
         if self._same_step:
             ended = term | trunc
             if ended.any():
-                self._add_final(infos, ended)
+                self._add_final(infos, ended, prev_ctx)
         if self._renderers is not None:
             self._render_step()
         return obs, rew, term, trunc, infos
@@ -364,13 +380,18 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         masks = np.repeat(mask[None, :], len(INFO_KEYS), axis=0)
         return self._infos(np.where(mask, info, 0.0), flags & mask, masks)
 
-    def _add_final(self, infos: dict[str, Any], ended: NDArray[np.bool_]) -> None:
+    def _add_final(self, infos: dict[str, Any], ended: NDArray[np.bool_],
+                   prev_ctx: NDArray[np.float64] | None = None) -> None:
         final_obs = np.full(self.num_envs, None, dtype=object)
         for i in np.flatnonzero(ended).tolist():
             final_obs[i] = self._fobs[i].copy()
         infos["final_obs"] = final_obs
         infos["_final_obs"] = ended.copy()
         infos["final_info"] = self._masked_infos(self._finfo, self._fflags, ended)
+        if prev_ctx is not None:
+            # the ended episodes' contexts (the kernel already holds the new episodes')
+            infos["final_info"]["context"] = np.where(ended[:, None], prev_ctx, 0.0)
+            infos["final_info"]["_context"] = ended.copy()
         infos["_final_info"] = ended.copy()
 
     def _parse_reset_options(self, options: Mapping[str, Any] | None) -> tuple[list[float] | None,

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
-from auv_gym.envs._batch import INFO_NAMES, OBS_DIM, BatchKernel, SubEnv
+from auv_gym.envs._batch import CONTEXT_DIM, INFO_NAMES, BatchKernel, SubEnv
 from auv_gym.envs.tracking import _parse_options
 
 __all__ = ["TrackingSB3VecEnv", "make_sb3_vec_env"]
@@ -56,11 +56,15 @@ class TrackingSB3VecEnv(VecEnv):
         self._render_mode = render_mode
         self._views: list[SubEnv] | None = None
         self._renderers: list[Any] | None = None
-        self._obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        od = int(self._kernel.obs_dim)
+        self._obs = np.zeros((n, od), dtype=np.float32)
         self._rew = np.zeros(n, dtype=np.float64)
         self._flags = np.zeros((4, n), dtype=np.bool_)
         self._info = np.zeros((len(INFO_NAMES), n), dtype=np.float64)
-        self._fobs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        self._fobs = np.zeros((n, od), dtype=np.float32)
+        # context="info": each info dict carries its episode's context
+        self._ctx_info = self._kernel.context_mode == "info"
+        self._ctx = np.zeros((n, CONTEXT_DIM), dtype=np.float64)
         self._fflags = np.zeros((4, n), dtype=np.bool_)
         self._finfo = np.zeros((len(INFO_NAMES), n), dtype=np.float64)
         self._actions: NDArray[np.floating[Any]] | None = None
@@ -79,6 +83,10 @@ class TrackingSB3VecEnv(VecEnv):
             for i, (kseed, state) in enumerate(zip(kseeds, states, strict=True)):
                 k.reset_env_cols(i, kseed, state, obs, rew, flags, info)
         self.reset_infos = _info_dicts(info, flags)
+        if self._ctx_info:
+            k.contexts_into(self._ctx)
+            for i, d in enumerate(self.reset_infos):
+                d["context"] = self._ctx[i].copy()
         self._reset_seeds()
         self._reset_options()
         if self._renderers is not None:
@@ -108,8 +116,16 @@ class TrackingSB3VecEnv(VecEnv):
         term, trunc = flags[0], flags[1]
         dones = term | trunc
         infos = _info_dicts(info, flags)
+        if self._ctx_info:
+            prev = self._ctx.copy()
+            self._kernel.contexts_into(self._ctx)
+            for i, d in enumerate(infos):
+                d["context"] = self._ctx[i].copy()
         if dones.any():
             final = _info_dicts(self._finfo, self._fflags)
+            if self._ctx_info:
+                for i in np.flatnonzero(dones).tolist():
+                    final[i]["context"] = prev[i]
             for i in np.flatnonzero(dones).tolist():
                 # the terminal step's info (DummyVecEnv keeps it; the reset info goes to reset_infos)
                 self.reset_infos[i] = infos[i]

@@ -40,6 +40,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::control::{BaselinePolicy, ControllerMemory};
+use crate::disturbances::{ContextSpec, RandomizationState, Randomizer, CONTEXT_DIM};
 use crate::dynamics::{rk4_step_with, Coeffs, Input, Medium, State};
 use crate::error::{AuvError, Result};
 use crate::fastmath;
@@ -232,17 +233,41 @@ struct Params {
     reward_lo: f64,
     fast: FastTraj,
     simd: SimdLevel,
+    /// The domain randomisation, `None` when it is off (the vectorised path without it).
+    rz: Option<Randomizer>,
+    /// Observation noise is on (the observation is rebuilt from the measured state).
+    noise: bool,
+    /// Length of an observation row ([`TaskConfig::obs_dim`]).
+    od: usize,
+    /// The bounds of the whole observation row (`od` values; the context's after the first
+    /// [`OBS_DIM`]).
+    ob_row: Vec<f64>,
 }
 
 impl Params {
-    fn new(cfg: &TaskConfig) -> Self {
+    fn new(cfg: &TaskConfig) -> Result<Self> {
         let fast = match &cfg.trajectory {
             TrajectorySpec::Fixed { trajectory: Trajectory::Circle(c) } => FastTraj::Circle(*c),
             TrajectorySpec::Fixed { trajectory: Trajectory::Lemniscate(l) } => FastTraj::Lemniscate(*l),
             TrajectorySpec::Fixed { trajectory: Trajectory::Line(l) } => FastTraj::Line(*l),
             _ => FastTraj::PerEnv,
         };
-        Params {
+        let rz = if cfg.randomization.is_off() && cfg.randomization.context == ContextSpec::Off {
+            None
+        } else {
+            Some(Randomizer::new(&cfg.randomization, cfg.dt_s, cfg.params)?)
+        };
+        let mut ob_row = cfg.obs_bounds().to_vec();
+        if let (Some(z), ContextSpec::Observation) = (&rz, cfg.randomization.context) {
+            let mut b = z.context_bounds();
+            // the context's mean accelerations include the task's constant disturbance
+            for (bk, d) in b[CTX_D_MEAN..CTX_D_MEAN + 3].iter_mut().zip(cfg.disturbance.max_abs()) {
+                *bk += d;
+            }
+            // a component that cannot vary gets the bound 1 (a zero-width box is not a space)
+            ob_row.extend(b.iter().map(|&b| if b > 0.0 { b * (1.0 + 1e-6) } else { 1.0 }));
+        }
+        Ok(Params {
             coeffs: cfg.params.coeffs(),
             ob: cfg.obs_bounds(),
             max_steps: cfg.max_steps(),
@@ -257,7 +282,11 @@ impl Params {
             reward_lo: cfg.reward.bounds().0,
             fast,
             simd: SimdLevel::detect(),
-        }
+            noise: cfg.randomization.obs_noise.is_on(),
+            od: cfg.obs_dim(),
+            ob_row,
+            rz,
+        })
     }
 }
 
@@ -285,10 +314,16 @@ struct Soa {
     vc_y: Vec<f64>,
     traj: Vec<Trajectory>,
     rng: Vec<EnvRng>,
+    /// Per-env randomisation state, the episode's plant coefficients and context (empty when
+    /// randomisation is off).
+    rz: Vec<RandomizationState>,
+    coeffs: Vec<Coeffs>,
+    ctx: Vec<[f64; CONTEXT_DIM]>,
 }
 
 impl Soa {
-    fn new(n: usize, traj0: Trajectory) -> Self {
+    fn new(n: usize, traj0: Trajectory, p: &Params) -> Self {
+        let m = if p.rz.is_some() { n } else { 0 };
         Soa {
             x: vec![0.0; n],
             y: vec![0.0; n],
@@ -309,6 +344,9 @@ impl Soa {
             vc_y: vec![0.0; n],
             traj: vec![traj0; n],
             rng: (0..n as u64).map(EnvRng::new).collect(),
+            rz: vec![RandomizationState::default(); m],
+            coeffs: vec![p.coeffs; m],
+            ctx: vec![[0.0; CONTEXT_DIM]; m],
         }
     }
 }
@@ -353,8 +391,13 @@ struct Lanes<'a> {
     vc_y: &'a mut [f64],
     traj: &'a mut [Trajectory],
     rng: &'a mut [EnvRng],
+    rz: &'a mut [RandomizationState],
+    coeffs: &'a mut [Coeffs],
+    ctx: &'a mut [[f64; CONTEXT_DIM]],
     actions: &'a mut [f64],
+    /// Observation rows of `od` values.
     obs: &'a mut [f32],
+    od: usize,
     reward: &'a mut [f64],
     flags: [&'a mut [bool]; FLAG_DIM],
     info: [&'a mut [f64]; INFO_DIM],
@@ -363,30 +406,38 @@ struct Lanes<'a> {
 
 struct FinLanes<'a> {
     obs: &'a mut [f32],
+    od: usize,
     flags: [&'a mut [bool]; FLAG_DIM],
     info: [&'a mut [f64]; INFO_DIM],
 }
 
 impl<'a> FinLanes<'a> {
-    fn new(f: &'a mut SoaFinalOut<'_>, n: usize) -> Self {
-        FinLanes { obs: &mut *f.obs, flags: columns(&mut *f.flags, n), info: columns(&mut *f.info, n) }
+    fn new(f: &'a mut SoaFinalOut<'_>, n: usize, od: usize) -> Self {
+        FinLanes { obs: &mut *f.obs, od, flags: columns(&mut *f.flags, n), info: columns(&mut *f.info, n) }
     }
 
     fn split_at(self, mid: usize) -> (Self, Self) {
         let (oa, ob) = {
             let whole = self.obs;
-            whole.split_at_mut(mid * OBS_DIM)
+            whole.split_at_mut(mid * self.od)
         };
+        let od = self.od;
         let (fa, fb) = split_cols(self.flags, mid);
         let (ia, ib) = split_cols(self.info, mid);
-        (FinLanes { obs: oa, flags: fa, info: ia }, FinLanes { obs: ob, flags: fb, info: ib })
+        (FinLanes { obs: oa, od, flags: fa, info: ia }, FinLanes { obs: ob, od, flags: fb, info: ib })
     }
 }
 
 impl<'a> Lanes<'a> {
     /// Views of the whole batch writing into `out`; an `out` with empty buffers gives a view
     /// for operations that write no outputs (drawing episodes).
-    fn new(st: &'a mut Soa, actions: &'a mut [f64], out: &'a mut SoaOut<'_>, fin: Option<FinLanes<'a>>) -> Self {
+    fn new(
+        st: &'a mut Soa,
+        od: usize,
+        actions: &'a mut [f64],
+        out: &'a mut SoaOut<'_>,
+        fin: Option<FinLanes<'a>>,
+    ) -> Self {
         let n = out.reward.len();
         let cols = ColumnOut {
             obs: &mut *out.obs,
@@ -394,11 +445,17 @@ impl<'a> Lanes<'a> {
             flags: columns(&mut *out.flags, n),
             info: columns(&mut *out.info, n),
         };
-        Lanes::from_columns(st, actions, cols, fin)
+        Lanes::from_columns(st, od, actions, cols, fin)
     }
 
     /// Views of the whole batch writing into the column slices of `out`.
-    fn from_columns(st: &'a mut Soa, actions: &'a mut [f64], out: ColumnOut<'a>, fin: Option<FinLanes<'a>>) -> Self {
+    fn from_columns(
+        st: &'a mut Soa,
+        od: usize,
+        actions: &'a mut [f64],
+        out: ColumnOut<'a>,
+        fin: Option<FinLanes<'a>>,
+    ) -> Self {
         Lanes {
             x: &mut st.x,
             y: &mut st.y,
@@ -419,8 +476,12 @@ impl<'a> Lanes<'a> {
             vc_y: &mut st.vc_y,
             traj: &mut st.traj,
             rng: &mut st.rng,
+            rz: &mut st.rz,
+            coeffs: &mut st.coeffs,
+            ctx: &mut st.ctx,
             actions,
             obs: out.obs,
+            od,
             reward: out.reward,
             flags: out.flags,
             info: out.info,
@@ -449,10 +510,14 @@ impl<'a> Lanes<'a> {
             let whole = self.actions;
             whole.split_at_mut(2 * mid)
         };
+        let od = self.od;
         let (obs, obs2) = {
             let whole = self.obs;
-            whole.split_at_mut(mid * OBS_DIM)
+            whole.split_at_mut(mid * od)
         };
+        let (rz, rz2) = split_maybe(self.rz, mid);
+        let (coeffs, coeffs2) = split_maybe(self.coeffs, mid);
+        let (ctx, ctx2) = split_maybe(self.ctx, mid);
         let (flags, flags2) = split_cols(self.flags, mid);
         let (info, info2) = split_cols(self.info, mid);
         let (fin, fin2) = match self.fin {
@@ -483,8 +548,12 @@ impl<'a> Lanes<'a> {
                 vc_y,
                 traj,
                 rng,
+                rz,
+                coeffs,
+                ctx,
                 actions,
                 obs,
+                od,
                 reward,
                 flags,
                 info,
@@ -510,8 +579,12 @@ impl<'a> Lanes<'a> {
                 vc_y: vc_y2,
                 traj: traj2,
                 rng: rng2,
+                rz: rz2,
+                coeffs: coeffs2,
+                ctx: ctx2,
                 actions: actions2,
                 obs: obs2,
+                od,
                 reward: reward2,
                 flags: flags2,
                 info: info2,
@@ -539,8 +612,10 @@ impl<'a> Lanes<'a> {
         self.cs[i] = cs;
     }
 
-    /// Draws the next episode of env `i` from its stream: trajectory, disturbance, initial state.
-    fn draw_episode(&mut self, cfg: &TaskConfig, i: usize) {
+    /// Draws the next episode of env `i` from its stream: trajectory, disturbance, initial
+    /// state, then the randomisation's episode settings (none when it is off, so the first
+    /// three do not depend on it).
+    fn draw_episode(&mut self, p: &Params, cfg: &TaskConfig, i: usize) {
         let rng = &mut self.rng[i];
         // a fixed trajectory is already in place (it consumes no draws): skip the copy
         if !matches!(cfg.trajectory, TrajectorySpec::Fixed { .. }) {
@@ -558,6 +633,11 @@ impl<'a> Lanes<'a> {
         self.pau[i] = 0.0;
         self.par[i] = 0.0;
         self.pending[i] = false;
+        if let Some(rz) = &p.rz {
+            let plant = rz.begin_episode(&mut self.rz[i], &mut self.rng[i]);
+            self.coeffs[i] = plant.coeffs();
+            self.ctx[i] = episode_context(rz, &self.rz[i], [m.d_u, m.d_v, m.d_r]);
+        }
     }
 
     /// Writes the reset outputs of env `i`: the observation at `t = 0` with no previous action,
@@ -565,7 +645,16 @@ impl<'a> Lanes<'a> {
     fn write_reset(&mut self, p: &Params, i: usize) {
         let s = self.state(i);
         let rf = self.traj[i].eval(0.0);
-        task::observe(&s, self.sn[i], self.cs[i], &rf, [0.0, 0.0], &p.ob, row_mut(self.obs, i));
+        let row = obs_row(self.obs, self.od, i);
+        match &p.rz {
+            Some(rz) if p.noise => {
+                let sm = rz.measure(&mut self.rz[i], &s);
+                let (sn, cs) = fastmath::sin_cos(sm.psi);
+                task::observe(&sm, sn, cs, &rf, [0.0, 0.0], &p.ob, row);
+            }
+            _ => task::observe(&s, self.sn[i], self.cs[i], &rf, [0.0, 0.0], &p.ob, row),
+        }
+        self.write_context(i);
         self.reward[i] = 0.0;
         for f in self.flags.iter_mut() {
             f[i] = false;
@@ -575,6 +664,55 @@ impl<'a> Lanes<'a> {
         for (col, v) in self.info.iter_mut().zip(vals) {
             col[i] = v;
         }
+    }
+}
+
+impl Lanes<'_> {
+    /// Writes env `i`'s context after the first [`OBS_DIM`] values of its observation row
+    /// (nothing when the context is not part of the observation).
+    #[inline]
+    fn write_context(&mut self, i: usize) {
+        if self.od > OBS_DIM {
+            let row = &mut self.obs[i * self.od + OBS_DIM..(i + 1) * self.od];
+            for (o, c) in row.iter_mut().zip(&self.ctx[i]) {
+                *o = *c as f32;
+            }
+        }
+    }
+}
+
+/// The first [`OBS_DIM`] values of row `i` of a buffer with rows of `od >= OBS_DIM` values.
+#[inline(always)]
+fn obs_row(buf: &mut [f32], od: usize, i: usize) -> &mut [f32; OBS_DIM] {
+    let row = &mut buf[i * od..i * od + OBS_DIM];
+    match <&mut [f32; OBS_DIM]>::try_from(row) {
+        Ok(r) => r,
+        // The slice has exactly OBS_DIM elements.
+        Err(_) => unreachable!(),
+    }
+}
+
+/// Index of `d_u_mean` in the context ([`crate::disturbances::CONTEXT_NAMES`]).
+const CTX_D_MEAN: usize = 8;
+
+/// The context of an episode: [`Randomizer::context`] with the task's constant disturbance
+/// `d` added to the mean accelerations (so the context holds the total mean disturbance).
+fn episode_context(rz: &Randomizer, z: &RandomizationState, d: [f64; 3]) -> [f64; CONTEXT_DIM] {
+    let mut c = rz.context(z);
+    for (ck, dk) in c[CTX_D_MEAN..CTX_D_MEAN + 3].iter_mut().zip(d) {
+        *ck += dk;
+    }
+    c
+}
+
+/// `s.split_at_mut(mid)`, or two empty slices for an empty `s` (per-env buffers that are only
+/// allocated when a feature is on).
+#[allow(clippy::type_complexity)]
+fn split_maybe<T>(s: &mut [T], mid: usize) -> (&mut [T], &mut [T]) {
+    if s.is_empty() {
+        (s, &mut [])
+    } else {
+        s.split_at_mut(mid)
     }
 }
 
@@ -664,11 +802,12 @@ fn store<T: Copy, const W: usize>(dst: &mut [T], src: &[T; W], o: usize, m: usiz
 }
 
 /// Transposes the observation columns of a chunk (`obs[c][k]`: component `c` of lane `k`)
-/// into the rows of `dst` (`m = dst.len() / OBS_DIM` lanes). Pure data movement.
+/// into the first [`OBS_DIM`] values of the rows of `dst` (rows of `od` values, `m = dst.len() / od`
+/// lanes). Pure data movement.
 #[inline(always)]
-fn write_obs_rows<const W: usize>(simd: SimdLevel, obs: &[[f32; W]; OBS_DIM], dst: &mut [f32]) {
+fn write_obs_rows<const W: usize>(simd: SimdLevel, obs: &[[f32; W]; OBS_DIM], dst: &mut [f32], od: usize) {
     #[cfg(target_arch = "x86_64")]
-    if simd != SimdLevel::Portable && W.is_multiple_of(8) && dst.len() == W * OBS_DIM {
+    if simd != SimdLevel::Portable && W.is_multiple_of(8) && od == OBS_DIM && dst.len() == W * OBS_DIM {
         for (g, rows) in dst.chunks_exact_mut(8 * OBS_DIM).enumerate() {
             let cols: [[f32; 8]; OBS_DIM] = std::array::from_fn(|c| std::array::from_fn(|k| obs[c][8 * g + k]));
             // SAFETY: `simd` is a level this CPU supports (see `run_lanes`), and both imply AVX.
@@ -677,7 +816,7 @@ fn write_obs_rows<const W: usize>(simd: SimdLevel, obs: &[[f32; W]; OBS_DIM], ds
         return;
     }
     let _ = simd;
-    for (k, row) in dst.chunks_exact_mut(OBS_DIM).enumerate() {
+    for (k, row) in dst.chunks_exact_mut(od).enumerate() {
         for (x, col) in row.iter_mut().zip(obs) {
             *x = col[k];
         }
@@ -763,13 +902,15 @@ fn commit<const W: usize>(dst: &mut [f64], new: &[f64; W], keep: &[bool; W], o: 
 /// Pass 3 writes the outputs and the state, then serves the rare autoresets lane by lane
 /// (pending resets of `NextStep` ignore the computed step).
 #[inline(always)]
-fn step_chunk<M: MathMode, const W: usize>(
+#[allow(clippy::too_many_arguments)]
+fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
     p: &Params,
     cfg: &TaskConfig,
     mode: Autoreset,
     l: &mut Lanes<'_>,
     o: usize,
     m: usize,
+    dr: &DrChunk<W>,
 ) -> bool {
     let mut bad = false;
     let (c, h, tu_max, tr_max) = (p.coeffs, p.h, p.tau_u_max, p.tau_r_max);
@@ -785,7 +926,7 @@ fn step_chunk<M: MathMode, const W: usize>(
     let (x, y, psi) = (load::<_, W>(l.x, o, m), load::<_, W>(l.y, o, m), load::<_, W>(l.psi, o, m));
     let (u, v, rr) = (load::<_, W>(l.u, o, m), load::<_, W>(l.v, o, m), load::<_, W>(l.r, o, m));
     let (sn0, cs0) = (load::<_, W>(l.sn, o, m), load::<_, W>(l.cs, o, m));
-    let (du, dv, dr) = (load::<_, W>(l.d_u, o, m), load::<_, W>(l.d_v, o, m), load::<_, W>(l.d_r, o, m));
+    let (du, dv, dr_) = (load::<_, W>(l.d_u, o, m), load::<_, W>(l.d_v, o, m), load::<_, W>(l.d_r, o, m));
     let (vcx, vcy) = (load::<_, W>(l.vc_x, o, m), load::<_, W>(l.vc_y, o, m));
     let (pau, par) = (load::<_, W>(l.pau, o, m), load::<_, W>(l.par, o, m));
     let steps = load::<_, W>(l.steps, o, m);
@@ -802,13 +943,32 @@ fn step_chunk<M: MathMode, const W: usize>(
     let mut r1 = [0.0; W];
     let mut sn1 = [0.0; W];
     let mut cs1 = [0.0; W];
+    // with randomisation, the plant's coefficients, input and medium of each lane come from
+    // the pre-pass (`DR` is a constant: the other path compiles as if it did not exist)
+    let medium = |k: usize| {
+        let w = Medium { d_u: du[k], d_v: dv[k], d_r: dr_[k], vc_x: vcx[k], vc_y: vcy[k] };
+        if DR {
+            let z = dr.medium[k];
+            Medium {
+                d_u: w.d_u + z.d_u,
+                d_v: w.d_v + z.d_v,
+                d_r: w.d_r + z.d_r,
+                vc_x: w.vc_x + z.vc_x,
+                vc_y: w.vc_y + z.vc_y,
+            }
+        } else {
+            w
+        }
+    };
+    let plant = |k: usize| if DR { &dr.coeffs[k] } else { &c };
     for k in 0..W {
         let a_u = act_u[k].clamp(-1.0, 1.0);
         let a_r = act_r[k].clamp(-1.0, 1.0);
         let tau = Input { tau_u: a_u * tu_max, tau_r: a_r * tr_max };
-        let w = Medium { d_u: du[k], d_v: dv[k], d_r: dr[k], vc_x: vcx[k], vc_y: vcy[k] };
+        let applied = if DR { Input { tau_u: dr.tau[k][0], tau_r: dr.tau[k][1] } } else { tau };
+        let w = medium(k);
         let s0 = State { x: x[k], y: y[k], psi: psi[k], u: u[k], v: v[k], r: rr[k] };
-        let (s1, s, co) = rk4_step_with(&c, &s0, sn0[k], cs0[k], &tau, &w, h, |a| M::sin_cos(a, &mut bad));
+        let (s1, s, co) = rk4_step_with(plant(k), &s0, sn0[k], cs0[k], &applied, &w, h, |a| M::sin_cos(a, &mut bad));
         au[k] = a_u;
         ar[k] = a_r;
         tu[k] = tau.tau_u;
@@ -824,10 +984,14 @@ fn step_chunk<M: MathMode, const W: usize>(
     }
     for _ in 1..p.substeps {
         for k in 0..W {
-            let tau = Input { tau_u: tu[k], tau_r: tr[k] };
-            let w = Medium { d_u: du[k], d_v: dv[k], d_r: dr[k], vc_x: vcx[k], vc_y: vcy[k] };
+            let tau = if DR {
+                Input { tau_u: dr.tau[k][0], tau_r: dr.tau[k][1] }
+            } else {
+                Input { tau_u: tu[k], tau_r: tr[k] }
+            };
+            let w = medium(k);
             let s = State { x: x1[k], y: y1[k], psi: psi1[k], u: u1[k], v: v1[k], r: r1[k] };
-            let (s1, sn, co) = rk4_step_with(&c, &s, sn1[k], cs1[k], &tau, &w, h, |a| M::sin_cos(a, &mut bad));
+            let (s1, sn, co) = rk4_step_with(plant(k), &s, sn1[k], cs1[k], &tau, &w, h, |a| M::sin_cos(a, &mut bad));
             x1[k] = s1.x;
             y1[k] = s1.y;
             psi1[k] = s1.psi;
@@ -917,7 +1081,8 @@ fn step_chunk<M: MathMode, const W: usize>(
         let (xe, ye) = (s.x - q.p[0], s.y - q.p[1]);
         let e = pos_error(xe, ye);
         let lo = !d & (e > lost_m);
-        let w = Medium { vc_x: vcx[k], vc_y: vcy[k], ..Medium::default() };
+        let wk = medium(k);
+        let w = Medium { vc_x: wk.vc_x, vc_y: wk.vc_y, ..Medium::default() };
         let gv = task::ground_velocity(&s, sn, cs, &w);
         let a = [au[k], ar[k]];
         let rw = task::reward_with(&weights, e, gv, &q, a, [pau[k], par[k]], |z| M::exp(z, &mut bad));
@@ -936,6 +1101,30 @@ fn step_chunk<M: MathMode, const W: usize>(
     if bad {
         return true;
     }
+    if DR && p.noise {
+        // the observation of the measured state (after the fast/checked decision: the noise
+        // stream advances exactly once per step)
+        if let Some(rz) = &p.rz {
+            for k in 0..m {
+                let pick = |old: f64, new: f64| blend(div[k], old, new);
+                let s = State {
+                    x: pick(x[k], x1[k]),
+                    y: pick(y[k], y1[k]),
+                    psi: pick(psi[k], psi1[k]),
+                    u: pick(u[k], u1[k]),
+                    v: pick(v[k], v1[k]),
+                    r: pick(rr[k], r1[k]),
+                };
+                let sm = rz.measure(&mut l.rz[o + k], &s);
+                let (sn, cs) = fastmath::sin_cos(sm.psi);
+                let q = RefPoint { p: [px[k], py[k]], v: [rvx[k], rvy[k]], a: [rax[k], ray[k]], j: [rjx[k], rjy[k]] };
+                let ov = task::observation(&sm, sn, cs, &q, [au[k], ar[k]], &ob);
+                for (col, val) in obs.iter_mut().zip(ov) {
+                    col[k] = val;
+                }
+            }
+        }
+    }
     // outputs: reward, flags and infos are columns
     store(l.reward, &reward, o, m);
     let [f_term, f_trunc, f_div, f_lost] = &mut l.flags;
@@ -950,7 +1139,13 @@ fn step_chunk<M: MathMode, const W: usize>(
     store(i_ye, &y_e, o, m);
     store(i_pe, &pe, o, m);
     store(i_t, &t, o, m);
-    write_obs_rows(p.simd, &obs, &mut l.obs[o * OBS_DIM..(o + m) * OBS_DIM]);
+    let od = l.od;
+    write_obs_rows(p.simd, &obs, &mut l.obs[o * od..(o + m) * od], od);
+    if DR {
+        for i in o..o + m {
+            l.write_context(i);
+        }
+    }
     // state: a diverged step is rolled back; pending envs are committed too, the reset below
     // overwrites them
     let keep = &div;
@@ -977,7 +1172,7 @@ fn step_chunk<M: MathMode, const W: usize>(
     for k in 0..m {
         let i = o + k;
         if pending[k] {
-            l.draw_episode(cfg, i);
+            l.draw_episode(p, cfg, i);
             l.write_reset(p, i);
             continue;
         }
@@ -990,7 +1185,7 @@ fn step_chunk<M: MathMode, const W: usize>(
             Autoreset::NextStep => l.pending[i] = true,
             Autoreset::SameStep => {
                 if let Some(f) = l.fin.as_mut() {
-                    *row_mut::<f32, OBS_DIM>(f.obs, i) = *row_mut::<f32, OBS_DIM>(l.obs, i);
+                    f.obs[i * od..(i + 1) * od].copy_from_slice(&l.obs[i * od..(i + 1) * od]);
                     for (d, s) in f.flags.iter_mut().zip(l.flags.iter()) {
                         d[i] = s[i];
                     }
@@ -999,7 +1194,7 @@ fn step_chunk<M: MathMode, const W: usize>(
                     }
                 }
                 let rew = l.reward[i];
-                l.draw_episode(cfg, i);
+                l.draw_episode(p, cfg, i);
                 l.write_reset(p, i);
                 l.reward[i] = rew;
                 l.flags[0][i] = term;
@@ -1013,20 +1208,70 @@ fn step_chunk<M: MathMode, const W: usize>(
 /// Steps every env of `l` (compiled once per instruction set; see [`run_lanes`]).
 #[inline(always)]
 fn run_lanes_impl(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
+    if p.rz.is_some() {
+        run_lanes_with::<true>(p, cfg, mode, l);
+    } else {
+        run_lanes_with::<false>(p, cfg, mode, l);
+    }
+}
+
+#[inline(always)]
+fn run_lanes_with<const DR: bool>(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
     let n = l.len();
     let mut o = 0;
+    let mut dr8 = DrChunk::<LANES>::nominal(p);
+    let mut dr1 = DrChunk::<1>::nominal(p);
     while o < n {
         // full chunks of LANES envs, the remainder one env at a time
         if n - o >= LANES {
-            if step_chunk::<Fast, LANES>(p, cfg, mode, l, o, LANES) {
-                step_chunk::<Checked, LANES>(p, cfg, mode, l, o, LANES);
+            if DR {
+                dr8.fill(p, l, o, LANES);
+            }
+            if step_chunk::<Fast, LANES, DR>(p, cfg, mode, l, o, LANES, &dr8) {
+                step_chunk::<Checked, LANES, DR>(p, cfg, mode, l, o, LANES, &dr8);
             }
             o += LANES;
         } else {
-            if step_chunk::<Fast, 1>(p, cfg, mode, l, o, 1) {
-                step_chunk::<Checked, 1>(p, cfg, mode, l, o, 1);
+            if DR {
+                dr1.fill(p, l, o, 1);
+            }
+            if step_chunk::<Fast, 1, DR>(p, cfg, mode, l, o, 1, &dr1) {
+                step_chunk::<Checked, 1, DR>(p, cfg, mode, l, o, 1, &dr1);
             }
             o += 1;
+        }
+    }
+}
+
+/// What the randomisation contributes to one step of a chunk, computed lane by lane before
+/// the vectorised passes (it advances each env's processes exactly once per step): the
+/// medium of the processes and current, the input the actuator applies, and the plant's
+/// coefficients.
+struct DrChunk<const W: usize> {
+    medium: [Medium; W],
+    tau: [[f64; 2]; W],
+    coeffs: [Coeffs; W],
+}
+
+impl<const W: usize> DrChunk<W> {
+    fn nominal(p: &Params) -> Self {
+        DrChunk { medium: [Medium::default(); W], tau: [[0.0; 2]; W], coeffs: [p.coeffs; W] }
+    }
+
+    /// Advances the processes and the actuator of envs `o..o + m` for the step that starts
+    /// at their current time, with their (finite, checked) actions.
+    #[inline]
+    fn fill(&mut self, p: &Params, l: &mut Lanes<'_>, o: usize, m: usize) {
+        let Some(rz) = &p.rz else { return };
+        for k in 0..m {
+            let i = o + k;
+            let st = &mut l.rz[i];
+            let t = f64::from(l.steps[i]) * p.dt;
+            self.medium[k] = rz.medium(st, t);
+            let a_u = l.actions[2 * i].clamp(-1.0, 1.0);
+            let a_r = l.actions[2 * i + 1].clamp(-1.0, 1.0);
+            self.tau[k] = rz.actuate(st, [a_u * p.tau_u_max, a_r * p.tau_r_max]);
+            self.coeffs[k] = l.coeffs[i];
         }
     }
 }
@@ -1127,7 +1372,7 @@ pub struct BatchEnv {
 }
 
 /// The saved dynamic state of one env (for restoring it after a rejected reset).
-type EnvSave = (State, [f64; 2], u32, bool, Trajectory, Medium, EnvRng);
+type EnvSave = (State, [f64; 2], u32, bool, Trajectory, Medium, EnvRng, Option<(RandomizationState, Coeffs)>);
 
 impl BatchEnv {
     /// A batch of `n >= 1` envs, each seeded with `seed = i` and reset once so that every env
@@ -1151,15 +1396,16 @@ impl BatchEnv {
             return Err(AuvError::invalid("num_envs", n, "must be in [1, 16777216]"));
         }
         let threads = Threads::new(threads, n)?;
+        let p = Params::new(&cfg)?;
         let traj0 = match &cfg.trajectory {
             TrajectorySpec::Fixed { trajectory } => trajectory.clone(),
             spec => spec.sample(&mut EnvRng::new(0)),
         };
         let mut env = BatchEnv {
-            p: Params::new(&cfg),
+            st: Soa::new(n, traj0, &p),
+            p,
             autoreset,
             n,
-            st: Soa::new(n, traj0),
             actions: vec![0.0; 2 * n],
             threads,
             rows_flags: vec![false; FLAG_DIM * n],
@@ -1170,10 +1416,10 @@ impl BatchEnv {
         };
         let mut none = DummyOut::new();
         let mut out = none.soa();
-        let BatchEnv { cfg, st, actions, .. } = &mut env;
-        let mut lanes = Lanes::new(st, actions, &mut out, None);
+        let BatchEnv { cfg, p, st, actions, .. } = &mut env;
+        let mut lanes = Lanes::new(st, p.od, actions, &mut out, None);
         for i in 0..n {
-            lanes.draw_episode(cfg, i);
+            lanes.draw_episode(p, cfg, i);
         }
         Ok(env)
     }
@@ -1194,8 +1440,8 @@ impl BatchEnv {
     }
 
     /// Observation bounds (symmetric: the space is `[-b, b]`), index by index.
-    pub fn obs_bounds(&self) -> &[f64; OBS_DIM] {
-        &self.p.ob
+    pub fn obs_bounds(&self) -> &[f64] {
+        &self.p.ob_row
     }
 
     /// Steps before truncation.
@@ -1285,6 +1531,46 @@ impl BatchEnv {
         Medium { d_u: st.d_u[i], d_v: st.d_v[i], d_r: st.d_r[i], vc_x: st.vc_x[i], vc_y: st.vc_y[i] }
     }
 
+    /// The context of env `i`'s current episode ([`crate::disturbances::CONTEXT_NAMES`]); `None`
+    /// when randomisation and the context are off.
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] if `i >= n`.
+    pub fn context(&self, i: usize) -> Result<Option<[f64; CONTEXT_DIM]>> {
+        self.check_index(i)?;
+        Ok(self.st.ctx.get(i).copied())
+    }
+
+    /// The contexts of every env into `out` (`n × CONTEXT_DIM`, row by row). Returns false
+    /// (and writes nothing) when randomisation and the context are off.
+    ///
+    /// # Errors
+    /// [`AuvError::ShapeMismatch`] for a wrongly sized `out`.
+    pub fn contexts_into(&self, out: &mut [f64]) -> Result<bool> {
+        self.check_lens(&[("context", out.len(), self.n * CONTEXT_DIM)])?;
+        if self.st.ctx.is_empty() {
+            return Ok(false);
+        }
+        for (row, c) in out.chunks_exact_mut(CONTEXT_DIM).zip(&self.st.ctx) {
+            row.copy_from_slice(c);
+        }
+        Ok(true)
+    }
+
+    /// The randomisation state of env `i` (`None` when randomisation is off).
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] if `i >= n`.
+    pub fn randomization_state(&self, i: usize) -> Result<Option<&RandomizationState>> {
+        self.check_index(i)?;
+        Ok(self.st.rz.get(i))
+    }
+
+    /// Length of an observation row ([`TaskConfig::obs_dim`]).
+    pub fn obs_dim(&self) -> usize {
+        self.p.od
+    }
+
     /// Steps taken in env `i`'s current episode.
     ///
     /// # Errors
@@ -1337,7 +1623,7 @@ impl BatchEnv {
     fn check_soa_out(&self, out: &SoaOut<'_>) -> Result<()> {
         let n = self.n;
         self.check_lens(&[
-            ("obs", out.obs.len(), n * OBS_DIM),
+            ("obs", out.obs.len(), n * self.p.od),
             ("reward", out.reward.len(), n),
             ("flags", out.flags.len(), n * FLAG_DIM),
             ("info", out.info.len(), n * INFO_DIM),
@@ -1347,7 +1633,7 @@ impl BatchEnv {
     fn check_out(&self, out: &Out<'_>) -> Result<()> {
         let n = self.n;
         self.check_lens(&[
-            ("obs", out.obs.len(), n * OBS_DIM),
+            ("obs", out.obs.len(), n * self.p.od),
             ("reward", out.reward.len(), n),
             ("flags", out.flags.len(), n * FLAG_DIM),
             ("info", out.info.len(), n * INFO_DIM),
@@ -1375,8 +1661,8 @@ impl BatchEnv {
             self.st.rng[i] = EnvRng::new(s);
         }
         {
-            let BatchEnv { cfg, st, actions, .. } = self;
-            Lanes::new(st, actions, out, None).draw_episode(cfg, i);
+            let BatchEnv { cfg, p, st, actions, .. } = self;
+            Lanes::new(st, p.od, actions, out, None).draw_episode(p, cfg, i);
         }
         if let Some(pin) = pinned {
             if let Err(e) = self.cfg.validate_pinned(&pin, &self.st.traj[i]) {
@@ -1388,7 +1674,7 @@ impl BatchEnv {
             self.set_state_unchecked(i, pin);
         }
         let BatchEnv { p, st, actions, .. } = self;
-        Lanes::new(st, actions, out, None).write_reset(p, i);
+        Lanes::new(st, p.od, actions, out, None).write_reset(p, i);
         Ok(())
     }
 
@@ -1426,11 +1712,12 @@ impl BatchEnv {
             st.traj[i].clone(),
             self.medium_unchecked(i),
             st.rng[i].clone(),
+            st.rz.get(i).map(|z| (z.clone(), st.coeffs[i])),
         )
     }
 
     fn restore_env(&mut self, i: usize, saved: EnvSave) {
-        let (s, pa, steps, pending, traj, m, rng) = saved;
+        let (s, pa, steps, pending, traj, m, rng, rz) = saved;
         self.set_state_unchecked(i, s);
         let st = &mut self.st;
         st.prev_a_u[i] = pa[0];
@@ -1444,6 +1731,11 @@ impl BatchEnv {
         st.vc_x[i] = m.vc_x;
         st.vc_y[i] = m.vc_y;
         st.rng[i] = rng;
+        if let (Some((z, c)), Some(r)) = (rz, &self.p.rz) {
+            st.ctx[i] = episode_context(r, &z, [m.d_u, m.d_v, m.d_r]);
+            st.rz[i] = z;
+            st.coeffs[i] = c;
+        }
     }
 
     fn set_state_unchecked(&mut self, i: usize, s: State) {
@@ -1469,12 +1761,12 @@ impl BatchEnv {
             self.check_lens(&[("seeds", s.len(), self.n)])?;
         }
         let BatchEnv { cfg, p, st, actions, .. } = self;
-        let mut l = Lanes::new(st, actions, out, None);
+        let mut l = Lanes::new(st, p.od, actions, out, None);
         for i in 0..l.len() {
             if let Some(s) = seeds {
                 l.rng[i] = EnvRng::new(s[i]);
             }
-            l.draw_episode(cfg, i);
+            l.draw_episode(p, cfg, i);
             l.write_reset(p, i);
         }
         Ok(())
@@ -1489,12 +1781,12 @@ impl BatchEnv {
         self.check_soa_out(out)?;
         self.check_lens(&[("seeds", seeds.len(), self.n)])?;
         let BatchEnv { cfg, p, st, actions, .. } = self;
-        let mut l = Lanes::new(st, actions, out, None);
+        let mut l = Lanes::new(st, p.od, actions, out, None);
         for (i, seed) in seeds.iter().enumerate() {
             if let Some(s) = seed {
                 l.rng[i] = EnvRng::new(*s);
             }
-            l.draw_episode(cfg, i);
+            l.draw_episode(p, cfg, i);
             l.write_reset(p, i);
         }
         Ok(())
@@ -1560,7 +1852,7 @@ impl BatchEnv {
     /// As [`BatchEnv::step_soa`].
     pub fn step_columns(&mut self, out: ColumnOut<'_>, fin: Option<&mut SoaFinalOut<'_>>) -> Result<()> {
         let n = self.n;
-        self.check_lens(&[("obs", out.obs.len(), n * OBS_DIM), ("reward", out.reward.len(), n)])?;
+        self.check_lens(&[("obs", out.obs.len(), n * self.p.od), ("reward", out.reward.len(), n)])?;
         for (k, c) in out.flags.iter().enumerate() {
             self.check_lens(&[(FLAG_NAMES[k], c.len(), n)])?;
         }
@@ -1570,7 +1862,7 @@ impl BatchEnv {
         let fin = match (self.autoreset, fin) {
             (Autoreset::SameStep, Some(f)) => {
                 self.check_lens(&[
-                    ("final_obs", f.obs.len(), n * OBS_DIM),
+                    ("final_obs", f.obs.len(), n * self.p.od),
                     ("final_flags", f.flags.len(), n * FLAG_DIM),
                     ("final_info", f.info.len(), n * INFO_DIM),
                 ])?;
@@ -1595,8 +1887,8 @@ impl BatchEnv {
     fn run(&mut self, mode: Autoreset, out: ColumnOut<'_>, fin: Option<&mut SoaFinalOut<'_>>) {
         let n = self.n;
         let BatchEnv { cfg, p, st, actions, threads, .. } = self;
-        let fin = fin.map(|f| FinLanes::new(f, n));
-        let mut lanes = Lanes::from_columns(st, actions, out, fin);
+        let fin = fin.map(|f| FinLanes::new(f, n, p.od));
+        let mut lanes = Lanes::from_columns(st, p.od, actions, out, fin);
         if threads.count() > 1 && n > SPLIT {
             run_parallel(p, cfg, mode, lanes, threads);
         } else {
@@ -1614,7 +1906,7 @@ impl BatchEnv {
         let n = self.n;
         if let Some(f) = fin.as_deref() {
             self.check_lens(&[
-                ("final_obs", f.obs.len(), n * OBS_DIM),
+                ("final_obs", f.obs.len(), n * self.p.od),
                 ("final_flags", f.flags.len(), n * FLAG_DIM),
                 ("final_info", f.info.len(), n * INFO_DIM),
             ])?;
@@ -1709,11 +2001,12 @@ impl BatchEnv {
             self.check_lens(&[("seeds", s.len(), n)])?;
         }
         // evaluation buffers: allocated per call, never per step
-        let mut obs = vec![0f32; n * OBS_DIM];
+        let od = self.p.od;
+        let mut obs = vec![0f32; n * od];
         let mut reward = vec![0.0; n];
         let mut flags = vec![false; n * FLAG_DIM];
         let mut info = vec![0.0; n * INFO_DIM];
-        let mut fobs = vec![0f32; n * OBS_DIM];
+        let mut fobs = vec![0f32; n * od];
         let mut fflags = vec![false; n * FLAG_DIM];
         let mut finfo = vec![0.0; n * INFO_DIM];
         let mut out = SoaOut { obs: &mut obs, reward: &mut reward, flags: &mut flags, info: &mut info };
@@ -1725,8 +2018,8 @@ impl BatchEnv {
             acc: vec![Acc::default(); n],
         };
         let BatchEnv { cfg, p, st, actions, threads, .. } = self;
-        let fin = FinLanes::new(&mut fin, n);
-        let lanes = Lanes::new(st, actions, &mut out, Some(fin));
+        let fin = FinLanes::new(&mut fin, n, od);
+        let lanes = Lanes::new(st, od, actions, &mut out, Some(fin));
         let mut trace_empty: [f64; 0] = [];
         let trace_on = trace.is_some();
         let tr = trace.unwrap_or(&mut trace_empty);
@@ -1879,7 +2172,7 @@ fn eval_lanes(ctx: &EvalCtx<'_>, mut l: Lanes<'_>, el: EvalLanes<'_>) -> u64 {
         for i in 0..n {
             if (done[i] as usize) < e {
                 active = true;
-                let d = pol.act(&mut mem[i], row_mut(l.obs, i));
+                let d = pol.act(&mut mem[i], obs_row(l.obs, l.od, i));
                 l.actions[2 * i] = d.action[0];
                 l.actions[2 * i + 1] = d.action[1];
                 let a = &mut acc[i];
@@ -2006,6 +2299,9 @@ pub struct Snapshot {
     traj: Vec<Trajectory>,
     medium: Vec<Medium>,
     rng: Vec<EnvRng>,
+    /// Per-env randomisation states (empty when randomisation is off).
+    #[serde(default)]
+    rz: Vec<RandomizationState>,
 }
 
 impl BatchEnv {
@@ -2026,6 +2322,7 @@ impl BatchEnv {
             traj: st.traj.clone(),
             medium: (0..self.n).map(|i| self.medium_unchecked(i)).collect(),
             rng: st.rng.clone(),
+            rz: st.rz.clone(),
         }
     }
 
@@ -2057,6 +2354,13 @@ impl BatchEnv {
                 got: bad.to_string(),
             });
         }
+        if s.rz.len() != self.st.rz.len() {
+            return Err(AuvError::ShapeMismatch {
+                what: "snapshot randomisation states".into(),
+                expected: self.st.rz.len().to_string(),
+                got: s.rz.len().to_string(),
+            });
+        }
         let st = &mut self.st;
         st.x = s.x;
         st.y = s.y;
@@ -2077,6 +2381,13 @@ impl BatchEnv {
             st.vc_x[i] = m.vc_x;
             st.vc_y[i] = m.vc_y;
         }
+        if let Some(rz) = &self.p.rz {
+            for (i, z) in s.rz.iter().enumerate() {
+                st.coeffs[i] = z.plant_params(rz.nominal()).coeffs();
+                st.ctx[i] = episode_context(rz, z, [st.d_u[i], st.d_v[i], st.d_r[i]]);
+            }
+        }
+        st.rz = s.rz;
         for i in 0..n {
             let (sn, cs) = fastmath::sin_cos(st.psi[i]);
             st.sin_psi[i] = sn;
@@ -2096,21 +2407,11 @@ impl BatchEnv {
     }
 }
 
-/// Row `i` of a row-major buffer with `N` columns, as a fixed-size array.
-#[inline(always)]
-fn row_mut<T, const N: usize>(buf: &mut [T], i: usize) -> &mut [T; N] {
-    let row = &mut buf[i * N..(i + 1) * N];
-    // The slice has exactly N elements.
-    match <&mut [T; N]>::try_from(row) {
-        Ok(r) => r,
-        Err(_) => unreachable!(),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::control::ControllerParams;
+    use crate::disturbances::RandomizationConfig;
     use crate::dynamics::ModelParams;
 
     /// Column-layout buffers for `n` envs.
@@ -2123,8 +2424,11 @@ mod tests {
 
     impl Bufs {
         fn new(n: usize) -> Self {
+            Self::with_obs_dim(n, OBS_DIM)
+        }
+        fn with_obs_dim(n: usize, od: usize) -> Self {
             Bufs {
-                obs: vec![0.0; n * OBS_DIM],
+                obs: vec![0.0; n * od],
                 reward: vec![0.0; n],
                 flags: vec![false; n * FLAG_DIM],
                 info: vec![0.0; n * INFO_DIM],
@@ -2155,8 +2459,8 @@ mod tests {
     /// for bit.
     fn rollout(env: &mut BatchEnv, seeds: &[u64], steps: usize) -> Vec<u64> {
         let n = env.len();
-        let mut b = Bufs::new(n);
-        let mut fo = vec![0f32; n * OBS_DIM];
+        let mut b = Bufs::with_obs_dim(n, env.obs_dim());
+        let mut fo = vec![0f32; n * env.obs_dim()];
         let mut ff = vec![false; n * FLAG_DIM];
         let mut fi = vec![0.0; n * INFO_DIM];
         env.reset_all_soa(Some(seeds), &mut b.soa()).unwrap();
@@ -2178,17 +2482,37 @@ mod tests {
         trace
     }
 
+    /// Every randomisation at once: processes, time-varying current, noise, actuator lag and
+    /// delay, parameter scaling, the context in the observation.
+    fn dr_cfg() -> TaskConfig {
+        let rz = RandomizationConfig::from_json(
+            r#"{
+              "context": "observation",
+              "accel": {"kind": "gauss_markov", "sigma_u": 0.2, "sigma_v": 0.05, "sigma_r": 0.1, "tau_s": 5.0},
+              "current": {"kind": "random", "speed_m_s": [0.0, 0.3], "direction_rad": [-3.14159, 3.14159],
+                          "speed_sigma_m_s": 0.02, "speed_tau_s": 60.0},
+              "obs_noise": {"pos_std_m": 0.05, "heading_std_rad": 0.01, "vel_std_m_s": 0.01, "yaw_rate_std_rad_s": 0.01},
+              "actuator": {"lag_tau_s": 0.2, "delay_steps": 1},
+              "params": {"m_kg": {"kind": "uniform", "lo": 0.9, "hi": 1.1},
+                         "xu_kg_s": {"kind": "normal", "std": 0.1, "clip": 0.3}}
+            }"#,
+        )
+        .unwrap();
+        TaskConfig { randomization: rz, ..random_cfg() }
+    }
+
     #[test]
     fn batch_of_n_equals_n_single_envs() {
-        for cfg in [TaskConfig::default(), random_cfg()] {
+        for cfg in [TaskConfig::default(), random_cfg(), dr_cfg()] {
+            let od = cfg.obs_dim();
             let n = 5;
             let mut batch = BatchEnv::new(cfg.clone(), n, Autoreset::Disabled).unwrap();
             let mut singles: Vec<BatchEnv> =
                 (0..n).map(|_| BatchEnv::new(cfg.clone(), 1, Autoreset::Disabled).unwrap()).collect();
-            let mut bb = Bufs::new(n);
+            let mut bb = Bufs::with_obs_dim(n, od);
             let seeds: Vec<u64> = (100..100 + n as u64).collect();
             batch.reset_all(Some(&seeds), &mut bb.out()).unwrap();
-            let mut sb: Vec<Bufs> = (0..n).map(|_| Bufs::new(1)).collect();
+            let mut sb: Vec<Bufs> = (0..n).map(|_| Bufs::with_obs_dim(1, od)).collect();
             for (i, s) in singles.iter_mut().enumerate() {
                 s.reset_env(0, Some(seeds[i]), None, &mut sb[i].out()).unwrap();
             }
@@ -2203,7 +2527,7 @@ mod tests {
                 }
                 batch.step(&mut bb.out(), None).unwrap();
                 for i in 0..n {
-                    assert_eq!(&bb.obs[i * OBS_DIM..(i + 1) * OBS_DIM], &sb[i].obs[..]);
+                    assert_eq!(&bb.obs[i * od..(i + 1) * od], &sb[i].obs[..]);
                     assert_eq!(bb.reward[i].to_bits(), sb[i].reward[0].to_bits());
                     assert_eq!(&bb.flags[i * FLAG_DIM..(i + 1) * FLAG_DIM], &sb[i].flags[..]);
                     assert_eq!(&bb.info[i * INFO_DIM..(i + 1) * INFO_DIM], &sb[i].info[..]);
@@ -2215,7 +2539,7 @@ mod tests {
     #[test]
     fn results_do_not_depend_on_threads_simd_level_or_batch_size() {
         for mode in [Autoreset::NextStep, Autoreset::SameStep] {
-            for cfg in [TaskConfig { horizon_s: 1.0, ..TaskConfig::default() }, random_cfg()] {
+            for cfg in [TaskConfig { horizon_s: 1.0, ..TaskConfig::default() }, random_cfg(), dr_cfg()] {
                 let n = 3 * SPLIT + 7;
                 let seeds: Vec<u64> = (0..n as u64).map(|i| 1000 + i).collect();
                 let mut reference = BatchEnv::with_threads(cfg.clone(), n, mode, ThreadSetting::Fixed(1)).unwrap();
@@ -2271,6 +2595,166 @@ mod tests {
         let s = e.state(1).unwrap();
         let (sn, cs) = s.psi.sin_cos();
         assert!((f64::from(b.obs[OBS_DIM + 2]) - cs).abs() < 1e-6 && (f64::from(b.obs[OBS_DIM + 3]) - sn).abs() < 1e-6);
+    }
+
+    /// Steps `env` (one env) with `actions` and returns (observations, rewards, states).
+    fn run_one(env: &mut BatchEnv, seed: u64, actions: &[[f64; 2]]) -> (Vec<Vec<f32>>, Vec<f64>, Vec<State>) {
+        let mut b = Bufs::with_obs_dim(1, env.obs_dim());
+        env.reset_all_soa(Some(&[seed]), &mut b.soa()).unwrap();
+        let (mut obs, mut rew, mut st) = (vec![b.obs.clone()], Vec::new(), vec![env.state(0).unwrap()]);
+        for a in actions {
+            env.actions_mut().copy_from_slice(a);
+            env.step_soa(&mut b.soa(), None).unwrap();
+            obs.push(b.obs.clone());
+            rew.push(b.reward[0]);
+            st.push(env.state(0).unwrap());
+        }
+        (obs, rew, st)
+    }
+
+    fn actions(k: usize) -> Vec<[f64; 2]> {
+        let mut rng = EnvRng::new(5);
+        (0..k).map(|_| [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)]).collect()
+    }
+
+    fn with_rz(json: &str) -> TaskConfig {
+        TaskConfig { randomization: RandomizationConfig::from_json(json).unwrap(), ..random_cfg() }
+    }
+
+    #[test]
+    fn randomized_constant_acceleration_equals_the_task_disturbance() {
+        // the same constant through `randomization.accel` (the randomised path) and through
+        // `disturbance` (the vectorised path without randomisation): identical bits
+        let plain = TaskConfig {
+            disturbance: crate::disturbances::DisturbanceSpec::Constant { d_u: 0.7, d_v: 0.0, d_r: 0.45 },
+            ..TaskConfig::default()
+        };
+        let mut rz = TaskConfig::default();
+        rz.randomization.accel = crate::disturbances::DisturbanceSpec::Constant { d_u: 0.7, d_v: 0.0, d_r: 0.45 };
+        let acts = actions(60);
+        let a = run_one(&mut BatchEnv::new(plain, 1, Autoreset::Disabled).unwrap(), 3, &acts);
+        let b = run_one(&mut BatchEnv::new(rz, 1, Autoreset::Disabled).unwrap(), 3, &acts);
+        assert_eq!(a.0, b.0);
+        assert_eq!(
+            a.1.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            b.1.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+        );
+        assert_eq!(a.2, b.2);
+    }
+
+    #[test]
+    fn scaled_plant_equals_a_task_with_those_parameters() {
+        // parameter randomisation draws after the trajectory and start, so the first episode of
+        // a seed has the same reference and initial state; its plant is the scaled model
+        let cfg = with_rz(
+            r#"{"params": {"m_kg": {"kind": "uniform", "lo": 0.7, "hi": 1.3},
+                                          "nr_kgm2_s": {"kind": "uniform", "lo": 0.5, "hi": 2.0}}}"#,
+        );
+        let mut e = BatchEnv::new(cfg.clone(), 1, Autoreset::Disabled).unwrap();
+        let acts = actions(80);
+        let (obs, rew, st) = run_one(&mut e, 17, &acts);
+        let z = e.randomization_state(0).unwrap().unwrap().clone();
+        assert!((z.scales()[0] - 1.0).abs() > 1e-3, "a scale was drawn");
+        let plant = z.plant_params(&cfg.params);
+        let fixed = TaskConfig { params: plant, randomization: RandomizationConfig::default(), ..cfg };
+        let (obs2, rew2, st2) = run_one(&mut BatchEnv::new(fixed, 1, Autoreset::Disabled).unwrap(), 17, &acts);
+        assert_eq!(st, st2);
+        assert_eq!(obs, obs2);
+        assert_eq!(rew, rew2);
+    }
+
+    #[test]
+    fn noise_changes_the_observation_only() {
+        let quiet = random_cfg();
+        let noisy = with_rz(
+            r#"{"obs_noise": {"pos_std_m": 0.1, "heading_std_rad": 0.05, "vel_std_m_s": 0.02, "yaw_rate_std_rad_s": 0.02}}"#,
+        );
+        let acts = actions(50);
+        let a = run_one(&mut BatchEnv::new(quiet, 1, Autoreset::Disabled).unwrap(), 8, &acts);
+        let b = run_one(&mut BatchEnv::new(noisy, 1, Autoreset::Disabled).unwrap(), 8, &acts);
+        assert_eq!(a.2, b.2, "the dynamics do not see the noise");
+        assert_eq!(a.1, b.1, "the reward is computed from the true state");
+        // x_e differs by the position noise (std 0.1 m): never equal, and of that size
+        let dx: Vec<f64> = a.0.iter().zip(&b.0).map(|(p, q)| f64::from(q[0] - p[0])).collect();
+        assert!(dx.iter().all(|d| d.abs() > 0.0));
+        let rms = (dx.iter().map(|d| d * d).sum::<f64>() / dx.len() as f64).sqrt();
+        assert!((0.05..0.2).contains(&rms), "rms {rms}");
+        // the previous action (exact) is not noisy
+        assert_eq!(a.0.iter().map(|o| o[15]).collect::<Vec<_>>(), b.0.iter().map(|o| o[15]).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn a_delay_of_k_steps_applies_each_command_k_steps_later() {
+        let k = 3;
+        let delayed = with_rz(&format!(r#"{{"actuator": {{"lag_tau_s": 0.0, "delay_steps": {k}}}}}"#));
+        let acts = actions(40);
+        let (_, _, st) = run_one(&mut BatchEnv::new(delayed, 1, Autoreset::Disabled).unwrap(), 4, &acts);
+        // the plant sees zeros for k steps, then the commands shifted by k
+        let mut shifted = vec![[0.0, 0.0]; k];
+        shifted.extend_from_slice(&acts[..acts.len() - k]);
+        let (_, _, st2) = run_one(&mut BatchEnv::new(random_cfg(), 1, Autoreset::Disabled).unwrap(), 4, &shifted);
+        assert_eq!(st, st2);
+    }
+
+    #[test]
+    fn the_context_is_appended_to_the_observation_and_constant_over_an_episode() {
+        let cfg = dr_cfg();
+        assert_eq!(cfg.obs_dim(), OBS_DIM + CONTEXT_DIM);
+        let mut e = BatchEnv::new(cfg, 2, Autoreset::NextStep).unwrap();
+        assert_eq!(e.obs_bounds().len(), OBS_DIM + CONTEXT_DIM);
+        let od = e.obs_dim();
+        let mut b = Bufs::with_obs_dim(2, od);
+        e.reset_all_soa(Some(&[1, 2]), &mut b.soa()).unwrap();
+        let first: Vec<f32> = b.obs[OBS_DIM..od].to_vec();
+        let want = e.context(0).unwrap().unwrap().map(|c| c as f32);
+        assert_eq!(first, want.to_vec());
+        assert_ne!(&b.obs[OBS_DIM..od], &b.obs[od + OBS_DIM..2 * od], "each env has its own context");
+        let mut all = vec![0.0; 2 * CONTEXT_DIM];
+        assert!(e.contexts_into(&mut all).unwrap());
+        assert_eq!(all[..CONTEXT_DIM], e.context(0).unwrap().unwrap());
+        let bounds = e.obs_bounds().to_vec();
+        let mut ended = false;
+        for _ in 0..e.max_steps() + 2 {
+            e.actions_mut().copy_from_slice(&[0.3, 0.1, -0.2, 0.4]);
+            e.step_soa(&mut b.soa(), None).unwrap();
+            for (x, bd) in b.obs.iter().zip(bounds.iter().cycle()) {
+                assert!(f64::from(x.abs()) <= *bd, "{x} outside {bd}");
+            }
+            if ended {
+                // the step after the end is the reset: a new episode, a new context
+                assert_ne!(&b.obs[OBS_DIM..od], &first[..]);
+                return;
+            }
+            assert_eq!(&b.obs[OBS_DIM..od], &first[..]);
+            ended = b.flags[0] || b.flags[2];
+        }
+        panic!("the episode never ended");
+    }
+
+    #[test]
+    fn randomized_snapshot_restore_reproduces_the_next_steps() {
+        let mut e = BatchEnv::new(dr_cfg(), 9, Autoreset::NextStep).unwrap();
+        let seeds: Vec<u64> = (0..9).collect();
+        rollout(&mut e, &seeds, 13);
+        let snap = e.snapshot();
+        let json = serde_json::to_string(&snap).unwrap();
+        let mut copy = BatchEnv::new(dr_cfg(), 9, Autoreset::NextStep).unwrap();
+        copy.restore(serde_json::from_str(&json).unwrap()).unwrap();
+        // continue both with the same actions and no reseeding
+        let od = e.obs_dim();
+        let (mut b1, mut b2) = (Bufs::with_obs_dim(9, od), Bufs::with_obs_dim(9, od));
+        for k in 0..70 {
+            let a: Vec<f64> = (0..18).map(|j| ((k * 18 + j) as f64 * 0.37).sin()).collect();
+            e.actions_mut().copy_from_slice(&a);
+            copy.actions_mut().copy_from_slice(&a);
+            e.step_soa(&mut b1.soa(), None).unwrap();
+            copy.step_soa(&mut b2.soa(), None).unwrap();
+            assert_eq!(b1.obs, b2.obs);
+            assert_eq!(b1.reward, b2.reward);
+        }
+        // a snapshot of a batch without randomisation does not fit
+        let plain = BatchEnv::new(random_cfg(), 9, Autoreset::NextStep).unwrap();
+        assert!(copy.restore(plain.snapshot()).is_err());
     }
 
     #[test]

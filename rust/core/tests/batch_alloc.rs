@@ -1,7 +1,11 @@
 //! No heap allocation per step: a counting global allocator around the batch's step, reset
-//! and autoreset paths (one test function: no other test allocates concurrently).
+//! and autoreset paths.
+//!
+//! The counter is process-wide, so this test has its own `main` (`harness = false` in
+//! Cargo.toml): with libtest's harness, its threads (the main thread waiting for the test
+//! thread) allocate now and then and made the count flaky under load.
 
-// Test scenarios are plain functions called from the one `#[test]`.
+// Test scenarios are plain functions called from `main`.
 #![allow(clippy::unwrap_used)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -9,7 +13,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use auv_core::batch::{Autoreset, BatchEnv, Out, SoaFinalOut, SoaOut, EVAL_DIM};
 use auv_core::control::{BaselinePolicy, ControllerParams};
-use auv_core::disturbances::DisturbanceSpec;
+use auv_core::disturbances::{DisturbanceSpec, RandomizationConfig};
 use auv_core::dynamics::ModelParams;
 use auv_core::parallel::ThreadSetting;
 use auv_core::rng::EnvRng;
@@ -93,15 +97,35 @@ fn fill_actions(e: &mut BatchEnv, rng: &mut EnvRng) {
     }
 }
 
-/// The scenarios run one after the other: the counter is process-wide.
-#[test]
-fn no_allocation_per_step() {
-    stepping_resetting_and_autoresetting_allocate_nothing();
-    row_layout_and_evaluation_allocate_nothing_per_step();
-    parallel_steps_allocate_nothing();
+/// [`busy_cfg`] under every randomisation at once (the per-env processes, noise, actuator
+/// and parameter scaling of the randomised step path).
+fn busy_dr_cfg() -> TaskConfig {
+    let rz = RandomizationConfig::from_json(
+        r#"{
+          "context": "info",
+          "accel": {"kind": "piecewise_constant", "d_u": [-0.3, 0.3], "d_v": [-0.1, 0.1], "d_r": [-0.2, 0.2],
+                    "mean_dwell_s": 0.3},
+          "current": {"kind": "random", "speed_m_s": [0.0, 0.3], "direction_rad": [-3.0, 3.0],
+                      "speed_sigma_m_s": 0.02, "speed_tau_s": 5.0, "direction_sigma_rad": 0.1, "direction_tau_s": 5.0},
+          "obs_noise": {"pos_std_m": 0.05, "heading_std_rad": 0.01, "vel_std_m_s": 0.01, "yaw_rate_std_rad_s": 0.01},
+          "actuator": {"lag_tau_s": 0.2, "delay_steps": 3},
+          "params": {"m_kg": {"kind": "uniform", "lo": 0.9, "hi": 1.1}, "nr_kgm2_s": {"kind": "normal", "std": 0.1}}
+        }"#,
+    )
+    .unwrap();
+    TaskConfig { randomization: rz, ..busy_cfg() }
 }
 
-fn stepping_resetting_and_autoresetting_allocate_nothing() {
+/// The scenarios run one after the other: the counter is process-wide.
+fn main() {
+    stepping_resetting_and_autoresetting_allocate_nothing(busy_cfg());
+    stepping_resetting_and_autoresetting_allocate_nothing(busy_dr_cfg());
+    row_layout_and_evaluation_allocate_nothing_per_step();
+    parallel_steps_allocate_nothing();
+    println!("no_allocation_per_step: ok");
+}
+
+fn stepping_resetting_and_autoresetting_allocate_nothing(cfg: TaskConfig) {
     let mut rng = EnvRng::new(1);
     let steps = 400;
     for (n, mode, threads) in [
@@ -110,7 +134,7 @@ fn stepping_resetting_and_autoresetting_allocate_nothing() {
         (1000, Autoreset::SameStep, 1),
         (9, Autoreset::NextStep, 1),
     ] {
-        let mut e = BatchEnv::with_threads(busy_cfg(), n, mode, ThreadSetting::Fixed(threads)).unwrap();
+        let mut e = BatchEnv::with_threads(cfg.clone(), n, mode, ThreadSetting::Fixed(threads)).unwrap();
         let mut b = Bufs::new(n);
         let seeds: Vec<u64> = (0..n as u64).collect();
         let mut ended = 0usize;

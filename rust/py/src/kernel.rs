@@ -15,9 +15,10 @@ use auv_core::batch::{
     TRACE_DIM,
 };
 use auv_core::control::{BaselinePolicy, ControllerParams};
+use auv_core::disturbances::{ContextSpec, CONTEXT_DIM};
 use auv_core::dynamics::{ModelParams, State};
 use auv_core::parallel::ThreadSetting;
-use auv_core::task::{TaskConfig, FLAG_DIM, INFO_DIM, OBS_DIM};
+use auv_core::task::{TaskConfig, FLAG_DIM, INFO_DIM};
 use auv_core::AuvError;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -50,13 +51,13 @@ struct FreshSet {
 }
 
 impl FreshSet {
-    fn new(py: Python<'_>, n: usize) -> Self {
+    fn new(py: Python<'_>, n: usize, od: usize) -> Self {
         // SAFETY (float arrays): `new` leaves the elements uninitialised; every use of a set
         // writes all of its elements (each env's observation row, reward and infos) before the
         // arrays are returned; on an error they are not returned. The bool arrays are zeroed
         // (a bool must hold 0 or 1).
         FreshSet {
-            obs: unsafe { PyArray2::<f32>::new(py, [n, OBS_DIM], false) }.unbind(),
+            obs: unsafe { PyArray2::<f32>::new(py, [n, od], false) }.unbind(),
             reward: unsafe { PyArray1::<f64>::new(py, n, false) }.unbind(),
             flags: std::array::from_fn(|_| PyArray1::zeros(py, n, false).unbind()),
             info: std::array::from_fn(|_| unsafe { PyArray1::new(py, n, false) }.unbind()),
@@ -76,15 +77,18 @@ impl FreshSet {
 }
 
 /// Column-layout outputs of one env.
-#[derive(Default)]
 struct One {
-    obs: [f32; OBS_DIM],
+    obs: Vec<f32>,
     reward: [f64; 1],
     flags: [bool; FLAG_DIM],
     info: [f64; INFO_DIM],
 }
 
 impl One {
+    fn new(od: usize) -> Self {
+        One { obs: vec![0.0; od], reward: [0.0], flags: [false; FLAG_DIM], info: [0.0; INFO_DIM] }
+    }
+
     fn out(&mut self) -> SoaOut<'_> {
         SoaOut { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
     }
@@ -223,6 +227,11 @@ impl Kernel {
         info.set_item(pyo3::intern!(py, "t"), i[5])?;
         info.set_item(pyo3::intern!(py, "diverged"), o.flags[2])?;
         info.set_item(pyo3::intern!(py, "lost_track"), o.flags[3])?;
+        if self.env.config().randomization.context == ContextSpec::Info {
+            if let Ok(Some(c)) = self.env.context(0) {
+                info.set_item(pyo3::intern!(py, "context"), PyArray1::from_slice(py, &c))?;
+            }
+        }
         if with_step {
             (obs, o.reward[0], o.flags[0], o.flags[1], info).into_pyobject(py)
         } else {
@@ -241,9 +250,9 @@ struct Bufs<'py> {
 
 impl<'py> Bufs<'py> {
     /// Checks the shapes: rows (`(n, 4)`, `(n, 6)`) or columns (`(4, n)`, `(6, n)`).
-    fn check(&self, n: usize, cols: bool) -> PyResult<()> {
-        if self.obs.shape() != [n, OBS_DIM] {
-            return Err(shape_err("obs", format!("({n}, {OBS_DIM})"), self.obs.shape()));
+    fn check(&self, n: usize, od: usize, cols: bool) -> PyResult<()> {
+        if self.obs.shape() != [n, od] {
+            return Err(shape_err("obs", format!("({n}, {od})"), self.obs.shape()));
         }
         if self.reward.shape() != [n] {
             return Err(shape_err("reward", format!("({n},)"), self.reward.shape()));
@@ -284,7 +293,8 @@ impl Kernel {
         let cfg = TaskConfig::from_json(config_json).map_err(PyAuvError)?;
         let env = BatchEnv::with_threads(cfg, num_envs, parse_autoreset(autoreset)?, thread_setting(num_threads))
             .map_err(PyAuvError)?;
-        Ok(Kernel { env, one: One::default(), fresh: Vec::new(), fresh_next: 0 })
+        let one = One::new(env.obs_dim());
+        Ok(Kernel { env, one, fresh: Vec::new(), fresh_next: 0 })
     }
 
     /// Number of envs in the batch.
@@ -342,9 +352,42 @@ impl Kernel {
         Ok(self.env.set_simd_level(l).map_err(PyAuvError)?)
     }
 
-    /// Symmetric observation bounds, one per component.
+    /// Symmetric observation bounds, one per component (`obs_dim` values).
     fn obs_bounds(&self) -> Vec<f64> {
         self.env.obs_bounds().to_vec()
+    }
+
+    /// Length of an observation row: 17, or 39 with the context appended.
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.env.obs_dim()
+    }
+
+    /// Where the randomisation context goes: 'off', 'info' or 'observation'.
+    #[getter]
+    fn context_mode(&self) -> &'static str {
+        match self.env.config().randomization.context {
+            ContextSpec::Off => "off",
+            ContextSpec::Info => "info",
+            ContextSpec::Observation => "observation",
+        }
+    }
+
+    /// The context of env `i`'s episode (22 values, `CONTEXT_NAMES`), or `None` when
+    /// randomisation and the context are off.
+    fn context(&self, i: usize) -> PyResult<Option<[f64; CONTEXT_DIM]>> {
+        self.env.context(i).map_err(|e| PyAuvError(e).into())
+    }
+
+    /// Writes every env's context into `out` (shape `(n, 22)`, float64); returns False (and
+    /// writes nothing) when randomisation and the context are off.
+    fn contexts_into(&self, mut out: PyReadwriteArray2<'_, f64>) -> PyResult<bool> {
+        let n = self.env.len();
+        if out.shape() != [n, CONTEXT_DIM] {
+            return Err(shape_err("out", format!("({n}, {CONTEXT_DIM})"), out.shape()));
+        }
+        let dst = slice_mut("out", &mut out)?;
+        self.env.contexts_into(dst).map_err(|e| PyAuvError(e).into())
     }
 
     /// The validated configuration, as JSON.
@@ -367,7 +410,7 @@ impl Kernel {
         info: PyReadwriteArray2<'py, f64>,
     ) -> PyResult<()> {
         let mut bufs = Bufs { obs, reward, flags, info };
-        bufs.check(self.env.len(), false)?;
+        bufs.check(self.env.len(), self.env.obs_dim(), false)?;
         let pinned = state.map(State::from_array);
         let env = &mut self.env;
         with_out!(bufs, Out, out, { py.detach(|| env.reset_env(i, seed, pinned, out)).map_err(PyAuvError)? });
@@ -388,7 +431,7 @@ impl Kernel {
         info: PyReadwriteArray2<'py, f64>,
     ) -> PyResult<()> {
         let mut bufs = Bufs { obs, reward, flags, info };
-        bufs.check(self.env.len(), true)?;
+        bufs.check(self.env.len(), self.env.obs_dim(), true)?;
         let pinned = state.map(State::from_array);
         let env = &mut self.env;
         with_out!(bufs, SoaOut, out, { env.reset_env_soa(i, seed, pinned, out).map_err(PyAuvError)? });
@@ -407,7 +450,7 @@ impl Kernel {
         info: PyReadwriteArray2<'py, f64>,
     ) -> PyResult<()> {
         let mut bufs = Bufs { obs, reward, flags, info };
-        bufs.check(self.env.len(), false)?;
+        bufs.check(self.env.len(), self.env.obs_dim(), false)?;
         let env = &mut self.env;
         with_out!(bufs, Out, out, { py.detach(|| env.reset_all(seeds.as_deref(), out)).map_err(PyAuvError)? });
         Ok(())
@@ -427,7 +470,7 @@ impl Kernel {
     ) -> PyResult<()> {
         let mut bufs = Bufs { obs, reward, flags, info };
         let n = self.env.len();
-        bufs.check(n, true)?;
+        bufs.check(n, self.env.obs_dim(), true)?;
         let seeds = seeds.unwrap_or_else(|| vec![None; n]);
         let env = &mut self.env;
         with_out!(bufs, SoaOut, out, { py.detach(|| env.reset_each_soa(&seeds, out)).map_err(PyAuvError)? });
@@ -453,11 +496,12 @@ impl Kernel {
         self.load_actions(actions)?;
         let n = self.env.len();
         let mut bufs = Bufs { obs, reward, flags, info };
-        bufs.check(n, false)?;
+        bufs.check(n, self.env.obs_dim(), false)?;
         let env = &mut self.env;
         match (final_obs, final_info, final_flags) {
             (Some(mut fo), Some(mut fi), Some(mut ff)) => {
-                if fo.shape() != [n, OBS_DIM] || fi.shape() != [n, INFO_DIM] || ff.shape() != [n, FLAG_DIM] {
+                let od = env.obs_dim();
+                if fo.shape() != [n, od] || fi.shape() != [n, INFO_DIM] || ff.shape() != [n, FLAG_DIM] {
                     return Err(PyValueError::new_err("final_obs/final_info/final_flags have the wrong shape"));
                 }
                 let fin = &mut FinalOut {
@@ -495,13 +539,14 @@ impl Kernel {
         self.load_actions(actions)?;
         let n = self.env.len();
         let mut bufs = Bufs { obs, reward, flags, info };
-        bufs.check(n, true)?;
+        bufs.check(n, self.env.obs_dim(), true)?;
         let env = &mut self.env;
         match (final_obs, final_flags, final_info) {
             (Some(mut fo), Some(mut ff), Some(mut fi)) => {
-                if fo.shape() != [n, OBS_DIM] || ff.shape() != [FLAG_DIM, n] || fi.shape() != [INFO_DIM, n] {
+                let od = env.obs_dim();
+                if fo.shape() != [n, od] || ff.shape() != [FLAG_DIM, n] || fi.shape() != [INFO_DIM, n] {
                     return Err(PyValueError::new_err(format!(
-                        "final_obs/final_flags/final_info must have shapes ({n}, {OBS_DIM}), ({FLAG_DIM}, {n}), \
+                        "final_obs/final_flags/final_info must have shapes ({n}, {od}), ({FLAG_DIM}, {n}), \
                          ({INFO_DIM}, {n}); got {:?}, {:?}, {:?}",
                         fo.shape(),
                         ff.shape(),
@@ -542,14 +587,14 @@ impl Kernel {
         let k = match self.fresh.iter().position(|f| f.unused(py)) {
             Some(k) => k,
             None if self.fresh.len() < FRESH_RING => {
-                self.fresh.push(FreshSet::new(py, n));
+                self.fresh.push(FreshSet::new(py, n, self.env.obs_dim()));
                 self.fresh.len() - 1
             }
             None => {
                 let k = self.fresh_next % FRESH_RING;
                 self.fresh_next = k + 1;
                 if let Some(slot) = self.fresh.get_mut(k) {
-                    *slot = FreshSet::new(py, n);
+                    *slot = FreshSet::new(py, n, self.env.obs_dim());
                 }
                 k
             }
@@ -594,9 +639,10 @@ impl Kernel {
             let env = &mut self.env;
             match (final_obs, final_flags, final_info) {
                 (Some(mut fo), Some(mut ff), Some(mut fi)) => {
-                    if fo.shape() != [n, OBS_DIM] || ff.shape() != [FLAG_DIM, n] || fi.shape() != [INFO_DIM, n] {
+                    let od = env.obs_dim();
+                    if fo.shape() != [n, od] || ff.shape() != [FLAG_DIM, n] || fi.shape() != [INFO_DIM, n] {
                         return Err(PyValueError::new_err(format!(
-                            "final_obs/final_flags/final_info must have shapes ({n}, {OBS_DIM}), ({FLAG_DIM}, {n}), \
+                            "final_obs/final_flags/final_info must have shapes ({n}, {od}), ({FLAG_DIM}, {n}), \
                              ({INFO_DIM}, {n})"
                         )));
                     }

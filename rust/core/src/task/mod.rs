@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::disturbances::DisturbanceSpec;
+use crate::disturbances::{ContextSpec, DisturbanceSpec, RandomizationConfig, CONTEXT_DIM};
 use crate::dynamics::{ActuatorLimits, Medium, ModelParams, State};
 use crate::error::{check_range, check_range_open_lo, AuvError, Result};
 use crate::rng::EnvRng;
@@ -232,6 +232,11 @@ pub struct TaskConfig {
     pub reward: RewardWeights,
     /// Initial-state distribution.
     pub init: InitSpec,
+    /// Domain randomisation: disturbance processes, ocean current, observation noise,
+    /// actuator dynamics, plant-parameter scaling and the context (all off by default). Its
+    /// medium adds to that of `disturbance`; the controllers keep `params` (the nominal model).
+    #[serde(default)]
+    pub randomization: RandomizationConfig,
 }
 
 impl Default for TaskConfig {
@@ -256,6 +261,7 @@ impl Default for TaskConfig {
             envelope: Envelope::default(),
             reward: RewardWeights::default(),
             init: InitSpec::DEFAULT,
+            randomization: RandomizationConfig::default(),
         }
     }
 }
@@ -282,6 +288,20 @@ impl TaskConfig {
     pub fn validate(&self) -> Result<()> {
         self.trajectory.validate()?;
         self.disturbance.validate()?;
+        let process = match self.disturbance {
+            DisturbanceSpec::PiecewiseConstant { .. } => Some("piecewise_constant"),
+            DisturbanceSpec::Sinusoidal { .. } => Some("sinusoidal"),
+            DisturbanceSpec::GaussMarkov { .. } => Some("gauss_markov"),
+            _ => None,
+        };
+        if let Some(kind) = process {
+            return Err(AuvError::invalid(
+                "disturbance.kind",
+                kind,
+                "must be none, constant or uniform_constant (constant over an episode); the time-varying \
+                 kinds go in randomization.accel",
+            ));
+        }
         self.params.validate()?;
         self.limits.validate()?;
         check_range_open_lo("dt_s", self.dt_s, 0.0, 1.0)?;
@@ -301,7 +321,17 @@ impl TaskConfig {
         check_range_open_lo("envelope.v_max_m_s", self.envelope.v_max_m_s, 0.0, 100.0)?;
         check_range_open_lo("envelope.r_max_rad_s", self.envelope.r_max_rad_s, 0.0, 100.0)?;
         self.reward.validate()?;
-        self.init.validate()
+        self.init.validate()?;
+        self.randomization.validate_for(self.dt_s, &self.params)
+    }
+
+    /// Length of an observation row: [`OBS_DIM`], plus [`CONTEXT_DIM`] when the context is
+    /// appended to the observation ([`ContextSpec::Observation`]).
+    pub fn obs_dim(&self) -> usize {
+        match self.randomization.context {
+            ContextSpec::Observation => OBS_DIM + CONTEXT_DIM,
+            _ => OBS_DIM,
+        }
     }
 
     /// Steps before truncation: `round(horizon_s / dt_s)`.
