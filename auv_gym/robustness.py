@@ -11,7 +11,15 @@ Factors (``name=lo:hi:n`` on the command line):
 - ``disturbance``: scale of the paper's constant disturbance (``d_u = 0.7 s, d_r = 0.45 s``);
 - ``damping_scale``: all three damping coefficients ``Xu, Yv, Nr`` scaled by the factor;
 - ``mass_scale``: ``m``, ``Iz`` and the added masses scaled by the factor;
-- ``added_mass_scale``: only the added masses ``Xu_dot, Yv_dot, Nr_dot`` scaled.
+- ``added_mass_scale``: only the added masses ``Xu_dot, Yv_dot, Nr_dot`` scaled;
+- ``current_speed``: an ocean current of that speed [m/s], its direction drawn per episode;
+- ``noise_scale``: measurement noise, a multiple of the ``"dr"`` preset's (position 0.02 m,
+  heading 0.01 rad, velocities 0.01 m/s, yaw rate 0.005 rad/s);
+- ``delay_steps``: an input delay of that many control periods (integers);
+- ``lag_tau_s``: a first-order actuator lag with that time constant [s].
+
+``--randomization`` (a preset or a .json/.toml file) sets a base randomisation at every grid
+point; a factor replaces the part it varies.
 """
 
 from __future__ import annotations
@@ -49,6 +57,35 @@ def _scale(keys: Sequence[str]) -> Callable[[dict[str, Any], float], None]:
     return apply
 
 
+def _rz(kw: dict[str, Any]) -> dict[str, Any]:
+    rz: dict[str, Any] = dict(kw.get("randomization") or {})
+    kw["randomization"] = rz
+    return rz
+
+
+def _current(kw: dict[str, Any], x: float) -> None:
+    _rz(kw)["current"] = {"kind": "random", "speed_m_s": [x, x], "direction_rad": [-math.pi, math.pi]}
+
+
+_DR_NOISE = {"pos_std_m": 0.02, "heading_std_rad": 0.01, "vel_std_m_s": 0.01, "yaw_rate_std_rad_s": 0.005}
+
+
+def _noise(kw: dict[str, Any], x: float) -> None:
+    _rz(kw)["obs_noise"] = {k: v * x for k, v in _DR_NOISE.items()}
+
+
+def _delay(kw: dict[str, Any], x: float) -> None:
+    if x != round(x):
+        raise ValueError(f"invalid delay_steps = {x}: must be a whole number of control periods")
+    rz = _rz(kw)
+    rz["actuator"] = {**dict(rz.get("actuator") or {"lag_tau_s": 0.0}), "delay_steps": round(x)}
+
+
+def _lag(kw: dict[str, Any], x: float) -> None:
+    rz = _rz(kw)
+    rz["actuator"] = {"delay_steps": 0, **dict(rz.get("actuator") or {}), "lag_tau_s": x}
+
+
 #: name -> (how it modifies the scenario keyword arguments, nominal value, description)
 FACTORS: dict[str, tuple[Callable[[dict[str, Any], float], None], float, str]] = {
     "disturbance": (_disturbance, 0.0, "scale of the paper disturbance (d_u 0.7, d_r 0.45)"),
@@ -56,6 +93,10 @@ FACTORS: dict[str, tuple[Callable[[dict[str, Any], float], None], float, str]] =
     "mass_scale": (_scale(["m_kg", "iz_kgm2", "xu_dot_kg", "yv_dot_kg", "nr_dot_kgm2"]), 1.0,
                    "plant mass and inertia / nominal"),
     "added_mass_scale": (_scale(["xu_dot_kg", "yv_dot_kg", "nr_dot_kgm2"]), 1.0, "plant added mass / nominal"),
+    "current_speed": (_current, 0.0, "ocean current speed [m/s], direction random per episode"),
+    "noise_scale": (_noise, 0.0, "measurement noise / the dr preset's (0.02 m, 0.01 rad, 0.01 m/s, 0.005 rad/s)"),
+    "delay_steps": (_delay, 0.0, "input delay [control periods of 0.05 s]"),
+    "lag_tau_s": (_lag, 0.0, "actuator first-order lag time constant [s]"),
 }
 
 
@@ -100,15 +141,21 @@ def _base_kwargs() -> dict[str, Any]:
 
 
 def sweep(policies: Sequence[str], factors: Sequence[Factor], episodes: int = 8,
-          progress: bool = True) -> dict[str, Any]:
-    """Scores ``policies`` at every grid point. Returns plain data (JSON-serialisable)."""
+          progress: bool = True, randomization: str | dict[str, Any] | None = None) -> dict[str, Any]:
+    """Scores ``policies`` at every grid point (``randomization``: a base randomisation at
+    every point, see the module docs). Returns plain data (JSON-serialisable)."""
     from auv_gym.benchmark import load_policy
     from auv_gym.benchmark.metrics import aggregate
     from auv_gym.benchmark.runner import run_scenario
     from auv_gym.benchmark.suite import Scenario
+    from auv_gym.randomization import resolve
 
     if not 1 <= len(factors) <= 2:
         raise ValueError(f"give one or two factors, got {len(factors)}")
+    base_rz = resolve(randomization) if randomization is not None else None
+    for f in factors:
+        for x in f.values:  # reject a bad grid before any run
+            FACTORS[f.name][0](_base_kwargs(), x)
     specs = [load_policy(p) for p in policies]
     ref = load_policy("nftsm")
     grids = [f.values for f in factors]
@@ -126,6 +173,8 @@ def sweep(policies: Sequence[str], factors: Sequence[Factor], episodes: int = 8,
         if (pt, spec.name) in raw:
             continue
         kw = _base_kwargs()
+        if base_rz:
+            kw["randomization"] = dict(base_rz)
         for f, x in zip(factors, pt, strict=True):
             FACTORS[f.name][0](kw, x)
         scen = Scenario(name="robustness", split="robustness", env_kwargs=kw, episodes=episodes,
@@ -157,6 +206,7 @@ def sweep(policies: Sequence[str], factors: Sequence[Factor], episodes: int = 8,
         "episodes": episodes,
         "seeds": list(range(EVAL_SEED_BASE, EVAL_SEED_BASE + episodes)),
         "score_definition": "mean RMS error of the tuned NFTSM at nominal conditions / the policy's mean RMS error",
+        "randomization": base_rz,
         "rows": rows,
     }
 
@@ -250,6 +300,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="out/robustness")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--randomization", default=None,
+                   help="base domain randomisation at every grid point: a preset (dr, none) or a .json/.toml file")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -259,7 +311,7 @@ def run(args: argparse.Namespace) -> int:
         if args.episodes < 1:
             raise ValueError(f"invalid episodes = {args.episodes}: must be >= 1")
         study = sweep(args.policy or ["nftsm", "ntsmc"], factors, episodes=args.episodes,
-                      progress=not args.no_progress)
+                      progress=not args.no_progress, randomization=args.randomization)
     except ValueError as e:
         print(f"auv-gym robustness: error: {e}", file=sys.stderr)
         return 2

@@ -179,8 +179,10 @@ def latest_checkpoint(out: Path) -> Path | None:
 
 def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, config: Path | None = None,
           resume: bool = False, progress: bool = True, tensorboard: bool = True, eval_enabled: bool = True,
-          checkpoint_every: int = 100_000) -> dict[str, Any]:
-    """Trains one agent and returns its run record (also written to ``run.json``)."""
+          checkpoint_every: int = 100_000, randomization: str | None = None) -> dict[str, Any]:
+    """Trains one agent and returns its run record (also written to ``run.json``).
+    ``randomization`` (a preset name or a .json/.toml path, see :mod:`auv_gym.randomization`)
+    replaces the env's domain randomisation; it is recorded, resolved, in the run's config."""
     import stable_baselines3
     import torch
 
@@ -189,6 +191,10 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
     if cfg["algo"] != algo:
         raise ValueError(f"config {cfg_path} is for {cfg['algo']!r}, not {algo!r}")
     env_id = env_id or str(cfg["env"])
+    if randomization is not None:
+        from auv_gym.randomization import resolve
+
+        cfg = {**cfg, "env_kwargs": {**cfg.get("env_kwargs", {}), "randomization": resolve(randomization)}}
     if not eval_enabled:
         cfg = {**cfg, "eval": {}}
     torch.set_num_threads(1)
@@ -245,6 +251,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-eval", action="store_true", help="skip the periodic held-out evaluation")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--checkpoint-every", type=int, default=100_000)
+    p.add_argument("--randomization", default=None,
+                   help="domain randomisation for training: a preset (dr, none) or a .json/.toml file")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -252,7 +260,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         rec = train(args.algo, args.env, int(args.timesteps), args.seed, out, config=args.config,
                     resume=args.resume, progress=not args.no_progress, eval_enabled=not args.no_eval,
-                    checkpoint_every=args.checkpoint_every)
+                    checkpoint_every=args.checkpoint_every, randomization=args.randomization)
     except (ValueError, FileNotFoundError) as e:
         print(f"auv-gym train: error: {e}", file=sys.stderr)
         return 2

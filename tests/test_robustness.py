@@ -53,3 +53,26 @@ def test_cli_writes_tables_and_plots(tmp_path, capsys) -> None:
     assert (out / "robustness_disturbance_mass_scale.png").is_file()
     assert main(["robustness", "--factor", "bogus=0:1:2", "--out", str(out), "--no-progress"]) == 2
     assert "unknown factor" in capsys.readouterr().err
+
+
+def test_randomisation_factors_act_on_the_plant_the_sensors_and_the_actuators() -> None:
+    # each new factor moves the NFTSM's error the expected way on the same seeds, and the
+    # documented range (current up to 0.2 m/s, noise up to 2x the dr preset, one step of delay,
+    # 0.1 s lag) degrades gracefully
+    grids = {"current_speed": (0.0, 0.2), "noise_scale": (0.0, 2.0), "delay_steps": (0.0, 1.0), "lag_tau_s": (0.0, 0.1)}
+    for name, (lo, hi) in grids.items():
+        study = sweep(["nftsm"], [parse_factor(f"{name}={lo},{hi}")], episodes=4, progress=False)
+        e0, e1 = (r["rms_error_m"]["mean"] for r in study["rows"])
+        assert e1 > e0, (name, e0, e1)
+        for r in study["rows"]:
+            assert r["diverged_fraction"] == 0.0 and r["lost_fraction"] == 0.0, (name, r)
+            assert r["rms_error_m"]["mean"] < 0.5, (name, r)
+    with pytest.raises(ValueError, match="whole number"):
+        sweep(["nftsm"], [parse_factor("delay_steps=0,1.5")], episodes=1, progress=False)
+
+
+def test_base_randomisation_is_applied_at_every_point_and_recorded() -> None:
+    plain = sweep(["nftsm"], [parse_factor("mass_scale=1.0")], episodes=2, progress=False)
+    dr = sweep(["nftsm"], [parse_factor("mass_scale=1.0")], episodes=2, progress=False, randomization="dr")
+    assert plain["randomization"] is None and dr["randomization"]["actuator"]["delay_steps"] == 1
+    assert dr["rows"][0]["rms_error_m"]["mean"] != plain["rows"][0]["rms_error_m"]["mean"]
