@@ -76,3 +76,16 @@ def test_base_randomisation_is_applied_at_every_point_and_recorded() -> None:
     dr = sweep(["nftsm"], [parse_factor("mass_scale=1.0")], episodes=2, progress=False, randomization="dr")
     assert plain["randomization"] is None and dr["randomization"]["actuator"]["delay_steps"] == 1
     assert dr["rows"][0]["rms_error_m"]["mean"] != plain["rows"][0]["rms_error_m"]["mean"]
+
+
+def test_the_committed_mass_study_regenerates_exactly(tmp_path) -> None:
+    # baselines/robustness_reference.sh regenerates every committed study; the smallest is
+    # rerun here with the shipped agents and must match the committed table bit for bit
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    committed = json.loads((root / "baselines/results/robustness/mass/robustness.json").read_text())
+    policies = ["nftsm", "ntsmc", *(str(root / f"baselines/agents/{a}/model.zip")
+                                    for a in ("ppo_seed1", "ppo_dr_seed0", "sac_seed0"))]
+    study = sweep(policies, [parse_factor("mass_scale=0.7:1.3:7")], episodes=8, progress=False)
+    assert study["rows"] == committed["rows"]

@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# The committed robustness study (issue 7): baselines/results/robustness/<factor>/.
+# Policies: the two controllers (nominal model), PPO trained nominal (best seed), PPO trained
+# under domain randomisation (auv_gym/RandomTrackingDR-v0), SAC. 8 episodes per point,
+# evaluation seeds 50 000+. About a minute in all on the 2-core machine.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+P=(--policy nftsm --policy ntsmc
+   --policy baselines/agents/ppo_seed1/model.zip --policy baselines/agents/ppo_dr_seed0/model.zip
+   --policy baselines/agents/sac_seed0/model.zip)
+R=baselines/results/robustness
+auv-gym robustness --no-progress --factor disturbance=0:3:13 "${P[@]}" --out $R/disturbance
+auv-gym robustness --no-progress --factor damping_scale=0.5:1.5:11 "${P[@]}" --out $R/damping
+auv-gym robustness --no-progress --factor mass_scale=0.7:1.3:7 "${P[@]}" --out $R/mass
+auv-gym robustness --no-progress --factor current_speed=0:0.4:9 "${P[@]}" --out $R/current
+auv-gym robustness --no-progress --factor noise_scale=0:4:9 "${P[@]}" --out $R/noise
+auv-gym robustness --no-progress --factor delay_steps=0,1,2,3,4,6 "${P[@]}" --out $R/delay
