@@ -9,7 +9,10 @@
   starts, random constant disturbances);
 - ``auv_gym/RandomTrackingDR-v0``: RandomTracking-v0 under domain randomisation (the ``"dr"``
   preset of :mod:`auv_gym.randomization`: disturbance processes, ocean current, measurement
-  noise, actuator lag and delay, plant-parameter mismatch).
+  noise, actuator lag and delay, plant-parameter mismatch);
+- ``-v1`` of each: the same task with the extended observation (27 components: the reference in
+  the body frame) and the reward's heading term on the hull's heading instead of the course
+  (learned agents no longer spin; see baselines/README.md).
 """
 
 from __future__ import annotations
@@ -21,12 +24,13 @@ import gymnasium as gym
 from auv_gym import _core
 from auv_gym.config import build_config, default_config
 from auv_gym.controllers import NFTSM, NTSMC
-from auv_gym.envs.tracking import INFO_NAMES, OBS_NAMES, TrackingEnv
+from auv_gym.envs.tracking import EXT_NAMES, INFO_NAMES, OBS_NAMES, TrackingEnv
 
 __version__: str = _core.__version__
 
 __all__ = [
     "ENV_IDS",
+    "EXT_NAMES",
     "INFO_NAMES",
     "NFTSM",
     "NTSMC",
@@ -51,6 +55,11 @@ PRESETS: dict[str, dict[str, Any]] = {
     "auv_gym/RandomTrackingDR-v0": {"trajectory": "random", "init": "random", "disturbance": "random",
                                     "horizon_s": 30.0, "randomization": "dr"},
 }
+
+# The -v1 ids: the same tasks at task version 1 (auv_gym.config.TASK_VERSIONS: the extended
+# observation and the reward's heading term on the hull's heading).
+for _id, _kw in list(PRESETS.items()):
+    PRESETS[_id.replace("-v0", "-v1")] = {**_kw, "task_version": 1}
 
 ENV_IDS: tuple[str, ...] = tuple(PRESETS)
 

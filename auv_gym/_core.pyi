@@ -9,6 +9,7 @@ __all__ = [
     "CONTEXT_DIM",
     "CONTEXT_NAMES",
     "EVAL_NAMES",
+    "EXT_NAMES",
     "FLAG_NAMES",
     "INFO_NAMES",
     "OBS_DIM",
@@ -31,6 +32,7 @@ __all__ = [
 __version__: str
 OBS_DIM: int
 OBS_NAMES: list[str]
+EXT_NAMES: list[str]
 INFO_NAMES: list[str]
 FLAG_NAMES: list[str]
 EVAL_NAMES: list[str]

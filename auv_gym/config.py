@@ -21,6 +21,7 @@ __all__ = [
     "DISTURBANCE_PRESETS",
     "INIT_PRESETS",
     "PARAMS_PRESETS",
+    "TASK_VERSIONS",
     "TRAJECTORY_PRESETS",
     "build_config",
     "default_config",
@@ -100,7 +101,7 @@ def _check_types(value: Any, path: str) -> None:
             if not isinstance(k, str):
                 raise TypeError(f"{path}: keys must be strings, got {k!r}")
             sub = f"{path}.{k}" if path else k
-            if k in ("kind", "source"):
+            if k in ("kind", "source", "heading"):
                 if not isinstance(v, str):
                     raise TypeError(f"{sub} must be a string, got {type(v).__name__} {v!r}")
             elif k == "first_turn_left":
@@ -166,6 +167,17 @@ def _merge_named(value: Any, presets: Mapping[str, Mapping[str, Any]], field: st
     return {**(dict(base) if base is not None else {}), **value}
 
 
+#: What each task version changes over the kernel's defaults (version 0). Version 1 (the
+#: ``-v1`` ids): the extended observation (27 components: the reference in the body frame,
+#: the course error, along/cross-track errors) and the reward's heading term on the hull's
+#: heading rather than the course; with them PPO stops spinning the vehicle and tracks like
+#: an underactuated vehicle (baselines/README.md, "Why v1").
+TASK_VERSIONS: dict[int, dict[str, Any]] = {
+    0: {},
+    1: {"observation": "extended", "reward": {"heading": "body"}},
+}
+
+
 def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[str, Any]:
     """The full configuration dict for keyword arguments, merged over ``base`` (default:
     :func:`default_config`). Validated by the Rust kernel.
@@ -175,7 +187,9 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
     dict), ``init`` (``"paper"``, ``"random"`` or dict), ``reward`` and ``envelope`` (partial
     dicts), ``randomization`` (a preset name of :data:`auv_gym.randomization.PRESETS`, a
     ``.json``/``.toml`` path, or a dict whose fields replace the base's; see
-    :mod:`auv_gym.randomization`), and the scalars ``tau_u_max_n``, ``tau_r_max_nm``, ``dt_s``, ``substeps``,
+    :mod:`auv_gym.randomization`), ``observation`` (``"base"``: 17 components, or
+    ``"extended"``: 27), ``task_version`` (0 or 1, applied first: :data:`TASK_VERSIONS`), and
+    the scalars ``tau_u_max_n``, ``tau_r_max_nm``, ``dt_s``, ``substeps``,
     ``horizon_s``, ``lost_track_m``.
 
     Raises:
@@ -183,6 +197,13 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
         ValueError: a value outside its allowed range (the message names the field).
     """
     cfg = copy.deepcopy(dict(base)) if base is not None else default_config()
+    version = kwargs.pop("task_version", 0)
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise TypeError(f"task_version must be an int, got {type(version).__name__} {version!r}")
+    if version not in TASK_VERSIONS:
+        raise ValueError(f"invalid task_version = {version}: must be one of {sorted(TASK_VERSIONS)}")
+    for key, value in TASK_VERSIONS[version].items():
+        cfg[key] = {**cfg[key], **value} if isinstance(value, Mapping) else value
     for key, value in kwargs.items():
         if key == "trajectory":
             cfg["trajectory"] = _trajectory(value)
@@ -192,6 +213,12 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
             cfg["init"] = _merge_named(value, INIT_PRESETS, "init", cfg["init"])
         elif key == "params":
             cfg["params"] = _merge_named(value, PARAMS_PRESETS, "params", cfg["params"])
+        elif key == "observation":
+            if not isinstance(value, str):
+                raise TypeError(f"observation must be a string ('base' or 'extended'), got {type(value).__name__}")
+            if value not in ("base", "extended"):
+                raise ValueError(f"invalid observation = {value!r}: expected 'base' (17 components) or 'extended' (27)")
+            cfg["observation"] = value
         elif key == "randomization":
             from auv_gym.randomization import resolve
 
@@ -200,6 +227,9 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
             if not isinstance(value, Mapping):
                 raise TypeError(f"{key} must be a dict, got {type(value).__name__}")
             cfg[key] = {**cfg[key], **dict(value)}
+            heading = cfg[key].get("heading", "course") if key == "reward" else "course"
+            if isinstance(heading, str) and heading not in ("course", "body"):
+                raise ValueError(f"invalid reward.heading = {heading!r}: expected 'course' or 'body'")
         elif key in ("tau_u_max_n", "tau_r_max_nm"):
             if not _is_number(value):
                 raise TypeError(f"{key} must be a real number, got {type(value).__name__} {value!r}")
@@ -214,7 +244,7 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
             cfg[key] = float(value)
         else:
             raise TypeError(f"unexpected keyword argument {key!r}")
-    _check_types({k: v for k, v in cfg.items() if k not in ("substeps", "randomization")}, "")
+    _check_types({k: v for k, v in cfg.items() if k not in ("substeps", "randomization", "observation")}, "")
     if "randomization" in cfg:
         from auv_gym.randomization import resolve
 

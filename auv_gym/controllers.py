@@ -73,6 +73,7 @@ GAIN_SETS: tuple[str, ...] = ("tuned", "paper", "paper_case1", "paper_case2")
 _KINDS = ("nftsm", "ntsmc")
 _OBS_DIM = int(_core.OBS_DIM)
 _CONTEXT_DIM = int(_core.CONTEXT_DIM)
+_EXT_DIM = len(_core.EXT_NAMES)
 
 
 @cache
@@ -215,12 +216,13 @@ class SlidingModeController:
         single = obs.ndim == 1
         if single:
             obs = obs.reshape(1, -1)
-        if obs.ndim != 2 or obs.shape[1] not in (_OBS_DIM, _OBS_DIM + _CONTEXT_DIM):
+        widths = (_OBS_DIM, _OBS_DIM + _EXT_DIM, _OBS_DIM + _CONTEXT_DIM, _OBS_DIM + _EXT_DIM + _CONTEXT_DIM)
+        if obs.ndim != 2 or obs.shape[1] not in widths:
             raise ValueError(
                 f"observation has shape {np.shape(observation)}, expected ({_OBS_DIM},) or (n, {_OBS_DIM}) "
-                f"(or {_OBS_DIM + _CONTEXT_DIM} columns with the randomisation context appended)"
+                f"(or {widths[1:]} columns: the extended observation and/or the randomisation context)"
             )
-        # the controllers use the nominal model, never the context: drop it
+        # the controllers need the first 17 components (and keep the nominal model: no context)
         obs = obs[:, :_OBS_DIM]
         n = obs.shape[0]
         if n < 1:

@@ -199,6 +199,8 @@ def _check(value: Any, path: str) -> None:
             if k in ("kind", "context"):
                 if not isinstance(v, str):
                     raise TypeError(f"{sub} must be a string, got {type(v).__name__} {v!r}")
+                if k == "context" and v not in ("off", "info", "observation"):
+                    raise ValueError(f"invalid {sub} = {v!r}: expected 'off', 'info' or 'observation'")
             elif k == "delay_steps":
                 if not isinstance(v, int) or isinstance(v, bool):
                     raise TypeError(f"{sub} must be an int, got {type(v).__name__} {v!r}")

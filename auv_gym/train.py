@@ -54,8 +54,9 @@ def cpu_name() -> str:
 
 
 def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any], vec: dict[str, Any],
-                 norm_path: Path | None = None, training: bool = True) -> Any:
-    """The SB3 adapter over one native batch, wrapped in VecNormalize as configured."""
+                 norm_path: Path | None = None, training: bool = True, gamma: float = 0.99) -> Any:
+    """The SB3 adapter over one native batch, wrapped in VecNormalize as configured (its
+    reward normalisation discounts with the algorithm's ``gamma``)."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from auv_gym.wrappers.sb3 import make_sb3_vec_env
@@ -66,7 +67,6 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any]
         venv.training = training
         return venv
     if vec.get("normalize_obs", False) or vec.get("normalize_reward", False):
-        gamma = 0.99
         venv = VecNormalize(venv, norm_obs=bool(vec.get("normalize_obs", False)),
                             norm_reward=bool(vec.get("normalize_reward", False)),
                             clip_obs=float(vec.get("clip_obs", 10.0)), gamma=gamma, training=training)
@@ -203,15 +203,16 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
     t0 = time.perf_counter()
     ckpt = latest_checkpoint(out) if resume else None
     vec = cfg["vec"]
+    gamma = float(cfg["hyperparameters"].get("gamma", 0.99))
     if ckpt is not None:
         from stable_baselines3 import PPO, SAC
 
         venv = make_vec_env(env_id, int(vec["n_envs"]), seed, cfg.get("env_kwargs", {}), vec,
-                            norm_path=ckpt / "vecnormalize.pkl")
+                            norm_path=ckpt / "vecnormalize.pkl", gamma=gamma)
         model = (PPO if algo == "ppo" else SAC).load(str(ckpt / "model.zip"), env=venv, device="cpu",
                                                      tensorboard_log=tb)
     else:
-        venv = make_vec_env(env_id, int(vec["n_envs"]), seed, cfg.get("env_kwargs", {}), vec)
+        venv = make_vec_env(env_id, int(vec["n_envs"]), seed, cfg.get("env_kwargs", {}), vec, gamma=gamma)
         model = build_model(cfg, venv, seed, tb)
     cb = _Callbacks.make(timesteps, out, cfg, checkpoint_every, progress, seed)
     remaining = max(0, timesteps - int(model.num_timesteps))

@@ -2,7 +2,10 @@
 
 A policy is *built* per scenario from the scenario's validated configuration (so controllers
 see the documented constants: limits, control period) and then *acts* on a batch of
-observations ``(n, 17)``, returning normalised actions ``(n, 2)``. ``episode_start`` marks the
+observations ``(n, d)``, returning normalised actions ``(n, 2)``: ``d`` is the policy's
+``obs_dim`` attribute if it has one (an SB3 model's observation space: 17 for agents trained on
+the ``-v0`` ids, 27 for ``-v1``), else 17. The benchmark's kernel produces the extended
+observation, whose first 17 components are the ``-v0`` observation. ``episode_start`` marks the
 rows whose episode has just begun (all of them at the first step).
 
 Policy specs accepted by :func:`load_policy` and ``auv-gym bench --policy``:
@@ -77,6 +80,11 @@ class _Predictor:
         self._model = model
         self._normalize = normalize
         self._state: Any = None
+        space = getattr(model, "observation_space", None)
+        shape = getattr(space, "shape", None)
+        #: observation width the model takes (17 for the -v0 layout, 27 for -v1); the runner
+        #: passes that many leading columns
+        self.obs_dim: int | None = int(shape[0]) if shape is not None and len(shape) == 1 else None
 
     def act(self, obs: Obs, episode_start: NDArray[np.bool_]) -> Act:
         x = self._normalize(obs) if self._normalize is not None else obs

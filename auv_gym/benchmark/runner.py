@@ -79,6 +79,9 @@ def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = 
         ValueError: the policy returned actions of the wrong shape or non-finite actions.
     """
     cfg = build_config(**scenario.env_kwargs)
+    # the extended observation: its first 17 components are the base one, so policies of
+    # either layout read the same kernel (the reward, which differs, is not scored)
+    cfg["observation"] = "extended"
     seeds = scenario.seeds(episodes)
     n = len(seeds)
     kernel = _core.Kernel(json.dumps(cfg), n, "disabled")
@@ -108,9 +111,13 @@ def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = 
         r = kernel.reference(0, k * dt)
         return [s[0], s[1], r[0], r[1]]
 
+    want = getattr(built, "obs_dim", None) or OBS_DIM
+    if want not in (OBS_DIM, obs.shape[1]):
+        raise ValueError(f"policy {policy.name!r} takes {want}-dimensional observations; the benchmark provides "
+                         f"{OBS_DIM} (-v0 layout) or {obs.shape[1]} (-v1 layout)")
     path = [path_row(0)]
     for k in range(big_k):
-        a = np.asarray(built.act(obs.copy(), episode_start.copy()))
+        a = np.asarray(built.act(obs[:, :want].copy(), episode_start.copy()))
         if a.shape != (n, 2):
             raise ValueError(f"policy {policy.name!r} returned actions of shape {a.shape}, expected {(n, 2)}")
         if not np.all(np.isfinite(a)):

@@ -15,9 +15,11 @@ from auv_gym import _core
 from auv_gym.config import build_config
 from auv_gym.envs._view import KernelView
 
-__all__ = ["OBS_NAMES", "TrackingEnv"]
+__all__ = ["EXT_NAMES", "OBS_NAMES", "TrackingEnv"]
 
 OBS_NAMES: tuple[str, ...] = tuple(_core.OBS_NAMES)
+#: The 10 components the extended observation (``observation="extended"``, the -v1 ids) appends.
+EXT_NAMES: tuple[str, ...] = tuple(_core.EXT_NAMES)
 INFO_NAMES: tuple[str, ...] = tuple(_core.INFO_NAMES)
 OBS_DIM: int = int(_core.OBS_DIM)
 _UINT64_SPAN = 2**64
@@ -70,7 +72,8 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     ## Observation Space
 
     ``Box(-b, b, (17,), float32)`` in physical units (bounds ``b`` depend on the configuration:
-    ``env.observation_space.high``). Everything a full-state feedback law needs:
+    ``env.observation_space.high``; 27 components for the -v1 ids, plus 22 with the
+    randomisation context appended). Everything a full-state feedback law needs:
 
     | index | name | unit | bound |
     |---|---|---|---|
@@ -129,6 +132,9 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     | ``reward`` | dict | see Rewards | reward weights |
     | ``params`` | str or dict | ``"paper"`` | plant parameters (``prestero``: Nr_dot = -4.88) |
     | ``envelope`` | dict | 10, 10, 10 | velocity envelope |
+    | ``observation`` | str | ``"base"`` | ``base`` (17 components) or ``extended`` (27, the -v1 ids) |
+    | ``randomization`` | str or dict | off | domain randomisation (:mod:`auv_gym.randomization`) |
+    | ``task_version`` | int | 0 | 0 or 1, applied before the other keywords (:data:`auv_gym.config.TASK_VERSIONS`) |
 
     Trajectory presets: ``paper_line``, ``paper_circle``, ``line``, ``circle`` (R 5 m,
     0.15 rad/s), ``lemniscate``, ``lawnmower``, ``random`` (:data:`auv_gym.config.TRAJECTORY_PRESETS`).
@@ -148,6 +154,11 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Version History
 
+    - v1 (``task_version=1``): ``observation="extended"`` (27 components: 10 appended,
+      :data:`EXT_NAMES`, the reference in the body frame, the course error, along/cross-track
+      errors) and ``reward={"heading": "body"}`` (the heading term scores the hull's heading,
+      so spinning the vehicle no longer pays). Dynamics, seeds and the first 17 components
+      unchanged.
     - v0: initial release.
     """
 

@@ -46,7 +46,10 @@ use crate::error::{AuvError, Result};
 use crate::fastmath;
 use crate::parallel::{PartSlot, ThreadSetting, Threads, MAX_THREADS};
 use crate::rng::EnvRng;
-use crate::task::{self, Envelope, RewardWeights, TaskConfig, FLAG_DIM, FLAG_NAMES, INFO_DIM, INFO_NAMES, OBS_DIM};
+use crate::task::{
+    self, Envelope, ObservationSpec, RewardWeights, TaskConfig, EXT_DIM, FLAG_DIM, FLAG_NAMES, INFO_DIM, INFO_NAMES,
+    OBS_DIM,
+};
 use crate::trajectories::{Circle, Lemniscate, Line, RefPoint, Trajectory, TrajectorySpec};
 
 /// What happens to an env whose episode ended.
@@ -239,6 +242,9 @@ struct Params {
     noise: bool,
     /// Length of an observation row ([`TaskConfig::obs_dim`]).
     od: usize,
+    /// The extended observation is on; its bounds.
+    ext: bool,
+    ob_ext: [f64; EXT_DIM],
     /// The bounds of the whole observation row (`od` values; the context's after the first
     /// [`OBS_DIM`]).
     ob_row: Vec<f64>,
@@ -258,6 +264,10 @@ impl Params {
             Some(Randomizer::new(&cfg.randomization, cfg.dt_s, cfg.params)?)
         };
         let mut ob_row = cfg.obs_bounds().to_vec();
+        let ext = cfg.observation == ObservationSpec::Extended;
+        if ext {
+            ob_row.extend(cfg.ext_bounds());
+        }
         if let (Some(z), ContextSpec::Observation) = (&rz, cfg.randomization.context) {
             let mut b = z.context_bounds();
             // the context's mean accelerations include the task's constant disturbance
@@ -284,6 +294,8 @@ impl Params {
             simd: SimdLevel::detect(),
             noise: cfg.randomization.obs_noise.is_on(),
             od: cfg.obs_dim(),
+            ext,
+            ob_ext: cfg.ext_bounds(),
             ob_row,
             rz,
         })
@@ -646,13 +658,21 @@ impl<'a> Lanes<'a> {
         let s = self.state(i);
         let rf = self.traj[i].eval(0.0);
         let row = obs_row(self.obs, self.od, i);
-        match &p.rz {
+        let (so, sn, cs) = match &p.rz {
             Some(rz) if p.noise => {
                 let sm = rz.measure(&mut self.rz[i], &s);
                 let (sn, cs) = fastmath::sin_cos(sm.psi);
-                task::observe(&sm, sn, cs, &rf, [0.0, 0.0], &p.ob, row);
+                (sm, sn, cs)
             }
-            _ => task::observe(&s, self.sn[i], self.cs[i], &rf, [0.0, 0.0], &p.ob, row),
+            _ => (s, self.sn[i], self.cs[i]),
+        };
+        task::observe(&so, sn, cs, &rf, [0.0, 0.0], &p.ob, row);
+        if p.ext {
+            let ev = task::observation_ext(so.x - rf.p[0], so.y - rf.p[1], sn, cs, &rf, &p.ob_ext);
+            let o = i * self.od + OBS_DIM;
+            for (x, v) in self.obs[o..o + EXT_DIM].iter_mut().zip(ev) {
+                *x = v;
+            }
         }
         self.write_context(i);
         self.reward[i] = 0.0;
@@ -668,18 +688,22 @@ impl<'a> Lanes<'a> {
 }
 
 impl Lanes<'_> {
-    /// Writes env `i`'s context after the first [`OBS_DIM`] values of its observation row
+    /// Writes env `i`'s context into the last [`CONTEXT_DIM`] values of its observation row
     /// (nothing when the context is not part of the observation).
     #[inline]
     fn write_context(&mut self, i: usize) {
-        if self.od > OBS_DIM {
-            let row = &mut self.obs[i * self.od + OBS_DIM..(i + 1) * self.od];
+        // rows hold 17 or 27 values without the context, 39 or 49 with it
+        if self.od >= OBS_DIM + CONTEXT_DIM {
+            let row = &mut self.obs[(i + 1) * self.od - CONTEXT_DIM..(i + 1) * self.od];
             for (o, c) in row.iter_mut().zip(&self.ctx[i]) {
                 *o = *c as f32;
             }
         }
     }
 }
+
+// an observation row is told apart by its length: 17, 27 (extended), 39, 49 (with the context)
+const _: () = assert!(OBS_DIM + EXT_DIM < OBS_DIM + CONTEXT_DIM);
 
 /// The first [`OBS_DIM`] values of row `i` of a buffer with rows of `od >= OBS_DIM` values.
 #[inline(always)]
@@ -1085,7 +1109,8 @@ fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
         let w = Medium { vc_x: wk.vc_x, vc_y: wk.vc_y, ..Medium::default() };
         let gv = task::ground_velocity(&s, sn, cs, &w);
         let a = [au[k], ar[k]];
-        let rw = task::reward_with(&weights, e, gv, &q, a, [pau[k], par[k]], |z| M::exp(z, &mut bad));
+        let hv = task::heading_vector(&weights, gv, sn, cs);
+        let rw = task::reward_with(&weights, e, hv, &q, a, [pau[k], par[k]], |z| M::exp(z, &mut bad));
         reward[k] = blend(d, reward_lo, rw);
         term[k] = d | lo;
         trunc[k] = steps1[k] >= max_steps;
@@ -1100,6 +1125,18 @@ fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
     }
     if bad {
         return true;
+    }
+    // the extended observation's components (lane-wise; off for the -v0 ids)
+    let mut ext = [[0f32; W]; EXT_DIM];
+    if p.ext {
+        for k in 0..W {
+            let (sn, cs) = (blend(div[k], sn0[k], sn1[k]), blend(div[k], cs0[k], cs1[k]));
+            let q = RefPoint { p: [px[k], py[k]], v: [rvx[k], rvy[k]], a: [rax[k], ray[k]], j: [rjx[k], rjy[k]] };
+            let ev = task::observation_ext(x_e[k], y_e[k], sn, cs, &q, &p.ob_ext);
+            for (col, val) in ext.iter_mut().zip(ev) {
+                col[k] = val;
+            }
+        }
     }
     if DR && p.noise {
         // the observation of the measured state (after the fast/checked decision: the noise
@@ -1122,6 +1159,12 @@ fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
                 for (col, val) in obs.iter_mut().zip(ov) {
                     col[k] = val;
                 }
+                if p.ext {
+                    let ev = task::observation_ext(sm.x - q.p[0], sm.y - q.p[1], sn, cs, &q, &p.ob_ext);
+                    for (col, val) in ext.iter_mut().zip(ev) {
+                        col[k] = val;
+                    }
+                }
             }
         }
     }
@@ -1141,6 +1184,14 @@ fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
     store(i_t, &t, o, m);
     let od = l.od;
     write_obs_rows(p.simd, &obs, &mut l.obs[o * od..(o + m) * od], od);
+    if p.ext {
+        for k in 0..m {
+            let row = &mut l.obs[(o + k) * od + OBS_DIM..(o + k) * od + OBS_DIM + EXT_DIM];
+            for (x, col) in row.iter_mut().zip(&ext) {
+                *x = col[k];
+            }
+        }
+    }
     if DR {
         for i in o..o + m {
             l.write_context(i);
@@ -2501,9 +2552,16 @@ mod tests {
         TaskConfig { randomization: rz, ..random_cfg() }
     }
 
+    /// The `-v1` task: extended observation and body heading term, here with the context too.
+    fn v1_dr_cfg() -> TaskConfig {
+        let mut c = TaskConfig { observation: ObservationSpec::Extended, ..dr_cfg() };
+        c.reward.heading = task::HeadingTerm::Body;
+        c
+    }
+
     #[test]
     fn batch_of_n_equals_n_single_envs() {
-        for cfg in [TaskConfig::default(), random_cfg(), dr_cfg()] {
+        for cfg in [TaskConfig::default(), random_cfg(), dr_cfg(), v1_dr_cfg()] {
             let od = cfg.obs_dim();
             let n = 5;
             let mut batch = BatchEnv::new(cfg.clone(), n, Autoreset::Disabled).unwrap();
@@ -2539,7 +2597,7 @@ mod tests {
     #[test]
     fn results_do_not_depend_on_threads_simd_level_or_batch_size() {
         for mode in [Autoreset::NextStep, Autoreset::SameStep] {
-            for cfg in [TaskConfig { horizon_s: 1.0, ..TaskConfig::default() }, random_cfg(), dr_cfg()] {
+            for cfg in [TaskConfig { horizon_s: 1.0, ..TaskConfig::default() }, random_cfg(), dr_cfg(), v1_dr_cfg()] {
                 let n = 3 * SPLIT + 7;
                 let seeds: Vec<u64> = (0..n as u64).map(|i| 1000 + i).collect();
                 let mut reference = BatchEnv::with_threads(cfg.clone(), n, mode, ThreadSetting::Fixed(1)).unwrap();
@@ -2755,6 +2813,63 @@ mod tests {
         // a snapshot of a batch without randomisation does not fit
         let plain = BatchEnv::new(random_cfg(), 9, Autoreset::NextStep).unwrap();
         assert!(copy.restore(plain.snapshot()).is_err());
+    }
+
+    #[test]
+    fn the_extended_observation_appends_the_reference_in_the_body_frame() {
+        let base = random_cfg();
+        let ext = TaskConfig { observation: ObservationSpec::Extended, ..random_cfg() };
+        assert_eq!(ext.obs_dim(), OBS_DIM + EXT_DIM);
+        let acts = actions(40);
+        let mut e = BatchEnv::new(ext, 1, Autoreset::Disabled).unwrap();
+        let (a, ra, sa) = run_one(&mut BatchEnv::new(base, 1, Autoreset::Disabled).unwrap(), 6, &acts);
+        let (b, rb, sb) = run_one(&mut e, 6, &acts);
+        assert_eq!(sa, sb);
+        assert_eq!(ra, rb, "the course heading term is unchanged");
+        for (oa, ob) in a.iter().zip(&b) {
+            assert_eq!(oa[..], ob[..OBS_DIM]);
+            // the definitions, from the observed base components
+            let f = |k: usize| f64::from(ob[k]);
+            let (c, sn) = (f(2), f(3));
+            let body = |x: f64, y: f64| (c * x + sn * y, -sn * x + c * y);
+            let (vbx, vby) = body(f(7), f(8));
+            let speed = f(7).hypot(f(8));
+            let want = [
+                vbx,
+                vby,
+                body(f(9), f(10)).0,
+                body(f(9), f(10)).1,
+                body(f(11), f(12)).0,
+                body(f(11), f(12)).1,
+                vbx / speed,
+                vby / speed,
+                (f(7) * f(0) + f(8) * f(1)) / speed,
+                (f(7) * f(1) - f(8) * f(0)) / speed,
+            ];
+            for (k, w) in want.iter().enumerate() {
+                assert!(
+                    (f(OBS_DIM + k) - w).abs() < 1e-5 * (1.0 + w.abs()),
+                    "component {k}: {} vs {w}",
+                    f(OBS_DIM + k)
+                );
+            }
+            assert!((f(23).powi(2) + f(24).powi(2) - 1.0).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn the_body_heading_term_scores_the_hull_not_the_course() {
+        // a vehicle crabbing sideways along the reference: the course term pays in full, the
+        // body term sees the hull at 90 degrees
+        let q = RefPoint { p: [0.0, 0.0], v: [1.0, 0.0], a: [0.0; 2], j: [0.0; 2] };
+        let mut w = RewardWeights { w_track: 0.0, w_effort: 0.0, w_smooth: 0.0, ..RewardWeights::default() };
+        let (sn, cs) = (1.0, 0.0); // psi = 90 degrees
+        let gv = [0.5, 0.0]; // moving along x (sideways for the hull)
+        let r_course = task::reward(&w, 0.0, task::heading_vector(&w, gv, sn, cs), &q, [0.0; 2], [0.0; 2]);
+        w.heading = task::HeadingTerm::Body;
+        let r_body = task::reward(&w, 0.0, task::heading_vector(&w, gv, sn, cs), &q, [0.0; 2], [0.0; 2]);
+        assert!((r_course - w.w_heading).abs() < 1e-12);
+        assert!((r_body - 0.5 * w.w_heading).abs() < 1e-12);
     }
 
     #[test]

@@ -35,6 +35,51 @@ pub const OBS_NAMES: [&str; OBS_DIM] = [
     "prev_action_r", // 16 previous normalised yaw action [-1, 1]
 ];
 
+/// Number of components the extended observation ([`ObservationSpec::Extended`]) appends.
+pub const EXT_DIM: usize = 10;
+
+/// The extended observation's extra components, in order (after [`OBS_NAMES`]): the
+/// reference's velocity, acceleration and jerk in the body frame, the reference course relative
+/// to the heading, and the position error in the reference's tangent frame.
+pub const EXT_NAMES: [&str; EXT_DIM] = [
+    "xd_dot_body_m_s",    // 17 reference velocity along the body x axis [m/s]
+    "yd_dot_body_m_s",    // 18 reference velocity along the body y axis [m/s]
+    "xd_ddot_body_m_s2",  // 19 reference acceleration, body x [m/s^2]
+    "yd_ddot_body_m_s2",  // 20 reference acceleration, body y [m/s^2]
+    "xd_dddot_body_m_s3", // 21 reference jerk, body x [m/s^3]
+    "yd_dddot_body_m_s3", // 22 reference jerk, body y [m/s^3]
+    "cos_course_err",     // 23 cos(chi_d - psi), chi_d the reference course (0 if |p_d'| < 1e-6)
+    "sin_course_err",     // 24 sin(chi_d - psi)
+    "e_along_m",          // 25 position error along the reference velocity [m]
+    "e_cross_m",          // 26 position error across it (left positive) [m]
+];
+
+/// Which observation the task produces. JSON: `"base"` (the default; the 17 components of
+/// [`OBS_NAMES`], the `-v0` ids) or `"extended"` (those, then the 10 of [`EXT_NAMES`]; the
+/// `-v1` ids).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObservationSpec {
+    /// [`OBS_NAMES`].
+    #[default]
+    Base,
+    /// [`OBS_NAMES`] then [`EXT_NAMES`]: the reference in the body frame, so that a policy
+    /// need not learn the rotation by `psi` itself.
+    Extended,
+}
+
+/// What the heading term of the reward compares with the reference course. JSON: `"course"`
+/// (the default, `-v0`) or `"body"` (`-v1`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HeadingTerm {
+    /// The course of the ground velocity `atan2(y', x')`.
+    #[default]
+    Course,
+    /// The hull's heading `psi` (a spinning vehicle pays for it; see baselines/README.md).
+    Body,
+}
+
 /// Number of float info components written per step.
 pub const INFO_DIM: usize = 6;
 /// Names of the float info components: unscaled (saturated) inputs, errors, time.
@@ -59,11 +104,21 @@ pub struct RewardWeights {
     pub w_smooth: f64,
     /// Length scale of the tracking term [m].
     pub track_scale_m: f64,
+    /// What the heading term compares with the reference course.
+    #[serde(default)]
+    pub heading: HeadingTerm,
 }
 
 impl Default for RewardWeights {
     fn default() -> Self {
-        RewardWeights { w_track: 1.0, w_heading: 0.2, w_effort: 0.05, w_smooth: 0.1, track_scale_m: 1.0 }
+        RewardWeights {
+            w_track: 1.0,
+            w_heading: 0.2,
+            w_effort: 0.05,
+            w_smooth: 0.1,
+            track_scale_m: 1.0,
+            heading: HeadingTerm::Course,
+        }
     }
 }
 
@@ -237,6 +292,9 @@ pub struct TaskConfig {
     /// medium adds to that of `disturbance`; the controllers keep `params` (the nominal model).
     #[serde(default)]
     pub randomization: RandomizationConfig,
+    /// Which observation the task produces.
+    #[serde(default)]
+    pub observation: ObservationSpec,
 }
 
 impl Default for TaskConfig {
@@ -262,6 +320,7 @@ impl Default for TaskConfig {
             reward: RewardWeights::default(),
             init: InitSpec::DEFAULT,
             randomization: RandomizationConfig::default(),
+            observation: ObservationSpec::Base,
         }
     }
 }
@@ -325,13 +384,28 @@ impl TaskConfig {
         self.randomization.validate_for(self.dt_s, &self.params)
     }
 
-    /// Length of an observation row: [`OBS_DIM`], plus [`CONTEXT_DIM`] when the context is
-    /// appended to the observation ([`ContextSpec::Observation`]).
+    /// Length of an observation row: [`OBS_DIM`], plus [`EXT_DIM`] for the extended
+    /// observation, plus [`CONTEXT_DIM`] when the context is appended to the observation
+    /// ([`ContextSpec::Observation`]).
     pub fn obs_dim(&self) -> usize {
-        match self.randomization.context {
-            ContextSpec::Observation => OBS_DIM + CONTEXT_DIM,
-            _ => OBS_DIM,
+        self.context_offset() + if self.randomization.context == ContextSpec::Observation { CONTEXT_DIM } else { 0 }
+    }
+
+    /// Where the context starts in an observation row: [`OBS_DIM`], or [`OBS_DIM`] +
+    /// [`EXT_DIM`] for the extended observation.
+    pub fn context_offset(&self) -> usize {
+        match self.observation {
+            ObservationSpec::Base => OBS_DIM,
+            ObservationSpec::Extended => OBS_DIM + EXT_DIM,
         }
+    }
+
+    /// Bounds of the extended components ([`EXT_NAMES`]; they are clipped to them).
+    pub fn ext_bounds(&self) -> [f64; EXT_DIM] {
+        let b = self.trajectory.bounds();
+        let e = self.error_bound() * std::f64::consts::SQRT_2;
+        let pad = |x: f64| x * (1.0 + 1e-6) + 1e-6;
+        [pad(b.vel), pad(b.vel), pad(b.acc), pad(b.acc), pad(b.jerk), pad(b.jerk), 1.0, 1.0, e, e]
     }
 
     /// Steps before truncation: `round(horizon_s / dt_s)`.
@@ -473,19 +547,21 @@ pub fn observation(
 /// `R = w_track exp(-|e| / track_scale_m) + w_heading (1 + cos Δχ)/2
 ///      - w_effort (a_u² + a_r²)/2 - w_smooth |a - a_prev|²/8`,
 ///
-/// where `e = p - p_d`, `Δχ` is the angle between the ground velocity `p'` and the reference
-/// velocity `p_d'` (`cos Δχ = 0` when either is below 1e-6 m/s), and `a` the normalised action.
+/// where `e = p - p_d`, `Δχ` is the angle between `heading_dir` and the reference velocity
+/// `p_d'` (`cos Δχ = 0` when either is below 1e-6 in norm), and `a` the normalised action.
+/// `heading_dir` is [`heading_vector`]: the ground velocity `p'` ([`HeadingTerm::Course`]) or
+/// the hull's axis ([`HeadingTerm::Body`]).
 /// Bounded in [`RewardWeights::bounds`]. The exponential is [`crate::fastmath::exp`].
 #[inline]
 pub fn reward(
     w: &RewardWeights,
     pos_err: f64,
-    ground_vel: [f64; 2],
+    heading_dir: [f64; 2],
     rf: &RefPoint,
     a: [f64; 2],
     prev_a: [f64; 2],
 ) -> f64 {
-    reward_with(w, pos_err, ground_vel, rf, a, prev_a, crate::fastmath::exp)
+    reward_with(w, pos_err, heading_dir, rf, a, prev_a, crate::fastmath::exp)
 }
 
 /// [`reward`] with the exponential supplied (the batch passes a vectorised evaluation of
@@ -494,20 +570,60 @@ pub fn reward(
 pub fn reward_with(
     w: &RewardWeights,
     pos_err: f64,
-    ground_vel: [f64; 2],
+    heading_dir: [f64; 2],
     rf: &RefPoint,
     a: [f64; 2],
     prev_a: [f64; 2],
     mut exp: impl FnMut(f64) -> f64,
 ) -> f64 {
     let track = exp(-pos_err / w.track_scale_m);
-    let dot = ground_vel[0] * rf.v[0] + ground_vel[1] * rf.v[1];
-    let n2 = (ground_vel[0] * ground_vel[0] + ground_vel[1] * ground_vel[1]) * (rf.v[0] * rf.v[0] + rf.v[1] * rf.v[1]);
+    let g = heading_dir;
+    let dot = g[0] * rf.v[0] + g[1] * rf.v[1];
+    let n2 = (g[0] * g[0] + g[1] * g[1]) * (rf.v[0] * rf.v[0] + rf.v[1] * rf.v[1]);
     let cos_dchi = if n2 > 1e-24 { (dot / n2.sqrt()).clamp(-1.0, 1.0) } else { 0.0 };
     let effort = 0.5 * (a[0] * a[0] + a[1] * a[1]);
     let (du, dr) = (a[0] - prev_a[0], a[1] - prev_a[1]);
     let smooth = 0.125 * (du * du + dr * dr);
     w.w_track * track + w.w_heading * 0.5 * (1.0 + cos_dchi) - w.w_effort * effort - w.w_smooth * smooth
+}
+
+/// The extended observation's components ([`EXT_NAMES`]) for position error `(x_e, y_e)`,
+/// heading `(sin psi, cos psi)` and reference `rf`, each clipped to `[-b_k, b_k]`.
+#[inline(always)]
+pub fn observation_ext(
+    x_e: f64,
+    y_e: f64,
+    sin_psi: f64,
+    cos_psi: f64,
+    rf: &RefPoint,
+    b: &[f64; EXT_DIM],
+) -> [f32; EXT_DIM] {
+    let body = |v: [f64; 2]| (cos_psi * v[0] + sin_psi * v[1], -sin_psi * v[0] + cos_psi * v[1]);
+    let (vbx, vby) = body(rf.v);
+    let (abx, aby) = body(rf.a);
+    let (jbx, jby) = body(rf.j);
+    let speed = (rf.v[0] * rf.v[0] + rf.v[1] * rf.v[1]).sqrt();
+    let (cx, sx, tx, ty) =
+        if speed > 1e-6 { (vbx / speed, vby / speed, rf.v[0] / speed, rf.v[1] / speed) } else { (0.0, 0.0, 0.0, 0.0) };
+    let vals = [vbx, vby, abx, aby, jbx, jby, cx, sx, tx * x_e + ty * y_e, tx * y_e - ty * x_e];
+    let mut out = [0f32; EXT_DIM];
+    for ((o, v), bk) in out.iter_mut().zip(vals).zip(b) {
+        let lo = -*bk;
+        let v = if v < lo { lo } else { v };
+        *o = (if v > *bk { *bk } else { v }) as f32;
+    }
+    out
+}
+
+/// The direction the reward's heading term compares with the reference velocity: the ground
+/// velocity `gv` ([`HeadingTerm::Course`]) or the hull's axis `(cos psi, sin psi)`
+/// ([`HeadingTerm::Body`]).
+#[inline(always)]
+pub fn heading_vector(w: &RewardWeights, gv: [f64; 2], sin_psi: f64, cos_psi: f64) -> [f64; 2] {
+    match w.heading {
+        HeadingTerm::Course => gv,
+        HeadingTerm::Body => [cos_psi, sin_psi],
+    }
 }
 
 /// Ground velocity `p'` of state `s` in {I} (includes the current).
