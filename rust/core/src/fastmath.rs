@@ -200,6 +200,264 @@ pub fn exp(x: f64) -> f64 {
     }
 }
 
+// ---------------------------------------------------------------------------------------------
+// `ln`, `pow`, `tanh`, `sech²` for the control law (NFTSM/NTSMC, `crate::control`)
+// ---------------------------------------------------------------------------------------------
+
+// fdlibm `e_log.c`: minimax polynomial of `R(s²)` in `ln(1+f) = 2s + s R`, `s = f/(2+f)`.
+const LG1: f64 = f64::from_bits(0x3FE5_5555_5555_5593); // 6.666_666_666_666_735_130e-1
+const LG2: f64 = f64::from_bits(0x3FD9_9999_9997_FA04); // 3.999_999_999_940_941_908e-1
+const LG3: f64 = f64::from_bits(0x3FD2_4924_9422_9359); // 2.857_142_874_366_239_149e-1
+const LG4: f64 = f64::from_bits(0x3FCC_71C5_1D8E_78AF); // 2.222_219_843_214_978_396e-1
+const LG5: f64 = f64::from_bits(0x3FC7_4664_96CB_03DE); // 1.818_357_216_161_805_012e-1
+const LG6: f64 = f64::from_bits(0x3FC3_9A09_D078_C69F); // 1.531_383_769_920_937_332e-1
+const LG7: f64 = f64::from_bits(0x3FC2_F112_DF3E_5244); // 1.479_819_860_511_658_591e-1
+
+// fdlibm `s_expm1.c`: the scaled coefficients of its rational approximation of `expm1(r)`.
+const Q1: f64 = f64::from_bits(0xBFA1_1111_1111_10F4); // -3.333_333_333_333_313_164_28e-2
+const Q2: f64 = f64::from_bits(0x3F5A_01A0_19FE_5585); // 1.587_301_587_254_814_601_65e-3
+const Q3: f64 = f64::from_bits(0xBF14_CE19_9EAA_DBB7); // -7.936_507_578_674_879_424_73e-5
+const Q4: f64 = f64::from_bits(0x3ED0_CFCA_86E6_5239); // 4.008_217_827_329_362_395_52e-6
+const Q5: f64 = f64::from_bits(0xBE8A_FDB7_6E09_C32D); // -2.010_992_181_836_243_713_26e-7
+
+/// `2^27 + 1`: Dekker's splitting constant (a double times it splits into two 26-bit halves).
+const SPLIT: f64 = 134_217_729.0;
+/// `2^52`: `from_bits(2^52 bits | i) - 2^52 = i` converts a small integer without `cvtqq2pd`.
+const TWO52: f64 = 4_503_599_627_370_496.0;
+
+/// Dekker's exact product without FMA: `a b = p + e` exactly (no overflow for the magnitudes
+/// used here, `|a|, |b| < 2^995`).
+#[inline(always)]
+fn two_prod(a: f64, b: f64) -> (f64, f64) {
+    let p = a * b;
+    let (ah, al) = split(a);
+    let (bh, bl) = split(b);
+    let e = ((ah * bh - p) + ah * bl + al * bh) + al * bl;
+    (p, e)
+}
+
+/// `a = hi + lo` with 26 significant bits in each half (Veltkamp).
+#[inline(always)]
+fn split(a: f64) -> (f64, f64) {
+    let c = SPLIT * a;
+    let hi = c - (c - a);
+    (hi, a - hi)
+}
+
+/// `ln x` as a double-double `hi + lo` (`|lo| <= ulp(hi) / 2`) without range check, for
+/// positive normal finite `x` ([`ln_in_range`]); finite garbage otherwise. Branch-free;
+/// vectorises.
+///
+/// fdlibm's `e_log.c` (musl `log.c` before 1.1.20) carried in double-double:
+/// `x = 2^k (1 + f)` with `1 + f` in `[√2/2, √2)` (from the bits), `s = f / (2 + f)`,
+/// `ln(1 + f) = f - f²/2 + s (f²/2 + R(s²))`, and `ln x = k ln2_hi + ln(1 + f) + k ln2_lo`.
+/// `k ln2_hi` (32-bit constant) and `f` are exact, `f²` is formed exactly (Dekker), the two
+/// leading sums are error-free (two-sum), so only the small correction `s (f²/2 + R)` (at most
+/// `0.024`) carries a rounding error: `|hi + lo - ln x| < 2^-55.5`, about `2^-57 |ln x|` and
+/// never worse than `2^-54 |ln x|` (the bound of `R` is `2^-58.45`).
+#[inline(always)]
+pub fn ln_dd_fast(x: f64) -> (f64, f64) {
+    let ix = x.to_bits();
+    // musl: move the high word so that the exponent field counts from √2/2, not from 1
+    let hx = (ix >> 32).wrapping_add(0x3FF0_0000 - 0x3FE6_A09E);
+    let biased = (hx >> 20) & 0x7FF;
+    let dk = f64::from_bits(TWO52.to_bits() | biased) - (TWO52 + 1023.0);
+    let m = f64::from_bits((((hx & 0x000F_FFFF) + 0x3FE6_A09E) << 32) | (ix & 0xFFFF_FFFF));
+    let f = m - 1.0;
+    let s = f / (2.0 + f);
+    let z = s * s;
+    let w = z * z;
+    let t1 = w * (LG2 + w * (LG4 + w * LG6));
+    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
+    let r = t2 + t1;
+    // f²/2 exactly, as hfsq_hi + hfsq_lo
+    let (ff, ff_err) = two_prod(f, f);
+    let (hfsq_hi, hfsq_lo) = (0.5 * ff, 0.5 * ff_err);
+    let corr = s * (hfsq_hi + r);
+    // f - hfsq_hi (|f| > |hfsq_hi|: fast two-sum)
+    let a1 = f - hfsq_hi;
+    let e1 = (f - a1) - hfsq_hi;
+    // k ln2_hi + a1 (either may be larger: two-sum)
+    let big = dk * LN2_HI;
+    let sum = big + a1;
+    let bb = sum - big;
+    let e2 = (big - (sum - bb)) + (a1 - bb);
+    let lo = ((e2 + e1) - hfsq_lo + corr) + dk * LN2_LO;
+    // renormalise (|sum| > |lo|)
+    let hi = sum + lo;
+    (hi, lo - (hi - sum))
+}
+
+/// True when [`ln_dd_fast`] / [`ln_fast`] are valid for `x`: positive, normal and finite
+/// (false for 0, subnormals, infinities, negative numbers and NaN).
+#[inline(always)]
+pub fn ln_in_range(x: f64) -> bool {
+    (f64::MIN_POSITIVE..=f64::MAX).contains(&x)
+}
+
+/// `ln x` without range check (the `hi` of [`ln_dd_fast`], i.e. the double-double rounded
+/// once): < 1 ulp (0.5 ulp plus `2^-54 |ln x|`) for [`ln_in_range`] arguments.
+///
+/// ```
+/// use approx::assert_relative_eq;
+/// assert_relative_eq!(auv_core::fastmath::ln_fast(3.7), 3.7f64.ln(), epsilon = 1e-16);
+/// ```
+#[inline(always)]
+pub fn ln_fast(x: f64) -> f64 {
+    ln_dd_fast(x).0
+}
+
+/// `ln x` for every `x`: [`ln_fast`] in its range, `std` beyond (0 gives `-inf`, a
+/// subnormal its logarithm, a negative number or NaN gives NaN).
+#[inline]
+pub fn ln(x: f64) -> f64 {
+    if ln_in_range(x) {
+        ln_fast(x)
+    } else {
+        x.ln()
+    }
+}
+
+/// `exp(hi + lo)` for a double-double argument (`|lo| <= ulp(hi)`), without range check: valid
+/// for `EXP_FAST_MIN <= hi <= EXP_FAST_MAX`. [`exp_fast`] with the tail `lo` folded into the
+/// Cody-Waite remainder: `r = (hi - k ln2_hi) - (k ln2_lo - lo)`; < 1 ulp.
+#[inline(always)]
+fn exp_dd_fast(xh: f64, xl: f64) -> f64 {
+    let t = xh * INV_LN2 + TOINT;
+    let k = t - TOINT;
+    let hi = xh - k * LN2_HI;
+    let lo = k * LN2_LO - xl;
+    let r = hi - lo;
+    let rr = r * r;
+    let c = r - rr * (P1 + rr * (P2 + rr * (P3 + rr * (P4 + rr * P5))));
+    let y = 1.0 + ((r * c) / (2.0 - c) - lo + hi);
+    let ki = t.to_bits().wrapping_sub(TOINT.to_bits());
+    let scale = f64::from_bits(ki.wrapping_add(1023) << 52);
+    y * scale
+}
+
+/// `x^a` for `x >= 0`, `a > 0`, without range check: `exp(a ln x)` with `ln x` a
+/// double-double ([`ln_dd_fast`]), `a ln x` formed exactly (Dekker) and the exponential taking
+/// the double-double ([`exp_fast`]'s kernel). `0^a = 0`. Valid for [`pow_in_range`] arguments,
+/// where it is within 2 ulp of the correctly rounded `x^a` (< 1 ulp from the exponential,
+/// plus `a |ln x|` times the relative error of the logarithm: at most `a 2^-55.5`, i.e.
+/// < 0.25 ulp for `a <= 10`). Finite garbage or NaN outside the range. Branch-free; vectorises.
+///
+/// ```
+/// use approx::assert_relative_eq;
+/// let p = auv_core::fastmath::pow_fast(0.37, 5.0 / 3.0);
+/// assert_relative_eq!(p, 0.37f64.powf(5.0 / 3.0), max_relative = 3e-16);
+/// assert_eq!(auv_core::fastmath::pow_fast(0.0, 1.0 / 3.0), 0.0);
+/// ```
+#[inline(always)]
+pub fn pow_fast(x: f64, a: f64) -> f64 {
+    let (lh, ll) = ln_dd_fast(x);
+    let (yh, yl) = two_prod(a, lh);
+    let v = exp_dd_fast(yh, yl + a * ll);
+    if x == 0.0 {
+        0.0
+    } else {
+        v
+    }
+}
+
+/// True when [`pow_fast`] is valid for `(x, a)`: `a` in `(0, 1020]` and `x = 0`, or `x`
+/// positive, normal and finite with `a (|e| + 1) <= 1020`, where `e` is the binary exponent of
+/// `x` (so `|a ln x| <= 707` and neither the exponential's scale nor its result leave the
+/// normal range). For the control law (`a <= 10`) that is every `x` in `[2^-101, 2^102)`.
+/// False for NaN.
+#[inline(always)]
+pub fn pow_in_range(x: f64, a: f64) -> bool {
+    let biased = (x.to_bits() >> 52) as i64; // sign bit included: negative x fail below
+    let e = (biased - 1023).abs() + 1;
+    let exp_ok = (1..=2046).contains(&biased) && a * (e as f64) <= 1020.0;
+    a > 0.0 && a <= 1020.0 && (x == 0.0 || exp_ok)
+}
+
+/// `x^a` for every `x >= 0`, `a > 0`: [`pow_fast`] in its range, `std`'s `powf` beyond
+/// (subnormal or huge `x`, infinity, NaN). Within 2 ulp of the correctly rounded value.
+///
+/// ```
+/// use approx::assert_relative_eq;
+/// assert_relative_eq!(auv_core::fastmath::pow(1e-200, 1.0 / 3.0), 1e-200f64.powf(1.0 / 3.0));
+/// ```
+#[inline]
+pub fn pow(x: f64, a: f64) -> f64 {
+    if pow_in_range(x, a) {
+        pow_fast(x, a)
+    } else {
+        x.powf(a)
+    }
+}
+
+/// Largest `|z|` for which [`tanh_sech2`] evaluates `sech² z`; beyond it `sech² z` is returned
+/// as 0 (its true value is below `4 e^-704 < 1e-305`) and `tanh z` as `±1`.
+pub const TANH_SECH2_ZMAX: f64 = 352.0;
+
+/// `(tanh z, sech² z)` for every `z`, branch-free (selects only); vectorises.
+///
+/// With `t = min(|z|, TANH_SECH2_ZMAX)`, `E = e^(-2t)` and `M = E - 1 = expm1(-2t)` from one
+/// fdlibm `expm1` reduction (`s_expm1.c`: `-2t = k ln2 + r`, the rational approximation of
+/// `expm1(r)` with the reduction's rounding error carried along, then
+/// `M = 2^k expm1(r) + (2^k - 1)` and `E = 2^k (1 + expm1(r))`):
+/// `tanh |z| = -M / (2 + M)` and `sech² z = 4E / (2 + M)²` (no cancellation: `2 + M = 1 + E`
+/// is in `[1, 2]`), `tanh z` takes the sign of `z` (so `tanh(-0) = -0`).
+///
+/// Accuracy (against correctly rounded values; see the tests): `tanh` within 2 ulp, `sech²`
+/// within 4 ulp for `|z| <= TANH_SECH2_ZMAX`; `tanh` is exactly `±1` for `|z| >= 19.1`,
+/// `sech²` is exactly 0 beyond `TANH_SECH2_ZMAX` (`std`'s `1/cosh²` reaches 0 at `|z| = 355`);
+/// `tanh(0) = 0`, `sech²(0) = 1`; NaN gives NaN. Infinities give `(±1, 0)`.
+///
+/// ```
+/// use approx::assert_relative_eq;
+/// let (t, s) = auv_core::fastmath::tanh_sech2(0.8);
+/// assert_relative_eq!(t, 0.8f64.tanh(), max_relative = 5e-16);
+/// assert_relative_eq!(s, 1.0 / 0.8f64.cosh().powi(2), max_relative = 1e-15);
+/// assert_eq!(auv_core::fastmath::tanh_sech2(-1e6), (-1.0, 0.0));
+/// ```
+#[inline(always)]
+pub fn tanh_sech2(z: f64) -> (f64, f64) {
+    let az = z.abs();
+    // NaN compares false and stays NaN
+    let t = if az > TANH_SECH2_ZMAX { TANH_SECH2_ZMAX } else { az };
+    let x = -2.0 * t; // in [-704, 0]: k in [-1016, 0], 2^k normal
+    let tt = x * INV_LN2 + TOINT;
+    let k = tt - TOINT;
+    let hi = x - k * LN2_HI;
+    let lo = k * LN2_LO;
+    let r = hi - lo;
+    let c = (hi - r) - lo;
+    // fdlibm expm1 on the primary range: expm1(r + c) = r - e
+    let hfx = 0.5 * r;
+    let hxs = r * hfx;
+    let r1 = 1.0 + hxs * (Q1 + hxs * (Q2 + hxs * (Q3 + hxs * (Q4 + hxs * Q5))));
+    let t3 = 3.0 - r1 * hfx;
+    let e = hxs * ((r1 - t3) / (6.0 - r * t3));
+    let e = (r * (e - c) - c) - hxs;
+    let d = r - e;
+    let ki = tt.to_bits().wrapping_sub(TOINT.to_bits());
+    let two_k = f64::from_bits(ki.wrapping_add(1023) << 52);
+    let em1 = two_k * d + (two_k - 1.0);
+    let ex = two_k * (1.0 + d);
+    let den = 2.0 + em1;
+    let th = -em1 / den;
+    let s2 = 4.0 * ex / (den * den);
+    (th.copysign(z), if az > TANH_SECH2_ZMAX { 0.0 } else { s2 })
+}
+
+/// `tanh z` ([`tanh_sech2`]; within 2 ulp, exactly `±1` for large `|z|`). Branch-free.
+#[inline(always)]
+pub fn tanh(z: f64) -> f64 {
+    tanh_sech2(z).0
+}
+
+/// `sech² z = 1 / cosh² z` ([`tanh_sech2`]; within 4 ulp, 0 for `|z| > TANH_SECH2_ZMAX`,
+/// never NaN for non-NaN `z`). Branch-free.
+#[inline(always)]
+pub fn sech2(z: f64) -> f64 {
+    tanh_sech2(z).1
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -277,4 +535,260 @@ mod tests {
         }
         assert!(exp(f64::NAN).is_nan());
     }
+
+    /// `x` with a uniformly random binary exponent in `[e_lo, e_hi]` and a uniform mantissa.
+    fn log_uniform(rng: &mut EnvRng, e_lo: f64, e_hi: f64) -> f64 {
+        rng.uniform(e_lo, e_hi).exp2()
+    }
+
+    #[test]
+    fn ln_within_one_ulp_of_std() {
+        let mut rng = EnvRng::new(11);
+        let mut worst = 0;
+        for _ in 0..400_000 {
+            let x = log_uniform(&mut rng, -1022.0, 1023.99);
+            assert!(ln_in_range(x));
+            worst = worst.max(ulps(ln_fast(x), x.ln()));
+        }
+        for &(lo, hi) in &[(0.5, 2.0), (1.0 - 1e-6, 1.0 + 1e-6), (0.7, 0.72), (1.4, 1.42)] {
+            for _ in 0..200_000 {
+                let x = rng.uniform(lo, hi);
+                worst = worst.max(ulps(ln_fast(x), x.ln()));
+            }
+        }
+        assert!(worst <= 1, "worst {worst} ulp");
+        assert_eq!(ln_fast(1.0).to_bits(), 0);
+        assert_eq!(ln_fast(f64::MIN_POSITIVE), f64::MIN_POSITIVE.ln());
+        assert_eq!(ln_fast(f64::MAX), f64::MAX.ln());
+        // outside the fast range: std
+        for x in [0.0, -0.0, 5e-324, 1e-310, -1.0, f64::INFINITY] {
+            assert!(!ln_in_range(x));
+            assert_eq!(ln(x).to_bits(), x.ln().to_bits(), "{x:e}");
+        }
+        assert!(ln(f64::NAN).is_nan() && !ln_in_range(f64::NAN));
+    }
+
+    /// The exponents of the control law: `gamma1, gamma2`, `gamma1 - 1`, `2 - gamma2` for the
+    /// paper's values, and the extremes the parameter validation allows.
+    const EXPONENTS: [f64; 9] = [1.0 / 3.0, 2.0 / 3.0, 4.0 / 3.0, 5.0 / 3.0, 7.0 / 3.0, 1e-3, 0.999, 9.0, 10.0];
+
+    #[test]
+    fn pow_within_two_ulp_of_std() {
+        let mut rng = EnvRng::new(5);
+        let mut worst = 0;
+        let random: Vec<f64> = (0..16).map(|_| rng.uniform(1e-3, 10.0)).collect();
+        for a in EXPONENTS.into_iter().chain(random) {
+            for &(lo, hi) in &[(-101.0, 101.99), (-1.0, 1.0), (-1e-6, 1e-6), (-60.0, -20.0)] {
+                for _ in 0..40_000 {
+                    let x = log_uniform(&mut rng, lo, hi);
+                    assert!(pow_in_range(x, a), "{x:e} {a}");
+                    worst = worst.max(ulps(pow_fast(x, a), x.powf(a)));
+                }
+            }
+        }
+        // huge and tiny bases with small exponents stay on the fast path
+        for _ in 0..100_000 {
+            let x = log_uniform(&mut rng, -1022.0, 1023.99);
+            let a = 1.0 / 3.0;
+            assert!(pow_in_range(x, a));
+            worst = worst.max(ulps(pow_fast(x, a), x.powf(a)));
+        }
+        assert!(worst <= 2, "worst {worst} ulp");
+        for a in EXPONENTS {
+            assert_eq!(pow_fast(1.0, a), 1.0);
+            assert_eq!(pow_fast(0.0, a).to_bits(), 0);
+            assert_eq!(pow(0.0, a).to_bits(), 0);
+            assert_eq!(pow(-0.0, a).to_bits(), 0);
+            assert!(pow_in_range(0.0, a));
+            // subnormal, non-finite or negative bases: std
+            for x in [5e-324, 2.2e-310, f64::INFINITY, -1.0, -1e-300] {
+                assert!(!pow_in_range(x, a), "{x:e} {a}");
+                assert_eq!(pow(x, a).to_bits(), x.powf(a).to_bits(), "{x:e} {a}");
+            }
+            // huge or tiny normal bases: fast exactly when |a ln x| stays below 707
+            for x in [1e-300, f64::MIN_POSITIVE, 1e300, f64::MAX] {
+                let e = (x.log2().floor().abs() + 1.0) * a;
+                assert_eq!(pow_in_range(x, a), e <= 1020.0, "{x:e} {a}");
+                assert!(ulps(pow(x, a), x.powf(a)) <= 2, "{x:e} {a}");
+            }
+            assert!(pow(f64::NAN, a).is_nan() && !pow_in_range(f64::NAN, a));
+        }
+        assert!(!pow_in_range(2.0, 0.0) && !pow_in_range(2.0, -1.0) && !pow_in_range(2.0, f64::NAN));
+    }
+
+    #[test]
+    fn tanh_sech2_against_std_over_wide_ranges() {
+        let mut rng = EnvRng::new(3);
+        let (mut worst_t, mut worst_s) = (0, 0);
+        let ranges = [1e-300, 1e-8, 1e-3, 0.3, 0.35, 1.0, 3.0, 20.0, 100.0, TANH_SECH2_ZMAX];
+        for &range in &ranges {
+            for _ in 0..200_000 {
+                let z = rng.uniform(-range, range);
+                let (t, s) = tanh_sech2(z);
+                worst_t = worst_t.max(ulps(t, z.tanh()));
+                let c = z.cosh();
+                worst_s = worst_s.max(ulps(s, 1.0 / (c * c)));
+                assert_eq!((t, s), (tanh(z), sech2(z)));
+            }
+        }
+        // std's own errors add to ours here (its 1/cosh² rounds three times); the errors
+        // against correctly rounded values are checked in `golden_values_from_mpmath`
+        assert!(worst_t <= 3, "tanh worst {worst_t} ulp");
+        assert!(worst_s <= 8, "sech2 worst {worst_s} ulp");
+        // exact values and limits
+        assert_eq!(tanh_sech2(0.0), (0.0, 1.0));
+        assert!(tanh(-0.0).is_sign_negative() && tanh(-0.0) == 0.0);
+        for z in [5e-324, -5e-324, 2.5e-310, 1e-200] {
+            assert_eq!(tanh(z), z, "{z:e}");
+            assert_eq!(sech2(z), 1.0);
+        }
+        for z in [19.1, 20.0, 300.0, 352.0, 353.0, 1e6, 1e300, f64::MAX, f64::INFINITY] {
+            assert_eq!(tanh(z), 1.0, "{z}");
+            assert_eq!(tanh(-z), -1.0, "{z}");
+        }
+        for z in [352.5, 400.0, 1e300, f64::INFINITY] {
+            assert_eq!(sech2(z).to_bits(), 0, "{z}");
+            assert_eq!(sech2(-z).to_bits(), 0, "{z}");
+        }
+        let s = sech2(TANH_SECH2_ZMAX);
+        assert!(s > 0.0 && s < 1e-305 && s.is_normal());
+        let (t, s) = tanh_sech2(f64::NAN);
+        assert!(t.is_nan() && s.is_nan());
+    }
+
+    /// Arguments with their correctly rounded results, computed with mpmath at 250 bits: the
+    /// worst cases of a 45 000-point search against mpmath and random others.
+    #[test]
+    fn golden_values_from_mpmath() {
+        let f = f64::from_bits;
+        for (z, t, s) in TANH_SECH2_GOLDEN {
+            let (gt, gs) = tanh_sech2(f(z));
+            assert!(ulps(gt, f(t)) <= 2, "tanh({:e}) = {gt:e}, want {:e}", f(z), f(t));
+            assert!(ulps(gs, f(s)) <= 4, "sech2({:e}) = {gs:e}, want {:e}", f(z), f(s));
+        }
+        for (x, a, p) in POW_GOLDEN {
+            assert!(ulps(pow_fast(f(x), f(a)), f(p)) <= 1, "{:e}^{}", f(x), f(a));
+        }
+        for (x, l) in LN_GOLDEN {
+            assert!(ulps(ln_fast(f(x)), f(l)) <= 1, "ln {:e}", f(x));
+        }
+    }
+
+    /// `(z, tanh z, sech² z)`: bits of `z` and of the correctly rounded values (mpmath, 250 bits).
+    const TANH_SECH2_GOLDEN: [(u64, u64, u64); 44] = [
+        (0x4018FE351D8EAF00, 0x3FEFFFF050849691, 0x3EEF5EEF2297637A),
+        (0xBFFD05D167C213A4, 0xBFEE57E3CEB338FB, 0x3FB9D21BBB3226EA),
+        (0x3FFB465955C50F80, 0x3FEDF3A349D9B448, 0x3FBFB9487794AEBB),
+        (0xBFEC4A29808EE3D8, 0xBFE6AB92A431FA8E, 0x3FDFE0FCE8C0E789),
+        (0xC021887BAD4214AC, 0xBFEFFFFFE5EAC9F6, 0x3E7A1535FFD70478),
+        (0x400668E45A44EA8A, 0x3FEFC3C8999A7400, 0x3F8DFF5F2ACC7B77),
+        (0xBFED344FCE16ECE8, 0xBFE71DDBED5DB868, 0x3FDE99EFFC871A71),
+        (0xC010AF5C78CAA24E, 0xBFEFFC1941CD8685, 0x3F4F340A85DBF9BC),
+        (0x40012D97B6451EF0, 0x3FEF237B0900C248, 0x3FAB31A4791C8B3D),
+        (0x3FEC55F5799126E4, 0x3FE6B17160997682, 0x3FDFD05856BD4FFE),
+        (0x4000D09EDE237C62, 0x3FEF0ED49798E07B, 0x3FADB3D3ABECBD60),
+        (0x40215DD45069AC60, 0x3FEFFFFFE1303471, 0x3E7ECFCB80395BCF),
+        (0x3FED3E6474424146, 0x3FE722ACC1B5860B, 0x3FDE8C042D958D3E),
+        (0xC0304F13C70ECB08, 0xBFEFFFFFFFFFFF85, 0x3D1EBFC83DF444CF),
+        (0xC02C7D7ECC8EDCE6, 0xBFEFFFFFFFFFE233, 0x3D7DCD265EA536F9),
+        (0x40067AFFDEE81E52, 0x3FEFC4D5D201D736, 0x3F8D79BE0EC7D840),
+        (0xBFC72744D6BEC210, 0xBFC6E7752FBB0EAB, 0x3FEEF9B34B8D089E),
+        (0x3E41C645A1BFCA92, 0x3E41C645A1BFCA92, 0x3FEFFFFFFFFFFFFF),
+        (0x4045657F45A3CAF4, 0x3FF0000000000000, 0x3857088DF83441BD),
+        (0x403E0F4BDD8D7C98, 0x3FF0000000000000, 0x3AA33CF19E06EC9E),
+        (0xBFF30B6F80E101FC, 0xBFEA94D7EEFD3C58, 0x3FD3D6D991217A3D),
+        (0x3F94B1BDCBBEDE80, 0x3F94B1053138C3A6, 0x3FEFFCA7B99041EC),
+        (0xBF48FA517DF2A381, 0xBF48FA512CC8BEFB, 0x3FEFFFFEC80E027B),
+        (0x4071E529BDFB8970, 0x3FF0000000000000, 0x0C6CC97B32FC0066),
+        (0x3E2E37DC8E38D2AC, 0x3E2E37DC8E38D2AC, 0x3FF0000000000000),
+        (0x3FB1DFB41103FE54, 0x3FB1D8485C38423B, 0x3FEFD831F5320E88),
+        (0xC057568E07E573C0, 0xBFF0000000000000, 0x2F38F72295CF60BD),
+        (0x400640F13CC30174, 0x3FEFC165A6C9BBF6, 0x3F8F2E8E5A968A67),
+        (0x3FE1514437FD4914, 0x3FDF9B9EA3F2E5A4, 0x3FE831E1F59CAAEF),
+        (0xC023C0557A98A854, 0xBFEFFFFFFD2976B0, 0x3E46B44A7F5E6BC5),
+        (0x3FCA92238C99FE62, 0x3FCA3216E3ABECA5, 0x3FEEA8E4C6670C6D),
+        (0x3F3C2C887877AB38, 0x3F3C2C885B591AB9, 0x3FEFFFFF9CC74D9C),
+        (0xBF37F73CC685362A, 0xBF37F73CB498E649, 0x3FEFFFFFB8348A2B),
+        (0x3FD64F590EAD7B88, 0x3FD572B933AF390F, 0x3FEC67F4681A79AE),
+        (0x401B07BF330B0738, 0x3FEFFFFA560D21F6, 0x3ED6A7C976E466C5),
+        (0xC0693A2E3D13F0E6, 0xBFF0000000000000, 0x1BA98FDE39230E85),
+        (0x404441C5BBB2B204, 0x3FF0000000000000, 0x38C12B4E8ADE7E36),
+        (0xC0731C50CC9759C5, 0xBFF0000000000000, 0x08EAA1ACF559973E),
+        (0xC04929FEF2B22220, 0xBFF0000000000000, 0x36FB8C03F5168C87),
+        (0x3FF5D57D17F8EDE8, 0x3FEC14282F0BA08C, 0x3FCD72B3ECF98A82),
+        (0x3FE0000000000000, 0x3FDD9353D7568AF3, 0x3FE92A946FA34394),
+        (0x4033000000000000, 0x3FEFFFFFFFFFFFFF, 0x3CA2188AD6AE3303),
+        (0x4072C00000000000, 0x3FF0000000000000, 0x09F4DD4D0D12C071),
+        (0xC075FE6666666666, 0xBFF0000000000000, 0x0098C83BDA0334B9),
+    ];
+    /// `(x, a, x^a)`: bits of the arguments and of the correctly rounded power (mpmath).
+    const POW_GOLDEN: [(u64, u64, u64); 40] = [
+        (0x43A65199DCBADE93, 0x4024000000000000, 0x651BE4AE2BADAB0F),
+        (0x42B5F467512613CD, 0x4024000000000000, 0x5BB7A9CED937E32F),
+        (0x3C56792CF47C5D67, 0x4024000000000000, 0x1BFDE2F9A043F5B1),
+        (0x3FE699AD4E63A02F, 0x4024000000000000, 0x3F9F9E5B30BE2D10),
+        (0x3DA69DCFDAFDF2BA, 0x4022000000000000, 0x2B6687680412BF2F),
+        (0x3E1770FAB76237D0, 0x4024000000000000, 0x2D86C8312DFE1625),
+        (0x4206AED5F62CF60C, 0x4022000000000000, 0x52C721D5E0A2A02D),
+        (0x3D74378DFE8AA06A, 0x3FE5555555555555, 0x3E478FA0E24CC829),
+        (0x3FFB0778F242B578, 0x4024000000000000, 0x4067A9514AD79D7D),
+        (0x45AA6EB0E961ED96, 0x3FD5555555555555, 0x41D7D4A3E5599A6F),
+        (0x42D71E5E243A59FF, 0x4002AAAAAAAAAAAB, 0x46B7CA4A269AA1CD),
+        (0x39B179D281AB1958, 0x3FFAAAAAAAAAAAAB, 0x35875A2A4D30659F),
+        (0x3C552B006A2766E3, 0x4022000000000000, 0x1F88D5C1E970D43D),
+        (0x3FE8D9B12DAEC6AC, 0x3FF5555555555555, 0x3FE6D77473B7EB4D),
+        (0x3FF61DC84DD510E1, 0x4024000000000000, 0x403976DE780CEAF1),
+        (0x39F3DDD2A9F99085, 0x3FFAAAAAAAAAAAAB, 0x35F6F34855269B13),
+        (0x42E02C1340FFBF38, 0x4024000000000000, 0x5D51CEB7F02505B6),
+        (0x3D9929E17D333025, 0x3FD5555555555555, 0x3F27716C20190024),
+        (0x3FF000005936F82D, 0x4022000000000000, 0x3FF0000322EEFF89),
+        (0x3F571479F48CC711, 0x3FF5555555555555, 0x3F24B2B77265349E),
+        (0x3FF7BAB61B58624E, 0x3FE5555555555555, 0x3FF4CED96E7931C6),
+        (0x3FF000008AC9AE5B, 0x4024000000000000, 0x3FF000056BE1A32D),
+        (0x3FF25074BAB12C28, 0x3FFAAAAAAAAAAAAB, 0x3FF40A4DD68F3093),
+        (0x429779072C512E37, 0x3FF5555555555555, 0x437AABE06149C1CF),
+        (0x43F847E780FD12CD, 0x3FE5555555555555, 0x42A0C52F2D4A4AF5),
+        (0x3FEEEAC6A6B1ECE9, 0x3FD5555555555555, 0x3FEFA28790EF4581),
+        (0x3FE2AA97FABFBF3E, 0x3FFAAAAAAAAAAAAB, 0x3FDA1037B8E56684),
+        (0x3C16DCD7C9E62712, 0x3FFAAAAAAAAAAAAB, 0x39870556FEBCEA91),
+        (0x3FF5685EC6F3F1EF, 0x4024000000000000, 0x403262F2DE5A66F9),
+        (0x39F3F52E4BB76817, 0x3FF5555555555555, 0x37F57BD19F4A5F2F),
+        (0x3FF0000064D08FF2, 0x3FF5555555555555, 0x3FF00000866B6B25),
+        (0x3FF00000B8124DBF, 0x4002AAAAAAAAAAAB, 0x3FF00001AD80179C),
+        (0x4521CDC0017D4DC3, 0x4024000000000000, 0x73E747DA2B90BC67),
+        (0x3FF1427D108E3C0E, 0x3FE5555555555555, 0x3FF0D443FF6B1692),
+        (0x3FF000001443B8EA, 0x4024000000000000, 0x3FF00000CAA53DA7),
+        (0x3FF7A4593EC83D3D, 0x3FE5555555555555, 0x3FF4C1C4A95E1D7D),
+        (0x3FF201680EC382E3, 0x3FF5555555555555, 0x3FF2BA76AFB3C340),
+        (0x3FF000006DB93114, 0x3FE5555555555555, 0x3FF0000049262064),
+        (0x3FEF3C708C50EDCE, 0x4022000000000000, 0x3FE9BEFC8B11C9CC),
+        (0x3FEFFFFFEEC5CE2E, 0x4022000000000000, 0x3FEFFFFF64F440EC),
+    ];
+    /// `(x, ln x)`: bits of the argument and of the correctly rounded logarithm (mpmath).
+    const LN_GOLDEN: [(u64, u64); 24] = [
+        (0x3FE645C369830B83, 0xBFD73146BA35F801),
+        (0x3FF65F5EB01A8CCE, 0x3FD574A9A8AAF345),
+        (0x3FF441E695E5625F, 0x3FCE330A9158C94B),
+        (0x3FF480BCBAA509D7, 0x3FCFBDB2C01BE1B3),
+        (0x3FE5E23C86A5E01D, 0xBFD851CAC0E56783),
+        (0x3FF66359DFD01016, 0x3FD5800C2E6DFA8D),
+        (0x3FE58AFC24F050F5, 0xBFD952F891FB5A7F),
+        (0x3FF3F4E4863357E3, 0x3FCC48CDC43874D3),
+        (0x55B2790A0E2B2725, 0x406E2B7C5ACD64EF),
+        (0x6700FA949D519F6F, 0x407B146BFF2FDB7F),
+        (0x3FF04E53F4FA4507, 0x3F9365A8EE23DAA8),
+        (0x3FFDB224EC9E812A, 0x3FE3CA1799596CEC),
+        (0x3FFA7B944F277752, 0x3FE01FFBA1AFE8C4),
+        (0x7599F6379EA85A84, 0x408299A2716B6818),
+        (0x3FF317149C4537B9, 0x3FC69A4FABF11A20),
+        (0x3FF19CEEF4888C53, 0x3FB896B752D99D51),
+        (0x2B4A258FB3EFFC68, 0xC06C9E193E8C32BE),
+        (0x3FF2A36BC53A6473, 0x3FC3897CAF52AEC2),
+        (0x3FFF87ED449FC44A, 0x3FE5B54CC3898D84),
+        (0x3FFCE76CC41D63B2, 0x3FE2ECADA246A702),
+        (0x3FEEF74BA48A21AE, 0xBFA0D13592D564A4),
+        (0x60759A1F7F5DD891, 0x40768BC9A89CFEE2),
+        (0x024D453D9EC735AB, 0xC0855C421A4CC9F6),
+        (0x3FEE9A30973C0F77, 0xBFA6DDC138BBDBA0),
+    ];
 }
