@@ -7,6 +7,7 @@
 //! `y' = u sin psi + v cos psi` (SPEC §1; an ocean current is not known to the controller).
 
 use super::nftsm::ControllerInput;
+use crate::fastmath::tanh_sech2;
 
 /// The DVTER gains of eq. (15): `g_x, g_y` [m/s], `h_x, h_y` [1/s], all > 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,13 +63,6 @@ pub struct DesiredVelocity {
     pub v_d_dot: f64,
 }
 
-/// `sech^2(z) = 1 / cosh^2(z)`; 0 (not NaN) when `cosh` overflows.
-#[inline(always)]
-fn sech2(z: f64) -> f64 {
-    let c = z.cosh();
-    1.0 / (c * c)
-}
-
 /// Desired velocities and their first derivatives (SPEC §2-3; paper eqs. 15 and 26):
 ///
 /// ```text
@@ -79,7 +73,9 @@ fn sech2(z: f64) -> f64 {
 /// v_d' = -r u_d - sin psi (x_d'' - chi1) + cos psi (y_d'' - chi2)
 /// ```
 ///
-/// Units: m/s for `u_d, v_d`, m/s² for their derivatives. Pure, no allocation.
+/// `tanh` and `sech^2` are [`crate::fastmath::tanh_sech2`] (branch-free, within 2.5 and 4 ulp;
+/// `sech^2` is 0, not NaN, for huge `|z|`). Units: m/s for `u_d, v_d`, m/s² for their
+/// derivatives. Pure, no allocation.
 ///
 /// ```
 /// use auv_core::control::{desired_velocity, ControllerInput, ControllerParams};
@@ -91,7 +87,7 @@ fn sech2(z: f64) -> f64 {
 /// assert!((dv.u_d - (0.5 + 2.0 * 0.25f64.tanh())).abs() < 1e-12);
 /// assert!((dv.v_d - (0.25 + 2.0 * 0.125f64.tanh())).abs() < 1e-12);
 /// ```
-#[inline]
+#[inline(always)]
 pub fn desired_velocity(k: &DvterGains, inp: &ControllerInput) -> DesiredVelocity {
     let (s, c) = (inp.sin_psi, inp.cos_psi);
     let (u, v, r) = (inp.u, inp.v, inp.r);
@@ -105,8 +101,8 @@ pub fn desired_velocity(k: &DvterGains, inp: &ControllerInput) -> DesiredVelocit
     // DVTER (15)
     let z_x = k.h_x * inp.x_e / k.g_x;
     let z_y = k.h_y * inp.y_e / k.g_y;
-    let (tanh_zx, tanh_zy) = (z_x.tanh(), z_y.tanh());
-    let (sech2_zx, sech2_zy) = (sech2(z_x), sech2(z_y));
+    let (tanh_zx, sech2_zx) = tanh_sech2(z_x);
+    let (tanh_zy, sech2_zy) = tanh_sech2(z_y);
     let w_x = x_d_dot - k.g_x * tanh_zx;
     let w_y = y_d_dot - k.g_y * tanh_zy;
     let u_d = c * w_x + s * w_y;
@@ -165,9 +161,10 @@ pub struct SecondOrderTerms {
 ///     + chi1 r cos psi + chi2 r sin psi + chi1' sin psi - chi2' cos psi
 /// ```
 ///
-/// with `A = x_d'''`, `B = y_d'''`. `dv` must come from [`desired_velocity`] on the same input.
+/// with `A = x_d'''`, `B = y_d'''`. `dv` must come from [`desired_velocity`] on the same input
+/// (its `tanh`, `sech^2` of `z_x, z_y` are reused).
 /// Units m/s³. Pure, no allocation.
-#[inline]
+#[inline(always)]
 pub fn second_order_terms(
     k: &DvterGains,
     inp: &ControllerInput,
@@ -180,8 +177,8 @@ pub fn second_order_terms(
     let [a, b] = inp.ref_j; // A = x_d''', B = y_d'''
     let x_e_ddot = u_dot * c - v_dot * s - r * dv.y_dot - x_d_ddot;
     let y_e_ddot = u_dot * s + v_dot * c + r * dv.x_dot - y_d_ddot;
-    let chi1_dot = k.h_x * sech2(dv.z_x) * (x_e_ddot - (2.0 * k.h_x / k.g_x) * dv.z_x.tanh() * dv.x_e_dot * dv.x_e_dot);
-    let chi2_dot = k.h_y * sech2(dv.z_y) * (y_e_ddot - (2.0 * k.h_y / k.g_y) * dv.z_y.tanh() * dv.y_e_dot * dv.y_e_dot);
+    let chi1_dot = k.h_x * dv.sech2_zx * (x_e_ddot - (2.0 * k.h_x / k.g_x) * dv.tanh_zx * dv.x_e_dot * dv.x_e_dot);
+    let chi2_dot = k.h_y * dv.sech2_zy * (y_e_ddot - (2.0 * k.h_y / k.g_y) * dv.tanh_zy * dv.y_e_dot * dv.y_e_dot);
     let t = -a * s + b * c - x_d_ddot * r * c - y_d_ddot * r * s - dv.u_d_dot * r
         + dv.chi1 * r * c
         + dv.chi2 * r * s

@@ -24,6 +24,8 @@ pub mod nftsm;
 pub mod params;
 pub mod policy;
 
+use crate::fastmath;
+
 pub use closed_loop::{convergence_time, simulate, Trace};
 pub use dvter::{desired_velocity, second_order_terms, v_d_ddot, DesiredVelocity, DvterGains, SecondOrderTerms};
 pub use nftsm::{control, ControlOutput, ControllerInput, ControllerMemory};
@@ -32,8 +34,11 @@ pub use policy::{input_from_obs, BaselinePolicy, Decision, PolicyBatch, PolicySt
 
 /// `sig^a(x) = |x|^a sign(x)` (SPEC "Notation"; the paper's `x^(p/q)` for odd `p, q`).
 ///
-/// Defined as 0 at `x = 0` for every `a > 0` (`0^a = 0`), so no `0 * inf` can arise; the
-/// exponents used by the controllers are `gamma1, gamma2 > 1` and `2 - gamma2 in (0, 1)`.
+/// Defined as 0 at `x = 0` (both zeros) for every `a > 0` (`0^a = 0`), so no `0 * inf` can
+/// arise; the exponents used by the controllers are `gamma1, gamma2 > 1` and
+/// `2 - gamma2 in (0, 1)`. `|x|^a` is [`crate::fastmath::pow`] (within 2 ulp; branch-free on
+/// its fast range, `std`'s `powf` beyond), the same function in the scalar and the batched
+/// controller, so both take bit-identical decisions.
 ///
 /// ```
 /// use auv_core::control::sig;
@@ -42,22 +47,59 @@ pub use policy::{input_from_obs, BaselinePolicy, Decision, PolicyBatch, PolicySt
 /// ```
 #[inline(always)]
 pub fn sig(x: f64, a: f64) -> f64 {
-    if x == 0.0 {
-        0.0
-    } else {
-        x.abs().powf(a).copysign(x)
-    }
+    sig_with::<CheckedPow>(x, a, &mut false)
 }
 
 /// `|x|^a` for the derivative factors `|x|^(gamma1 - 1)` of SPEC §4 (never negative; 0 at
-/// `x = 0` for `a > 0`).
+/// `x = 0` for `a > 0`). [`crate::fastmath::pow`], as in [`sig`].
 #[inline(always)]
 pub fn abs_pow(x: f64, a: f64) -> f64 {
+    abs_pow_with::<CheckedPow>(x, a, &mut false)
+}
+
+/// How the control law evaluates `|x|^a`: the vectorised controller runs [`FastPow`] and, if
+/// an argument fell outside the fast range, redoes its chunk with [`CheckedPow`] (the
+/// reference; equal to `FastPow` wherever that is in range).
+pub(crate) trait PowMode {
+    /// `x^a` for `x >= 0`, `a > 0`; sets `out_of_range` when the fast kernel is not valid.
+    fn pow(x: f64, a: f64, out_of_range: &mut bool) -> f64;
+}
+
+/// [`crate::fastmath::pow_fast`], recording arguments outside [`crate::fastmath::pow_in_range`].
+pub(crate) struct FastPow;
+/// [`crate::fastmath::pow`].
+pub(crate) struct CheckedPow;
+
+impl PowMode for FastPow {
+    #[inline(always)]
+    fn pow(x: f64, a: f64, out_of_range: &mut bool) -> f64 {
+        *out_of_range |= !fastmath::pow_in_range(x, a);
+        fastmath::pow_fast(x, a)
+    }
+}
+
+impl PowMode for CheckedPow {
+    #[inline(always)]
+    fn pow(x: f64, a: f64, _: &mut bool) -> f64 {
+        fastmath::pow(x, a)
+    }
+}
+
+/// [`sig`] through `P` (a select, not a branch, at `x = 0`).
+#[inline(always)]
+pub(crate) fn sig_with<P: PowMode>(x: f64, a: f64, out_of_range: &mut bool) -> f64 {
+    let v = P::pow(x.abs(), a, out_of_range).copysign(x);
     if x == 0.0 {
         0.0
     } else {
-        x.abs().powf(a)
+        v
     }
+}
+
+/// [`abs_pow`] through `P` (`P::pow(0, a) = 0`).
+#[inline(always)]
+pub(crate) fn abs_pow_with<P: PowMode>(x: f64, a: f64, out_of_range: &mut bool) -> f64 {
+    P::pow(x.abs(), a, out_of_range)
 }
 
 /// Boundary-layer saturation `sat(S) = clamp(S/phi, -1, 1)` (paper Remark 3, SPEC "Notation"),
@@ -86,6 +128,13 @@ mod tests {
             assert!((sig(-2.0, a) + 2f64.powf(a)).abs() < 1e-15);
             assert!((abs_pow(-2.0, a) - 2f64.powf(a)).abs() < 1e-15);
         }
+        // NaN in, NaN out (as with `powf`); infinities through `powf`
+        assert!(sig(f64::NAN, 1.0 / 3.0).is_nan() && abs_pow(f64::NAN, 4.0 / 3.0).is_nan());
+        assert_eq!(sig(f64::NEG_INFINITY, 5.0 / 3.0), f64::NEG_INFINITY);
+        assert_eq!(abs_pow(f64::NEG_INFINITY, 4.0 / 3.0), f64::INFINITY);
+        // odd roots of negative numbers and subnormals
+        assert_eq!(sig(-5e-324, 1.0 / 3.0), -(5e-324f64.powf(1.0 / 3.0)));
+        assert_eq!(sig(-1e-310, 5.0 / 3.0), -(1e-310f64.powf(5.0 / 3.0)));
         assert_eq!(sat(0.0, 0.01), 0.0);
         assert_eq!(sat(1.0, 0.01), 1.0);
     }

@@ -3,7 +3,7 @@
 
 use super::dvter::{desired_velocity, second_order_terms};
 use super::params::ControllerParams;
-use super::{abs_pow, sat, sig};
+use super::{abs_pow_with, sat, sig_with, CheckedPow, PowMode};
 use crate::dynamics::{Coeffs, State};
 use crate::trajectories::RefPoint;
 
@@ -149,8 +149,30 @@ pub struct ControlOutput {
 /// `2 - gamma2 in (0, 1)`) and [`sig`], [`abs_pow`] return 0 at 0, so the output is finite
 /// for finite inputs of physical magnitude (no negative power, no division by a signal other
 /// than the guarded `den`).
+///
+/// `|x|^a`, `tanh` and `sech^2` are [`crate::fastmath`]'s `pow` and `tanh_sech2`: the batched
+/// controller ([`super::BaselinePolicy::act_chunk`]) runs the same law, vectorised, and takes
+/// bit-identical decisions.
 #[inline]
 pub fn control(c: &Coeffs, p: &ControllerParams, mem: &ControllerMemory, inp: &ControllerInput) -> ControlOutput {
+    control_with::<CheckedPow>(c, p, mem.ue_int, inp, &mut false)
+}
+
+/// [`control`] with the integral `u~_e = ue_int` and `|x|^a` through `P`: with
+/// [`super::FastPow`], branch-free (the guard and every `x = 0` case are selects), so a loop
+/// over envs vectorises; `out_of_range` is set when a power fell outside the fast kernel's
+/// range (the caller then redoes the evaluation with [`CheckedPow`], i.e. [`control`]).
+#[inline(always)]
+pub(crate) fn control_with<P: PowMode>(
+    c: &Coeffs,
+    p: &ControllerParams,
+    ue_int: f64,
+    inp: &ControllerInput,
+    out_of_range: &mut bool,
+) -> ControlOutput {
+    let oor = out_of_range;
+    let sig = |x: f64, a: f64, oor: &mut bool| sig_with::<P>(x, a, oor);
+    let abs_pow = |x: f64, a: f64, oor: &mut bool| abs_pow_with::<P>(x, a, oor);
     let (u, v, r) = (inp.u, inp.v, inp.r);
     let (gamma1, gamma2) = (p.gamma1, p.gamma2);
     let k = p.dvter_gains();
@@ -164,14 +186,13 @@ pub fn control(c: &Coeffs, p: &ControllerParams, mem: &ControllerMemory, inp: &C
     let ve_dot = v_dot_model - dv.v_d_dot;
 
     // surfaces (28)-(29)
-    let ue_int = mem.ue_int;
-    let s1 = ue_int + p.alpha1 * sig(ue_int, gamma1) + p.beta1 * sig(u_e, gamma2);
-    let s2 = v_e + p.alpha2 * sig(v_e, gamma1) + p.beta2 * sig(ve_dot, gamma2);
-    let g1 = 1.0 + p.alpha1 * gamma1 * abs_pow(ue_int, gamma1 - 1.0);
-    let g2 = 1.0 + p.alpha2 * gamma1 * abs_pow(v_e, gamma1 - 1.0);
+    let s1 = ue_int + p.alpha1 * sig(ue_int, gamma1, oor) + p.beta1 * sig(u_e, gamma2, oor);
+    let s2 = v_e + p.alpha2 * sig(v_e, gamma1, oor) + p.beta2 * sig(ve_dot, gamma2, oor);
+    let g1 = 1.0 + p.alpha1 * gamma1 * abs_pow(ue_int, gamma1 - 1.0, oor);
+    let g2 = 1.0 + p.alpha2 * gamma1 * abs_pow(v_e, gamma1 - 1.0, oor);
 
     // surge law: u_e' = -(G1/(beta1 gamma2)) sig^(2-gamma2)(u_e) - k1 sat(S1) - l1 S1
-    let ue_dot_cmd = -(g1 / (p.beta1 * gamma2)) * sig(u_e, 2.0 - gamma2) - p.k1 * sat(s1, p.phi) - p.l1 * s1;
+    let ue_dot_cmd = -(g1 / (p.beta1 * gamma2)) * sig(u_e, 2.0 - gamma2, oor) - p.k1 * sat(s1, p.phi) - p.l1 * s1;
     let tau_u = (dv.u_d_dot + ue_dot_cmd) / c.m1 - c.xu * u - c.a23 * v * r;
 
     // model predictions u', v' with this tau_u, then T (order of SPEC §3)
@@ -180,7 +201,7 @@ pub fn control(c: &Coeffs, p: &ControllerParams, mem: &ControllerMemory, inp: &C
     let sot = second_order_terms(&k, inp, &dv, u_dot, v_dot);
 
     // yaw law: v_e'' = -(G2/(beta2 gamma2)) sig^(2-gamma2)(v_e') - k2 sat(S2) - l2 S2
-    let ve_ddot_cmd = -(g2 / (p.beta2 * gamma2)) * sig(ve_dot, 2.0 - gamma2) - p.k2 * sat(s2, p.phi) - p.l2 * s2;
+    let ve_ddot_cmd = -(g2 / (p.beta2 * gamma2)) * sig(ve_dot, 2.0 - gamma2, oor) - p.k2 * sat(s2, p.phi) - p.l2 * s2;
     let den = u_d + c.m2 * c.a13 * u;
     let guard_active = den.abs() < p.den_min;
     let den_used = if guard_active { p.den_min.copysign(if den == 0.0 { 1.0 } else { den }) } else { den };
@@ -194,6 +215,7 @@ pub fn control(c: &Coeffs, p: &ControllerParams, mem: &ControllerMemory, inp: &C
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::{abs_pow, sig};
     use crate::dynamics::{derivative, Input, Medium, ModelParams};
     use crate::trajectories::{Circle, Line};
 

@@ -6,7 +6,8 @@ use crate::dynamics::{ActuatorLimits, Coeffs, ModelParams};
 use crate::error::{check_range_open_lo, AuvError, Result};
 use crate::task::{OBS_DIM, OBS_NAMES};
 
-use super::{control, ControlOutput, ControllerInput, ControllerMemory, ControllerParams};
+use super::nftsm::control_with;
+use super::{control, ControlOutput, ControllerInput, ControllerMemory, ControllerParams, FastPow};
 
 /// Builds the controller input from one observation row (indices of `OBS_NAMES`): errors
 /// 0-1, heading as (cos, sin) 2-3, body velocities 4-6, reference derivatives 7-12.
@@ -69,12 +70,103 @@ impl BaselinePolicy {
     pub fn act(&self, mem: &mut ControllerMemory, obs: &[f32; OBS_DIM]) -> Decision {
         let inp = input_from_obs(obs);
         let raw = control(&self.nominal, &self.params, mem, &inp);
+        self.finish(mem, raw)
+    }
+
+    /// Saturation, normalisation and the memory update of [`BaselinePolicy::act`] (selects
+    /// only, so it vectorises in [`BaselinePolicy::act_chunk`]).
+    #[inline(always)]
+    fn finish(&self, mem: &mut ControllerMemory, raw: ControlOutput) -> Decision {
         let (tu, tr) = (raw.tau_u, raw.tau_r);
         let (su, sr) = self.limits.saturate(tu, tr);
         let finite = su.is_finite() && sr.is_finite();
-        let action = if finite { [su / self.limits.tau_u_max_n, sr / self.limits.tau_r_max_nm] } else { [0.0, 0.0] };
+        let au = su / self.limits.tau_u_max_n;
+        let ar = sr / self.limits.tau_r_max_nm;
+        let action = [if finite { au } else { 0.0 }, if finite { ar } else { 0.0 }];
         mem.advance(&raw, self.dt_s);
         Decision { action, saturated: [su != tu, sr != tr], raw }
+    }
+
+    /// `W` decisions at once, lane `k` acting on `obs[k]` with memory `mem[k]`: bit for bit
+    /// `[self.act(&mut mem[0], obs[0]), ..., self.act(&mut mem[W - 1], obs[W - 1])]`, computed
+    /// as one pass of the branch-free control law over `[f64; W]` lanes (the `|x|^a` of
+    /// [`crate::fastmath::pow_fast`], the guard and the saturation as selects), which the
+    /// compiler vectorises (compile the caller for AVX2/AVX-512 to get wide vectors). If a
+    /// power's argument falls outside the fast kernel's range, the chunk is redone lane by lane
+    /// with [`BaselinePolicy::act`]'s checked law, so the result never depends on `W`, on
+    /// which lanes were grouped together or on the instruction set.
+    // Every index below is a lane `k < W` of a `[_; W]` array or an observation component `< OBS_DIM`.
+    #[allow(clippy::indexing_slicing)]
+    #[inline(always)]
+    pub fn act_chunk<const W: usize>(
+        &self,
+        mem: &mut [ControllerMemory; W],
+        obs: [&[f32; OBS_DIM]; W],
+    ) -> [Decision; W] {
+        // observation components as lanes (the layout of `input_from_obs`)
+        let col = |j: usize| -> [f64; W] { std::array::from_fn(|k| f64::from(obs[k][j])) };
+        let (x_e, y_e, cos_psi, sin_psi) = (col(0), col(1), col(2), col(3));
+        let (u, v, r) = (col(4), col(5), col(6));
+        let (vx, vy, ax, ay, jx, jy) = (col(7), col(8), col(9), col(10), col(11), col(12));
+        let ue_int: [f64; W] = std::array::from_fn(|k| mem[k].ue_int);
+        let mut oor = false;
+        let mut tau_u = [0.0; W];
+        let mut tau_r = [0.0; W];
+        let mut u_d = [0.0; W];
+        let mut v_d = [0.0; W];
+        let mut u_e = [0.0; W];
+        let mut v_e = [0.0; W];
+        let mut ve_dot = [0.0; W];
+        let mut s1 = [0.0; W];
+        let mut s2 = [0.0; W];
+        let mut den = [0.0; W];
+        let mut guard = [false; W];
+        for k in 0..W {
+            let inp = ControllerInput {
+                x_e: x_e[k],
+                y_e: y_e[k],
+                cos_psi: cos_psi[k],
+                sin_psi: sin_psi[k],
+                u: u[k],
+                v: v[k],
+                r: r[k],
+                ref_v: [vx[k], vy[k]],
+                ref_a: [ax[k], ay[k]],
+                ref_j: [jx[k], jy[k]],
+            };
+            let o = control_with::<FastPow>(&self.nominal, &self.params, ue_int[k], &inp, &mut oor);
+            tau_u[k] = o.tau_u;
+            tau_r[k] = o.tau_r;
+            u_d[k] = o.u_d;
+            v_d[k] = o.v_d;
+            u_e[k] = o.u_e;
+            v_e[k] = o.v_e;
+            ve_dot[k] = o.ve_dot;
+            s1[k] = o.s1;
+            s2[k] = o.s2;
+            den[k] = o.den;
+            guard[k] = o.guard_active;
+        }
+        if oor {
+            // rare: a power outside the fast range somewhere in the chunk
+            return std::array::from_fn(|k| self.act(&mut mem[k], obs[k]));
+        }
+        std::array::from_fn(|k| {
+            let raw = ControlOutput {
+                tau_u: tau_u[k],
+                tau_r: tau_r[k],
+                u_d: u_d[k],
+                v_d: v_d[k],
+                u_e: u_e[k],
+                v_e: v_e[k],
+                ve_dot: ve_dot[k],
+                s1: s1[k],
+                s2: s2[k],
+                den: den[k],
+                guard_active: guard[k],
+            };
+            self.finish(&mut mem[k], raw)
+        })
     }
 }
 
@@ -265,6 +357,7 @@ impl PolicyBatch {
 mod tests {
     use super::*;
     use crate::dynamics::State;
+    use crate::rng::EnvRng;
     use crate::task::{observe, TaskConfig};
     use crate::trajectories::{Line, Trajectory};
 
@@ -391,5 +484,107 @@ mod tests {
         assert!(act.iter().all(|a| a.abs() <= 1.0));
         b.reset_stats();
         assert_eq!(b.stats(), PolicyStats::default());
+    }
+
+    /// Every number of a decision as bits (NaN-safe bitwise comparison), and the flags.
+    fn bits(d: &Decision) -> (Vec<u64>, [bool; 3]) {
+        let r = &d.raw;
+        let v = [d.action[0], d.action[1], r.tau_u, r.tau_r, r.u_d, r.v_d, r.u_e, r.v_e, r.ve_dot, r.s1, r.s2, r.den];
+        (v.iter().map(|x| x.to_bits()).collect(), [d.saturated[0], d.saturated[1], r.guard_active])
+    }
+
+    /// A random observation row of physical magnitude (errors up to 4 m, any heading, speeds
+    /// up to 2 m/s), a tenth of the components exactly zero; with `guard`, the surge speed is
+    /// placed where the `tau_r` denominator `u_d + M2 a13 u` nearly vanishes.
+    fn random_obs(rng: &mut EnvRng, pol: &BaselinePolicy, guard: bool) -> [f32; OBS_DIM] {
+        let mut o = [0f32; OBS_DIM];
+        let scale = [4.0, 4.0, 1.0, 1.0, 2.0, 1.0, 1.5, 1.0, 1.0, 0.5, 0.5, 0.3, 0.3, 1.0, 1.0, 1.0, 1.0];
+        for (x, sc) in o.iter_mut().zip(scale) {
+            *x = rng.uniform(-sc, sc) as f32;
+        }
+        let psi = rng.uniform(-4.0, 4.0);
+        o[2] = psi.cos() as f32;
+        o[3] = psi.sin() as f32;
+        for x in o.iter_mut() {
+            if rng.uniform(0.0, 1.0) < 0.1 {
+                *x = 0.0;
+            }
+        }
+        if guard {
+            let c = &pol.nominal;
+            let dv = super::super::desired_velocity(&pol.params.dvter_gains(), &input_from_obs(&o));
+            o[4] = (-dv.u_d / (c.m2 * c.a13) + rng.uniform(-0.003, 0.003)) as f32;
+        }
+        o
+    }
+
+    fn random_memory(rng: &mut EnvRng, p: &ControllerParams) -> ControllerMemory {
+        let ue_int = if rng.uniform(0.0, 1.0) < 0.1 { 0.0 } else { rng.uniform(-0.6, 0.6) };
+        ControllerMemory { ue_int, ..ControllerMemory::new(p) }
+    }
+
+    /// `act_chunk::<W>` against `act` lane by lane, bit for bit, over `steps` decisions with
+    /// evolving memories; returns how many lanes were guarded, saturated, out of the fast range.
+    fn chunk_equals_scalar<const W: usize>(pol: &BaselinePolicy, seed: u64, steps: usize) -> [usize; 3] {
+        let mut rng = EnvRng::new(seed);
+        let p = pol.params;
+        let mut mc: [ControllerMemory; W] = std::array::from_fn(|_| random_memory(&mut rng, &p));
+        let mut ms = mc;
+        let mut seen = [0; 3];
+        for step in 0..steps {
+            let rows: [[f32; OBS_DIM]; W] = std::array::from_fn(|k| random_obs(&mut rng, pol, (step + k) % 3 == 0));
+            // now and then a base outside the fast range of `pow` (tiny or huge)
+            let mut far = false;
+            if step % 7 == 3 {
+                let k = step % W;
+                mc[k].ue_int = if step % 2 == 0 { 1e-200 } else { -3e200 };
+                ms[k].ue_int = mc[k].ue_int;
+                far = true;
+            }
+            let d = pol.act_chunk(&mut mc, std::array::from_fn(|k| &rows[k]));
+            for k in 0..W {
+                let want = pol.act(&mut ms[k], &rows[k]);
+                assert_eq!(bits(&d[k]), bits(&want), "step {step} lane {k}");
+                assert_eq!(mc[k].ue_int.to_bits(), ms[k].ue_int.to_bits());
+                assert_eq!(mc[k], ms[k]);
+                seen[0] += usize::from(want.raw.guard_active);
+                seen[1] += usize::from(want.saturated[0] || want.saturated[1]);
+            }
+            seen[2] += usize::from(far);
+            // keep the integrals of physical size after an excursion
+            for (a, b) in mc.iter_mut().zip(ms.iter_mut()) {
+                if a.ue_int.is_nan() || a.ue_int.abs() >= 10.0 {
+                    a.ue_int = 0.05;
+                    b.ue_int = 0.05;
+                }
+            }
+        }
+        seen
+    }
+
+    #[test]
+    fn act_chunk_equals_act_bit_for_bit() {
+        let lim = [
+            ActuatorLimits::DEFAULT,
+            ActuatorLimits { tau_u_max_n: 1.0, tau_r_max_nm: 0.5 },
+            ActuatorLimits { tau_u_max_n: 1e5, tau_r_max_nm: 1e5 },
+        ];
+        let mut seen = [0; 3];
+        for (i, limits) in lim.into_iter().enumerate() {
+            for p in
+                [ControllerParams::PAPER_CASE1, ControllerParams::PAPER_CASE2, ControllerParams::PAPER_CASE2.ntsmc()]
+            {
+                let pol = BaselinePolicy::new(p, &ModelParams::PAPER, limits, 0.05).unwrap();
+                let s = 100 * i as u64;
+                for (a, b) in seen.iter_mut().zip(chunk_equals_scalar::<8>(&pol, s + 1, 300)) {
+                    *a += b;
+                }
+                chunk_equals_scalar::<4>(&pol, s + 2, 100);
+                chunk_equals_scalar::<3>(&pol, s + 3, 100);
+                chunk_equals_scalar::<1>(&pol, s + 4, 100);
+            }
+        }
+        // the cases that need selects were all exercised
+        assert!(seen.iter().all(|&c| c > 50), "guarded, saturated, out of range: {seen:?}");
     }
 }
