@@ -92,15 +92,16 @@ fn evaluate(c: &mut Criterion) {
     let cfg = TaskConfig::default();
     let pol =
         BaselinePolicy::new(ControllerParams::PAPER_CASE2, &ModelParams::PAPER, cfg.limits, cfg.dt_s).expect("valid");
-    let n = 1024;
-    let (mut e, _) = env(n, 1);
-    let mut stats = vec![0.0; auv_core::batch::EVAL_DIM * n];
-    let seeds: Vec<u64> = (0..n as u64).collect();
-    // one episode of 600 steps per env
-    g.throughput(Throughput::Elements((n * cfg.max_steps() as usize) as u64));
-    g.bench_function("nftsm_1024x1", |bench| {
-        bench.iter(|| e.evaluate(&pol, 1, Some(&seeds), black_box(&mut stats), None).expect("valid"))
-    });
+    for n in [1024usize, 4096] {
+        let (mut e, _) = env(n, 1);
+        let mut stats = vec![0.0; auv_core::batch::EVAL_DIM * n];
+        let seeds: Vec<u64> = (0..n as u64).collect();
+        // one episode of 600 steps per env
+        g.throughput(Throughput::Elements((n * cfg.max_steps() as usize) as u64));
+        g.bench_function(format!("nftsm_{n}x1"), |bench| {
+            bench.iter(|| e.evaluate(&pol, 1, Some(&seeds), black_box(&mut stats), None).expect("valid"))
+        });
+    }
     g.finish();
 }
 

@@ -1875,24 +1875,7 @@ fn eval_lanes(ctx: &EvalCtx<'_>, mut l: Lanes<'_>, el: EvalLanes<'_>) -> u64 {
     let EvalLanes { mem, done, acc, mut stats, trace } = el;
     let mut decisions = 0u64;
     loop {
-        let mut active = false;
-        for i in 0..n {
-            if (done[i] as usize) < e {
-                active = true;
-                let d = pol.act(&mut mem[i], row_mut(l.obs, i));
-                l.actions[2 * i] = d.action[0];
-                l.actions[2 * i + 1] = d.action[1];
-                let a = &mut acc[i];
-                a.sat_u += u32::from(d.saturated[0]);
-                a.sat_r += u32::from(d.saturated[1]);
-                a.sat_any += u32::from(d.saturated[0] || d.saturated[1]);
-                a.guard += u32::from(d.raw.guard_active);
-            } else {
-                l.actions[2 * i] = 0.0;
-                l.actions[2 * i + 1] = 0.0;
-            }
-        }
-        if !active {
+        if !eval_policy(ctx.p.simd, pol, e, l.obs, l.actions, mem, done, acc) {
             break;
         }
         run_lanes(ctx.p, ctx.cfg, Autoreset::SameStep, &mut l);
@@ -1969,6 +1952,149 @@ fn eval_lanes(ctx: &EvalCtx<'_>, mut l: Lanes<'_>, el: EvalLanes<'_>) -> u64 {
         }
     }
     decisions
+}
+
+/// Observation row `i` of the evaluation's observation buffer, the policy's input (the one
+/// place the controller side reads the row layout).
+#[inline(always)]
+fn eval_obs_row(obs: &[f32], i: usize) -> &[f32; OBS_DIM] {
+    match <&[f32; OBS_DIM]>::try_from(&obs[i * OBS_DIM..(i + 1) * OBS_DIM]) {
+        Ok(r) => r,
+        Err(_) => unreachable!(),
+    }
+}
+
+/// Books decision `d` of env `i`: its action into `actions`, its counters into `a`.
+#[inline(always)]
+fn record_decision(d: &crate::control::Decision, actions: &mut [f64], i: usize, a: &mut Acc) {
+    actions[2 * i] = d.action[0];
+    actions[2 * i + 1] = d.action[1];
+    a.sat_u += u32::from(d.saturated[0]);
+    a.sat_r += u32::from(d.saturated[1]);
+    a.sat_any += u32::from(d.saturated[0] || d.saturated[1]);
+    a.guard += u32::from(d.raw.guard_active);
+}
+
+/// The policy's decisions for one evaluation step (see [`eval_policy`]).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn eval_policy_impl(
+    pol: &BaselinePolicy,
+    e: usize,
+    obs: &[f32],
+    actions: &mut [f64],
+    mem: &mut [ControllerMemory],
+    done: &[u32],
+    acc: &mut [Acc],
+) -> bool {
+    let n = mem.len();
+    let mut active = false;
+    let mut o = 0;
+    // full chunks of LANES envs through the vectorised law, the remainder env by env; an env
+    // that has finished its episodes gets a zero action and keeps its memory
+    while n - o >= LANES {
+        let live: [bool; LANES] = std::array::from_fn(|k| (done[o + k] as usize) < e);
+        if live.contains(&true) {
+            active = true;
+            let mut m: [ControllerMemory; LANES] = std::array::from_fn(|k| mem[o + k]);
+            let d = pol.act_chunk(&mut m, std::array::from_fn(|k| eval_obs_row(obs, o + k)));
+            for k in 0..LANES {
+                let i = o + k;
+                if live[k] {
+                    mem[i] = m[k];
+                    record_decision(&d[k], actions, i, &mut acc[i]);
+                } else {
+                    actions[2 * i] = 0.0;
+                    actions[2 * i + 1] = 0.0;
+                }
+            }
+        } else {
+            actions[2 * o..2 * (o + LANES)].fill(0.0);
+        }
+        o += LANES;
+    }
+    for i in o..n {
+        if (done[i] as usize) < e {
+            active = true;
+            let d = pol.act(&mut mem[i], eval_obs_row(obs, i));
+            record_decision(&d, actions, i, &mut acc[i]);
+        } else {
+            actions[2 * i] = 0.0;
+            actions[2 * i + 1] = 0.0;
+        }
+    }
+    active
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn eval_policy_avx2(
+    pol: &BaselinePolicy,
+    e: usize,
+    obs: &[f32],
+    actions: &mut [f64],
+    mem: &mut [ControllerMemory],
+    done: &[u32],
+    acc: &mut [Acc],
+) -> bool {
+    eval_policy_impl(pol, e, obs, actions, mem, done, acc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn eval_policy_avx512(
+    pol: &BaselinePolicy,
+    e: usize,
+    obs: &[f32],
+    actions: &mut [f64],
+    mem: &mut [ControllerMemory],
+    done: &[u32],
+    acc: &mut [Acc],
+) -> bool {
+    eval_policy_impl(pol, e, obs, actions, mem, done, acc)
+}
+
+#[inline(never)]
+fn eval_policy_portable(
+    pol: &BaselinePolicy,
+    e: usize,
+    obs: &[f32],
+    actions: &mut [f64],
+    mem: &mut [ControllerMemory],
+    done: &[u32],
+    acc: &mut [Acc],
+) -> bool {
+    eval_policy_impl(pol, e, obs, actions, mem, done, acc)
+}
+
+/// One decision of `pol` for every env of the range that has episodes left (`done[i] < e`),
+/// from its observation row, written to `actions` (zero for the others) and counted in
+/// `acc`; returns whether any env was still active. Chunks of [`LANES`] envs go through
+/// [`BaselinePolicy::act_chunk`], compiled for the widest instruction set `simd`; the
+/// decisions equal [`BaselinePolicy::act`] env by env, bit for bit.
+#[allow(clippy::too_many_arguments)]
+fn eval_policy(
+    simd: SimdLevel,
+    pol: &BaselinePolicy,
+    e: usize,
+    obs: &[f32],
+    actions: &mut [f64],
+    mem: &mut [ControllerMemory],
+    done: &[u32],
+    acc: &mut [Acc],
+) -> bool {
+    match simd {
+        // SAFETY: `simd` is `Params::simd`, only ever set to a level that
+        // `SimdLevel::supported` confirmed on this CPU (as in `run_lanes`).
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx512 => unsafe { eval_policy_avx512(pol, e, obs, actions, mem, done, acc) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx2 => unsafe { eval_policy_avx2(pol, e, obs, actions, mem, done, acc) },
+        _ => eval_policy_portable(pol, e, obs, actions, mem, done, acc),
+    }
 }
 
 /// Copies row `i` of a `K × n` column-major buffer into row `i` of an `n × K` row-major one.
