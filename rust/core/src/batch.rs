@@ -1964,15 +1964,16 @@ fn eval_obs_row(obs: &[f32], i: usize) -> &[f32; OBS_DIM] {
     }
 }
 
-/// Books decision `d` of env `i`: its action into `actions`, its counters into `a`.
+/// Books a decision of env `i`: its action into `actions`, its saturation flags and guard into
+/// the counters `a`.
 #[inline(always)]
-fn record_decision(d: &crate::control::Decision, actions: &mut [f64], i: usize, a: &mut Acc) {
-    actions[2 * i] = d.action[0];
-    actions[2 * i + 1] = d.action[1];
-    a.sat_u += u32::from(d.saturated[0]);
-    a.sat_r += u32::from(d.saturated[1]);
-    a.sat_any += u32::from(d.saturated[0] || d.saturated[1]);
-    a.guard += u32::from(d.raw.guard_active);
+fn record_decision(action: [f64; 2], sat: [bool; 2], guard: bool, actions: &mut [f64], i: usize, a: &mut Acc) {
+    actions[2 * i] = action[0];
+    actions[2 * i + 1] = action[1];
+    a.sat_u += u32::from(sat[0]);
+    a.sat_r += u32::from(sat[1]);
+    a.sat_any += u32::from(sat[0] || sat[1]);
+    a.guard += u32::from(guard);
 }
 
 /// The policy's decisions for one evaluation step (see [`eval_policy`]).
@@ -1997,12 +1998,13 @@ fn eval_policy_impl(
         if live.contains(&true) {
             active = true;
             let mut m: [ControllerMemory; LANES] = std::array::from_fn(|k| mem[o + k]);
-            let d = pol.act_chunk(&mut m, std::array::from_fn(|k| eval_obs_row(obs, o + k)));
+            let d = pol.act_lanes(&mut m, std::array::from_fn(|k| eval_obs_row(obs, o + k)));
             for k in 0..LANES {
                 let i = o + k;
                 if live[k] {
                     mem[i] = m[k];
-                    record_decision(&d[k], actions, i, &mut acc[i]);
+                    let (sat, guard) = ([d.saturated[0][k], d.saturated[1][k]], d.guard_active[k]);
+                    record_decision([d.action[0][k], d.action[1][k]], sat, guard, actions, i, &mut acc[i]);
                 } else {
                     actions[2 * i] = 0.0;
                     actions[2 * i + 1] = 0.0;
@@ -2017,7 +2019,7 @@ fn eval_policy_impl(
         if (done[i] as usize) < e {
             active = true;
             let d = pol.act(&mut mem[i], eval_obs_row(obs, i));
-            record_decision(&d, actions, i, &mut acc[i]);
+            record_decision(d.action, d.saturated, d.raw.guard_active, actions, i, &mut acc[i]);
         } else {
             actions[2 * i] = 0.0;
             actions[2 * i + 1] = 0.0;
@@ -2072,7 +2074,7 @@ fn eval_policy_portable(
 /// One decision of `pol` for every env of the range that has episodes left (`done[i] < e`),
 /// from its observation row, written to `actions` (zero for the others) and counted in
 /// `acc`; returns whether any env was still active. Chunks of [`LANES`] envs go through
-/// [`BaselinePolicy::act_chunk`], compiled for the widest instruction set `simd`; the
+/// [`BaselinePolicy::act_lanes`], compiled for the widest instruction set `simd`; the
 /// decisions equal [`BaselinePolicy::act`] env by env, bit for bit.
 #[allow(clippy::too_many_arguments)]
 fn eval_policy(

@@ -236,6 +236,13 @@ fn two_prod(a: f64, b: f64) -> (f64, f64) {
     (p, e)
 }
 
+/// `a` with its mantissa cut to 26 significant bits (so `a - trunc26(a)` is exact and has at
+/// most 27, and the product of two such halves is exact).
+#[inline(always)]
+fn trunc26(a: f64) -> f64 {
+    f64::from_bits(a.to_bits() & 0xFFFF_FFFF_F800_0000)
+}
+
 /// `a = hi + lo` with 26 significant bits in each half (Veltkamp).
 #[inline(always)]
 fn split(a: f64) -> (f64, f64) {
@@ -318,7 +325,7 @@ pub fn ln(x: f64) -> f64 {
     }
 }
 
-/// `exp(hi + lo)` for a double-double argument (`|lo| <= ulp(hi)`), without range check: valid
+/// `exp(hi + lo)` for a double-double argument (`|lo| <= 2^-25 |hi|`), without range check: valid
 /// for `EXP_FAST_MIN <= hi <= EXP_FAST_MAX`. [`exp_fast`] with the tail `lo` folded into the
 /// Cody-Waite remainder: `r = (hi - k ln2_hi) - (k ln2_lo - lo)`; < 1 ulp.
 #[inline(always)]
@@ -337,8 +344,8 @@ fn exp_dd_fast(xh: f64, xl: f64) -> f64 {
 }
 
 /// `x^a` for `x >= 0`, `a > 0`, without range check: `exp(a ln x)` with `ln x` a
-/// double-double ([`ln_dd_fast`]), `a ln x` formed exactly (Dekker) and the exponential taking
-/// the double-double ([`exp_fast`]'s kernel). `0^a = 0`. Valid for [`pow_in_range`] arguments,
+/// double-double ([`ln_dd_fast`]), `a ln x` formed as a double-double from 26-bit halves and
+/// the exponential taking the double-double ([`exp_fast`]'s kernel). `0^a = 0`. Valid for [`pow_in_range`] arguments,
 /// where it is within 2 ulp of the correctly rounded `x^a` (< 1 ulp from the exponential,
 /// plus `a |ln x|` times the relative error of the logarithm: at most `a 2^-55.5`, i.e.
 /// < 0.25 ulp for `a <= 10`). Finite garbage or NaN outside the range. Branch-free; vectorises.
@@ -352,8 +359,14 @@ fn exp_dd_fast(xh: f64, xl: f64) -> f64 {
 #[inline(always)]
 pub fn pow_fast(x: f64, a: f64) -> f64 {
     let (lh, ll) = ln_dd_fast(x);
-    let (yh, yl) = two_prod(a, lh);
-    let v = exp_dd_fast(yh, yl + a * ll);
+    // a (lh + ll) = yh + yl with 26-bit halves: a_hi lh_hi is exact (52 bits), a_hi lh_lo
+    // too (26 + 27 bits), and what is rounded (a_lo lh, a ll) is below 2^-78 |y|; |yl| is at
+    // most 2^-25 |yh|, which the exponential's reduction absorbs (|r| <= ln2/2 + 2e-5)
+    let (ah, al) = (trunc26(a), a - trunc26(a));
+    let hh = trunc26(lh);
+    let yh = ah * hh;
+    let yl = ah * (lh - hh) + (al * lh + a * ll);
+    let v = exp_dd_fast(yh, yl);
     if x == 0.0 {
         0.0
     } else {

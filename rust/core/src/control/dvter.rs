@@ -33,9 +33,9 @@ pub struct DesiredVelocity {
     pub x_e_dot: f64,
     /// `y_e' = y' - y_d'` [m/s] (eq. 10).
     pub y_e_dot: f64,
-    /// `z_x = h_x x_e / g_x` [-].
+    /// `z_x = (h_x / g_x) x_e` [-].
     pub z_x: f64,
-    /// `z_y = h_y y_e / g_y` [-].
+    /// `z_y = (h_y / g_y) y_e` [-].
     pub z_y: f64,
     /// `tanh(z_x)` [-].
     pub tanh_zx: f64,
@@ -99,8 +99,8 @@ pub fn desired_velocity(k: &DvterGains, inp: &ControllerInput) -> DesiredVelocit
     let x_e_dot = x_dot - x_d_dot;
     let y_e_dot = y_dot - y_d_dot;
     // DVTER (15)
-    let z_x = k.h_x * inp.x_e / k.g_x;
-    let z_y = k.h_y * inp.y_e / k.g_y;
+    let z_x = (k.h_x / k.g_x) * inp.x_e;
+    let z_y = (k.h_y / k.g_y) * inp.y_e;
     let (tanh_zx, sech2_zx) = tanh_sech2(z_x);
     let (tanh_zy, sech2_zy) = tanh_sech2(z_y);
     let w_x = x_d_dot - k.g_x * tanh_zx;

@@ -30,7 +30,7 @@ pub use closed_loop::{convergence_time, simulate, Trace};
 pub use dvter::{desired_velocity, second_order_terms, v_d_ddot, DesiredVelocity, DvterGains, SecondOrderTerms};
 pub use nftsm::{control, ControlOutput, ControllerInput, ControllerMemory};
 pub use params::ControllerParams;
-pub use policy::{input_from_obs, BaselinePolicy, Decision, PolicyBatch, PolicyStats, MAX_POLICY_ROWS};
+pub use policy::{input_from_obs, BaselinePolicy, Decision, DecisionLanes, PolicyBatch, PolicyStats, MAX_POLICY_ROWS};
 
 /// `sig^a(x) = |x|^a sign(x)` (SPEC "Notation"; the paper's `x^(p/q)` for odd `p, q`).
 ///

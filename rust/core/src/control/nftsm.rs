@@ -3,7 +3,7 @@
 
 use super::dvter::{desired_velocity, second_order_terms};
 use super::params::ControllerParams;
-use super::{abs_pow_with, sat, sig_with, CheckedPow, PowMode};
+use super::{abs_pow_with, sig_with, CheckedPow, PowMode};
 use crate::dynamics::{Coeffs, State};
 use crate::trajectories::RefPoint;
 
@@ -150,9 +150,12 @@ pub struct ControlOutput {
 /// for finite inputs of physical magnitude (no negative power, no division by a signal other
 /// than the guarded `den`).
 ///
-/// `|x|^a`, `tanh` and `sech^2` are [`crate::fastmath`]'s `pow` and `tanh_sech2`: the batched
-/// controller ([`super::BaselinePolicy::act_chunk`]) runs the same law, vectorised, and takes
-/// bit-identical decisions.
+/// Evaluation: `|x|^a`, `tanh` and `sech^2` are [`crate::fastmath`]'s `pow` and `tanh_sech2`
+/// (within 2 and 2.5-4 ulp); the fast terms share their power with `G1, G2`
+/// (`sig^gamma1(x) = x |x|^(gamma1 - 1)`), and the divisions by constants (`beta gamma2`,
+/// `phi`, `M1`, `g_x`, `g_y`) are products with their reciprocals, so the only division by a
+/// signal is the guarded one. The batched controller ([`super::BaselinePolicy::act_lanes`])
+/// runs this same law, vectorised, and takes bit-identical decisions.
 #[inline]
 pub fn control(c: &Coeffs, p: &ControllerParams, mem: &ControllerMemory, inp: &ControllerInput) -> ControlOutput {
     control_with::<CheckedPow>(c, p, mem.ue_int, inp, &mut false)
@@ -186,14 +189,23 @@ pub(crate) fn control_with<P: PowMode>(
     let ve_dot = v_dot_model - dv.v_d_dot;
 
     // surfaces (28)-(29)
-    let s1 = ue_int + p.alpha1 * sig(ue_int, gamma1, oor) + p.beta1 * sig(u_e, gamma2, oor);
-    let s2 = v_e + p.alpha2 * sig(v_e, gamma1, oor) + p.beta2 * sig(ve_dot, gamma2, oor);
-    let g1 = 1.0 + p.alpha1 * gamma1 * abs_pow(ue_int, gamma1 - 1.0, oor);
-    let g2 = 1.0 + p.alpha2 * gamma1 * abs_pow(v_e, gamma1 - 1.0, oor);
+    // the fast terms share their power with G1, G2: sig^gamma1(x) = x |x|^(gamma1 - 1)
+    let pu = abs_pow(ue_int, gamma1 - 1.0, oor);
+    let pv = abs_pow(v_e, gamma1 - 1.0, oor);
+    let sig_gamma1 = |x: f64, pow_m1: f64| if x == 0.0 { 0.0 } else { x * pow_m1 };
+    let s1 = ue_int + p.alpha1 * sig_gamma1(ue_int, pu) + p.beta1 * sig(u_e, gamma2, oor);
+    let s2 = v_e + p.alpha2 * sig_gamma1(v_e, pv) + p.beta2 * sig(ve_dot, gamma2, oor);
+    let g1 = 1.0 + p.alpha1 * gamma1 * pu;
+    let g2 = 1.0 + p.alpha2 * gamma1 * pv;
 
-    // surge law: u_e' = -(G1/(beta1 gamma2)) sig^(2-gamma2)(u_e) - k1 sat(S1) - l1 S1
-    let ue_dot_cmd = -(g1 / (p.beta1 * gamma2)) * sig(u_e, 2.0 - gamma2, oor) - p.k1 * sat(s1, p.phi) - p.l1 * s1;
-    let tau_u = (dv.u_d_dot + ue_dot_cmd) / c.m1 - c.xu * u - c.a23 * v * r;
+    // surge law: u_e' = -(G1/(beta1 gamma2)) sig^(2-gamma2)(u_e) - k1 sat(S1) - l1 S1; the
+    // divisions by constants are products with their reciprocals (the vectorised law then
+    // needs only the divider for `den`)
+    let (inv_b1g2, inv_b2g2, inv_phi, inv_m1) =
+        (1.0 / (p.beta1 * gamma2), 1.0 / (p.beta2 * gamma2), 1.0 / p.phi, 1.0 / c.m1);
+    let sat = |s: f64| (s * inv_phi).clamp(-1.0, 1.0);
+    let ue_dot_cmd = -(g1 * inv_b1g2) * sig(u_e, 2.0 - gamma2, oor) - p.k1 * sat(s1) - p.l1 * s1;
+    let tau_u = (dv.u_d_dot + ue_dot_cmd) * inv_m1 - c.xu * u - c.a23 * v * r;
 
     // model predictions u', v' with this tau_u, then T (order of SPEC §3)
     let u_dot = c.m1 * (c.xu * u + c.a23 * v * r + tau_u);
@@ -201,7 +213,7 @@ pub(crate) fn control_with<P: PowMode>(
     let sot = second_order_terms(&k, inp, &dv, u_dot, v_dot);
 
     // yaw law: v_e'' = -(G2/(beta2 gamma2)) sig^(2-gamma2)(v_e') - k2 sat(S2) - l2 S2
-    let ve_ddot_cmd = -(g2 / (p.beta2 * gamma2)) * sig(ve_dot, 2.0 - gamma2, oor) - p.k2 * sat(s2, p.phi) - p.l2 * s2;
+    let ve_ddot_cmd = -(g2 * inv_b2g2) * sig(ve_dot, 2.0 - gamma2, oor) - p.k2 * sat(s2) - p.l2 * s2;
     let den = u_d + c.m2 * c.a13 * u;
     let guard_active = den.abs() < p.den_min;
     let den_used = if guard_active { p.den_min.copysign(if den == 0.0 { 1.0 } else { den }) } else { den };
@@ -215,7 +227,7 @@ pub(crate) fn control_with<P: PowMode>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::{abs_pow, sig};
+    use crate::control::{abs_pow, sat, sig};
     use crate::dynamics::{derivative, Input, Medium, ModelParams};
     use crate::trajectories::{Circle, Line};
 

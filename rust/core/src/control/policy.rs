@@ -39,6 +39,106 @@ pub struct Decision {
     pub raw: ControlOutput,
 }
 
+/// The decisions of [`BaselinePolicy::act_lanes`] as a struct of arrays: lane `k` of each
+/// field is the corresponding field of the `k`-th [`Decision`] ([`DecisionLanes::get`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DecisionLanes<const W: usize> {
+    /// `action[c][k]`: channel `c` of [`Decision::action`].
+    pub action: [[f64; W]; 2],
+    /// `saturated[c][k]`: channel `c` of [`Decision::saturated`].
+    pub saturated: [[bool; W]; 2],
+    /// [`ControlOutput::tau_u`] \[N\].
+    pub tau_u: [f64; W],
+    /// [`ControlOutput::tau_r`] [N m].
+    pub tau_r: [f64; W],
+    /// [`ControlOutput::u_d`] [m/s].
+    pub u_d: [f64; W],
+    /// [`ControlOutput::v_d`] [m/s].
+    pub v_d: [f64; W],
+    /// [`ControlOutput::u_e`] [m/s].
+    pub u_e: [f64; W],
+    /// [`ControlOutput::v_e`] [m/s].
+    pub v_e: [f64; W],
+    /// [`ControlOutput::ve_dot`] [m/s²].
+    pub ve_dot: [f64; W],
+    /// [`ControlOutput::s1`] \[m\].
+    pub s1: [f64; W],
+    /// [`ControlOutput::s2`] [m/s].
+    pub s2: [f64; W],
+    /// [`ControlOutput::den`] [m/s].
+    pub den: [f64; W],
+    /// [`ControlOutput::guard_active`].
+    pub guard_active: [bool; W],
+}
+
+impl<const W: usize> DecisionLanes<W> {
+    /// The decision of lane `k` (`None` for `k >= W`).
+    pub fn get(&self, k: usize) -> Option<Decision> {
+        let f = |a: &[f64; W]| a.get(k).copied();
+        let raw = ControlOutput {
+            tau_u: f(&self.tau_u)?,
+            tau_r: f(&self.tau_r)?,
+            u_d: f(&self.u_d)?,
+            v_d: f(&self.v_d)?,
+            u_e: f(&self.u_e)?,
+            v_e: f(&self.v_e)?,
+            ve_dot: f(&self.ve_dot)?,
+            s1: f(&self.s1)?,
+            s2: f(&self.s2)?,
+            den: f(&self.den)?,
+            guard_active: *self.guard_active.get(k)?,
+        };
+        let [au, ar] = &self.action;
+        let [su, sr] = &self.saturated;
+        Some(Decision { action: [*au.get(k)?, *ar.get(k)?], saturated: [*su.get(k)?, *sr.get(k)?], raw })
+    }
+
+    /// Stores `d` as lane `k` (nothing for `k >= W`).
+    #[inline(always)]
+    fn set(&mut self, k: usize, d: &Decision) {
+        let r = &d.raw;
+        let DecisionLanes {
+            action: [au, ar],
+            saturated: [su, sr],
+            tau_u,
+            tau_r,
+            u_d,
+            v_d,
+            u_e,
+            v_e,
+            ve_dot,
+            s1,
+            s2,
+            den,
+            guard_active,
+        } = self;
+        let values = [
+            (tau_u, r.tau_u),
+            (tau_r, r.tau_r),
+            (u_d, r.u_d),
+            (v_d, r.v_d),
+            (u_e, r.u_e),
+            (v_e, r.v_e),
+            (ve_dot, r.ve_dot),
+            (s1, r.s1),
+            (s2, r.s2),
+            (den, r.den),
+            (au, d.action[0]),
+            (ar, d.action[1]),
+        ];
+        for (a, v) in values {
+            if let Some(x) = a.get_mut(k) {
+                *x = v;
+            }
+        }
+        for (a, v) in [(su, d.saturated[0]), (sr, d.saturated[1]), (guard_active, r.guard_active)] {
+            if let Some(x) = a.get_mut(k) {
+                *x = v;
+            }
+        }
+    }
+}
+
 /// NFTSM or NTSMC (by its parameters) as a policy for a given env configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BaselinePolicy {
@@ -70,39 +170,53 @@ impl BaselinePolicy {
     pub fn act(&self, mem: &mut ControllerMemory, obs: &[f32; OBS_DIM]) -> Decision {
         let inp = input_from_obs(obs);
         let raw = control(&self.nominal, &self.params, mem, &inp);
-        self.finish(mem, raw)
+        let (action, saturated) = self.saturate(raw.tau_u, raw.tau_r);
+        mem.advance(&raw, self.dt_s);
+        Decision { action, saturated, raw }
     }
 
-    /// Saturation, normalisation and the memory update of [`BaselinePolicy::act`] (selects
-    /// only, so it vectorises in [`BaselinePolicy::act_chunk`]).
+    /// The normalised action and the saturation flags of [`BaselinePolicy::act`] for the raw
+    /// command `(tau_u, tau_r)` (selects only, so it vectorises in
+    /// [`BaselinePolicy::act_lanes`]).
     #[inline(always)]
-    fn finish(&self, mem: &mut ControllerMemory, raw: ControlOutput) -> Decision {
-        let (tu, tr) = (raw.tau_u, raw.tau_r);
+    fn saturate(&self, tu: f64, tr: f64) -> ([f64; 2], [bool; 2]) {
         let (su, sr) = self.limits.saturate(tu, tr);
         let finite = su.is_finite() && sr.is_finite();
         let au = su / self.limits.tau_u_max_n;
         let ar = sr / self.limits.tau_r_max_nm;
-        let action = [if finite { au } else { 0.0 }, if finite { ar } else { 0.0 }];
-        mem.advance(&raw, self.dt_s);
-        Decision { action, saturated: [su != tu, sr != tr], raw }
+        ([if finite { au } else { 0.0 }, if finite { ar } else { 0.0 }], [su != tu, sr != tr])
     }
 
     /// `W` decisions at once, lane `k` acting on `obs[k]` with memory `mem[k]`: bit for bit
-    /// `[self.act(&mut mem[0], obs[0]), ..., self.act(&mut mem[W - 1], obs[W - 1])]`, computed
-    /// as one pass of the branch-free control law over `[f64; W]` lanes (the `|x|^a` of
-    /// [`crate::fastmath::pow_fast`], the guard and the saturation as selects), which the
-    /// compiler vectorises (compile the caller for AVX2/AVX-512 to get wide vectors). If a
-    /// power's argument falls outside the fast kernel's range, the chunk is redone lane by lane
-    /// with [`BaselinePolicy::act`]'s checked law, so the result never depends on `W`, on
-    /// which lanes were grouped together or on the instruction set.
-    // Every index below is a lane `k < W` of a `[_; W]` array or an observation component `< OBS_DIM`.
-    #[allow(clippy::indexing_slicing)]
+    /// `[self.act(&mut mem[0], obs[0]), ..., self.act(&mut mem[W - 1], obs[W - 1])]`
+    /// (see [`BaselinePolicy::act_lanes`], which this rearranges into an array of
+    /// [`Decision`]s).
     #[inline(always)]
     pub fn act_chunk<const W: usize>(
         &self,
         mem: &mut [ControllerMemory; W],
         obs: [&[f32; OBS_DIM]; W],
     ) -> [Decision; W] {
+        let d = self.act_lanes(mem, obs);
+        let zero = Decision { action: [0.0; 2], saturated: [false; 2], raw: ControlOutput::default() };
+        std::array::from_fn(|k| d.get(k).unwrap_or(zero))
+    }
+
+    /// [`BaselinePolicy::act_chunk`] as a struct of arrays, the form the vectorised callers
+    /// use. Computed as passes of the branch-free control law over `[f64; W]` lanes (the
+    /// `|x|^a` of [`crate::fastmath::pow_fast`], the guard and the saturation as selects),
+    /// which the compiler vectorises (compile the caller for AVX2/AVX-512 to get wide
+    /// vectors). If a power's argument falls outside the fast kernel's range, the chunk is
+    /// redone lane by lane with [`BaselinePolicy::act`]'s checked law, so the result never
+    /// depends on `W`, on which lanes were grouped together or on the instruction set.
+    // Every index below is a lane `k < W` of a `[_; W]` array or an observation component `< OBS_DIM`.
+    #[allow(clippy::indexing_slicing)]
+    #[inline(always)]
+    pub fn act_lanes<const W: usize>(
+        &self,
+        mem: &mut [ControllerMemory; W],
+        obs: [&[f32; OBS_DIM]; W],
+    ) -> DecisionLanes<W> {
         // observation components as lanes (the layout of `input_from_obs`)
         let col = |j: usize| -> [f64; W] { std::array::from_fn(|k| f64::from(obs[k][j])) };
         let (x_e, y_e, cos_psi, sin_psi) = (col(0), col(1), col(2), col(3));
@@ -110,17 +224,22 @@ impl BaselinePolicy {
         let (vx, vy, ax, ay, jx, jy) = (col(7), col(8), col(9), col(10), col(11), col(12));
         let ue_int: [f64; W] = std::array::from_fn(|k| mem[k].ue_int);
         let mut oor = false;
-        let mut tau_u = [0.0; W];
-        let mut tau_r = [0.0; W];
-        let mut u_d = [0.0; W];
-        let mut v_d = [0.0; W];
-        let mut u_e = [0.0; W];
-        let mut v_e = [0.0; W];
-        let mut ve_dot = [0.0; W];
-        let mut s1 = [0.0; W];
-        let mut s2 = [0.0; W];
-        let mut den = [0.0; W];
-        let mut guard = [false; W];
+        let mut d = DecisionLanes {
+            action: [[0.0; W]; 2],
+            saturated: [[false; W]; 2],
+            tau_u: [0.0; W],
+            tau_r: [0.0; W],
+            u_d: [0.0; W],
+            v_d: [0.0; W],
+            u_e: [0.0; W],
+            v_e: [0.0; W],
+            ve_dot: [0.0; W],
+            s1: [0.0; W],
+            s2: [0.0; W],
+            den: [0.0; W],
+            guard_active: [false; W],
+        };
+        // pass 1: the law
         for k in 0..W {
             let inp = ControllerInput {
                 x_e: x_e[k],
@@ -135,38 +254,38 @@ impl BaselinePolicy {
                 ref_j: [jx[k], jy[k]],
             };
             let o = control_with::<FastPow>(&self.nominal, &self.params, ue_int[k], &inp, &mut oor);
-            tau_u[k] = o.tau_u;
-            tau_r[k] = o.tau_r;
-            u_d[k] = o.u_d;
-            v_d[k] = o.v_d;
-            u_e[k] = o.u_e;
-            v_e[k] = o.v_e;
-            ve_dot[k] = o.ve_dot;
-            s1[k] = o.s1;
-            s2[k] = o.s2;
-            den[k] = o.den;
-            guard[k] = o.guard_active;
+            d.tau_u[k] = o.tau_u;
+            d.tau_r[k] = o.tau_r;
+            d.u_d[k] = o.u_d;
+            d.v_d[k] = o.v_d;
+            d.u_e[k] = o.u_e;
+            d.v_e[k] = o.v_e;
+            d.ve_dot[k] = o.ve_dot;
+            d.s1[k] = o.s1;
+            d.s2[k] = o.s2;
+            d.den[k] = o.den;
+            d.guard_active[k] = o.guard_active;
         }
         if oor {
             // rare: a power outside the fast range somewhere in the chunk
-            return std::array::from_fn(|k| self.act(&mut mem[k], obs[k]));
+            for k in 0..W {
+                d.set(k, &self.act(&mut mem[k], obs[k]));
+            }
+            return d;
         }
-        std::array::from_fn(|k| {
-            let raw = ControlOutput {
-                tau_u: tau_u[k],
-                tau_r: tau_r[k],
-                u_d: u_d[k],
-                v_d: v_d[k],
-                u_e: u_e[k],
-                v_e: v_e[k],
-                ve_dot: ve_dot[k],
-                s1: s1[k],
-                s2: s2[k],
-                den: den[k],
-                guard_active: guard[k],
-            };
-            self.finish(&mut mem[k], raw)
-        })
+        // pass 2: saturation and normalisation
+        for k in 0..W {
+            let (a, s) = self.saturate(d.tau_u[k], d.tau_r[k]);
+            d.action[0][k] = a[0];
+            d.action[1][k] = a[1];
+            d.saturated[0][k] = s[0];
+            d.saturated[1][k] = s[1];
+        }
+        // pass 3: the memories (`ControllerMemory::advance`)
+        for ((m, &u_e), &guard_active) in mem.iter_mut().zip(&d.u_e).zip(&d.guard_active) {
+            m.advance(&ControlOutput { u_e, guard_active, ..ControlOutput::default() }, self.dt_s);
+        }
+        d
     }
 }
 

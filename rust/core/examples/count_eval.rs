@@ -1,0 +1,32 @@
+//! Fixed work for instruction counting of the batched NFTSM evaluation
+//! (`valgrind --tool=callgrind`, then `callgrind_annotate --inclusive=yes`: the controller is
+//! `eval_policy_*`, the env step `run_lanes_*`): `n` envs of the default task, one episode of
+//! `steps` steps each, with the given SIMD level (0 portable, 1 AVX2, 2 AVX-512; valgrind runs
+//! AVX2 at most). `cargo run --release --example count_eval -- [n] [steps] [simd]`.
+use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, EVAL_DIM};
+use auv_core::control::{BaselinePolicy, ControllerParams};
+use auv_core::dynamics::ModelParams;
+use auv_core::parallel::ThreadSetting;
+use auv_core::task::TaskConfig;
+
+fn main() {
+    let args: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    let (n, steps) = (args.first().copied().unwrap_or(4096), args.get(1).copied().unwrap_or(50));
+    let level = [SimdLevel::Portable, SimdLevel::Avx2, SimdLevel::Avx512][args.get(2).copied().unwrap_or(1).min(2)];
+    let cfg = TaskConfig { horizon_s: steps as f64 * TaskConfig::default().dt_s, ..TaskConfig::default() };
+    let Ok(pol) = BaselinePolicy::new(ControllerParams::PAPER_CASE2, &ModelParams::PAPER, cfg.limits, cfg.dt_s) else {
+        return;
+    };
+    let Ok(mut e) = BatchEnv::with_threads(cfg, n, Autoreset::NextStep, ThreadSetting::Fixed(1)) else {
+        return;
+    };
+    if e.set_simd_level(level).is_err() {
+        return;
+    }
+    let seeds: Vec<u64> = (0..n as u64).collect();
+    let mut stats = vec![0.0; EVAL_DIM * n];
+    match e.evaluate(&pol, 1, Some(&seeds), &mut stats, None) {
+        Ok(d) => println!("{d} decisions, mean return {}", stats.iter().take(n).sum::<f64>() / n as f64),
+        Err(err) => println!("{err}"),
+    }
+}
