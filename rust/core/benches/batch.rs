@@ -105,8 +105,8 @@ fn evaluate(c: &mut Criterion) {
     g.finish();
 }
 
-/// `BaselinePolicy::act` alone (NFTSM, paper case 2) on 1024 observation rows of reset envs:
-/// the controller's share of the batched evaluation.
+/// `BaselinePolicy::act` alone (NFTSM, paper case 2) on 1024 observation rows of reset envs,
+/// row by row (scalar), and the same rows through `PolicyBatch::act` (chunks of 8, vectorised).
 fn policy(c: &mut Criterion) {
     let mut g = c.benchmark_group("policy");
     let cfg = TaskConfig::default();
@@ -126,6 +126,12 @@ fn policy(c: &mut Criterion) {
             }
             acc
         })
+    });
+    // the same rows through `PolicyBatch::act` (what the Python predictors call)
+    let mut batch = auv_core::control::PolicyBatch::new(pol, n).expect("valid");
+    let mut actions = vec![0f32; 2 * n];
+    g.bench_function("nftsm_policy_batch", |bench| {
+        bench.iter(|| batch.act(black_box(&b.obs), None, &mut actions).expect("valid"))
     });
     g.finish();
 }
@@ -170,6 +176,22 @@ fn fastmath(c: &mut Criterion) {
         b.iter(|| {
             for (o, &x) in out.iter_mut().zip(black_box(&xs)) {
                 *o = (0.1 * x).cosh();
+            }
+        })
+    });
+    // their replacements (compiled for the baseline target here: SSE2, two lanes)
+    g.bench_function("pow_fast", |b| {
+        b.iter(|| {
+            for (o, &x) in out.iter_mut().zip(black_box(&xs)) {
+                *o = auv_core::fastmath::pow_fast(x.abs(), 5.0 / 3.0);
+            }
+        })
+    });
+    g.bench_function("tanh_sech2", |b| {
+        b.iter(|| {
+            for (o, &x) in out.iter_mut().zip(black_box(&xs)) {
+                let (t, s) = auv_core::fastmath::tanh_sech2(0.1 * x);
+                *o = t + s;
             }
         })
     });

@@ -315,6 +315,9 @@ pub struct PolicyBatch {
     stats: PolicyStats,
 }
 
+/// Rows per chunk of the vectorised [`PolicyBatch::act`] (as `crate::batch::LANES`).
+const ACT_LANES: usize = 8;
+
 /// Largest batch a [`PolicyBatch`] accepts.
 pub const MAX_POLICY_ROWS: usize = 1 << 24;
 
@@ -424,7 +427,9 @@ impl PolicyBatch {
     /// memory by one control period. Counts every decision in [`PolicyStats`].
     ///
     /// `obs`: `n × OBS_DIM` row-major float32 observations (`OBS_NAMES` order); `actions`:
-    /// `n × 2` output in [-1, 1]. Does not allocate.
+    /// `n × 2` output in [-1, 1]. Does not allocate. Rows are taken in chunks of 8 through the
+    /// vectorised [`BaselinePolicy::act_lanes`] (compiled for AVX2/AVX-512 where the CPU has
+    /// them), the same decisions as row-by-row [`BaselinePolicy::act`], bit for bit.
     ///
     /// # Errors
     /// [`AuvError::ShapeMismatch`] for wrongly sized buffers; [`AuvError::NonFinite`] (naming
@@ -450,26 +455,107 @@ impl PolicyBatch {
                 value,
             });
         }
-        let p = self.policy.params;
-        let rows = obs.chunks_exact(OBS_DIM).zip(actions.chunks_exact_mut(2)).zip(self.mem.iter_mut());
-        for (i, ((o, a), m)) in rows.enumerate() {
-            if episode_start.and_then(|es| es.get(i)).copied().unwrap_or(false) {
-                m.reset(&p);
-            }
-            let Ok(o) = <&[f32; OBS_DIM]>::try_from(o) else { continue };
-            let d = self.policy.act(m, o);
-            for (dst, src) in a.iter_mut().zip(d.action) {
-                *dst = src as f32;
-            }
-            let st = &mut self.stats;
-            st.steps += 1;
-            st.saturated_u += u64::from(d.saturated[0]);
-            st.saturated_r += u64::from(d.saturated[1]);
-            st.saturated_any += u64::from(d.saturated[0] || d.saturated[1]);
-            st.guard += u64::from(d.raw.guard_active);
+        if let Some(es) = episode_start {
+            let p = self.policy.params;
+            self.mem.iter_mut().zip(es).filter(|(_, r)| **r).for_each(|(m, _)| m.reset(&p));
+        }
+        let (pol, mem, st) = (&self.policy, &mut self.mem[..], &mut self.stats);
+        match crate::batch::SimdLevel::detect() {
+            // SAFETY: `detect` returns a level this CPU supports.
+            #[cfg(target_arch = "x86_64")]
+            crate::batch::SimdLevel::Avx512 => unsafe { act_rows_avx512(pol, obs, mem, actions, st) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            crate::batch::SimdLevel::Avx2 => unsafe { act_rows_avx2(pol, obs, mem, actions, st) },
+            _ => act_rows_portable(pol, obs, mem, actions, st),
         }
         Ok(())
     }
+}
+
+/// Counts one decision in `st` and writes its action to `a`.
+#[inline(always)]
+fn book(st: &mut PolicyStats, a: &mut [f32], action: [f64; 2], saturated: [bool; 2], guard: bool) {
+    for (dst, src) in a.iter_mut().zip(action) {
+        *dst = src as f32;
+    }
+    st.steps += 1;
+    st.saturated_u += u64::from(saturated[0]);
+    st.saturated_r += u64::from(saturated[1]);
+    st.saturated_any += u64::from(saturated[0] || saturated[1]);
+    st.guard += u64::from(guard);
+}
+
+/// [`PolicyBatch::act`] after the checks and resets: chunks of [`ACT_LANES`] rows through
+/// [`BaselinePolicy::act_lanes`], the remainder row by row through [`BaselinePolicy::act`]
+/// (the same decisions bit for bit).
+#[inline(always)]
+fn act_rows_impl(
+    pol: &BaselinePolicy,
+    obs: &[f32],
+    mem: &mut [ControllerMemory],
+    actions: &mut [f32],
+    st: &mut PolicyStats,
+) {
+    const W: usize = ACT_LANES;
+    let mut chunks = obs.chunks_exact(W * OBS_DIM).zip(actions.chunks_exact_mut(2 * W)).zip(mem.chunks_exact_mut(W));
+    for ((o, a), m) in chunks.by_ref() {
+        let (Ok(m), Ok(rows)) =
+            (<&mut [ControllerMemory; W]>::try_from(m), <&[[f32; OBS_DIM]; W]>::try_from(o.as_chunks::<OBS_DIM>().0))
+        else {
+            continue;
+        };
+        let d = pol.act_lanes(m, rows.each_ref());
+        for (k, a) in a.chunks_exact_mut(2).enumerate() {
+            let get = |x: &[f64; W]| x.get(k).copied().unwrap_or(0.0);
+            let flag = |x: &[bool; W]| x.get(k).copied().unwrap_or(false);
+            let (action, sat) =
+                ([get(&d.action[0]), get(&d.action[1])], [flag(&d.saturated[0]), flag(&d.saturated[1])]);
+            book(st, a, action, sat, flag(&d.guard_active));
+        }
+    }
+    let tail = obs.len() / (W * OBS_DIM) * W;
+    let rows = obs.chunks_exact(OBS_DIM).zip(actions.chunks_exact_mut(2)).zip(mem.iter_mut()).skip(tail);
+    for ((o, a), m) in rows {
+        let Ok(o) = <&[f32; OBS_DIM]>::try_from(o) else { continue };
+        let d = pol.act(m, o);
+        book(st, a, d.action, d.saturated, d.raw.guard_active);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn act_rows_avx2(
+    pol: &BaselinePolicy,
+    obs: &[f32],
+    mem: &mut [ControllerMemory],
+    actions: &mut [f32],
+    st: &mut PolicyStats,
+) {
+    act_rows_impl(pol, obs, mem, actions, st);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq")]
+unsafe fn act_rows_avx512(
+    pol: &BaselinePolicy,
+    obs: &[f32],
+    mem: &mut [ControllerMemory],
+    actions: &mut [f32],
+    st: &mut PolicyStats,
+) {
+    act_rows_impl(pol, obs, mem, actions, st);
+}
+
+#[inline(never)]
+fn act_rows_portable(
+    pol: &BaselinePolicy,
+    obs: &[f32],
+    mem: &mut [ControllerMemory],
+    actions: &mut [f32],
+    st: &mut PolicyStats,
+) {
+    act_rows_impl(pol, obs, mem, actions, st);
 }
 
 #[cfg(test)]
@@ -705,5 +791,40 @@ mod tests {
         }
         // the cases that need selects were all exercised
         assert!(seen.iter().all(|&c| c > 50), "guarded, saturated, out of range: {seen:?}");
+    }
+
+    #[test]
+    fn chunked_policy_batch_equals_row_by_row_act() {
+        let lim = ActuatorLimits { tau_u_max_n: 2.0, tau_r_max_nm: 1.0 };
+        let pol = BaselinePolicy::new(ControllerParams::PAPER_CASE2, &ModelParams::PAPER, lim, 0.05).unwrap();
+        let n = 21; // two chunks of 8 and 5 rows one by one
+        let mut rng = EnvRng::new(77);
+        let mut b = PolicyBatch::new(pol, n).unwrap();
+        let mut mem: Vec<ControllerMemory> = (0..n).map(|_| random_memory(&mut rng, &pol.params)).collect();
+        mem[3].ue_int = 1e-200; // outside the fast range of `pow`: that chunk is redone checked
+        b.set_memories(&mem).unwrap();
+        let mut want = PolicyStats::default();
+        for step in 0..40 {
+            let obs: Vec<f32> = (0..n).flat_map(|i| random_obs(&mut rng, &pol, (i + step) % 4 == 0)).collect();
+            let es: Vec<bool> = (0..n).map(|i| (i * 7 + step) % 13 == 0).collect();
+            let mut act = vec![0f32; 2 * n];
+            b.act(&obs, Some(&es), &mut act).unwrap();
+            for i in 0..n {
+                if es[i] {
+                    mem[i].reset(&pol.params);
+                }
+                let d = pol.act(&mut mem[i], obs[i * OBS_DIM..(i + 1) * OBS_DIM].try_into().unwrap());
+                assert_eq!(act[2 * i].to_bits(), (d.action[0] as f32).to_bits(), "step {step} row {i}");
+                assert_eq!(act[2 * i + 1].to_bits(), (d.action[1] as f32).to_bits(), "step {step} row {i}");
+                want.steps += 1;
+                want.saturated_u += u64::from(d.saturated[0]);
+                want.saturated_r += u64::from(d.saturated[1]);
+                want.saturated_any += u64::from(d.saturated[0] || d.saturated[1]);
+                want.guard += u64::from(d.raw.guard_active);
+            }
+            assert_eq!(b.memories(), &mem[..]);
+        }
+        assert_eq!(b.stats(), want);
+        assert!(want.guard > 0 && want.saturated_any > 0);
     }
 }
