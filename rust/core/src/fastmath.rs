@@ -1,7 +1,9 @@
-//! Branch-free, vectorisable `sin_cos` and `exp` in double precision for the step loop.
+//! Branch-free, vectorisable `sin_cos` and `exp` in double precision for the step loop, and
+//! `ln`, `pow`, `tanh` and `sech²` for the control law.
 //!
 //! `libm` calls cannot be vectorised by the compiler, and the step of every env needs five
-//! sine/cosine pairs and one exponential. The functions here are written from straight-line
+//! sine/cosine pairs and one exponential (the NFTSM controller: six powers and two
+//! `tanh`/`sech²` pairs). The functions here are written from straight-line
 //! IEEE operations only (no FMA, no table lookups, no branches in the `*_fast` kernels), so a
 //! loop over envs vectorises, and the result of every element is the same whichever
 //! instruction set (SSE2, AVX2, AVX-512) or lane the compiler uses: bit-identical rollouts do
@@ -22,9 +24,15 @@
 //! [`exp_in_range`] and redo the rare out-of-range elements with the checked function, so
 //! every element always equals the checked function.
 //!
+//! - `ln`: fdlibm's `e_log.c` carried in double-double ([`ln_dd_fast`]); `pow(x, a)` is
+//!   `exp(a ln x)` with `a ln x` formed as a double-double and the `exp` kernel taking it
+//!   (within 1.5 ulp); `tanh` and `sech²` come from one fdlibm `expm1` reduction
+//!   ([`tanh_sech2`], within 2.5 and 4 ulp). `tanh_sech2` is total (selects only); `pow` and
+//!   `ln` have a fast range ([`pow_in_range`], [`ln_in_range`]) with `std` beyond, as above.
+//!
 //! Constants are given by their bit patterns, as printed in fdlibm. Source: Sun Microsystems
-//! fdlibm 5.3 (`e_rem_pio2.c`, `k_sin.c`, `k_cos.c`, `e_exp.c`), as
-//! in musl 1.2 (`__sin.c`, `__cos.c`, `__rem_pio2.c`, `exp.c` before 1.1.20).
+//! fdlibm 5.3 (`e_rem_pio2.c`, `k_sin.c`, `k_cos.c`, `e_exp.c`, `e_log.c`, `s_expm1.c`), as
+//! in musl 1.2 (`__sin.c`, `__cos.c`, `__rem_pio2.c`, `exp.c`, `log.c` before 1.1.20).
 
 /// `2/π`.
 const INV_PIO2: f64 = f64::from_bits(0x3FE4_5F30_6DC9_C883); // 6.366_197_723_675_813_824_33e-1
@@ -260,8 +268,9 @@ fn split(a: f64) -> (f64, f64) {
 /// `ln(1 + f) = f - f²/2 + s (f²/2 + R(s²))`, and `ln x = k ln2_hi + ln(1 + f) + k ln2_lo`.
 /// `k ln2_hi` (32-bit constant) and `f` are exact, `f²` is formed exactly (Dekker), the two
 /// leading sums are error-free (two-sum), so only the small correction `s (f²/2 + R)` (at most
-/// `0.024`) carries a rounding error: `|hi + lo - ln x| < 2^-55.5`, about `2^-57 |ln x|` and
-/// never worse than `2^-54 |ln x|` (the bound of `R` is `2^-58.45`).
+/// `0.024`) carries a rounding error (the polynomial's own error is below `2^-61`): the
+/// absolute error is below `2^-56` and the relative error below `2^-55` (largest seen against
+/// mpmath, 20 000 points: `2^-56.8` and `2^-55.3`, near `√2/2` and `√2`).
 #[inline(always)]
 pub fn ln_dd_fast(x: f64) -> (f64, f64) {
     let ix = x.to_bits();
@@ -303,7 +312,8 @@ pub fn ln_in_range(x: f64) -> bool {
 }
 
 /// `ln x` without range check (the `hi` of [`ln_dd_fast`], i.e. the double-double rounded
-/// once): < 1 ulp (0.5 ulp plus `2^-54 |ln x|`) for [`ln_in_range`] arguments.
+/// once): < 0.6 ulp (0.5 ulp plus the double-double's error; 0.59 the largest seen against
+/// mpmath) for [`ln_in_range`] arguments.
 ///
 /// ```
 /// use approx::assert_relative_eq;
@@ -345,10 +355,11 @@ fn exp_dd_fast(xh: f64, xl: f64) -> f64 {
 
 /// `x^a` for `x >= 0`, `a > 0`, without range check: `exp(a ln x)` with `ln x` a
 /// double-double ([`ln_dd_fast`]), `a ln x` formed as a double-double from 26-bit halves and
-/// the exponential taking the double-double ([`exp_fast`]'s kernel). `0^a = 0`. Valid for [`pow_in_range`] arguments,
-/// where it is within 2 ulp of the correctly rounded `x^a` (< 1 ulp from the exponential,
-/// plus `a |ln x|` times the relative error of the logarithm: at most `a 2^-55.5`, i.e.
-/// < 0.25 ulp for `a <= 10`). Finite garbage or NaN outside the range. Branch-free; vectorises.
+/// the exponential taking the double-double ([`exp_fast`]'s kernel). `0^a = 0`. Valid for
+/// [`pow_in_range`] arguments, where it is within 1.5 ulp of `x^a` (< 1 ulp from the
+/// exponential plus the logarithm's absolute error times `a`, at most `a 2^-56`; largest seen
+/// against mpmath over 136 500 points with `a` up to 10: 1.25 ulp). Finite garbage or NaN
+/// outside the range. Branch-free; vectorises.
 ///
 /// ```
 /// use approx::assert_relative_eq;
@@ -388,7 +399,7 @@ pub fn pow_in_range(x: f64, a: f64) -> bool {
 }
 
 /// `x^a` for every `x >= 0`, `a > 0`: [`pow_fast`] in its range, `std`'s `powf` beyond
-/// (subnormal or huge `x`, infinity, NaN). Within 2 ulp of the correctly rounded value.
+/// (subnormal or huge `x`, infinity, NaN). Within 1.5 ulp ([`pow_fast`]; `std` beyond).
 ///
 /// ```
 /// use approx::assert_relative_eq;
@@ -413,11 +424,12 @@ pub const TANH_SECH2_ZMAX: f64 = 352.0;
 /// fdlibm `expm1` reduction (`s_expm1.c`: `-2t = k ln2 + r`, the rational approximation of
 /// `expm1(r)` with the reduction's rounding error carried along, then
 /// `M = 2^k expm1(r) + (2^k - 1)` and `E = 2^k (1 + expm1(r))`):
-/// `tanh |z| = -M / (2 + M)` and `sech² z = 4E / (2 + M)²` (no cancellation: `2 + M = 1 + E`
+/// `tanh |z| = -M / (2 + M)` and `sech² z = 4E / (1 + E)²` (no cancellation: `2 + M = 1 + E`
 /// is in `[1, 2]`), `tanh z` takes the sign of `z` (so `tanh(-0) = -0`).
 ///
-/// Accuracy (against correctly rounded values; see the tests): `tanh` within 2 ulp, `sech²`
-/// within 4 ulp for `|z| <= TANH_SECH2_ZMAX`; `tanh` is exactly `±1` for `|z| >= 19.1`,
+/// Accuracy for `|z| <= TANH_SECH2_ZMAX`: `tanh` within 2.5 ulp, `sech²` within 4 ulp (largest
+/// errors seen against mpmath over 162 000 points: 2.45 and 3.80 ulp; the tests check a
+/// table of worst cases); `tanh` is exactly `±1` for `|z| >= 19.1`,
 /// `sech²` is exactly 0 beyond `TANH_SECH2_ZMAX` (`std`'s `1/cosh²` reaches 0 at `|z| = 355`);
 /// `tanh(0) = 0`, `sech²(0) = 1`; NaN gives NaN. Infinities give `(±1, 0)`.
 ///
@@ -452,13 +464,18 @@ pub fn tanh_sech2(z: f64) -> (f64, f64) {
     let two_k = f64::from_bits(ki.wrapping_add(1023) << 52);
     let em1 = two_k * d + (two_k - 1.0);
     let ex = two_k * (1.0 + d);
+    // 1 + e^(-2t) twice: from `em1` for tanh (exact at small t, where `em1 = d`), from `ex`
+    // for sech² (whose error shrinks with `ex` at large t)
+    // 1 + e^(-2t) twice: from `em1` for tanh (exact at small t, where `em1 = d`), from `ex`
+    // for sech² (whose error shrinks with `ex` at large t)
     let den = 2.0 + em1;
     let th = -em1 / den;
-    let s2 = 4.0 * ex / (den * den);
+    let den_s = 1.0 + ex;
+    let s2 = 4.0 * ex / (den_s * den_s);
     (th.copysign(z), if az > TANH_SECH2_ZMAX { 0.0 } else { s2 })
 }
 
-/// `tanh z` ([`tanh_sech2`]; within 2 ulp, exactly `±1` for large `|z|`). Branch-free.
+/// `tanh z` ([`tanh_sech2`]; within 2.5 ulp, exactly `±1` for large `|z|`). Branch-free.
 #[inline(always)]
 pub fn tanh(z: f64) -> f64 {
     tanh_sech2(z).0
@@ -670,12 +687,13 @@ mod tests {
     }
 
     /// Arguments with their correctly rounded results, computed with mpmath at 250 bits: the
-    /// worst cases of a 45 000-point search against mpmath and random others.
+    /// worst cases of a 318 500-point comparison with mpmath, and random others.
     #[test]
     fn golden_values_from_mpmath() {
         let f = f64::from_bits;
         for (z, t, s) in TANH_SECH2_GOLDEN {
             let (gt, gs) = tanh_sech2(f(z));
+            // errors below 2.5 and 3.8 ulp: within 2 and 4 ulp of the rounded values
             assert!(ulps(gt, f(t)) <= 2, "tanh({:e}) = {gt:e}, want {:e}", f(z), f(t));
             assert!(ulps(gs, f(s)) <= 4, "sech2({:e}) = {gs:e}, want {:e}", f(z), f(s));
         }
@@ -689,46 +707,46 @@ mod tests {
 
     /// `(z, tanh z, sech² z)`: bits of `z` and of the correctly rounded values (mpmath, 250 bits).
     const TANH_SECH2_GOLDEN: [(u64, u64, u64); 44] = [
-        (0x4018FE351D8EAF00, 0x3FEFFFF050849691, 0x3EEF5EEF2297637A),
-        (0xBFFD05D167C213A4, 0xBFEE57E3CEB338FB, 0x3FB9D21BBB3226EA),
-        (0x3FFB465955C50F80, 0x3FEDF3A349D9B448, 0x3FBFB9487794AEBB),
-        (0xBFEC4A29808EE3D8, 0xBFE6AB92A431FA8E, 0x3FDFE0FCE8C0E789),
-        (0xC021887BAD4214AC, 0xBFEFFFFFE5EAC9F6, 0x3E7A1535FFD70478),
-        (0x400668E45A44EA8A, 0x3FEFC3C8999A7400, 0x3F8DFF5F2ACC7B77),
-        (0xBFED344FCE16ECE8, 0xBFE71DDBED5DB868, 0x3FDE99EFFC871A71),
-        (0xC010AF5C78CAA24E, 0xBFEFFC1941CD8685, 0x3F4F340A85DBF9BC),
-        (0x40012D97B6451EF0, 0x3FEF237B0900C248, 0x3FAB31A4791C8B3D),
-        (0x3FEC55F5799126E4, 0x3FE6B17160997682, 0x3FDFD05856BD4FFE),
+        (0x3FFB6FFB225A26C8, 0x3FEDFDDBC17A1168, 0x3FBF201E84520BB6),
+        (0x3FFB9B27B02B8A68, 0x3FEE0840FDB2CC88, 0x3FBE84201A6F439D),
+        (0xBFFB4C66BDE41A3C, 0xBFEDF522C4067603, 0x3FBFA2D901A70F69),
+        (0xC017C91122F4A7F8, 0xBFEFFFE34F8DBAE6, 0x3EFCB06568CF4791),
         (0x4000D09EDE237C62, 0x3FEF0ED49798E07B, 0x3FADB3D3ABECBD60),
-        (0x40215DD45069AC60, 0x3FEFFFFFE1303471, 0x3E7ECFCB80395BCF),
-        (0x3FED3E6474424146, 0x3FE722ACC1B5860B, 0x3FDE8C042D958D3E),
-        (0xC0304F13C70ECB08, 0xBFEFFFFFFFFFFF85, 0x3D1EBFC83DF444CF),
-        (0xC02C7D7ECC8EDCE6, 0xBFEFFFFFFFFFE233, 0x3D7DCD265EA536F9),
-        (0x40067AFFDEE81E52, 0x3FEFC4D5D201D736, 0x3F8D79BE0EC7D840),
-        (0xBFC72744D6BEC210, 0xBFC6E7752FBB0EAB, 0x3FEEF9B34B8D089E),
-        (0x3E41C645A1BFCA92, 0x3E41C645A1BFCA92, 0x3FEFFFFFFFFFFFFF),
-        (0x4045657F45A3CAF4, 0x3FF0000000000000, 0x3857088DF83441BD),
-        (0x403E0F4BDD8D7C98, 0x3FF0000000000000, 0x3AA33CF19E06EC9E),
-        (0xBFF30B6F80E101FC, 0xBFEA94D7EEFD3C58, 0x3FD3D6D991217A3D),
-        (0x3F94B1BDCBBEDE80, 0x3F94B1053138C3A6, 0x3FEFFCA7B99041EC),
-        (0xBF48FA517DF2A381, 0xBF48FA512CC8BEFB, 0x3FEFFFFEC80E027B),
-        (0x4071E529BDFB8970, 0x3FF0000000000000, 0x0C6CC97B32FC0066),
-        (0x3E2E37DC8E38D2AC, 0x3E2E37DC8E38D2AC, 0x3FF0000000000000),
-        (0x3FB1DFB41103FE54, 0x3FB1D8485C38423B, 0x3FEFD831F5320E88),
-        (0xC057568E07E573C0, 0xBFF0000000000000, 0x2F38F72295CF60BD),
-        (0x400640F13CC30174, 0x3FEFC165A6C9BBF6, 0x3F8F2E8E5A968A67),
-        (0x3FE1514437FD4914, 0x3FDF9B9EA3F2E5A4, 0x3FE831E1F59CAAEF),
-        (0xC023C0557A98A854, 0xBFEFFFFFFD2976B0, 0x3E46B44A7F5E6BC5),
-        (0x3FCA92238C99FE62, 0x3FCA3216E3ABECA5, 0x3FEEA8E4C6670C6D),
-        (0x3F3C2C887877AB38, 0x3F3C2C885B591AB9, 0x3FEFFFFF9CC74D9C),
-        (0xBF37F73CC685362A, 0xBF37F73CB498E649, 0x3FEFFFFFB8348A2B),
-        (0x3FD64F590EAD7B88, 0x3FD572B933AF390F, 0x3FEC67F4681A79AE),
-        (0x401B07BF330B0738, 0x3FEFFFFA560D21F6, 0x3ED6A7C976E466C5),
-        (0xC0693A2E3D13F0E6, 0xBFF0000000000000, 0x1BA98FDE39230E85),
-        (0x404441C5BBB2B204, 0x3FF0000000000000, 0x38C12B4E8ADE7E36),
-        (0xC0731C50CC9759C5, 0xBFF0000000000000, 0x08EAA1ACF559973E),
-        (0xC04929FEF2B22220, 0xBFF0000000000000, 0x36FB8C03F5168C87),
-        (0x3FF5D57D17F8EDE8, 0x3FEC14282F0BA08C, 0x3FCD72B3ECF98A82),
+        (0x4021633B5EC6E7A2, 0x3FEFFFFFE1D4EC3C, 0x3E7E2B13B595F94F),
+        (0x3FFB4CD3FA43C3F0, 0x3FEDF53DC2F2AF44, 0x3FBFA144A3BE52C6),
+        (0xBFEC749674DA26B8, 0xBFE6C0A0BC821CE9, 0x3FDFA536E19F3AF3),
+        (0x400089DCF98C2624, 0x3FEEFDD9353ABCBE, 0x3FAFC2B03D5D30D6),
+        (0xC00BD47AB5818F80, 0xBFEFF06D06E1F86C, 0x3F6F1E5DCF7A3AE7),
+        (0xC02164945126569E, 0xBFEFFFFFE1FD7758, 0x3E7E02889A128F3B),
+        (0x3FF5E7572B4729F0, 0x3FEC1C56F83295CE, 0x3FCD393AD2230EF3),
+        (0xC00649967518CCA0, 0xBFEFC1EBE0CBBE76, 0x3F8EEBF418BC5DA9),
+        (0x4000A93479B21BEC, 0x3FEF0582D7DDB392, 0x3FAED518AC7FF337),
+        (0xC008F47C483C8FC0, 0xBFEFE0137B9906FF, 0x3F7FDC97DCA3B649),
+        (0x4000852B034808CA, 0x3FEEFCAE4DA28F53, 0x3FAFE6DF17305EF6),
+        (0x3F4149DB22B0FFB2, 0x3F4149DB07C72297, 0x3FEFFFFF6A8DCD29),
+        (0xC004DDC037CCB46E, 0xBFEFA79489B0F569, 0x3F95FC53855031C0),
+        (0xBFCBDB8064D02BE2, 0xBFCB6CFFBC5C31A1, 0x3FEE87E9D2BF137A),
+        (0x3FE92D347636D898, 0x3FE502A82609D7B5, 0x3FE23483159AC413),
+        (0xBFFA10C85E466C80, 0xBFEDA13E1633DB3E, 0x3FC2424BFA288AE1),
+        (0x4049796394D52F60, 0x3FF0000000000000, 0x36DFDEBF520DBFDB),
+        (0x3F9294F55F67D830, 0x3F92946FB8F18C4E, 0x3FEFFD4D94713EDE),
+        (0x3F4082A2D23C745E, 0x3F4082A2BACBBC1B, 0x3FEFFFFF77B47F7D),
+        (0x3FD4FFBAB65F1110, 0x3FD446C7FAE1F2AC, 0x3FECC9BA5DA68D07),
+        (0xBFD71411B86B6C28, 0xBFD620A48DAD03CA, 0x3FEC2CBF1C322488),
+        (0x3F4F5643FD63C7E8, 0x3F4F56435D1CFFD9, 0x3FEFFFFE14FF4F0F),
+        (0xBFBA355BA5B6C398, 0xBFBA1E04002BF6D4, 0x3FEFAABC7560DEF2),
+        (0xC02B19A9736BC986, 0xBFEFFFFFFFFF885B, 0x3D9DE94688EED8FC),
+        (0xBF9FFAED488412F0, 0xBF9FF844265B2940, 0x3FEFF803DD7532EE),
+        (0x4062F54819DB6EBC, 0x3FF0000000000000, 0x24B4ECD59600E91A),
+        (0x4042ABE46FA9E3B8, 0x3FF0000000000000, 0x39530AD8DEC15B03),
+        (0xBE3DF2D040341D44, 0xBE3DF2D040341D44, 0x3FF0000000000000),
+        (0xC05581AF6F16528C, 0xBFF0000000000000, 0x308B7BACAFD5CF33),
+        (0xBFCE8812D5E548C2, 0xBFCDF72360248FA0, 0x3FEE3F09B377A6BD),
+        (0xBFCFEBAE3D198AC6, 0xBFCF46642D00BBA2, 0x3FEE16F03115017C),
+        (0x40552912D55B517A, 0x3FF0000000000000, 0x30CB63493112DCCA),
+        (0x40172ED9E0A0C068, 0x3FEFFFD93A2049BE, 0x3F0362E41C726205),
+        (0x3F46F4F09034A71C, 0x3F46F4F051313CEA, 0x3FEFFFFEF87E2B88),
+        (0xBFC9CF386266D3A3, 0xBFC9771BF2ED5FF5, 0x3FEEBBC28FC75EB7),
         (0x3FE0000000000000, 0x3FDD9353D7568AF3, 0x3FE92A946FA34394),
         (0x4033000000000000, 0x3FEFFFFFFFFFFFFF, 0x3CA2188AD6AE3303),
         (0x4072C00000000000, 0x3FF0000000000000, 0x09F4DD4D0D12C071),
@@ -737,71 +755,71 @@ mod tests {
     /// `(x, a, x^a)`: bits of the arguments and of the correctly rounded power (mpmath).
     const POW_GOLDEN: [(u64, u64, u64); 40] = [
         (0x43A65199DCBADE93, 0x4024000000000000, 0x651BE4AE2BADAB0F),
+        (0x3B26505C96168967, 0x4024000000000000, 0x101BD534D2B4F3C7),
+        (0x3FF775EA5CB6C08D, 0x4024000000000000, 0x4046F857C662F901),
+        (0x3FE5FD3651954666, 0x4024000000000000, 0x3F98096BF069F155),
         (0x42B5F467512613CD, 0x4024000000000000, 0x5BB7A9CED937E32F),
         (0x3C56792CF47C5D67, 0x4024000000000000, 0x1BFDE2F9A043F5B1),
+        (0x3FF6673624DFE392, 0x4024000000000000, 0x403CF767A58CF2FD),
+        (0x460665214E645163, 0x4022000000000000, 0x76C49EB20BC4318F),
+        (0x40468A390E7093C9, 0x4024000000000000, 0x435EC8BA8186D6FC),
         (0x3FE699AD4E63A02F, 0x4024000000000000, 0x3F9F9E5B30BE2D10),
+        (0x3F777CF6CAFA3F82, 0x4024000000000000, 0x3B473DB867A82B49),
         (0x3DA69DCFDAFDF2BA, 0x4022000000000000, 0x2B6687680412BF2F),
+        (0x3FE6141A69198A99, 0x4024000000000000, 0x3F990846F5ACED97),
+        (0x3FE5EBC52CF6797F, 0x4024000000000000, 0x3F974D65653B8693),
         (0x3E1770FAB76237D0, 0x4024000000000000, 0x2D86C8312DFE1625),
         (0x4206AED5F62CF60C, 0x4022000000000000, 0x52C721D5E0A2A02D),
-        (0x3D74378DFE8AA06A, 0x3FE5555555555555, 0x3E478FA0E24CC829),
-        (0x3FFB0778F242B578, 0x4024000000000000, 0x4067A9514AD79D7D),
-        (0x45AA6EB0E961ED96, 0x3FD5555555555555, 0x41D7D4A3E5599A6F),
-        (0x42D71E5E243A59FF, 0x4002AAAAAAAAAAAB, 0x46B7CA4A269AA1CD),
-        (0x39B179D281AB1958, 0x3FFAAAAAAAAAAAAB, 0x35875A2A4D30659F),
-        (0x3C552B006A2766E3, 0x4022000000000000, 0x1F88D5C1E970D43D),
-        (0x3FE8D9B12DAEC6AC, 0x3FF5555555555555, 0x3FE6D77473B7EB4D),
-        (0x3FF61DC84DD510E1, 0x4024000000000000, 0x403976DE780CEAF1),
-        (0x39F3DDD2A9F99085, 0x3FFAAAAAAAAAAAAB, 0x35F6F34855269B13),
-        (0x42E02C1340FFBF38, 0x4024000000000000, 0x5D51CEB7F02505B6),
-        (0x3D9929E17D333025, 0x3FD5555555555555, 0x3F27716C20190024),
-        (0x3FF000005936F82D, 0x4022000000000000, 0x3FF0000322EEFF89),
-        (0x3F571479F48CC711, 0x3FF5555555555555, 0x3F24B2B77265349E),
-        (0x3FF7BAB61B58624E, 0x3FE5555555555555, 0x3FF4CED96E7931C6),
-        (0x3FF000008AC9AE5B, 0x4024000000000000, 0x3FF000056BE1A32D),
-        (0x3FF25074BAB12C28, 0x3FFAAAAAAAAAAAAB, 0x3FF40A4DD68F3093),
-        (0x429779072C512E37, 0x3FF5555555555555, 0x437AABE06149C1CF),
-        (0x43F847E780FD12CD, 0x3FE5555555555555, 0x42A0C52F2D4A4AF5),
-        (0x3FEEEAC6A6B1ECE9, 0x3FD5555555555555, 0x3FEFA28790EF4581),
-        (0x3FE2AA97FABFBF3E, 0x3FFAAAAAAAAAAAAB, 0x3FDA1037B8E56684),
-        (0x3C16DCD7C9E62712, 0x3FFAAAAAAAAAAAAB, 0x39870556FEBCEA91),
-        (0x3FF5685EC6F3F1EF, 0x4024000000000000, 0x403262F2DE5A66F9),
-        (0x39F3F52E4BB76817, 0x3FF5555555555555, 0x37F57BD19F4A5F2F),
-        (0x3FF0000064D08FF2, 0x3FF5555555555555, 0x3FF00000866B6B25),
-        (0x3FF00000B8124DBF, 0x4002AAAAAAAAAAAB, 0x3FF00001AD80179C),
-        (0x4521CDC0017D4DC3, 0x4024000000000000, 0x73E747DA2B90BC67),
-        (0x3FF1427D108E3C0E, 0x3FE5555555555555, 0x3FF0D443FF6B1692),
-        (0x3FF000001443B8EA, 0x4024000000000000, 0x3FF00000CAA53DA7),
-        (0x3FF7A4593EC83D3D, 0x3FE5555555555555, 0x3FF4C1C4A95E1D7D),
-        (0x3FF201680EC382E3, 0x3FF5555555555555, 0x3FF2BA76AFB3C340),
-        (0x3FF000006DB93114, 0x3FE5555555555555, 0x3FF0000049262064),
-        (0x3FEF3C708C50EDCE, 0x4022000000000000, 0x3FE9BEFC8B11C9CC),
-        (0x3FEFFFFFEEC5CE2E, 0x4022000000000000, 0x3FEFFFFF64F440EC),
+        (0x3FFE99499DF022BF, 0x3FFAAAAAAAAAAAAB, 0x400792701A6A1309),
+        (0x3FE83D8FCDF8107C, 0x4022000000000000, 0x3FB506B3BB7AA11F),
+        (0x3FFE71C5C6BF663A, 0x4022000000000000, 0x40746F4DF745C20D),
+        (0x3FF000001123AA94, 0x3FFAAAAAAAAAAAAB, 0x3FF000001C90C701),
+        (0x4490112000303471, 0x3FFAAAAAAAAAAAAB, 0x47A44CA59F84961C),
+        (0x3FEFFFFFA494B6B3, 0x3FFAAAAAAAAAAAAB, 0x3FEFFFFF67A28666),
+        (0x42080F513E5F6B6D, 0x3FD5555555555555, 0x40A254A48B20A7B3),
+        (0x3FE6BFC33C7CB74B, 0x4024000000000000, 0x3FA0E1A02F5F5F25),
+        (0x3FEFC782ACE6F62E, 0x3FE5555555555555, 0x3FEFDA4C00B356C3),
+        (0x3FEFFFFFA656C79C, 0x4024000000000000, 0x3FEFFFFC7F63F841),
+        (0x3FF15F7C2A9AE5CB, 0x4024000000000000, 0x400239415D02F1E9),
+        (0x3B7A1F72D0AB8DB1, 0x4022000000000000, 0x17D49BC0E4E9E039),
+        (0x41B71DD00F91E9BF, 0x4002AAAAAAAAAAAB, 0x4417C8F5052A13AA),
+        (0x3FF0000007234065, 0x3FF5555555555555, 0x3FF00000098455DD),
+        (0x3AF16899E4FD67C4, 0x4002AAAAAAAAAAAB, 0x34488B8E78E13D06),
+        (0x3D005E9339132B49, 0x3FFAAAAAAAAAAAAB, 0x3B0A622142578C92),
+        (0x3FEB2BBB255F2BF1, 0x3FF5555555555555, 0x3FE9BA961E175E1B),
+        (0x3EBE7AE4FA7C1D4C, 0x4002AAAAAAAAAAAB, 0x3D26AC14B0D25365),
+        (0x3E929D95D6596B48, 0x3FE5555555555555, 0x3F064CBF49AD1442),
+        (0x3FF611C35658F8DD, 0x4022000000000000, 0x403212B671BC439F),
+        (0x3FF000001A3F1D23, 0x3FD5555555555555, 0x3FF0000008BFB45C),
+        (0x44C82C0394CE289D, 0x3FD5555555555555, 0x418D24A81F34FB0E),
+        (0x3FF197A1F02A6755, 0x3FE5555555555555, 0x3FF10B6FA1F72A93),
+        (0x3FEFFFFEB96DEF1D, 0x4024000000000000, 0x3FEFFFF33E4DA0F8),
     ];
     /// `(x, ln x)`: bits of the argument and of the correctly rounded logarithm (mpmath).
     const LN_GOLDEN: [(u64, u64); 24] = [
         (0x3FE645C369830B83, 0xBFD73146BA35F801),
+        (0x3FF66F16CB1E78E4, 0x3FD5A19172967141),
         (0x3FF65F5EB01A8CCE, 0x3FD574A9A8AAF345),
+        (0x3FF662E48A3EC47F, 0x3FD57EBCBFB83503),
         (0x3FF441E695E5625F, 0x3FCE330A9158C94B),
         (0x3FF480BCBAA509D7, 0x3FCFBDB2C01BE1B3),
         (0x3FE5E23C86A5E01D, 0xBFD851CAC0E56783),
         (0x3FF66359DFD01016, 0x3FD5800C2E6DFA8D),
-        (0x3FE58AFC24F050F5, 0xBFD952F891FB5A7F),
-        (0x3FF3F4E4863357E3, 0x3FCC48CDC43874D3),
-        (0x55B2790A0E2B2725, 0x406E2B7C5ACD64EF),
-        (0x6700FA949D519F6F, 0x407B146BFF2FDB7F),
-        (0x3FF04E53F4FA4507, 0x3F9365A8EE23DAA8),
-        (0x3FFDB224EC9E812A, 0x3FE3CA1799596CEC),
-        (0x3FFA7B944F277752, 0x3FE01FFBA1AFE8C4),
-        (0x7599F6379EA85A84, 0x408299A2716B6818),
-        (0x3FF317149C4537B9, 0x3FC69A4FABF11A20),
-        (0x3FF19CEEF4888C53, 0x3FB896B752D99D51),
-        (0x2B4A258FB3EFFC68, 0xC06C9E193E8C32BE),
-        (0x3FF2A36BC53A6473, 0x3FC3897CAF52AEC2),
-        (0x3FFF87ED449FC44A, 0x3FE5B54CC3898D84),
-        (0x3FFCE76CC41D63B2, 0x3FE2ECADA246A702),
-        (0x3FEEF74BA48A21AE, 0xBFA0D13592D564A4),
-        (0x60759A1F7F5DD891, 0x40768BC9A89CFEE2),
-        (0x024D453D9EC735AB, 0xC0855C421A4CC9F6),
-        (0x3FEE9A30973C0F77, 0xBFA6DDC138BBDBA0),
+        (0x3FFD8B7631592030, 0x3FE3A04D440D960D),
+        (0x3FF3D1D85B161C8E, 0x3FCB673CC04B7902),
+        (0x3FFF4B78FE7DF52C, 0x3FE577B7298DDFCF),
+        (0x3FFC0DCBE8B1EC1E, 0x3FE1F81FF4EA036E),
+        (0x05A3E9B1197BB97C, 0xC08433E67CAEEED6),
+        (0x1D7318BD7B379437, 0xC077E70B8CE71CD3),
+        (0x3FFD2F3BA52A4671, 0x3FE33BCB70D5A068),
+        (0x3FF7770852B6BFF0, 0x3FD881C2CE4B63AA),
+        (0x48CE077A0A2AB9F7, 0x40589740DDFC9564),
+        (0x228411451F7B6787, 0xC07463EED7A3E25B),
+        (0x2D773F6FB8613FDC, 0xC0699988C14A1925),
+        (0x24883D3029FD1E7D, 0xC072FE051185EF56),
+        (0x714AA92177D5B6B6, 0x40811B3AD4BBE157),
+        (0x3FE86F7220E11FF6, 0xBFD142DB808253BC),
+        (0x54E244535180AA8B, 0x406D0AC71FFC20EA),
+        (0x3FF646C8E6028775, 0x3FD52E2E93D6C99D),
     ];
 }

@@ -6,7 +6,8 @@
 //! - [`control`]: the DVTER desired-velocity law and the NFTSM/NTSMC controllers (SPEC §2-5).
 //! - [`task`]: the tracking task: observation, reward, termination, initial states.
 //! - [`batch`]: struct-of-arrays batched stepping with autoreset; the single env is `n = 1`.
-//! - [`fastmath`]: branch-free, vectorisable `sin_cos` and `exp` used by the step loop.
+//! - [`fastmath`]: branch-free, vectorisable `sin_cos`, `exp` (step loop), `ln`, `pow`, `tanh`
+//!   and `sech²` (control law).
 #![deny(missing_docs)]
 #![cfg_attr(not(test), deny(clippy::indexing_slicing))]
 

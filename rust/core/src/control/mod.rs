@@ -36,7 +36,7 @@ pub use policy::{input_from_obs, BaselinePolicy, Decision, DecisionLanes, Policy
 ///
 /// Defined as 0 at `x = 0` (both zeros) for every `a > 0` (`0^a = 0`), so no `0 * inf` can
 /// arise; the exponents used by the controllers are `gamma1, gamma2 > 1` and
-/// `2 - gamma2 in (0, 1)`. `|x|^a` is [`crate::fastmath::pow`] (within 2 ulp; branch-free on
+/// `2 - gamma2 in (0, 1)`. `|x|^a` is [`crate::fastmath::pow`] (within 1.5 ulp; branch-free on
 /// its fast range, `std`'s `powf` beyond), the same function in the scalar and the batched
 /// controller, so both take bit-identical decisions.
 ///

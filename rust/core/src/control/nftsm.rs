@@ -146,12 +146,12 @@ pub struct ControlOutput {
 /// by `den_min` with the sign of `den` (`+` for `den = 0`) and `guard_active` is set.
 ///
 /// All exponents applied to signals are positive (`gamma1, gamma2 > 1`, `gamma1 - 1 > 0`,
-/// `2 - gamma2 in (0, 1)`) and [`sig`], [`abs_pow`] return 0 at 0, so the output is finite
+/// `2 - gamma2 in (0, 1)`) and [`super::sig`], [`super::abs_pow`] return 0 at 0, so the output is finite
 /// for finite inputs of physical magnitude (no negative power, no division by a signal other
 /// than the guarded `den`).
 ///
 /// Evaluation: `|x|^a`, `tanh` and `sech^2` are [`crate::fastmath`]'s `pow` and `tanh_sech2`
-/// (within 2 and 2.5-4 ulp); the fast terms share their power with `G1, G2`
+/// (within 1.5, 2.5 and 4 ulp); the fast terms share their power with `G1, G2`
 /// (`sig^gamma1(x) = x |x|^(gamma1 - 1)`), and the divisions by constants (`beta gamma2`,
 /// `phi`, `M1`, `g_x`, `g_y`) are products with their reciprocals, so the only division by a
 /// signal is the guarded one. The batched controller ([`super::BaselinePolicy::act_lanes`])
