@@ -217,7 +217,8 @@ impl BaselinePolicy {
         mem: &mut [ControllerMemory; W],
         obs: [&[f32; OBS_DIM]; W],
     ) -> DecisionLanes<W> {
-        // observation components as lanes (the layout of `input_from_obs`)
+        // observation components as lanes, in the layout of `input_from_obs` (calling it per
+        // lane inside the loop below keeps LLVM from vectorising the loop: 5x slower)
         let col = |j: usize| -> [f64; W] { std::array::from_fn(|k| f64::from(obs[k][j])) };
         let (x_e, y_e, cos_psi, sin_psi) = (col(0), col(1), col(2), col(3));
         let (u, v, r) = (col(4), col(5), col(6));
