@@ -92,20 +92,21 @@ fn evaluate(c: &mut Criterion) {
     let cfg = TaskConfig::default();
     let pol =
         BaselinePolicy::new(ControllerParams::PAPER_CASE2, &ModelParams::PAPER, cfg.limits, cfg.dt_s).expect("valid");
-    let n = 1024;
-    let (mut e, _) = env(n, 1);
-    let mut stats = vec![0.0; auv_core::batch::EVAL_DIM * n];
-    let seeds: Vec<u64> = (0..n as u64).collect();
-    // one episode of 600 steps per env
-    g.throughput(Throughput::Elements((n * cfg.max_steps() as usize) as u64));
-    g.bench_function("nftsm_1024x1", |bench| {
-        bench.iter(|| e.evaluate(&pol, 1, Some(&seeds), black_box(&mut stats), None).expect("valid"))
-    });
+    for n in [1024usize, 4096] {
+        let (mut e, _) = env(n, 1);
+        let mut stats = vec![0.0; auv_core::batch::EVAL_DIM * n];
+        let seeds: Vec<u64> = (0..n as u64).collect();
+        // one episode of 600 steps per env
+        g.throughput(Throughput::Elements((n * cfg.max_steps() as usize) as u64));
+        g.bench_function(format!("nftsm_{n}x1"), |bench| {
+            bench.iter(|| e.evaluate(&pol, 1, Some(&seeds), black_box(&mut stats), None).expect("valid"))
+        });
+    }
     g.finish();
 }
 
-/// `BaselinePolicy::act` alone (NFTSM, paper case 2) on 1024 observation rows of reset envs:
-/// the controller's share of the batched evaluation.
+/// `BaselinePolicy::act` alone (NFTSM, paper case 2) on 1024 observation rows of reset envs,
+/// row by row (scalar), and the same rows through `PolicyBatch::act` (chunks of 8, vectorised).
 fn policy(c: &mut Criterion) {
     let mut g = c.benchmark_group("policy");
     let cfg = TaskConfig::default();
@@ -125,6 +126,12 @@ fn policy(c: &mut Criterion) {
             }
             acc
         })
+    });
+    // the same rows through `PolicyBatch::act` (what the Python predictors call)
+    let mut batch = auv_core::control::PolicyBatch::new(pol, n).expect("valid");
+    let mut actions = vec![0f32; 2 * n];
+    g.bench_function("nftsm_policy_batch", |bench| {
+        bench.iter(|| batch.act(black_box(&b.obs), None, &mut actions).expect("valid"))
     });
     g.finish();
 }
@@ -169,6 +176,22 @@ fn fastmath(c: &mut Criterion) {
         b.iter(|| {
             for (o, &x) in out.iter_mut().zip(black_box(&xs)) {
                 *o = (0.1 * x).cosh();
+            }
+        })
+    });
+    // their replacements (compiled for the baseline target here: SSE2, two lanes)
+    g.bench_function("pow_fast", |b| {
+        b.iter(|| {
+            for (o, &x) in out.iter_mut().zip(black_box(&xs)) {
+                *o = auv_core::fastmath::pow_fast(x.abs(), 5.0 / 3.0);
+            }
+        })
+    });
+    g.bench_function("tanh_sech2", |b| {
+        b.iter(|| {
+            for (o, &x) in out.iter_mut().zip(black_box(&xs)) {
+                let (t, s) = auv_core::fastmath::tanh_sech2(0.1 * x);
+                *o = t + s;
             }
         })
     });

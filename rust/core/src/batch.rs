@@ -2219,24 +2219,7 @@ fn eval_lanes(ctx: &EvalCtx<'_>, mut l: Lanes<'_>, el: EvalLanes<'_>) -> u64 {
     let EvalLanes { mem, done, acc, mut stats, trace } = el;
     let mut decisions = 0u64;
     loop {
-        let mut active = false;
-        for i in 0..n {
-            if (done[i] as usize) < e {
-                active = true;
-                let d = pol.act(&mut mem[i], obs_row(l.obs, l.od, i));
-                l.actions[2 * i] = d.action[0];
-                l.actions[2 * i + 1] = d.action[1];
-                let a = &mut acc[i];
-                a.sat_u += u32::from(d.saturated[0]);
-                a.sat_r += u32::from(d.saturated[1]);
-                a.sat_any += u32::from(d.saturated[0] || d.saturated[1]);
-                a.guard += u32::from(d.raw.guard_active);
-            } else {
-                l.actions[2 * i] = 0.0;
-                l.actions[2 * i + 1] = 0.0;
-            }
-        }
-        if !active {
+        if !eval_policy(ctx.p.simd, pol, e, ObsRows { buf: l.obs, od: l.od }, l.actions, mem, done, acc) {
             break;
         }
         run_lanes(ctx.p, ctx.cfg, Autoreset::SameStep, &mut l);
@@ -2313,6 +2296,159 @@ fn eval_lanes(ctx: &EvalCtx<'_>, mut l: Lanes<'_>, el: EvalLanes<'_>) -> u64 {
         }
     }
     decisions
+}
+
+/// The evaluation's observation rows (`od` values each; the policy reads the first
+/// [`OBS_DIM`]).
+#[derive(Clone, Copy)]
+struct ObsRows<'a> {
+    buf: &'a [f32],
+    od: usize,
+}
+
+/// Observation row `i` of the evaluation's observation buffer, the policy's input (the one
+/// place the controller side reads the row layout).
+#[inline(always)]
+fn eval_obs_row<'a>(obs: ObsRows<'a>, i: usize) -> &'a [f32; OBS_DIM] {
+    match <&[f32; OBS_DIM]>::try_from(&obs.buf[i * obs.od..i * obs.od + OBS_DIM]) {
+        Ok(r) => r,
+        Err(_) => unreachable!(),
+    }
+}
+
+/// Books a decision of env `i`: its action into `actions`, its saturation flags and guard into
+/// the counters `a`.
+#[inline(always)]
+fn record_decision(action: [f64; 2], sat: [bool; 2], guard: bool, actions: &mut [f64], i: usize, a: &mut Acc) {
+    actions[2 * i] = action[0];
+    actions[2 * i + 1] = action[1];
+    a.sat_u += u32::from(sat[0]);
+    a.sat_r += u32::from(sat[1]);
+    a.sat_any += u32::from(sat[0] || sat[1]);
+    a.guard += u32::from(guard);
+}
+
+/// The policy's decisions for one evaluation step (see [`eval_policy`]).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn eval_policy_impl(
+    pol: &BaselinePolicy,
+    e: usize,
+    obs: ObsRows<'_>,
+    actions: &mut [f64],
+    mem: &mut [ControllerMemory],
+    done: &[u32],
+    acc: &mut [Acc],
+) -> bool {
+    let n = mem.len();
+    let mut active = false;
+    let mut o = 0;
+    // full chunks of LANES envs through the vectorised law, the remainder env by env; an env
+    // that has finished its episodes gets a zero action and keeps its memory
+    while n - o >= LANES {
+        let live: [bool; LANES] = std::array::from_fn(|k| (done[o + k] as usize) < e);
+        if live.contains(&true) {
+            active = true;
+            let mut m: [ControllerMemory; LANES] = std::array::from_fn(|k| mem[o + k]);
+            let d = pol.act_lanes(&mut m, std::array::from_fn(|k| eval_obs_row(obs, o + k)));
+            for k in 0..LANES {
+                let i = o + k;
+                if live[k] {
+                    mem[i] = m[k];
+                    let (sat, guard) = ([d.saturated[0][k], d.saturated[1][k]], d.guard_active[k]);
+                    record_decision([d.action[0][k], d.action[1][k]], sat, guard, actions, i, &mut acc[i]);
+                } else {
+                    actions[2 * i] = 0.0;
+                    actions[2 * i + 1] = 0.0;
+                }
+            }
+        } else {
+            actions[2 * o..2 * (o + LANES)].fill(0.0);
+        }
+        o += LANES;
+    }
+    for i in o..n {
+        if (done[i] as usize) < e {
+            active = true;
+            let d = pol.act(&mut mem[i], eval_obs_row(obs, i));
+            record_decision(d.action, d.saturated, d.raw.guard_active, actions, i, &mut acc[i]);
+        } else {
+            actions[2 * i] = 0.0;
+            actions[2 * i + 1] = 0.0;
+        }
+    }
+    active
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn eval_policy_avx2(
+    pol: &BaselinePolicy,
+    e: usize,
+    obs: ObsRows<'_>,
+    actions: &mut [f64],
+    mem: &mut [ControllerMemory],
+    done: &[u32],
+    acc: &mut [Acc],
+) -> bool {
+    eval_policy_impl(pol, e, obs, actions, mem, done, acc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn eval_policy_avx512(
+    pol: &BaselinePolicy,
+    e: usize,
+    obs: ObsRows<'_>,
+    actions: &mut [f64],
+    mem: &mut [ControllerMemory],
+    done: &[u32],
+    acc: &mut [Acc],
+) -> bool {
+    eval_policy_impl(pol, e, obs, actions, mem, done, acc)
+}
+
+#[inline(never)]
+fn eval_policy_portable(
+    pol: &BaselinePolicy,
+    e: usize,
+    obs: ObsRows<'_>,
+    actions: &mut [f64],
+    mem: &mut [ControllerMemory],
+    done: &[u32],
+    acc: &mut [Acc],
+) -> bool {
+    eval_policy_impl(pol, e, obs, actions, mem, done, acc)
+}
+
+/// One decision of `pol` for every env of the range that has episodes left (`done[i] < e`),
+/// from its observation row, written to `actions` (zero for the others) and counted in
+/// `acc`; returns whether any env was still active. Chunks of [`LANES`] envs go through
+/// [`BaselinePolicy::act_lanes`], compiled for the widest instruction set `simd`; the
+/// decisions equal [`BaselinePolicy::act`] env by env, bit for bit.
+#[allow(clippy::too_many_arguments)]
+fn eval_policy(
+    simd: SimdLevel,
+    pol: &BaselinePolicy,
+    e: usize,
+    obs: ObsRows<'_>,
+    actions: &mut [f64],
+    mem: &mut [ControllerMemory],
+    done: &[u32],
+    acc: &mut [Acc],
+) -> bool {
+    match simd {
+        // SAFETY: `simd` is `Params::simd`, only ever set to a level that
+        // `SimdLevel::supported` confirmed on this CPU (as in `run_lanes`).
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx512 => unsafe { eval_policy_avx512(pol, e, obs, actions, mem, done, acc) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx2 => unsafe { eval_policy_avx2(pol, e, obs, actions, mem, done, acc) },
+        _ => eval_policy_portable(pol, e, obs, actions, mem, done, acc),
+    }
 }
 
 /// Copies row `i` of a `K × n` column-major buffer into row `i` of an `n × K` row-major one.
@@ -2984,7 +3120,14 @@ mod tests {
 
     #[test]
     fn evaluation_matches_a_hand_written_loop_and_does_not_depend_on_threads() {
-        let cfg = TaskConfig { horizon_s: 3.0, lost_track_m: 1.0, ..random_cfg() };
+        // plain, and with randomisation, the extended observation and the context (49 values
+        // per row: the policy reads the first 17)
+        for cfg in [random_cfg(), v1_dr_cfg()] {
+            evaluation_matches_a_hand_written_loop(TaskConfig { horizon_s: 3.0, lost_track_m: 1.0, ..cfg });
+        }
+    }
+
+    fn evaluation_matches_a_hand_written_loop(cfg: TaskConfig) {
         let pol = policy(&cfg);
         let (n, eps) = (SPLIT + 3, 2usize);
         let seeds: Vec<u64> = (0..n as u64).map(|i| 50 + i).collect();
@@ -2999,7 +3142,7 @@ mod tests {
         // env 2 by hand: a single env, policy on the observation, memory reset per episode
         let i = 2;
         let mut single = BatchEnv::new(cfg.clone(), 1, Autoreset::Disabled).unwrap();
-        let mut b = Bufs::new(1);
+        let mut b = Bufs::with_obs_dim(1, cfg.obs_dim());
         single.reset_env(0, Some(seeds[i]), None, &mut b.out()).unwrap();
         for ep in 0..eps {
             if ep > 0 {
@@ -3008,7 +3151,7 @@ mod tests {
             let mut mem = ControllerMemory::new(&pol.params);
             let (mut ret, mut len, mut max_e) = (0.0, 0usize, 0.0f64);
             loop {
-                let obs: [f32; OBS_DIM] = b.obs[..].try_into().unwrap();
+                let obs: [f32; OBS_DIM] = b.obs[..OBS_DIM].try_into().unwrap();
                 let d = pol.act(&mut mem, &obs);
                 single.actions_mut().copy_from_slice(&d.action);
                 single.step(&mut b.out(), None).unwrap();

@@ -6,7 +6,8 @@ use crate::dynamics::{ActuatorLimits, Coeffs, ModelParams};
 use crate::error::{check_range_open_lo, AuvError, Result};
 use crate::task::{OBS_DIM, OBS_NAMES};
 
-use super::{control, ControlOutput, ControllerInput, ControllerMemory, ControllerParams};
+use super::nftsm::control_with;
+use super::{control, ControlOutput, ControllerInput, ControllerMemory, ControllerParams, FastPow};
 
 /// Builds the controller input from one observation row (indices of `OBS_NAMES`): errors
 /// 0-1, heading as (cos, sin) 2-3, body velocities 4-6, reference derivatives 7-12.
@@ -36,6 +37,106 @@ pub struct Decision {
     pub saturated: [bool; 2],
     /// The unsaturated law and its diagnostics.
     pub raw: ControlOutput,
+}
+
+/// The decisions of [`BaselinePolicy::act_lanes`] as a struct of arrays: lane `k` of each
+/// field is the corresponding field of the `k`-th [`Decision`] ([`DecisionLanes::get`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DecisionLanes<const W: usize> {
+    /// `action[c][k]`: channel `c` of [`Decision::action`].
+    pub action: [[f64; W]; 2],
+    /// `saturated[c][k]`: channel `c` of [`Decision::saturated`].
+    pub saturated: [[bool; W]; 2],
+    /// [`ControlOutput::tau_u`] \[N\].
+    pub tau_u: [f64; W],
+    /// [`ControlOutput::tau_r`] [N m].
+    pub tau_r: [f64; W],
+    /// [`ControlOutput::u_d`] [m/s].
+    pub u_d: [f64; W],
+    /// [`ControlOutput::v_d`] [m/s].
+    pub v_d: [f64; W],
+    /// [`ControlOutput::u_e`] [m/s].
+    pub u_e: [f64; W],
+    /// [`ControlOutput::v_e`] [m/s].
+    pub v_e: [f64; W],
+    /// [`ControlOutput::ve_dot`] [m/s²].
+    pub ve_dot: [f64; W],
+    /// [`ControlOutput::s1`] \[m\].
+    pub s1: [f64; W],
+    /// [`ControlOutput::s2`] [m/s].
+    pub s2: [f64; W],
+    /// [`ControlOutput::den`] [m/s].
+    pub den: [f64; W],
+    /// [`ControlOutput::guard_active`].
+    pub guard_active: [bool; W],
+}
+
+impl<const W: usize> DecisionLanes<W> {
+    /// The decision of lane `k` (`None` for `k >= W`).
+    pub fn get(&self, k: usize) -> Option<Decision> {
+        let f = |a: &[f64; W]| a.get(k).copied();
+        let raw = ControlOutput {
+            tau_u: f(&self.tau_u)?,
+            tau_r: f(&self.tau_r)?,
+            u_d: f(&self.u_d)?,
+            v_d: f(&self.v_d)?,
+            u_e: f(&self.u_e)?,
+            v_e: f(&self.v_e)?,
+            ve_dot: f(&self.ve_dot)?,
+            s1: f(&self.s1)?,
+            s2: f(&self.s2)?,
+            den: f(&self.den)?,
+            guard_active: *self.guard_active.get(k)?,
+        };
+        let [au, ar] = &self.action;
+        let [su, sr] = &self.saturated;
+        Some(Decision { action: [*au.get(k)?, *ar.get(k)?], saturated: [*su.get(k)?, *sr.get(k)?], raw })
+    }
+
+    /// Stores `d` as lane `k` (nothing for `k >= W`).
+    #[inline(always)]
+    fn set(&mut self, k: usize, d: &Decision) {
+        let r = &d.raw;
+        let DecisionLanes {
+            action: [au, ar],
+            saturated: [su, sr],
+            tau_u,
+            tau_r,
+            u_d,
+            v_d,
+            u_e,
+            v_e,
+            ve_dot,
+            s1,
+            s2,
+            den,
+            guard_active,
+        } = self;
+        let values = [
+            (tau_u, r.tau_u),
+            (tau_r, r.tau_r),
+            (u_d, r.u_d),
+            (v_d, r.v_d),
+            (u_e, r.u_e),
+            (v_e, r.v_e),
+            (ve_dot, r.ve_dot),
+            (s1, r.s1),
+            (s2, r.s2),
+            (den, r.den),
+            (au, d.action[0]),
+            (ar, d.action[1]),
+        ];
+        for (a, v) in values {
+            if let Some(x) = a.get_mut(k) {
+                *x = v;
+            }
+        }
+        for (a, v) in [(su, d.saturated[0]), (sr, d.saturated[1]), (guard_active, r.guard_active)] {
+            if let Some(x) = a.get_mut(k) {
+                *x = v;
+            }
+        }
+    }
 }
 
 /// NFTSM or NTSMC (by its parameters) as a policy for a given env configuration.
@@ -69,12 +170,123 @@ impl BaselinePolicy {
     pub fn act(&self, mem: &mut ControllerMemory, obs: &[f32; OBS_DIM]) -> Decision {
         let inp = input_from_obs(obs);
         let raw = control(&self.nominal, &self.params, mem, &inp);
-        let (tu, tr) = (raw.tau_u, raw.tau_r);
+        let (action, saturated) = self.saturate(raw.tau_u, raw.tau_r);
+        mem.advance(&raw, self.dt_s);
+        Decision { action, saturated, raw }
+    }
+
+    /// The normalised action and the saturation flags of [`BaselinePolicy::act`] for the raw
+    /// command `(tau_u, tau_r)` (selects only, so it vectorises in
+    /// [`BaselinePolicy::act_lanes`]).
+    #[inline(always)]
+    fn saturate(&self, tu: f64, tr: f64) -> ([f64; 2], [bool; 2]) {
         let (su, sr) = self.limits.saturate(tu, tr);
         let finite = su.is_finite() && sr.is_finite();
-        let action = if finite { [su / self.limits.tau_u_max_n, sr / self.limits.tau_r_max_nm] } else { [0.0, 0.0] };
-        mem.advance(&raw, self.dt_s);
-        Decision { action, saturated: [su != tu, sr != tr], raw }
+        let au = su / self.limits.tau_u_max_n;
+        let ar = sr / self.limits.tau_r_max_nm;
+        ([if finite { au } else { 0.0 }, if finite { ar } else { 0.0 }], [su != tu, sr != tr])
+    }
+
+    /// `W` decisions at once, lane `k` acting on `obs[k]` with memory `mem[k]`: bit for bit
+    /// `[self.act(&mut mem[0], obs[0]), ..., self.act(&mut mem[W - 1], obs[W - 1])]`
+    /// (see [`BaselinePolicy::act_lanes`], which this rearranges into an array of
+    /// [`Decision`]s).
+    #[inline(always)]
+    pub fn act_chunk<const W: usize>(
+        &self,
+        mem: &mut [ControllerMemory; W],
+        obs: [&[f32; OBS_DIM]; W],
+    ) -> [Decision; W] {
+        let d = self.act_lanes(mem, obs);
+        let zero = Decision { action: [0.0; 2], saturated: [false; 2], raw: ControlOutput::default() };
+        std::array::from_fn(|k| d.get(k).unwrap_or(zero))
+    }
+
+    /// [`BaselinePolicy::act_chunk`] as a struct of arrays, the form the vectorised callers
+    /// use. Computed as passes of the branch-free control law over `[f64; W]` lanes (the
+    /// `|x|^a` of [`crate::fastmath::pow_fast`], the guard and the saturation as selects),
+    /// which the compiler vectorises (compile the caller for AVX2/AVX-512 to get wide
+    /// vectors). If a power's argument falls outside the fast kernel's range, the chunk is
+    /// redone lane by lane with [`BaselinePolicy::act`]'s checked law, so the result never
+    /// depends on `W`, on which lanes were grouped together or on the instruction set.
+    // Every index below is a lane `k < W` of a `[_; W]` array or an observation component `< OBS_DIM`.
+    #[allow(clippy::indexing_slicing)]
+    #[inline(always)]
+    pub fn act_lanes<const W: usize>(
+        &self,
+        mem: &mut [ControllerMemory; W],
+        obs: [&[f32; OBS_DIM]; W],
+    ) -> DecisionLanes<W> {
+        // observation components as lanes, in the layout of `input_from_obs` (calling it per
+        // lane inside the loop below keeps LLVM from vectorising the loop: 5x slower)
+        let col = |j: usize| -> [f64; W] { std::array::from_fn(|k| f64::from(obs[k][j])) };
+        let (x_e, y_e, cos_psi, sin_psi) = (col(0), col(1), col(2), col(3));
+        let (u, v, r) = (col(4), col(5), col(6));
+        let (vx, vy, ax, ay, jx, jy) = (col(7), col(8), col(9), col(10), col(11), col(12));
+        let ue_int: [f64; W] = std::array::from_fn(|k| mem[k].ue_int);
+        let mut oor = false;
+        let mut d = DecisionLanes {
+            action: [[0.0; W]; 2],
+            saturated: [[false; W]; 2],
+            tau_u: [0.0; W],
+            tau_r: [0.0; W],
+            u_d: [0.0; W],
+            v_d: [0.0; W],
+            u_e: [0.0; W],
+            v_e: [0.0; W],
+            ve_dot: [0.0; W],
+            s1: [0.0; W],
+            s2: [0.0; W],
+            den: [0.0; W],
+            guard_active: [false; W],
+        };
+        // pass 1: the law
+        for k in 0..W {
+            let inp = ControllerInput {
+                x_e: x_e[k],
+                y_e: y_e[k],
+                cos_psi: cos_psi[k],
+                sin_psi: sin_psi[k],
+                u: u[k],
+                v: v[k],
+                r: r[k],
+                ref_v: [vx[k], vy[k]],
+                ref_a: [ax[k], ay[k]],
+                ref_j: [jx[k], jy[k]],
+            };
+            let o = control_with::<FastPow>(&self.nominal, &self.params, ue_int[k], &inp, &mut oor);
+            d.tau_u[k] = o.tau_u;
+            d.tau_r[k] = o.tau_r;
+            d.u_d[k] = o.u_d;
+            d.v_d[k] = o.v_d;
+            d.u_e[k] = o.u_e;
+            d.v_e[k] = o.v_e;
+            d.ve_dot[k] = o.ve_dot;
+            d.s1[k] = o.s1;
+            d.s2[k] = o.s2;
+            d.den[k] = o.den;
+            d.guard_active[k] = o.guard_active;
+        }
+        if oor {
+            // rare: a power outside the fast range somewhere in the chunk
+            for k in 0..W {
+                d.set(k, &self.act(&mut mem[k], obs[k]));
+            }
+            return d;
+        }
+        // pass 2: saturation and normalisation
+        for k in 0..W {
+            let (a, s) = self.saturate(d.tau_u[k], d.tau_r[k]);
+            d.action[0][k] = a[0];
+            d.action[1][k] = a[1];
+            d.saturated[0][k] = s[0];
+            d.saturated[1][k] = s[1];
+        }
+        // pass 3: the memories (`ControllerMemory::advance`)
+        for ((m, &u_e), &guard_active) in mem.iter_mut().zip(&d.u_e).zip(&d.guard_active) {
+            m.advance(&ControlOutput { u_e, guard_active, ..ControlOutput::default() }, self.dt_s);
+        }
+        d
     }
 }
 
@@ -103,6 +315,9 @@ pub struct PolicyBatch {
     mem: Vec<ControllerMemory>,
     stats: PolicyStats,
 }
+
+/// Rows per chunk of the vectorised [`PolicyBatch::act`] (as `crate::batch::LANES`).
+const ACT_LANES: usize = 8;
 
 /// Largest batch a [`PolicyBatch`] accepts.
 pub const MAX_POLICY_ROWS: usize = 1 << 24;
@@ -213,7 +428,9 @@ impl PolicyBatch {
     /// memory by one control period. Counts every decision in [`PolicyStats`].
     ///
     /// `obs`: `n × OBS_DIM` row-major float32 observations (`OBS_NAMES` order); `actions`:
-    /// `n × 2` output in [-1, 1]. Does not allocate.
+    /// `n × 2` output in [-1, 1]. Does not allocate. Rows are taken in chunks of 8 through the
+    /// vectorised [`BaselinePolicy::act_lanes`] (compiled for AVX2/AVX-512 where the CPU has
+    /// them), the same decisions as row-by-row [`BaselinePolicy::act`], bit for bit.
     ///
     /// # Errors
     /// [`AuvError::ShapeMismatch`] for wrongly sized buffers; [`AuvError::NonFinite`] (naming
@@ -239,32 +456,114 @@ impl PolicyBatch {
                 value,
             });
         }
-        let p = self.policy.params;
-        let rows = obs.chunks_exact(OBS_DIM).zip(actions.chunks_exact_mut(2)).zip(self.mem.iter_mut());
-        for (i, ((o, a), m)) in rows.enumerate() {
-            if episode_start.and_then(|es| es.get(i)).copied().unwrap_or(false) {
-                m.reset(&p);
-            }
-            let Ok(o) = <&[f32; OBS_DIM]>::try_from(o) else { continue };
-            let d = self.policy.act(m, o);
-            for (dst, src) in a.iter_mut().zip(d.action) {
-                *dst = src as f32;
-            }
-            let st = &mut self.stats;
-            st.steps += 1;
-            st.saturated_u += u64::from(d.saturated[0]);
-            st.saturated_r += u64::from(d.saturated[1]);
-            st.saturated_any += u64::from(d.saturated[0] || d.saturated[1]);
-            st.guard += u64::from(d.raw.guard_active);
+        if let Some(es) = episode_start {
+            let p = self.policy.params;
+            self.mem.iter_mut().zip(es).filter(|(_, r)| **r).for_each(|(m, _)| m.reset(&p));
+        }
+        let (pol, mem, st) = (&self.policy, &mut self.mem[..], &mut self.stats);
+        match crate::batch::SimdLevel::detect() {
+            // SAFETY: `detect` returns a level this CPU supports.
+            #[cfg(target_arch = "x86_64")]
+            crate::batch::SimdLevel::Avx512 => unsafe { act_rows_avx512(pol, obs, mem, actions, st) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            crate::batch::SimdLevel::Avx2 => unsafe { act_rows_avx2(pol, obs, mem, actions, st) },
+            _ => act_rows_portable(pol, obs, mem, actions, st),
         }
         Ok(())
     }
+}
+
+/// Counts one decision in `st` and writes its action to `a`.
+#[inline(always)]
+fn book(st: &mut PolicyStats, a: &mut [f32], action: [f64; 2], saturated: [bool; 2], guard: bool) {
+    for (dst, src) in a.iter_mut().zip(action) {
+        *dst = src as f32;
+    }
+    st.steps += 1;
+    st.saturated_u += u64::from(saturated[0]);
+    st.saturated_r += u64::from(saturated[1]);
+    st.saturated_any += u64::from(saturated[0] || saturated[1]);
+    st.guard += u64::from(guard);
+}
+
+/// [`PolicyBatch::act`] after the checks and resets: chunks of [`ACT_LANES`] rows through
+/// [`BaselinePolicy::act_lanes`], the remainder row by row through [`BaselinePolicy::act`]
+/// (the same decisions bit for bit).
+#[inline(always)]
+fn act_rows_impl(
+    pol: &BaselinePolicy,
+    obs: &[f32],
+    mem: &mut [ControllerMemory],
+    actions: &mut [f32],
+    st: &mut PolicyStats,
+) {
+    const W: usize = ACT_LANES;
+    let mut chunks = obs.chunks_exact(W * OBS_DIM).zip(actions.chunks_exact_mut(2 * W)).zip(mem.chunks_exact_mut(W));
+    for ((o, a), m) in chunks.by_ref() {
+        let (Ok(m), Ok(rows)) =
+            (<&mut [ControllerMemory; W]>::try_from(m), <&[[f32; OBS_DIM]; W]>::try_from(o.as_chunks::<OBS_DIM>().0))
+        else {
+            continue;
+        };
+        let d = pol.act_lanes(m, rows.each_ref());
+        for (k, a) in a.chunks_exact_mut(2).enumerate() {
+            let get = |x: &[f64; W]| x.get(k).copied().unwrap_or(0.0);
+            let flag = |x: &[bool; W]| x.get(k).copied().unwrap_or(false);
+            let (action, sat) =
+                ([get(&d.action[0]), get(&d.action[1])], [flag(&d.saturated[0]), flag(&d.saturated[1])]);
+            book(st, a, action, sat, flag(&d.guard_active));
+        }
+    }
+    let tail = obs.len() / (W * OBS_DIM) * W;
+    let rows = obs.chunks_exact(OBS_DIM).zip(actions.chunks_exact_mut(2)).zip(mem.iter_mut()).skip(tail);
+    for ((o, a), m) in rows {
+        let Ok(o) = <&[f32; OBS_DIM]>::try_from(o) else { continue };
+        let d = pol.act(m, o);
+        book(st, a, d.action, d.saturated, d.raw.guard_active);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn act_rows_avx2(
+    pol: &BaselinePolicy,
+    obs: &[f32],
+    mem: &mut [ControllerMemory],
+    actions: &mut [f32],
+    st: &mut PolicyStats,
+) {
+    act_rows_impl(pol, obs, mem, actions, st);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq")]
+unsafe fn act_rows_avx512(
+    pol: &BaselinePolicy,
+    obs: &[f32],
+    mem: &mut [ControllerMemory],
+    actions: &mut [f32],
+    st: &mut PolicyStats,
+) {
+    act_rows_impl(pol, obs, mem, actions, st);
+}
+
+#[inline(never)]
+fn act_rows_portable(
+    pol: &BaselinePolicy,
+    obs: &[f32],
+    mem: &mut [ControllerMemory],
+    actions: &mut [f32],
+    st: &mut PolicyStats,
+) {
+    act_rows_impl(pol, obs, mem, actions, st);
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::dynamics::State;
+    use crate::rng::EnvRng;
     use crate::task::{observe, TaskConfig};
     use crate::trajectories::{Line, Trajectory};
 
@@ -391,5 +690,142 @@ mod tests {
         assert!(act.iter().all(|a| a.abs() <= 1.0));
         b.reset_stats();
         assert_eq!(b.stats(), PolicyStats::default());
+    }
+
+    /// Every number of a decision as bits (NaN-safe bitwise comparison), and the flags.
+    fn bits(d: &Decision) -> (Vec<u64>, [bool; 3]) {
+        let r = &d.raw;
+        let v = [d.action[0], d.action[1], r.tau_u, r.tau_r, r.u_d, r.v_d, r.u_e, r.v_e, r.ve_dot, r.s1, r.s2, r.den];
+        (v.iter().map(|x| x.to_bits()).collect(), [d.saturated[0], d.saturated[1], r.guard_active])
+    }
+
+    /// A random observation row of physical magnitude (errors up to 4 m, any heading, speeds
+    /// up to 2 m/s), a tenth of the components exactly zero; with `guard`, the surge speed is
+    /// placed where the `tau_r` denominator `u_d + M2 a13 u` nearly vanishes.
+    fn random_obs(rng: &mut EnvRng, pol: &BaselinePolicy, guard: bool) -> [f32; OBS_DIM] {
+        let mut o = [0f32; OBS_DIM];
+        let scale = [4.0, 4.0, 1.0, 1.0, 2.0, 1.0, 1.5, 1.0, 1.0, 0.5, 0.5, 0.3, 0.3, 1.0, 1.0, 1.0, 1.0];
+        for (x, sc) in o.iter_mut().zip(scale) {
+            *x = rng.uniform(-sc, sc) as f32;
+        }
+        let psi = rng.uniform(-4.0, 4.0);
+        o[2] = psi.cos() as f32;
+        o[3] = psi.sin() as f32;
+        for x in o.iter_mut() {
+            if rng.uniform(0.0, 1.0) < 0.1 {
+                *x = 0.0;
+            }
+        }
+        if guard {
+            let c = &pol.nominal;
+            let dv = super::super::desired_velocity(&pol.params.dvter_gains(), &input_from_obs(&o));
+            o[4] = (-dv.u_d / (c.m2 * c.a13) + rng.uniform(-0.003, 0.003)) as f32;
+        }
+        o
+    }
+
+    fn random_memory(rng: &mut EnvRng, p: &ControllerParams) -> ControllerMemory {
+        let ue_int = if rng.uniform(0.0, 1.0) < 0.1 { 0.0 } else { rng.uniform(-0.6, 0.6) };
+        ControllerMemory { ue_int, ..ControllerMemory::new(p) }
+    }
+
+    /// `act_chunk::<W>` against `act` lane by lane, bit for bit, over `steps` decisions with
+    /// evolving memories; returns how many lanes were guarded, saturated, out of the fast range.
+    fn chunk_equals_scalar<const W: usize>(pol: &BaselinePolicy, seed: u64, steps: usize) -> [usize; 3] {
+        let mut rng = EnvRng::new(seed);
+        let p = pol.params;
+        let mut mc: [ControllerMemory; W] = std::array::from_fn(|_| random_memory(&mut rng, &p));
+        let mut ms = mc;
+        let mut seen = [0; 3];
+        for step in 0..steps {
+            let rows: [[f32; OBS_DIM]; W] = std::array::from_fn(|k| random_obs(&mut rng, pol, (step + k) % 3 == 0));
+            // now and then a base outside the fast range of `pow` (tiny or huge)
+            let mut far = false;
+            if step % 7 == 3 {
+                let k = step % W;
+                mc[k].ue_int = if step % 2 == 0 { 1e-200 } else { -3e200 };
+                ms[k].ue_int = mc[k].ue_int;
+                far = true;
+            }
+            let d = pol.act_chunk(&mut mc, std::array::from_fn(|k| &rows[k]));
+            for k in 0..W {
+                let want = pol.act(&mut ms[k], &rows[k]);
+                assert_eq!(bits(&d[k]), bits(&want), "step {step} lane {k}");
+                assert_eq!(mc[k].ue_int.to_bits(), ms[k].ue_int.to_bits());
+                assert_eq!(mc[k], ms[k]);
+                seen[0] += usize::from(want.raw.guard_active);
+                seen[1] += usize::from(want.saturated[0] || want.saturated[1]);
+            }
+            seen[2] += usize::from(far);
+            // keep the integrals of physical size after an excursion
+            for (a, b) in mc.iter_mut().zip(ms.iter_mut()) {
+                if a.ue_int.is_nan() || a.ue_int.abs() >= 10.0 {
+                    a.ue_int = 0.05;
+                    b.ue_int = 0.05;
+                }
+            }
+        }
+        seen
+    }
+
+    #[test]
+    fn act_chunk_equals_act_bit_for_bit() {
+        let lim = [
+            ActuatorLimits::DEFAULT,
+            ActuatorLimits { tau_u_max_n: 1.0, tau_r_max_nm: 0.5 },
+            ActuatorLimits { tau_u_max_n: 1e5, tau_r_max_nm: 1e5 },
+        ];
+        let mut seen = [0; 3];
+        for (i, limits) in lim.into_iter().enumerate() {
+            for p in
+                [ControllerParams::PAPER_CASE1, ControllerParams::PAPER_CASE2, ControllerParams::PAPER_CASE2.ntsmc()]
+            {
+                let pol = BaselinePolicy::new(p, &ModelParams::PAPER, limits, 0.05).unwrap();
+                let s = 100 * i as u64;
+                for (a, b) in seen.iter_mut().zip(chunk_equals_scalar::<8>(&pol, s + 1, 300)) {
+                    *a += b;
+                }
+                chunk_equals_scalar::<4>(&pol, s + 2, 100);
+                chunk_equals_scalar::<3>(&pol, s + 3, 100);
+                chunk_equals_scalar::<1>(&pol, s + 4, 100);
+            }
+        }
+        // the cases that need selects were all exercised
+        assert!(seen.iter().all(|&c| c > 50), "guarded, saturated, out of range: {seen:?}");
+    }
+
+    #[test]
+    fn chunked_policy_batch_equals_row_by_row_act() {
+        let lim = ActuatorLimits { tau_u_max_n: 2.0, tau_r_max_nm: 1.0 };
+        let pol = BaselinePolicy::new(ControllerParams::PAPER_CASE2, &ModelParams::PAPER, lim, 0.05).unwrap();
+        let n = 21; // two chunks of 8 and 5 rows one by one
+        let mut rng = EnvRng::new(77);
+        let mut b = PolicyBatch::new(pol, n).unwrap();
+        let mut mem: Vec<ControllerMemory> = (0..n).map(|_| random_memory(&mut rng, &pol.params)).collect();
+        mem[3].ue_int = 1e-200; // outside the fast range of `pow`: that chunk is redone checked
+        b.set_memories(&mem).unwrap();
+        let mut want = PolicyStats::default();
+        for step in 0..40 {
+            let obs: Vec<f32> = (0..n).flat_map(|i| random_obs(&mut rng, &pol, (i + step) % 4 == 0)).collect();
+            let es: Vec<bool> = (0..n).map(|i| (i * 7 + step) % 13 == 0).collect();
+            let mut act = vec![0f32; 2 * n];
+            b.act(&obs, Some(&es), &mut act).unwrap();
+            for i in 0..n {
+                if es[i] {
+                    mem[i].reset(&pol.params);
+                }
+                let d = pol.act(&mut mem[i], obs[i * OBS_DIM..(i + 1) * OBS_DIM].try_into().unwrap());
+                assert_eq!(act[2 * i].to_bits(), (d.action[0] as f32).to_bits(), "step {step} row {i}");
+                assert_eq!(act[2 * i + 1].to_bits(), (d.action[1] as f32).to_bits(), "step {step} row {i}");
+                want.steps += 1;
+                want.saturated_u += u64::from(d.saturated[0]);
+                want.saturated_r += u64::from(d.saturated[1]);
+                want.saturated_any += u64::from(d.saturated[0] || d.saturated[1]);
+                want.guard += u64::from(d.raw.guard_active);
+            }
+            assert_eq!(b.memories(), &mem[..]);
+        }
+        assert_eq!(b.stats(), want);
+        assert!(want.guard > 0 && want.saturated_any > 0);
     }
 }
