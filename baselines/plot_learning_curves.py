@@ -28,8 +28,11 @@ def main(out: Path = ROOT / "results" / "learning_curves.png") -> int:
         with path.open() as f:
             rows = list(csv.DictReader(f))
         steps = [int(r["timesteps"]) for r in rows]
-        color = "C0" if path.parent.name.startswith("ppo") else "C3"
-        style = ["-", "--", ":"][k % 3]
+        name = path.parent.name
+        # PPO v0 blue, PPO v1 green, PPO under domain randomisation orange, SAC v0 red, SAC v1 purple
+        color = {("ppo", False): "C0", ("ppo", True): "C2", ("sac", False): "C3", ("sac", True): "C4"}[
+            (name[:3], "_v1_" in name)] if "_dr_" not in name else "C1"
+        style = ["-", "--", ":"][int(name[-1]) % 3 if name[-1].isdigit() else k % 3]
         ax0.plot(steps, [float(r["heldout_score"]) for r in rows], style, color=color, label=path.parent.name)
         ax1.semilogy(steps, [float(r["heldout_rms_error_m"]) for r in rows], style, color=color,
                      label=path.parent.name)
@@ -41,7 +44,8 @@ def main(out: Path = ROOT / "results" / "learning_curves.png") -> int:
     for ax in (ax0, ax1):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle("Reference agents on auv_gym/RandomTracking-v0 (evaluated on held-out scenarios)")
+    fig.suptitle("Reference agents (PPO/SAC on RandomTracking-v0 and -v1, PPO on RandomTrackingDR-v0), "
+                 "held-out score during training")
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)
