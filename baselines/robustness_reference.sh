@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # The committed robustness study (issue 7): baselines/results/robustness/<factor>/.
-# Policies: the two controllers (nominal model), PPO trained nominal (best seed), PPO trained
-# under domain randomisation (auv_gym/RandomTrackingDR-v0), SAC. 8 episodes per point,
-# evaluation seeds 50 000+. About a minute in all on the 2-core machine.
+# Policies: the two controllers (nominal model); PPO trained nominal and under domain
+# randomisation, on task version 0 (ppo_seed1, the best v0 seed; ppo_dr_seed0) and 1
+# (ppo_v1_seed0, the best v1 seed; ppo_dr_v1_seed0); SAC v1. 8 episodes per point, evaluation
+# seeds 50 000+. About two minutes in all on the 2-core machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 P=(--policy nftsm --policy ntsmc
    --policy baselines/agents/ppo_seed1/model.zip --policy baselines/agents/ppo_dr_seed0/model.zip
-   --policy baselines/agents/sac_seed0/model.zip)
+   --policy baselines/agents/ppo_v1_seed0/model.zip --policy baselines/agents/ppo_dr_v1_seed0/model.zip
+   --policy baselines/agents/sac_v1_seed0/model.zip)
 R=baselines/results/robustness
 auv-gym robustness --no-progress --factor disturbance=0:3:13 "${P[@]}" --out $R/disturbance
 auv-gym robustness --no-progress --factor damping_scale=0.5:1.5:11 "${P[@]}" --out $R/damping
