@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -44,6 +45,20 @@ def check_num_threads(num_threads: Any) -> int | None:
     if num_threads is None:
         return None
     return _check_int("num_threads", num_threads, 1)
+
+
+@dataclass(frozen=True)
+class ColumnBuffers:
+    """The output arrays of one batch (see :meth:`BatchKernel.column_buffers`)."""
+
+    obs: NDArray[np.float32]
+    reward: NDArray[np.float64]
+    flags: NDArray[np.bool_]
+    info: NDArray[np.float64]
+    final_obs: NDArray[np.float32]
+    final_flags: NDArray[np.bool_]
+    final_info: NDArray[np.float64]
+    context: NDArray[np.float64]
 
 
 class BatchKernel:
@@ -100,6 +115,26 @@ class BatchKernel:
             else:
                 out.append(None)
         return out
+
+    @property
+    def context_in_info(self) -> bool:
+        """Whether the infos carry the randomisation context (``randomization.context = "info"``)."""
+        return bool(self.kernel.context_mode == "info")
+
+    def column_buffers(self) -> ColumnBuffers:
+        """Fresh output buffers in the kernel's column layout (``step_cols``/``reset_*_cols``):
+        ``(n, obs_dim)`` observations, ``(n,)`` rewards, ``(4, n)`` flags, ``(6, n)`` infos, the
+        same for the terminal data of ``same_step``, and ``(n, 22)`` contexts."""
+        n, od = self.n, int(self.kernel.obs_dim)
+        return ColumnBuffers(
+            obs=np.zeros((n, od), dtype=np.float32), reward=np.zeros(n, dtype=np.float64),
+            flags=np.zeros((len(_core.FLAG_NAMES), n), dtype=np.bool_),
+            info=np.zeros((len(INFO_NAMES), n), dtype=np.float64),
+            final_obs=np.zeros((n, od), dtype=np.float32),
+            final_flags=np.zeros((len(_core.FLAG_NAMES), n), dtype=np.bool_),
+            final_info=np.zeros((len(INFO_NAMES), n), dtype=np.float64),
+            context=np.zeros((n, CONTEXT_DIM), dtype=np.float64),
+        )
 
     def view(self, i: int, render_mode: str | None = None) -> SubEnv:
         """A read-only view of sub-env ``i``."""

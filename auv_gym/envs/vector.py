@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 from auv_gym import _core
 from auv_gym.config import build_config
-from auv_gym.envs._batch import CONTEXT_DIM, INFO_KEYS, INFO_NAMES, BatchKernel, SubEnv
+from auv_gym.envs._batch import INFO_KEYS, BatchKernel, SubEnv
 from auv_gym.envs.tracking import _parse_options
 
 __all__ = ["EVAL_NAMES", "TrackingVectorEnv"]
@@ -158,18 +158,13 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self.action_space = batch_space(self.single_action_space, n)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.dt_s), "autoreset_mode": mode}
         self._same_step = mode == AutoresetMode.SAME_STEP
-        od = int(self._kernel.obs_dim)
-        self._obs = np.zeros((n, od), dtype=np.float32)
-        self._rew = np.zeros(n, dtype=np.float64)
-        self._flags = np.zeros((4, n), dtype=np.bool_)
-        self._info = np.zeros((len(INFO_NAMES), n), dtype=np.float64)
-        self._fobs = np.zeros((n, od), dtype=np.float32)
+        b = self._b.column_buffers()
+        self._obs, self._rew, self._flags, self._info = b.obs, b.reward, b.flags, b.info
+        self._fobs, self._fflags, self._finfo = b.final_obs, b.final_flags, b.final_info
         # the randomisation context in the infos (context="info"): the episodes' contexts,
         # refreshed after every call (they change only at resets)
-        self._ctx_info = self._kernel.context_mode == "info"
-        self._ctx = np.zeros((n, CONTEXT_DIM), dtype=np.float64)
-        self._fflags = np.zeros((4, n), dtype=np.bool_)
-        self._finfo = np.zeros((len(INFO_NAMES), n), dtype=np.float64)
+        self._ctx_info = self._b.context_in_info
+        self._ctx = b.context
         # views of the buffers for copy=False: info rows, then flag rows
         self._views_nocopy = (*(self._info[k] for k in range(6)), *(self._flags[k] for k in range(4)))
         # every sub-env reports every key: one all-true mask, read-only, shared by the keys

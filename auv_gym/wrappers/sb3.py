@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
-from auv_gym.envs._batch import CONTEXT_DIM, INFO_NAMES, BatchKernel, SubEnv
+from auv_gym.envs._batch import BatchKernel, SubEnv
 from auv_gym.envs.tracking import _parse_options
 
 __all__ = ["TrackingSB3VecEnv", "make_sb3_vec_env"]
@@ -56,17 +56,12 @@ class TrackingSB3VecEnv(VecEnv):
         self._render_mode = render_mode
         self._views: list[SubEnv] | None = None
         self._renderers: list[Any] | None = None
-        od = int(self._kernel.obs_dim)
-        self._obs = np.zeros((n, od), dtype=np.float32)
-        self._rew = np.zeros(n, dtype=np.float64)
-        self._flags = np.zeros((4, n), dtype=np.bool_)
-        self._info = np.zeros((len(INFO_NAMES), n), dtype=np.float64)
-        self._fobs = np.zeros((n, od), dtype=np.float32)
+        b = self._b.column_buffers()
+        self._obs, self._rew, self._flags, self._info = b.obs, b.reward, b.flags, b.info
+        self._fobs, self._fflags, self._finfo = b.final_obs, b.final_flags, b.final_info
         # context="info": each info dict carries its episode's context
-        self._ctx_info = self._kernel.context_mode == "info"
-        self._ctx = np.zeros((n, CONTEXT_DIM), dtype=np.float64)
-        self._fflags = np.zeros((4, n), dtype=np.bool_)
-        self._finfo = np.zeros((len(INFO_NAMES), n), dtype=np.float64)
+        self._ctx_info = self._b.context_in_info
+        self._ctx = b.context
         self._actions: NDArray[np.floating[Any]] | None = None
         super().__init__(n, self._b.single_observation_space, self._b.single_action_space)
 
