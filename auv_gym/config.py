@@ -94,26 +94,52 @@ def _is_number(x: object) -> bool:
     return isinstance(x, int | float) and not isinstance(x, bool)
 
 
-def _check_types(value: Any, path: str) -> None:
-    """Leaves must be numbers (or lists of numbers); ``kind``/``source`` must be strings."""
+#: Fields whose values are names (strings), and the allowed names where Python checks them.
+_NAME_FIELDS: dict[str, tuple[str, ...] | None] = {
+    "kind": None, "source": None, "heading": None, "observation": None,
+    "context": ("off", "info", "observation"),
+}
+#: Fields whose values are integers >= 0 (the rest are real numbers).
+_INT_FIELDS = ("substeps", "delay_steps")
+
+
+def check_types(value: Any, path: str) -> None:
+    """Types only, for a configuration or any part of it (ranges are the kernel's): names are
+    strings (:data:`_NAME_FIELDS`), ``first_turn_left`` a bool, :data:`_INT_FIELDS` integers
+    >= 0, every other leaf a finite real number (or a list of them).
+
+    Raises:
+        TypeError: a value of the wrong type, naming its dotted path.
+        ValueError: a non-finite number, a negative integer or an unknown context name.
+    """
     if isinstance(value, Mapping):
         for k, v in value.items():
             if not isinstance(k, str):
                 raise TypeError(f"{path}: keys must be strings, got {k!r}")
             sub = f"{path}.{k}" if path else k
-            if k in ("kind", "source", "heading"):
+            if k in _NAME_FIELDS:
                 if not isinstance(v, str):
                     raise TypeError(f"{sub} must be a string, got {type(v).__name__} {v!r}")
+                allowed = _NAME_FIELDS[k]
+                if allowed is not None and v not in allowed:
+                    raise ValueError(f"invalid {sub} = {v!r}: expected one of {list(allowed)}")
             elif k == "first_turn_left":
                 if not isinstance(v, bool):
                     raise TypeError(f"{sub} must be a bool, got {type(v).__name__} {v!r}")
+            elif k in _INT_FIELDS:
+                if not isinstance(v, int) or isinstance(v, bool):
+                    raise TypeError(f"{sub} must be an int, got {type(v).__name__} {v!r}")
+                if v < 0:
+                    raise ValueError(f"invalid {sub} = {v}: must be an integer >= 0")
             else:
-                _check_types(v, sub)
+                check_types(v, sub)
     elif isinstance(value, list | tuple):
         for i, v in enumerate(value):
-            _check_types(v, f"{path}[{i}]")
+            check_types(v, f"{path}[{i}]")
     elif not _is_number(value):
         raise TypeError(f"{path} must be a real number, got {type(value).__name__} {value!r}")
+    elif not math.isfinite(value):
+        raise ValueError(f"invalid {path} = {value}: must be finite")
 
 
 def _named(presets: Mapping[str, Mapping[str, Any]], name: str, field: str) -> dict[str, Any]:
@@ -244,30 +270,8 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
             cfg[key] = float(value)
         else:
             raise TypeError(f"unexpected keyword argument {key!r}")
-    _check_types({k: v for k, v in cfg.items() if k not in ("substeps", "randomization", "observation")}, "")
-    if "randomization" in cfg:
-        from auv_gym.randomization import resolve
-
-        resolve(cfg["randomization"])  # types (ranges are checked by the kernel)
     if isinstance(cfg.get("substeps"), int) and cfg["substeps"] < 0:
         raise ValueError(f"invalid substeps = {cfg['substeps']}: must be an integer in [1, 1000]")
-    validated: dict[str, Any] = json.loads(_core.validate_config_json(_dumps(cfg)))
+    check_types(cfg, "")  # names every non-finite number too, so the JSON below is valid
+    validated: dict[str, Any] = json.loads(_core.validate_config_json(json.dumps(cfg, allow_nan=False)))
     return validated
-
-
-def _dumps(cfg: Mapping[str, Any]) -> str:
-    try:
-        return json.dumps(cfg, allow_nan=False)
-    except ValueError:
-        # NaN/inf somewhere: find it to name the field
-        def walk(v: Any, path: str) -> None:
-            if isinstance(v, Mapping):
-                for k, x in v.items():
-                    walk(x, f"{path}.{k}" if path else k)
-            elif isinstance(v, list | tuple):
-                for i, x in enumerate(v):
-                    walk(x, f"{path}[{i}]")
-            elif _is_number(v) and not math.isfinite(v):
-                raise ValueError(f"invalid {path} = {v}: must be finite") from None
-        walk(cfg, "")
-        raise

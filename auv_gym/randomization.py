@@ -45,6 +45,7 @@ from pathlib import Path
 from typing import Any, Literal, TypedDict
 
 from auv_gym import _core
+from auv_gym.config import check_types
 
 __all__ = [
     "CONTEXT_NAMES",
@@ -188,35 +189,6 @@ PRESETS: dict[str, RandomizationConfig] = {
 }
 
 
-def _check(value: Any, path: str) -> None:
-    """Types only (ranges are Rust's): strings where the schema has names, an int for
-    ``delay_steps``, real numbers (or lists of them) everywhere else."""
-    if isinstance(value, Mapping):
-        for k, v in value.items():
-            if not isinstance(k, str):
-                raise TypeError(f"{path}: keys must be strings, got {k!r}")
-            sub = f"{path}.{k}"
-            if k in ("kind", "context"):
-                if not isinstance(v, str):
-                    raise TypeError(f"{sub} must be a string, got {type(v).__name__} {v!r}")
-                if k == "context" and v not in ("off", "info", "observation"):
-                    raise ValueError(f"invalid {sub} = {v!r}: expected 'off', 'info' or 'observation'")
-            elif k == "delay_steps":
-                if not isinstance(v, int) or isinstance(v, bool):
-                    raise TypeError(f"{sub} must be an int, got {type(v).__name__} {v!r}")
-                if v < 0:
-                    raise ValueError(f"invalid {sub} = {v}: must be an integer >= 0")
-            else:
-                _check(v, sub)
-    elif isinstance(value, list | tuple):
-        for i, v in enumerate(value):
-            _check(v, f"{path}[{i}]")
-    elif isinstance(value, bool) or not isinstance(value, int | float):
-        raise TypeError(f"{path} must be a real number, got {type(value).__name__} {value!r}")
-    elif not math.isfinite(value):
-        raise ValueError(f"invalid {path} = {value}: must be finite")
-
-
 def resolve(spec: str | Mapping[str, Any] | None, base: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The randomisation dict for ``spec``: a preset name (:data:`PRESETS`), a path to a
     ``.json``/``.toml`` file, or a dict whose fields replace those of ``base`` (default: all
@@ -245,7 +217,7 @@ def resolve(spec: str | Mapping[str, Any] | None, base: Mapping[str, Any] | None
         raise ValueError(f"invalid randomization field(s) {unknown}: expected some of {list(_FIELDS)}")
     out = copy.deepcopy(dict(base)) if base is not None else {}
     out.update(copy.deepcopy(dict(spec)))
-    _check(out, "randomization")
+    check_types(out, "randomization")
     return out
 
 
