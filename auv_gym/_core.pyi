@@ -1,5 +1,6 @@
 """Type stubs of the compiled extension ``auv_gym._core`` (rust/py)."""
 
+from collections.abc import Callable
 from typing import Any, final
 
 import numpy as np
@@ -137,7 +138,8 @@ class Kernel:
     ) -> tuple[NDArray[Any], ...]: ...
     def step_single(
         self, action: object
-    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]] | None: ...
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]: ...
+    def set_action_parser(self, parser: Callable[[object], NDArray[Any]]) -> None: ...
     def reset_single(
         self, seed: int | None, state: list[float] | None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]: ...

@@ -88,3 +88,37 @@ def test_pinned_initial_state() -> None:
     state = [0.5, 0.25, 0.1, 0.3, 0.0, 0.0]
     env.reset(seed=0, options={"state": state})
     np.testing.assert_array_equal(env.state, state)
+
+
+def test_instance_bound_step_is_the_class_step() -> None:
+    """Without a render mode ``env.step`` is the kernel's method bound on the instance (no
+    Python frame per step); it must behave exactly as ``TrackingEnv.step``, for arrays and for
+    the other action types, and a subclass that overrides ``step`` keeps its override."""
+    fast, slow = auv_gym.TrackingEnv(trajectory="random"), auv_gym.TrackingEnv(trajectory="random")
+    assert "step" in vars(fast)
+    fast.reset(seed=4)
+    slow.reset(seed=4)
+    rng = np.random.default_rng(0)
+    for k in range(120):
+        a = rng.uniform(-1, 1, 2)
+        action = [a[0], a[1]] if k % 3 == 0 else a.astype(np.float32) if k % 3 == 1 else a
+        o1, r1, te1, tr1, i1 = fast.step(action)
+        o2, r2, te2, tr2, i2 = auv_gym.TrackingEnv.step(slow, action)
+        assert o1.tobytes() == o2.tobytes() and r1 == r2 and (te1, tr1) == (te2, tr2) and i1 == i2
+    with pytest.raises(TypeError, match="real numbers"):
+        fast.step(["a", "b"])
+    with pytest.raises(ValueError, match=r"shape \(3,\)"):
+        fast.step(np.zeros(3))
+
+    class Counting(auv_gym.TrackingEnv):
+        calls = 0
+
+        def step(self, action):  # type: ignore[override]
+            Counting.calls += 1
+            return super().step(action)
+
+    c = Counting()
+    c.reset(seed=0)
+    c.step(np.zeros(2, np.float32))
+    assert "step" not in vars(c) and Counting.calls == 1
+    assert "step" not in vars(auv_gym.TrackingEnv(render_mode="rgb_array"))

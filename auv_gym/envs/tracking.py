@@ -47,6 +47,12 @@ def _as_action(action: Any, n: int) -> NDArray[np.floating[Any]]:
     return out
 
 
+def _single_action(action: Any) -> NDArray[np.floating[Any]]:
+    """The single env's action as a float array of shape ``(2,)`` (see :func:`_as_action`)."""
+    a: NDArray[np.floating[Any]] = _as_action(action, 0)[0]
+    return a
+
+
 class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """Trajectory tracking with an underactuated AUV in the horizontal plane.
 
@@ -185,6 +191,7 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         self.reward_bounds: tuple[float, float] = (-(w["w_effort"] + w["w_smooth"]), w["w_track"] + w["w_heading"])
         self._seeded = False
         self._renderer: Any = None
+        self._bind_step()
 
     # --- Gymnasium API -------------------------------------------------------------------
 
@@ -212,18 +219,23 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     def step(
         self, action: Any
     ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
-        # One Rust call steps and builds (obs, reward, terminated, truncated, info); it returns
-        # None for anything but a float32/float64 array of shape (2,), which is validated here.
+        # One Rust call validates the action, steps and builds (obs, reward, terminated,
+        # truncated, info); anything but a float array of shape (2,) goes through _single_action.
         out = self._kernel.step_single(action)
-        if out is None:
-            out = self._kernel.step_single(_as_action(action, 0)[0])
-            if out is None:  # pragma: no cover - _as_action returns a float array of shape (2,)
-                raise TypeError(f"action could not be converted to float32, got {type(action).__name__}")
         if self._renderer is not None:
             self._renderer.record(self)
         if self.render_mode == "human":
             self.render()
         return out
+
+    def _bind_step(self) -> None:
+        """Installs the action parser and, when there is nothing to render, binds ``step`` on
+        the instance to the kernel's method: the call every wrapper makes then runs no Python
+        frame of ours (same behaviour as :meth:`step`; a subclass that overrides ``step`` keeps
+        its own)."""
+        self._kernel.set_action_parser(_single_action)
+        if self.render_mode is None and type(self).step is TrackingEnv.step:
+            self.step = self._kernel.step_single  # type: ignore[method-assign]
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
@@ -252,7 +264,12 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_renderer"] = None
+        state.pop("step", None)
         return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._bind_step()
 
 
 def _parse_options(options: Mapping[str, Any] | None) -> list[float] | None:

@@ -37,6 +37,11 @@ pub struct Kernel {
     fresh: Vec<FreshSet>,
     /// The ring slot `step_fresh` replaces next when every set is still held.
     fresh_next: usize,
+    /// The single env's info dict with every key present (`single_result` copies it and
+    /// overwrites the values: no insertion, no resize of the new dict's table).
+    info_template: Py<PyDict>,
+    /// Converts an action `step_single` cannot read directly (see `set_action_parser`).
+    action_parser: Option<Py<PyAny>>,
 }
 
 /// How many output sets `step_fresh` keeps for reuse.
@@ -213,11 +218,25 @@ impl Kernel {
         }
     }
 
+    /// An action that is not a float array of shape `(2,)`, through the action parser.
+    #[cold]
+    fn parse_action(&self, py: Python<'_>, action: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
+        let Some(parser) = &self.action_parser else {
+            return Err(PyTypeError::new_err(format!(
+                "step_single needs a float32/float64 array of shape (2,) (no action parser is set), got {}",
+                action.get_type().name()?
+            )));
+        };
+        let a = parser.bind(py).call1((action,))?;
+        action_pair(&a)
+            .ok_or_else(|| PyTypeError::new_err("the action parser must return a float32/float64 array of shape (2,)"))
+    }
+
     /// The single env's `(obs, info)` or `(obs, reward, terminated, truncated, info)`.
     fn single_result<'py>(&self, py: Python<'py>, with_step: bool) -> PyResult<Bound<'py, PyTuple>> {
         let o = &self.one;
         let obs = PyArray1::from_slice(py, &o.obs);
-        let info = PyDict::new(py);
+        let info = self.info_template.bind(py).copy()?;
         let i = &o.info;
         info.set_item(pyo3::intern!(py, "tau_u"), i[0])?;
         info.set_item(pyo3::intern!(py, "tau_r"), i[1])?;
@@ -238,6 +257,21 @@ impl Kernel {
             (obs, info).into_pyobject(py)
         }
     }
+}
+
+/// The keys of the single env's info dict (values replaced at each step).
+fn info_template(py: Python<'_>) -> PyResult<Py<PyDict>> {
+    // the same interned strings as `single_result`'s keys: lookups compare pointers
+    let d = PyDict::new(py);
+    d.set_item(pyo3::intern!(py, "tau_u"), 0.0)?;
+    d.set_item(pyo3::intern!(py, "tau_r"), 0.0)?;
+    d.set_item(pyo3::intern!(py, "x_e"), 0.0)?;
+    d.set_item(pyo3::intern!(py, "y_e"), 0.0)?;
+    d.set_item(pyo3::intern!(py, "pos_error"), 0.0)?;
+    d.set_item(pyo3::intern!(py, "t"), 0.0)?;
+    d.set_item(pyo3::intern!(py, "diverged"), false)?;
+    d.set_item(pyo3::intern!(py, "lost_track"), false)?;
+    Ok(d.unbind())
 }
 
 /// Borrowed output arrays of one call.
@@ -294,7 +328,8 @@ impl Kernel {
         let env = BatchEnv::with_threads(cfg, num_envs, parse_autoreset(autoreset)?, thread_setting(num_threads))
             .map_err(PyAuvError)?;
         let one = One::new(env.obs_dim());
-        Ok(Kernel { env, one, fresh: Vec::new(), fresh_next: 0 })
+        let info_template = Python::attach(info_template)?;
+        Ok(Kernel { env, one, fresh: Vec::new(), fresh_next: 0, info_template, action_parser: None })
     }
 
     /// Number of envs in the batch.
@@ -679,20 +714,27 @@ impl Kernel {
     }
 
     /// Steps the single env (`num_envs = 1`) and returns `(obs, reward, terminated, truncated,
-    /// info)` as `TrackingEnv.step` does, or `None` when `action` is not a float32/float64
-    /// array of shape `(2,)` (the caller converts it and calls again).
-    fn step_single<'py>(
-        &mut self,
-        py: Python<'py>,
-        action: &Bound<'py, PyAny>,
-    ) -> PyResult<Option<Bound<'py, PyTuple>>> {
+    /// info)` as `TrackingEnv.step` does. A float32/float64 array of shape `(2,)` is read
+    /// directly; anything else goes through the action parser (`set_action_parser`) first,
+    /// whose errors propagate (`TypeError` without one).
+    fn step_single<'py>(&mut self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
         self.check_single()?;
-        let Some(a) = action_pair(action) else { return Ok(None) };
+        let a = match action_pair(action) {
+            Some(a) => a,
+            None => self.parse_action(py, action)?,
+        };
         self.env.actions_mut().copy_from_slice(&a);
         // One env steps in about 0.2 µs, less than releasing and re-taking the GIL would add
         // (see `auv-gym perf`); the batch methods release it.
         self.env.step_soa(&mut self.one.out(), None).map_err(PyAuvError)?;
-        Ok(Some(self.single_result(py, true)?))
+        self.single_result(py, true)
+    }
+
+    /// Sets the callable `step_single` converts other actions with: it takes the action and
+    /// returns a float32/float64 array of shape `(2,)` or raises (`TrackingEnv` installs
+    /// the same validation as the batched envs').
+    fn set_action_parser(&mut self, parser: Py<PyAny>) {
+        self.action_parser = Some(parser);
     }
 
     /// Resets the single env (seeded if `seed` is given, pinned if `state` is given) and returns
