@@ -120,8 +120,9 @@ class Evaluator:
         self.kernel = _core.Kernel(json.dumps(self.cfg), n, "disabled")
         self.obs = np.zeros((n, int(_core.OBS_DIM)), dtype=np.float32)
         self.rew = np.zeros(n, dtype=np.float64)
-        self.flags = np.zeros((n, len(_core.FLAG_NAMES)), dtype=np.bool_)
-        self.info = np.zeros((n, len(_core.INFO_NAMES)), dtype=np.float64)
+        # flags and infos column by column (the kernel's layout)
+        self.flags = np.zeros((len(_core.FLAG_NAMES), n), dtype=np.bool_)
+        self.info = np.zeros((len(_core.INFO_NAMES), n), dtype=np.float64)
         self.evaluations = 0
 
     def __call__(self, kind: str, params: dict[str, float]) -> dict[str, Any]:
@@ -129,7 +130,7 @@ class Evaluator:
         n = len(self.seeds)
         policy = CLASSES[kind].from_config(self.cfg, gains=params)
         k = self.kernel
-        k.reset_all(self.seeds, self.obs, self.rew, self.flags, self.info)
+        k.reset_all_cols(self.seeds, self.obs, self.rew, self.flags, self.info)
         dt = float(self.cfg["dt_s"])
         done = np.zeros(n, dtype=bool)
         terminated = np.zeros(n, dtype=bool)
@@ -143,7 +144,7 @@ class Evaluator:
         for step in range(k.max_steps):
             a, _ = policy.predict(self.obs, episode_start=start)
             start[:] = False
-            k.step(a, self.obs, self.rew, self.flags, self.info)
+            k.step_cols(a, self.obs, self.rew, self.flags, self.info)
             live = ~done
             a64 = a.astype(np.float64)
             smooth[live] += ((a64 - prev) ** 2).sum(axis=1)[live] / 8.0
@@ -151,9 +152,9 @@ class Evaluator:
             steps[live] += 1
             ret[live] += self.rew[live]
             if (step + 1) * dt >= SETTLE_S - 1e-9:
-                sq[live] += self.info[live, 4] ** 2
+                sq[live] += self.info[4, live] ** 2
                 cnt[live] += 1
-            term = self.flags[:, 0]
+            term = self.flags[0]
             terminated |= live & term
             done |= term
         e = np.where(terminated, self.lost_penalty_m, np.sqrt(sq / np.maximum(cnt, 1)))

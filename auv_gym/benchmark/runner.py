@@ -87,14 +87,15 @@ def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = 
     kernel = _core.Kernel(json.dumps(cfg), n, "disabled")
     obs = np.zeros((n, int(kernel.obs_dim)), dtype=np.float32)
     rew = np.zeros(n, dtype=np.float64)
-    flags = np.zeros((n, 4), dtype=np.bool_)
-    info = np.zeros((n, len(_core.INFO_NAMES)), dtype=np.float64)
-    kernel.reset_all([kernel_seed(s) for s in seeds], obs, rew, flags, info)
+    # flags and infos column by column: flags[k] and info[k] hold FLAG_NAMES[k] and INFO_NAMES[k]
+    flags = np.zeros((len(_core.FLAG_NAMES), n), dtype=np.bool_)
+    info = np.zeros((len(_core.INFO_NAMES), n), dtype=np.float64)
+    kernel.reset_all_cols([kernel_seed(s) for s in seeds], obs, rew, flags, info)
     big_k = int(kernel.max_steps)
     dt = float(cfg["dt_s"])
     lim_u, lim_r = cfg["limits"]["tau_u_max_n"], cfg["limits"]["tau_r_max_nm"]
     err = np.full((n, big_k + 1), np.nan)
-    err[:, 0] = info[:, 4]
+    err[:, 0] = info[4]
     tau_u = np.zeros((n, big_k))
     tau_r = np.zeros((n, big_k))
     sat = np.zeros((n, big_k), dtype=np.bool_)
@@ -122,20 +123,20 @@ def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = 
             raise ValueError(f"policy {policy.name!r} returned actions of shape {a.shape}, expected {(n, 2)}")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"policy {policy.name!r} returned non-finite actions on scenario {scenario.name!r}")
-        kernel.step(np.ascontiguousarray(a, dtype=np.float32), obs, rew, flags, info)
+        kernel.step_cols(np.ascontiguousarray(a, dtype=np.float32), obs, rew, flags, info)
         episode_start[:] = False
         live = alive.copy()
-        err[live, k + 1] = info[live, 4]
-        tau_u[live, k] = info[live, 0]
-        tau_r[live, k] = info[live, 1]
-        sat[live, k] = (np.abs(info[live, 0]) >= lim_u * (1 - 1e-12)) | (np.abs(info[live, 1]) >= lim_r * (1 - 1e-12))
+        err[live, k + 1] = info[4, live]
+        tau_u[live, k] = info[0, live]
+        tau_r[live, k] = info[1, live]
+        sat[live, k] = (np.abs(info[0, live]) >= lim_u * (1 - 1e-12)) | (np.abs(info[1, live]) >= lim_r * (1 - 1e-12))
         if alive[0]:
             path.append(path_row(k + 1))
-        ended = live & (flags[:, 0] | flags[:, 1])
+        ended = live & (flags[0] | flags[1])
         length[ended] = k + 1
-        term[ended] = flags[ended, 0]
-        div[ended] = flags[ended, 2]
-        lost[ended] = flags[ended, 3]
+        term[ended] = flags[0, ended]
+        div[ended] = flags[2, ended]
+        lost[ended] = flags[3, ended]
         alive &= ~ended
         if not alive.any():
             break

@@ -29,21 +29,21 @@ def rollout(scn, spec):
     k = _core.Kernel(json.dumps(cfg), n, "disabled")
     obs = np.zeros((n, 17), np.float32)
     rew = np.zeros(n)
-    flags = np.zeros((n, 4), np.bool_)
-    info = np.zeros((n, len(_core.INFO_NAMES)))
-    k.reset_all([kernel_seed(s) for s in seeds], obs, rew, flags, info)
+    flags = np.zeros((4, n), np.bool_)  # column by column, as info
+    info = np.zeros((len(_core.INFO_NAMES), n))
+    k.reset_all_cols([kernel_seed(s) for s in seeds], obs, rew, flags, info)
     pol = spec.build(cfg, scn.seed_base)
     es = np.ones(n, np.bool_)
     e_hist, a_hist, o_hist, r_hist = [], [], [], []
     for _ in range(int(k.max_steps)):
         a = np.clip(np.asarray(pol.act(obs.copy(), es.copy())), -1, 1)
         es[:] = False
-        k.step(np.ascontiguousarray(a, np.float32), obs, rew, flags, info)
-        e_hist.append(info[:, 4].copy())
+        k.step_cols(np.ascontiguousarray(a, np.float32), obs, rew, flags, info)
+        e_hist.append(info[4].copy())
         a_hist.append(a.copy())
         o_hist.append(obs.copy())
         r_hist.append(rew.copy())
-        if flags[:, :2].any():
+        if flags[:2].any():
             break
     return np.array(e_hist), np.array(a_hist), np.array(o_hist), np.array(r_hist), float(cfg["dt_s"])
 
