@@ -70,29 +70,11 @@ class Kernel:
     def context(self, i: int) -> list[float] | None: ...
     def contexts_into(self, out: NDArray[np.float64]) -> bool: ...
     def config_json(self) -> str: ...
-    def reset_env(
-        self,
-        i: int,
-        seed: int | None,
-        state: list[float] | None,
-        obs: NDArray[np.float32],
-        reward: NDArray[np.float64],
-        flags: NDArray[np.bool_],
-        info: NDArray[np.float64],
-    ) -> None: ...
     def reset_env_cols(
         self,
         i: int,
         seed: int | None,
         state: list[float] | None,
-        obs: NDArray[np.float32],
-        reward: NDArray[np.float64],
-        flags: NDArray[np.bool_],
-        info: NDArray[np.float64],
-    ) -> None: ...
-    def reset_all(
-        self,
-        seeds: list[int] | None,
         obs: NDArray[np.float32],
         reward: NDArray[np.float64],
         flags: NDArray[np.bool_],
@@ -105,17 +87,6 @@ class Kernel:
         reward: NDArray[np.float64],
         flags: NDArray[np.bool_],
         info: NDArray[np.float64],
-    ) -> None: ...
-    def step(
-        self,
-        actions: NDArray[np.floating],
-        obs: NDArray[np.float32],
-        reward: NDArray[np.float64],
-        flags: NDArray[np.bool_],
-        info: NDArray[np.float64],
-        final_obs: NDArray[np.float32] | None = None,
-        final_info: NDArray[np.float64] | None = None,
-        final_flags: NDArray[np.bool_] | None = None,
     ) -> None: ...
     def step_cols(
         self,

@@ -4,15 +4,14 @@
 //! into the kernel's own buffer and borrow the output arrays; (2) detached (GIL released), run
 //! the batch; (3) the results are already in the caller's arrays.
 //!
-//! Two output layouts: `step`/`reset_env`/`reset_all` write flags and infos row by row
-//! (`(n, 4)`, `(n, 6)`); `step_cols`/`reset_env_cols`/`reset_all_cols` write them column by
-//! column (`(4, n)`, `(6, n)`), which is what the step computes and what a dict-of-arrays
-//! `info` needs (no transposition). `step_single`/`reset_single` serve the single env
-//! (`n = 1`) and return Python objects directly.
+//! One output layout: `step_cols`/`reset_env_cols`/`reset_all_cols` write observations row by
+//! row (`(n, obs_dim)`) and flags and infos column by column (`(4, n)`, `(6, n)`), which is what
+//! the step computes and what a dict-of-arrays `info` needs; `step_fresh` writes the same into
+//! new arrays. `step_single`/`reset_single` serve the single env (`n = 1`) and return Python
+//! objects directly.
 
 use auv_core::batch::{
-    Autoreset, BatchEnv, ColumnOut, FinalOut, Out, SimdLevel, Snapshot, SoaFinalOut, SoaOut, EVAL_DIM, EVAL_NAMES,
-    TRACE_DIM,
+    Autoreset, BatchEnv, ColumnOut, SimdLevel, Snapshot, SoaFinalOut, SoaOut, EVAL_DIM, EVAL_NAMES, TRACE_DIM,
 };
 use auv_core::control::{BaselinePolicy, ControllerParams};
 use auv_core::disturbances::{ContextSpec, CONTEXT_DIM};
@@ -249,29 +248,28 @@ struct Bufs<'py> {
 }
 
 impl<'py> Bufs<'py> {
-    /// Checks the shapes: rows (`(n, 4)`, `(n, 6)`) or columns (`(4, n)`, `(6, n)`).
-    fn check(&self, n: usize, od: usize, cols: bool) -> PyResult<()> {
+    /// Checks the shapes: `(n, od)`, `(n,)`, `(4, n)`, `(6, n)`.
+    fn check(&self, n: usize, od: usize) -> PyResult<()> {
         if self.obs.shape() != [n, od] {
             return Err(shape_err("obs", format!("({n}, {od})"), self.obs.shape()));
         }
         if self.reward.shape() != [n] {
             return Err(shape_err("reward", format!("({n},)"), self.reward.shape()));
         }
-        let (fl, inf) = if cols { ([FLAG_DIM, n], [INFO_DIM, n]) } else { ([n, FLAG_DIM], [n, INFO_DIM]) };
-        if self.flags.shape() != fl {
-            return Err(shape_err("flags", format!("({}, {})", fl[0], fl[1]), self.flags.shape()));
+        if self.flags.shape() != [FLAG_DIM, n] {
+            return Err(shape_err("flags", format!("({FLAG_DIM}, {n})"), self.flags.shape()));
         }
-        if self.info.shape() != inf {
-            return Err(shape_err("info", format!("({}, {})", inf[0], inf[1]), self.info.shape()));
+        if self.info.shape() != [INFO_DIM, n] {
+            return Err(shape_err("info", format!("({INFO_DIM}, {n})"), self.info.shape()));
         }
         Ok(())
     }
 }
 
 macro_rules! with_out {
-    ($bufs:expr, $ty:ident, $out:ident, $body:block) => {{
+    ($bufs:expr, $out:ident, $body:block) => {{
         let b = &mut $bufs;
-        let $out = &mut $ty {
+        let $out = &mut SoaOut {
             obs: slice_mut("obs", &mut b.obs)?,
             reward: slice_mut("reward", &mut b.reward)?,
             flags: slice_mut("flags", &mut b.flags)?,
@@ -395,29 +393,8 @@ impl Kernel {
         self.env.config().to_json()
     }
 
-    /// Resets env `i` (seeded if `seed` is given, pinned if `state` is given) into row `i`.
-    #[pyo3(signature = (i, seed, state, obs, reward, flags, info))]
-    #[allow(clippy::too_many_arguments)]
-    fn reset_env<'py>(
-        &mut self,
-        py: Python<'py>,
-        i: usize,
-        seed: Option<u64>,
-        state: Option<[f64; 6]>,
-        obs: PyReadwriteArray2<'py, f32>,
-        reward: PyReadwriteArray1<'py, f64>,
-        flags: PyReadwriteArray2<'py, bool>,
-        info: PyReadwriteArray2<'py, f64>,
-    ) -> PyResult<()> {
-        let mut bufs = Bufs { obs, reward, flags, info };
-        bufs.check(self.env.len(), self.env.obs_dim(), false)?;
-        let pinned = state.map(State::from_array);
-        let env = &mut self.env;
-        with_out!(bufs, Out, out, { py.detach(|| env.reset_env(i, seed, pinned, out)).map_err(PyAuvError)? });
-        Ok(())
-    }
-
-    /// `reset_env` writing column `i` of `(4, n)` flags and `(6, n)` infos.
+    /// Resets env `i` (seeded if `seed` is given, pinned if `state` is given) into row `i` of
+    /// `obs` and `reward` and column `i` of the `(4, n)` flags and `(6, n)` infos.
     #[pyo3(signature = (i, seed, state, obs, reward, flags, info))]
     #[allow(clippy::too_many_arguments)]
     fn reset_env_cols<'py>(
@@ -431,33 +408,16 @@ impl Kernel {
         info: PyReadwriteArray2<'py, f64>,
     ) -> PyResult<()> {
         let mut bufs = Bufs { obs, reward, flags, info };
-        bufs.check(self.env.len(), self.env.obs_dim(), true)?;
+        bufs.check(self.env.len(), self.env.obs_dim())?;
         let pinned = state.map(State::from_array);
         let env = &mut self.env;
-        with_out!(bufs, SoaOut, out, { env.reset_env_soa(i, seed, pinned, out).map_err(PyAuvError)? });
+        with_out!(bufs, out, { env.reset_env_soa(i, seed, pinned, out).map_err(PyAuvError)? });
         Ok(())
     }
 
-    /// Resets every env; `seeds` (one per env) reseeds them, `None` continues each stream.
-    #[pyo3(signature = (seeds, obs, reward, flags, info))]
-    fn reset_all<'py>(
-        &mut self,
-        py: Python<'py>,
-        seeds: Option<Vec<u64>>,
-        obs: PyReadwriteArray2<'py, f32>,
-        reward: PyReadwriteArray1<'py, f64>,
-        flags: PyReadwriteArray2<'py, bool>,
-        info: PyReadwriteArray2<'py, f64>,
-    ) -> PyResult<()> {
-        let mut bufs = Bufs { obs, reward, flags, info };
-        bufs.check(self.env.len(), self.env.obs_dim(), false)?;
-        let env = &mut self.env;
-        with_out!(bufs, Out, out, { py.detach(|| env.reset_all(seeds.as_deref(), out)).map_err(PyAuvError)? });
-        Ok(())
-    }
-
-    /// `reset_all` writing `(4, n)` flags and `(6, n)` infos; `seeds` is `None` (every stream
-    /// continues) or one optional seed per env (`None` continues that env's stream).
+    /// Resets every env into `(n, obs_dim)` observations, `(n,)` rewards, `(4, n)` flags and
+    /// `(6, n)` infos; `seeds` is `None` (every stream continues) or one optional seed per env
+    /// (`None` continues that env's stream).
     #[pyo3(signature = (seeds, obs, reward, flags, info))]
     fn reset_all_cols<'py>(
         &mut self,
@@ -470,58 +430,17 @@ impl Kernel {
     ) -> PyResult<()> {
         let mut bufs = Bufs { obs, reward, flags, info };
         let n = self.env.len();
-        bufs.check(n, self.env.obs_dim(), true)?;
+        bufs.check(n, self.env.obs_dim())?;
         let seeds = seeds.unwrap_or_else(|| vec![None; n]);
         let env = &mut self.env;
-        with_out!(bufs, SoaOut, out, { py.detach(|| env.reset_each_soa(&seeds, out)).map_err(PyAuvError)? });
+        with_out!(bufs, out, { py.detach(|| env.reset_each_soa(&seeds, out)).map_err(PyAuvError)? });
         Ok(())
     }
 
-    /// Steps every env. `actions` is `(n, 2)` float32/float64; outputs are rows. The `final_*`
-    /// arrays are required when the kernel autoresets in the same step.
-    #[pyo3(signature = (actions, obs, reward, flags, info, final_obs = None, final_info = None, final_flags = None))]
-    #[allow(clippy::too_many_arguments)]
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        actions: &Bound<'py, PyAny>,
-        obs: PyReadwriteArray2<'py, f32>,
-        reward: PyReadwriteArray1<'py, f64>,
-        flags: PyReadwriteArray2<'py, bool>,
-        info: PyReadwriteArray2<'py, f64>,
-        final_obs: Option<PyReadwriteArray2<'py, f32>>,
-        final_info: Option<PyReadwriteArray2<'py, f64>>,
-        final_flags: Option<PyReadwriteArray2<'py, bool>>,
-    ) -> PyResult<()> {
-        self.load_actions(actions)?;
-        let n = self.env.len();
-        let mut bufs = Bufs { obs, reward, flags, info };
-        bufs.check(n, self.env.obs_dim(), false)?;
-        let env = &mut self.env;
-        match (final_obs, final_info, final_flags) {
-            (Some(mut fo), Some(mut fi), Some(mut ff)) => {
-                let od = env.obs_dim();
-                if fo.shape() != [n, od] || fi.shape() != [n, INFO_DIM] || ff.shape() != [n, FLAG_DIM] {
-                    return Err(PyValueError::new_err("final_obs/final_info/final_flags have the wrong shape"));
-                }
-                let fin = &mut FinalOut {
-                    obs: slice_mut("final_obs", &mut fo)?,
-                    info: slice_mut("final_info", &mut fi)?,
-                    flags: slice_mut("final_flags", &mut ff)?,
-                };
-                with_out!(bufs, Out, out, { py.detach(|| env.step(out, Some(fin))).map_err(PyAuvError)? });
-            }
-            (None, None, None) => {
-                with_out!(bufs, Out, out, { py.detach(|| env.step(out, None)).map_err(PyAuvError)? });
-            }
-            _ => return Err(PyValueError::new_err("pass all of final_obs, final_info, final_flags or none")),
-        }
-        Ok(())
-    }
-
-    /// `step` with `(4, n)` flags and `(6, n)` infos (the vector envs' layout; no
-    /// transposition). With autoreset 'same_step' the `final_*` arrays (same layouts) are
-    /// required and receive the terminal data of the envs that ended.
+    /// Steps every env. `actions` is `(n, 2)` float32/float64; the outputs are `(n, obs_dim)`
+    /// observations, `(n,)` rewards, `(4, n)` flags and `(6, n)` infos. With autoreset
+    /// 'same_step' the `final_*` arrays (same layouts) are required and receive the terminal
+    /// data of the envs that ended.
     #[pyo3(signature = (actions, obs, reward, flags, info, final_obs = None, final_flags = None, final_info = None))]
     #[allow(clippy::too_many_arguments)]
     fn step_cols<'py>(
@@ -539,7 +458,7 @@ impl Kernel {
         self.load_actions(actions)?;
         let n = self.env.len();
         let mut bufs = Bufs { obs, reward, flags, info };
-        bufs.check(n, self.env.obs_dim(), true)?;
+        bufs.check(n, self.env.obs_dim())?;
         let env = &mut self.env;
         match (final_obs, final_flags, final_info) {
             (Some(mut fo), Some(mut ff), Some(mut fi)) => {
@@ -558,10 +477,10 @@ impl Kernel {
                     flags: slice_mut("final_flags", &mut ff)?,
                     info: slice_mut("final_info", &mut fi)?,
                 };
-                with_out!(bufs, SoaOut, out, { py.detach(|| env.step_soa(out, Some(fin))).map_err(PyAuvError)? });
+                with_out!(bufs, out, { py.detach(|| env.step_soa(out, Some(fin))).map_err(PyAuvError)? });
             }
             (None, None, None) => {
-                with_out!(bufs, SoaOut, out, { py.detach(|| env.step_soa(out, None)).map_err(PyAuvError)? });
+                with_out!(bufs, out, { py.detach(|| env.step_soa(out, None)).map_err(PyAuvError)? });
             }
             _ => return Err(PyValueError::new_err("pass all of final_obs, final_flags, final_info or none")),
         }
