@@ -29,9 +29,9 @@
 //! **Threads.** With more than one thread ([`crate::parallel`]), the batch is cut into
 //! contiguous ranges (multiples of 64 envs) stepped concurrently; nothing crosses ranges.
 //!
-//! **Outputs.** [`SoaOut`] (flags and infos column by column: `FLAG_DIM × n`, `INFO_DIM × n`)
-//! and [`ColumnOut`] (one slice per flag and info) are what the step writes; [`Out`] (row by
-//! row) is kept for callers that want rows and costs a transposition.
+//! **Outputs.** Observations row by row (`n × obs_dim`), rewards, and the flags and infos
+//! column by column: in one buffer each ([`SoaOut`]: `FLAG_DIM × n`, `INFO_DIM × n`) or in
+//! one slice per flag and info ([`ColumnOut`]).
 
 // Indices below are bounded by `n`, and every buffer's length is checked against `n` at
 // construction or at the entry of the public method that receives it.
@@ -101,30 +101,6 @@ impl SimdLevel {
             SimdLevel::Avx512 => SimdLevel::detect() == SimdLevel::Avx512,
         }
     }
-}
-
-/// Output buffers of a step or reset, row-major with one row per env.
-#[derive(Debug)]
-pub struct Out<'a> {
-    /// `n × OBS_DIM` observations.
-    pub obs: &'a mut [f32],
-    /// `n` rewards.
-    pub reward: &'a mut [f64],
-    /// `n × FLAG_DIM` flags: terminated, truncated, diverged, lost_track.
-    pub flags: &'a mut [bool],
-    /// `n × INFO_DIM` info values: tau_u, tau_r, x_e, y_e, pos_error, t.
-    pub info: &'a mut [f64],
-}
-
-/// Terminal data written under [`Autoreset::SameStep`] for the envs that ended in a step.
-#[derive(Debug)]
-pub struct FinalOut<'a> {
-    /// `n × OBS_DIM` terminal observations (rows of envs that did not end are left untouched).
-    pub obs: &'a mut [f32],
-    /// `n × INFO_DIM` terminal info values.
-    pub info: &'a mut [f64],
-    /// `n × FLAG_DIM` terminal flags.
-    pub flags: &'a mut [bool],
 }
 
 /// Output buffers of a step or reset with flags and infos stored column by column: the
@@ -1415,11 +1391,6 @@ pub struct BatchEnv {
     st: Soa,
     actions: Vec<f64>,
     threads: Threads,
-    // column-major staging for the row-major [`Out`] API
-    rows_flags: Vec<bool>,
-    rows_info: Vec<f64>,
-    rows_fin_flags: Vec<bool>,
-    rows_fin_info: Vec<f64>,
 }
 
 /// The saved dynamic state of one env (for restoring it after a rejected reset).
@@ -1452,19 +1423,7 @@ impl BatchEnv {
             TrajectorySpec::Fixed { trajectory } => trajectory.clone(),
             spec => spec.sample(&mut EnvRng::new(0)),
         };
-        let mut env = BatchEnv {
-            st: Soa::new(n, traj0, &p),
-            p,
-            autoreset,
-            n,
-            actions: vec![0.0; 2 * n],
-            threads,
-            rows_flags: vec![false; FLAG_DIM * n],
-            rows_info: vec![0.0; INFO_DIM * n],
-            rows_fin_flags: vec![false; FLAG_DIM * n],
-            rows_fin_info: vec![0.0; INFO_DIM * n],
-            cfg,
-        };
+        let mut env = BatchEnv { st: Soa::new(n, traj0, &p), p, autoreset, n, actions: vec![0.0; 2 * n], threads, cfg };
         let mut none = DummyOut::new();
         let mut out = none.soa();
         let BatchEnv { cfg, p, st, actions, .. } = &mut env;
@@ -1544,7 +1503,7 @@ impl BatchEnv {
     }
 
     /// The normalised action buffer (`n × 2`, row-major: `a_u, a_r` per env) read by the next
-    /// [`BatchEnv::step`]. Callers copy their actions here.
+    /// [`BatchEnv::step_soa`]. Callers copy their actions here.
     pub fn actions_mut(&mut self) -> &mut [f64] {
         &mut self.actions
     }
@@ -1681,16 +1640,6 @@ impl BatchEnv {
         ])
     }
 
-    fn check_out(&self, out: &Out<'_>) -> Result<()> {
-        let n = self.n;
-        self.check_lens(&[
-            ("obs", out.obs.len(), n * self.p.od),
-            ("reward", out.reward.len(), n),
-            ("flags", out.flags.len(), n * FLAG_DIM),
-            ("info", out.info.len(), n * INFO_DIM),
-        ])
-    }
-
     /// Resets env `i` into column `i` of `out`: reseeds its stream if `seed` is given
     /// (otherwise continues it), draws the episode, optionally pins the initial state, and
     /// writes the reset outputs (reward 0, flags false, `tau = 0`).
@@ -1727,30 +1676,6 @@ impl BatchEnv {
         let BatchEnv { p, st, actions, .. } = self;
         Lanes::new(st, p.od, actions, out, None).write_reset(p, i);
         Ok(())
-    }
-
-    /// Resets env `i` (see [`BatchEnv::reset_env_soa`]) into row `i` of `out`.
-    ///
-    /// # Errors
-    /// As [`BatchEnv::reset_env_soa`].
-    pub fn reset_env(&mut self, i: usize, seed: Option<u64>, pinned: Option<State>, out: &mut Out<'_>) -> Result<()> {
-        self.check_index(i)?;
-        self.check_out(out)?;
-        let mut flags = std::mem::take(&mut self.rows_flags);
-        let mut info = std::mem::take(&mut self.rows_info);
-        let res = self.reset_env_soa(
-            i,
-            seed,
-            pinned,
-            &mut SoaOut { obs: &mut *out.obs, reward: &mut *out.reward, flags: &mut flags, info: &mut info },
-        );
-        if res.is_ok() {
-            copy_row_from_columns(&flags, out.flags, self.n, i);
-            copy_row_from_columns(&info, out.info, self.n, i);
-        }
-        self.rows_flags = flags;
-        self.rows_info = info;
-        res
     }
 
     fn save_env(&self, i: usize) -> EnvSave {
@@ -1843,27 +1768,6 @@ impl BatchEnv {
         Ok(())
     }
 
-    /// Resets every env (see [`BatchEnv::reset_all_soa`]) into the rows of `out`.
-    ///
-    /// # Errors
-    /// As [`BatchEnv::reset_all_soa`].
-    pub fn reset_all(&mut self, seeds: Option<&[u64]>, out: &mut Out<'_>) -> Result<()> {
-        self.check_out(out)?;
-        let mut flags = std::mem::take(&mut self.rows_flags);
-        let mut info = std::mem::take(&mut self.rows_info);
-        let res = self.reset_all_soa(
-            seeds,
-            &mut SoaOut { obs: &mut *out.obs, reward: &mut *out.reward, flags: &mut flags, info: &mut info },
-        );
-        if res.is_ok() {
-            transpose_into_rows(&flags, out.flags, self.n);
-            transpose_into_rows(&info, out.info, self.n);
-        }
-        self.rows_flags = flags;
-        self.rows_info = info;
-        res
-    }
-
     fn check_actions(&self) -> Result<()> {
         // a branch-free scan (it vectorises), then the search for the culprit if there is one
         if !self.actions.iter().fold(false, |bad, a| bad | !a.is_finite()) {
@@ -1945,58 +1849,6 @@ impl BatchEnv {
         } else {
             run_lanes(p, cfg, mode, &mut lanes);
         }
-    }
-
-    /// Steps every env (see [`BatchEnv::step_soa`]) and writes the rows of `out`; with
-    /// [`Autoreset::SameStep`] the rows of `fin` of the envs that ended.
-    ///
-    /// # Errors
-    /// As [`BatchEnv::step_soa`].
-    pub fn step(&mut self, out: &mut Out<'_>, fin: Option<&mut FinalOut<'_>>) -> Result<()> {
-        self.check_out(out)?;
-        let n = self.n;
-        if let Some(f) = fin.as_deref() {
-            self.check_lens(&[
-                ("final_obs", f.obs.len(), n * self.p.od),
-                ("final_flags", f.flags.len(), n * FLAG_DIM),
-                ("final_info", f.info.len(), n * INFO_DIM),
-            ])?;
-        }
-        let mut flags = std::mem::take(&mut self.rows_flags);
-        let mut info = std::mem::take(&mut self.rows_info);
-        let mut fflags = std::mem::take(&mut self.rows_fin_flags);
-        let mut finfo = std::mem::take(&mut self.rows_fin_info);
-        let res = match fin {
-            Some(f) => {
-                let mut sf = SoaFinalOut { obs: &mut *f.obs, flags: &mut fflags, info: &mut finfo };
-                let mut so =
-                    SoaOut { obs: &mut *out.obs, reward: &mut *out.reward, flags: &mut flags, info: &mut info };
-                let res = self.step_soa(&mut so, Some(&mut sf));
-                if res.is_ok() && self.autoreset == Autoreset::SameStep {
-                    for i in 0..n {
-                        if flags[i] || flags[n + i] {
-                            copy_row_from_columns(&fflags, f.flags, n, i);
-                            copy_row_from_columns(&finfo, f.info, n, i);
-                        }
-                    }
-                }
-                res
-            }
-            None => {
-                let mut so =
-                    SoaOut { obs: &mut *out.obs, reward: &mut *out.reward, flags: &mut flags, info: &mut info };
-                self.step_soa(&mut so, None)
-            }
-        };
-        if res.is_ok() {
-            transpose_into_rows(&flags, out.flags, n);
-            transpose_into_rows(&info, out.info, n);
-        }
-        self.rows_flags = flags;
-        self.rows_info = info;
-        self.rows_fin_flags = fflags;
-        self.rows_fin_info = finfo;
-        res
     }
 
     /// Runs `policy` (NFTSM or NTSMC) on every env for `episodes_per_env` episodes each,
@@ -2451,24 +2303,6 @@ fn eval_policy(
     }
 }
 
-/// Copies row `i` of a `K × n` column-major buffer into row `i` of an `n × K` row-major one.
-fn copy_row_from_columns<T: Copy>(cols: &[T], rows: &mut [T], n: usize, i: usize) {
-    let k = rows.len() / n.max(1);
-    for c in 0..k {
-        rows[i * k + c] = cols[c * n + i];
-    }
-}
-
-/// Transposes a `K × n` column-major buffer into an `n × K` row-major one.
-fn transpose_into_rows<T: Copy>(cols: &[T], rows: &mut [T], n: usize) {
-    let k = rows.len() / n.max(1);
-    for (c, col) in cols.chunks_exact(n).enumerate().take(k) {
-        for (i, v) in col.iter().enumerate() {
-            rows[i * k + c] = *v;
-        }
-    }
-}
-
 /// The complete dynamic state of a batch (for pickling and copying): everything but the
 /// configuration. Restoring it reproduces the next steps bit for bit.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -2621,9 +2455,6 @@ mod tests {
                 info: vec![0.0; n * INFO_DIM],
             }
         }
-        fn out(&mut self) -> Out<'_> {
-            Out { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
-        }
         fn soa(&mut self) -> SoaOut<'_> {
             SoaOut { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
         }
@@ -2705,10 +2536,10 @@ mod tests {
                 (0..n).map(|_| BatchEnv::new(cfg.clone(), 1, Autoreset::Disabled).unwrap()).collect();
             let mut bb = Bufs::with_obs_dim(n, od);
             let seeds: Vec<u64> = (100..100 + n as u64).collect();
-            batch.reset_all(Some(&seeds), &mut bb.out()).unwrap();
+            batch.reset_all_soa(Some(&seeds), &mut bb.soa()).unwrap();
             let mut sb: Vec<Bufs> = (0..n).map(|_| Bufs::with_obs_dim(1, od)).collect();
             for (i, s) in singles.iter_mut().enumerate() {
-                s.reset_env(0, Some(seeds[i]), None, &mut sb[i].out()).unwrap();
+                s.reset_env_soa(0, Some(seeds[i]), None, &mut sb[i].soa()).unwrap();
             }
             let mut rng = EnvRng::new(9);
             #[allow(clippy::needless_range_loop)]
@@ -2717,14 +2548,18 @@ mod tests {
                     let a = [rng.uniform(-1.2, 1.2), rng.uniform(-1.2, 1.2)];
                     batch.actions_mut()[2 * i..2 * i + 2].copy_from_slice(&a);
                     singles[i].actions_mut().copy_from_slice(&a);
-                    singles[i].step(&mut sb[i].out(), None).unwrap();
+                    singles[i].step_soa(&mut sb[i].soa(), None).unwrap();
                 }
-                batch.step(&mut bb.out(), None).unwrap();
+                batch.step_soa(&mut bb.soa(), None).unwrap();
                 for i in 0..n {
                     assert_eq!(&bb.obs[i * od..(i + 1) * od], &sb[i].obs[..]);
                     assert_eq!(bb.reward[i].to_bits(), sb[i].reward[0].to_bits());
-                    assert_eq!(&bb.flags[i * FLAG_DIM..(i + 1) * FLAG_DIM], &sb[i].flags[..]);
-                    assert_eq!(&bb.info[i * INFO_DIM..(i + 1) * INFO_DIM], &sb[i].info[..]);
+                    for k in 0..FLAG_DIM {
+                        assert_eq!(bb.flags[k * n + i], sb[i].flags[k]);
+                    }
+                    for k in 0..INFO_DIM {
+                        assert_eq!(bb.info[k * n + i].to_bits(), sb[i].info[k].to_bits());
+                    }
                 }
             }
         }
@@ -3012,10 +2847,10 @@ mod tests {
     fn nan_action_is_rejected_and_nothing_moves() {
         let mut e = BatchEnv::new(TaskConfig::default(), 2, Autoreset::Disabled).unwrap();
         let mut b = Bufs::new(2);
-        e.reset_all(Some(&[1, 2]), &mut b.out()).unwrap();
+        e.reset_all_soa(Some(&[1, 2]), &mut b.soa()).unwrap();
         let before = e.state(0).unwrap();
         e.actions_mut().copy_from_slice(&[0.1, 0.2, f64::NAN, 0.0]);
-        let err = e.step(&mut b.out(), None).unwrap_err();
+        let err = e.step_soa(&mut b.soa(), None).unwrap_err();
         assert!(matches!(err, AuvError::NonFinite { env_index: 1, .. }));
         assert_eq!(e.state(0).unwrap(), before);
         assert_eq!(e.elapsed_steps(0).unwrap(), 0);
@@ -3026,13 +2861,13 @@ mod tests {
         let cfg = TaskConfig { horizon_s: 0.25, ..TaskConfig::default() };
         let mut e = BatchEnv::new(cfg, 1, Autoreset::NextStep).unwrap();
         let mut b = Bufs::new(1);
-        e.reset_all(Some(&[3]), &mut b.out()).unwrap();
+        e.reset_all_soa(Some(&[3]), &mut b.soa()).unwrap();
         for k in 1..=5 {
-            e.step(&mut b.out(), None).unwrap();
+            e.step_soa(&mut b.soa(), None).unwrap();
             assert_eq!(b.flags[1], k == 5, "step {k}");
         }
         assert!(e.pending_reset(0).unwrap());
-        e.step(&mut b.out(), None).unwrap();
+        e.step_soa(&mut b.soa(), None).unwrap();
         assert_eq!(b.reward[0], 0.0);
         assert_eq!(&b.flags[..], &[false; FLAG_DIM]);
         assert_eq!(e.elapsed_steps(0).unwrap(), 0);
@@ -3077,9 +2912,9 @@ mod tests {
         let mut b = Bufs::new(1);
         let r0 = e.trajectory(0).unwrap().eval(0.0);
         let pinned = State { x: r0.p[0], y: r0.p[1], psi: 0.0, u: 9.9, v: 9.9, r: 9.9 };
-        e.reset_env(0, Some(1), Some(pinned), &mut b.out()).unwrap();
+        e.reset_env_soa(0, Some(1), Some(pinned), &mut b.soa()).unwrap();
         e.actions_mut().copy_from_slice(&[1.0, 1.0]);
-        e.step(&mut b.out(), None).unwrap();
+        e.step_soa(&mut b.soa(), None).unwrap();
         assert!(b.flags[0] && b.flags[2], "flags {:?}", b.flags);
         assert!(b.obs.iter().all(|x| x.is_finite()) && b.reward[0].is_finite());
         assert_eq!(e.state(0).unwrap(), pinned);
@@ -3089,10 +2924,10 @@ mod tests {
     fn invalid_pinned_state_changes_nothing() {
         let mut e = BatchEnv::new(TaskConfig::default(), 1, Autoreset::Disabled).unwrap();
         let mut b = Bufs::new(1);
-        e.reset_env(0, Some(5), None, &mut b.out()).unwrap();
+        e.reset_env_soa(0, Some(5), None, &mut b.soa()).unwrap();
         let before = (e.state(0).unwrap(), e.rng(0).unwrap().clone());
         let bad = State { x: f64::NAN, ..State::default() };
-        assert!(e.reset_env(0, Some(6), Some(bad), &mut b.out()).is_err());
+        assert!(e.reset_env_soa(0, Some(6), Some(bad), &mut b.soa()).is_err());
         assert_eq!((e.state(0).unwrap(), e.rng(0).unwrap().clone()), before);
     }
 
@@ -3143,10 +2978,10 @@ mod tests {
         let i = 2;
         let mut single = BatchEnv::new(cfg.clone(), 1, Autoreset::Disabled).unwrap();
         let mut b = Bufs::with_obs_dim(1, cfg.obs_dim());
-        single.reset_env(0, Some(seeds[i]), None, &mut b.out()).unwrap();
+        single.reset_env_soa(0, Some(seeds[i]), None, &mut b.soa()).unwrap();
         for ep in 0..eps {
             if ep > 0 {
-                single.reset_env(0, None, None, &mut b.out()).unwrap();
+                single.reset_env_soa(0, None, None, &mut b.soa()).unwrap();
             }
             let mut mem = ControllerMemory::new(&pol.params);
             let (mut ret, mut len, mut max_e) = (0.0, 0usize, 0.0f64);
@@ -3154,7 +2989,7 @@ mod tests {
                 let obs: [f32; OBS_DIM] = b.obs[..OBS_DIM].try_into().unwrap();
                 let d = pol.act(&mut mem, &obs);
                 single.actions_mut().copy_from_slice(&d.action);
-                single.step(&mut b.out(), None).unwrap();
+                single.step_soa(&mut b.soa(), None).unwrap();
                 let base = ((i * eps + ep) * t_max + len) * TRACE_DIM;
                 assert_eq!(&trace[base..base + TRACE_DIM], &[b.info[2], b.info[3], b.info[0], b.info[1]]);
                 ret += b.reward[0];

@@ -11,7 +11,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use auv_core::batch::{Autoreset, BatchEnv, Out, SoaFinalOut, SoaOut, EVAL_DIM};
+use auv_core::batch::{Autoreset, BatchEnv, SoaFinalOut, SoaOut, EVAL_DIM};
 use auv_core::control::{BaselinePolicy, ControllerParams};
 use auv_core::disturbances::{DisturbanceSpec, RandomizationConfig};
 use auv_core::dynamics::ModelParams;
@@ -120,7 +120,7 @@ fn busy_dr_cfg() -> TaskConfig {
 fn main() {
     stepping_resetting_and_autoresetting_allocate_nothing(busy_cfg());
     stepping_resetting_and_autoresetting_allocate_nothing(busy_dr_cfg());
-    row_layout_and_evaluation_allocate_nothing_per_step();
+    evaluation_allocates_per_call_not_per_step();
     parallel_steps_allocate_nothing();
     println!("no_allocation_per_step: ok");
 }
@@ -161,22 +161,9 @@ fn stepping_resetting_and_autoresetting_allocate_nothing(cfg: TaskConfig) {
     }
 }
 
-fn row_layout_and_evaluation_allocate_nothing_per_step() {
-    // the row-major API stages columns in buffers allocated at construction
-    let n = 64;
-    let mut e = BatchEnv::with_threads(busy_cfg(), n, Autoreset::NextStep, ThreadSetting::Fixed(1)).unwrap();
-    let mut b = Bufs::new(n);
-    let mut rng = EnvRng::new(2);
-    let allocs = count(|| {
-        let mut out = Out { obs: &mut b.obs, reward: &mut b.reward, flags: &mut b.flags, info: &mut b.info };
-        e.reset_all(None, &mut out).unwrap();
-        for _ in 0..200 {
-            fill_actions(&mut e, &mut rng);
-            e.step(&mut out, None).unwrap();
-        }
-    });
-    assert_eq!(allocs, 0);
+fn evaluation_allocates_per_call_not_per_step() {
     // the evaluation allocates its buffers once per call, however many steps it runs
+    let n = 64;
     let policy = |cfg: &TaskConfig| {
         BaselinePolicy::new(ControllerParams::PAPER_CASE2, &ModelParams::PAPER, cfg.limits, cfg.dt_s).unwrap()
     };
