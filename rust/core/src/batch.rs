@@ -103,8 +103,9 @@ impl SimdLevel {
     }
 }
 
-/// Output buffers of a step or reset with flags and infos stored column by column: the
-/// layout the step writes directly (and the one Python's dict-of-arrays infos need).
+/// Output buffers of a step or reset with flags and infos stored column by column, each in
+/// one buffer (the layout Python's dict-of-arrays infos need). A [`ColumnOut`] with contiguous
+/// columns: see [`SoaOut::columns`].
 #[derive(Debug)]
 pub struct SoaOut<'a> {
     /// `n × OBS_DIM` observations, one row per env.
@@ -131,7 +132,8 @@ pub struct SoaFinalOut<'a> {
 }
 
 /// Output buffers of a step with every flag and info in its own slice of `n` (what a caller
-/// that hands out one array per info key writes into directly).
+/// that hands out one array per info key writes into directly): what the step and the resets
+/// write.
 #[derive(Debug)]
 pub struct ColumnOut<'a> {
     /// `n × OBS_DIM` observations, one row per env.
@@ -142,6 +144,27 @@ pub struct ColumnOut<'a> {
     pub flags: [&'a mut [bool]; FLAG_DIM],
     /// tau_u, tau_r, x_e, y_e, pos_error, t: `n` each.
     pub info: [&'a mut [f64]; INFO_DIM],
+}
+
+impl SoaOut<'_> {
+    /// The same buffers as a [`ColumnOut`] of `n` envs: `flags` and `info` cut into their
+    /// columns of `n`. Never panics: a buffer of the wrong length gives a column of the wrong
+    /// length, which the step and the resets reject.
+    pub fn columns(&mut self, n: usize) -> ColumnOut<'_> {
+        ColumnOut {
+            obs: &mut *self.obs,
+            reward: &mut *self.reward,
+            flags: columns(&mut *self.flags, n),
+            info: columns(&mut *self.info, n),
+        }
+    }
+}
+
+impl ColumnOut<'_> {
+    /// No buffers: for lane views that write no outputs (drawing episodes).
+    fn empty() -> ColumnOut<'static> {
+        ColumnOut { obs: &mut [], reward: &mut [], flags: Default::default(), info: Default::default() }
+    }
 }
 
 /// Number of per-episode statistics of [`BatchEnv::evaluate`].
@@ -348,11 +371,14 @@ fn split_cols<T, const K: usize>(cols: [&mut [T]; K], mid: usize) -> ([&mut [T];
     (left, right)
 }
 
-/// Cuts a `K × n` column-major buffer into its `K` columns.
+/// Cuts a `K × n` column-major buffer into its `K` columns. A buffer of another length than
+/// `K n` gives a short column (or a long last one) instead of a panic.
 fn columns<T, const K: usize>(flat: &mut [T], n: usize) -> [&mut [T]; K] {
     let mut rest = flat;
-    std::array::from_fn(|_| {
-        let (col, tail) = std::mem::take(&mut rest).split_at_mut(n);
+    std::array::from_fn(|k| {
+        let rest_now = std::mem::take(&mut rest);
+        let len = if k + 1 == K { rest_now.len() } else { n.min(rest_now.len()) };
+        let (col, tail) = rest_now.split_at_mut(len);
         rest = tail;
         col
     })
@@ -417,33 +443,10 @@ impl<'a> FinLanes<'a> {
 }
 
 impl<'a> Lanes<'a> {
-    /// Views of the whole batch writing into `out`; an `out` with empty buffers gives a view
-    /// for operations that write no outputs (drawing episodes).
-    fn new(
-        st: &'a mut Soa,
-        od: usize,
-        actions: &'a mut [f64],
-        out: &'a mut SoaOut<'_>,
-        fin: Option<FinLanes<'a>>,
-    ) -> Self {
-        let n = out.reward.len();
-        let cols = ColumnOut {
-            obs: &mut *out.obs,
-            reward: &mut *out.reward,
-            flags: columns(&mut *out.flags, n),
-            info: columns(&mut *out.info, n),
-        };
-        Lanes::from_columns(st, od, actions, cols, fin)
-    }
-
-    /// Views of the whole batch writing into the column slices of `out`.
-    fn from_columns(
-        st: &'a mut Soa,
-        od: usize,
-        actions: &'a mut [f64],
-        out: ColumnOut<'a>,
-        fin: Option<FinLanes<'a>>,
-    ) -> Self {
+    /// Views of the whole batch writing into the column slices of `out`; an empty `out`
+    /// ([`ColumnOut::empty`]) gives a view for operations that write no outputs (drawing
+    /// episodes).
+    fn new(st: &'a mut Soa, od: usize, actions: &'a mut [f64], out: ColumnOut<'a>, fin: Option<FinLanes<'a>>) -> Self {
         Lanes {
             x: &mut st.x,
             y: &mut st.y,
@@ -1424,10 +1427,8 @@ impl BatchEnv {
             spec => spec.sample(&mut EnvRng::new(0)),
         };
         let mut env = BatchEnv { st: Soa::new(n, traj0, &p), p, autoreset, n, actions: vec![0.0; 2 * n], threads, cfg };
-        let mut none = DummyOut::new();
-        let mut out = none.soa();
         let BatchEnv { cfg, p, st, actions, .. } = &mut env;
-        let mut lanes = Lanes::new(st, p.od, actions, &mut out, None);
+        let mut lanes = Lanes::new(st, p.od, actions, ColumnOut::empty(), None);
         for i in 0..n {
             lanes.draw_episode(p, cfg, i);
         }
@@ -1630,14 +1631,18 @@ impl BatchEnv {
         Ok(())
     }
 
-    fn check_soa_out(&self, out: &SoaOut<'_>) -> Result<()> {
+    /// Checks the lengths of the outputs: `n × obs_dim` observations, `n` rewards, `n` per flag
+    /// and info.
+    fn check_out(&self, out: &ColumnOut<'_>) -> Result<()> {
         let n = self.n;
-        self.check_lens(&[
-            ("obs", out.obs.len(), n * self.p.od),
-            ("reward", out.reward.len(), n),
-            ("flags", out.flags.len(), n * FLAG_DIM),
-            ("info", out.info.len(), n * INFO_DIM),
-        ])
+        self.check_lens(&[("obs", out.obs.len(), n * self.p.od), ("reward", out.reward.len(), n)])?;
+        for (name, c) in FLAG_NAMES.iter().zip(&out.flags) {
+            self.check_lens(&[(name, c.len(), n)])?;
+        }
+        for (name, c) in INFO_NAMES.iter().zip(&out.info) {
+            self.check_lens(&[(name, c.len(), n)])?;
+        }
+        Ok(())
     }
 
     /// Resets env `i` into column `i` of `out`: reseeds its stream if `seed` is given
@@ -1655,14 +1660,15 @@ impl BatchEnv {
         out: &mut SoaOut<'_>,
     ) -> Result<()> {
         self.check_index(i)?;
-        self.check_soa_out(out)?;
+        let out = out.columns(self.n);
+        self.check_out(&out)?;
         let saved = if pinned.is_some() { Some(self.save_env(i)) } else { None };
         if let Some(s) = seed {
             self.st.rng[i] = EnvRng::new(s);
         }
         {
             let BatchEnv { cfg, p, st, actions, .. } = self;
-            Lanes::new(st, p.od, actions, out, None).draw_episode(p, cfg, i);
+            Lanes::new(st, p.od, actions, ColumnOut::empty(), None).draw_episode(p, cfg, i);
         }
         if let Some(pin) = pinned {
             if let Err(e) = self.cfg.validate_pinned(&pin, &self.st.traj[i]) {
@@ -1732,20 +1738,10 @@ impl BatchEnv {
     /// # Errors
     /// [`AuvError::ShapeMismatch`] for wrongly sized buffers or seeds.
     pub fn reset_all_soa(&mut self, seeds: Option<&[u64]>, out: &mut SoaOut<'_>) -> Result<()> {
-        self.check_soa_out(out)?;
         if let Some(s) = seeds {
             self.check_lens(&[("seeds", s.len(), self.n)])?;
         }
-        let BatchEnv { cfg, p, st, actions, .. } = self;
-        let mut l = Lanes::new(st, p.od, actions, out, None);
-        for i in 0..l.len() {
-            if let Some(s) = seeds {
-                l.rng[i] = EnvRng::new(s[i]);
-            }
-            l.draw_episode(p, cfg, i);
-            l.write_reset(p, i);
-        }
-        Ok(())
+        self.reset_every(out, |i| seeds.map(|s| s[i]))
     }
 
     /// Resets every env into `out`, each with its own optional seed (`seeds[i] = None`
@@ -1754,13 +1750,19 @@ impl BatchEnv {
     /// # Errors
     /// [`AuvError::ShapeMismatch`] for wrongly sized buffers or seeds.
     pub fn reset_each_soa(&mut self, seeds: &[Option<u64>], out: &mut SoaOut<'_>) -> Result<()> {
-        self.check_soa_out(out)?;
         self.check_lens(&[("seeds", seeds.len(), self.n)])?;
+        self.reset_every(out, |i| seeds[i])
+    }
+
+    /// Resets every env `i` into `out`, reseeding it with `seed(i)` if that is given.
+    fn reset_every(&mut self, out: &mut SoaOut<'_>, seed: impl Fn(usize) -> Option<u64>) -> Result<()> {
+        let out = out.columns(self.n);
+        self.check_out(&out)?;
         let BatchEnv { cfg, p, st, actions, .. } = self;
         let mut l = Lanes::new(st, p.od, actions, out, None);
-        for (i, seed) in seeds.iter().enumerate() {
-            if let Some(s) = seed {
-                l.rng[i] = EnvRng::new(*s);
+        for i in 0..l.len() {
+            if let Some(s) = seed(i) {
+                l.rng[i] = EnvRng::new(s);
             }
             l.draw_episode(p, cfg, i);
             l.write_reset(p, i);
@@ -1790,15 +1792,8 @@ impl BatchEnv {
     /// [`AuvError::NonFinite`] if an action is NaN or infinite (nothing is stepped then);
     /// [`AuvError::ShapeMismatch`] for wrongly sized buffers.
     pub fn step_soa(&mut self, out: &mut SoaOut<'_>, fin: Option<&mut SoaFinalOut<'_>>) -> Result<()> {
-        self.check_soa_out(out)?;
         let n = self.n;
-        let cols = ColumnOut {
-            obs: &mut *out.obs,
-            reward: &mut *out.reward,
-            flags: columns(&mut *out.flags, n),
-            info: columns(&mut *out.info, n),
-        };
-        self.step_columns(cols, fin)
+        self.step_columns(out.columns(n), fin)
     }
 
     /// [`BatchEnv::step_soa`] into separate column slices.
@@ -1806,14 +1801,8 @@ impl BatchEnv {
     /// # Errors
     /// As [`BatchEnv::step_soa`].
     pub fn step_columns(&mut self, out: ColumnOut<'_>, fin: Option<&mut SoaFinalOut<'_>>) -> Result<()> {
+        self.check_out(&out)?;
         let n = self.n;
-        self.check_lens(&[("obs", out.obs.len(), n * self.p.od), ("reward", out.reward.len(), n)])?;
-        for (k, c) in out.flags.iter().enumerate() {
-            self.check_lens(&[(FLAG_NAMES[k], c.len(), n)])?;
-        }
-        for (k, c) in out.info.iter().enumerate() {
-            self.check_lens(&[(INFO_NAMES[k], c.len(), n)])?;
-        }
         let fin = match (self.autoreset, fin) {
             (Autoreset::SameStep, Some(f)) => {
                 self.check_lens(&[
@@ -1843,7 +1832,7 @@ impl BatchEnv {
         let n = self.n;
         let BatchEnv { cfg, p, st, actions, threads, .. } = self;
         let fin = fin.map(|f| FinLanes::new(f, n, p.od));
-        let mut lanes = Lanes::from_columns(st, p.od, actions, out, fin);
+        let mut lanes = Lanes::new(st, p.od, actions, out, fin);
         if threads.count() > 1 && n > SPLIT {
             run_parallel(p, cfg, mode, lanes, threads);
         } else {
@@ -1922,7 +1911,7 @@ impl BatchEnv {
         };
         let BatchEnv { cfg, p, st, actions, threads, .. } = self;
         let fin = FinLanes::new(&mut fin, n, od);
-        let lanes = Lanes::new(st, od, actions, &mut out, Some(fin));
+        let lanes = Lanes::new(st, od, actions, out.columns(n), Some(fin));
         let mut trace_empty: [f64; 0] = [];
         let trace_on = trace.is_some();
         let tr = trace.unwrap_or(&mut trace_empty);
@@ -1940,24 +1929,6 @@ impl BatchEnv {
             eval_lanes(&ctx, lanes, el)
         };
         Ok(decisions)
-    }
-}
-
-/// Placeholder outputs for lane views that never write outputs.
-struct DummyOut {
-    obs: [f32; 0],
-    reward: [f64; 0],
-    flags: [bool; 0],
-    info: [f64; 0],
-}
-
-impl DummyOut {
-    fn new() -> Self {
-        DummyOut { obs: [], reward: [], flags: [], info: [] }
-    }
-
-    fn soa(&mut self) -> SoaOut<'_> {
-        SoaOut { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
     }
 }
 
@@ -2854,6 +2825,33 @@ mod tests {
         assert!(matches!(err, AuvError::NonFinite { env_index: 1, .. }));
         assert_eq!(e.state(0).unwrap(), before);
         assert_eq!(e.elapsed_steps(0).unwrap(), 0);
+    }
+
+    #[test]
+    fn wrongly_sized_outputs_are_rejected_and_nothing_moves() {
+        let n = 3;
+        let mut e = BatchEnv::new(TaskConfig::default(), n, Autoreset::Disabled).unwrap();
+        let mut b = Bufs::new(n);
+        e.reset_all_soa(Some(&[1, 2, 3]), &mut b.soa()).unwrap();
+        let before = e.snapshot();
+        for (flags, info) in [(FLAG_DIM * n - 1, INFO_DIM * n), (FLAG_DIM * n + 1, INFO_DIM * n), (FLAG_DIM * n, 2)] {
+            let (mut fl, mut inf) = (vec![false; flags], vec![0.0; info]);
+            let mut out = SoaOut { obs: &mut b.obs, reward: &mut b.reward, flags: &mut fl, info: &mut inf };
+            let shape = |r: Result<()>| matches!(r, Err(AuvError::ShapeMismatch { .. }));
+            assert!(shape(e.step_soa(&mut out, None)), "step, {flags} flags, {info} infos");
+            assert!(shape(e.reset_all_soa(Some(&[4, 5, 6]), &mut out)), "reset_all");
+            assert!(shape(e.reset_each_soa(&[None; 3], &mut out)), "reset_each");
+            assert!(shape(e.reset_env_soa(1, Some(7), None, &mut out)), "reset_env");
+        }
+        let mut short = vec![0.0; n - 1];
+        let cols = ColumnOut {
+            obs: &mut b.obs,
+            reward: &mut b.reward,
+            flags: columns(&mut b.flags, n),
+            info: [&mut short, &mut [0.0; 3], &mut [0.0; 3], &mut [0.0; 3], &mut [0.0; 3], &mut [0.0; 3]],
+        };
+        assert!(matches!(e.step_columns(cols, None), Err(AuvError::ShapeMismatch { .. })));
+        assert_eq!(e.snapshot(), before);
     }
 
     #[test]
