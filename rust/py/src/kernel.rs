@@ -266,6 +266,49 @@ impl<'py> Bufs<'py> {
     }
 }
 
+/// Borrowed `final_*` arrays of a step (autoreset 'same_step').
+struct FinalBufs<'py> {
+    obs: PyReadwriteArray2<'py, f32>,
+    flags: PyReadwriteArray2<'py, bool>,
+    info: PyReadwriteArray2<'py, f64>,
+}
+
+impl<'py> FinalBufs<'py> {
+    /// All three arrays, with the shapes of the outputs (`(n, od)`, `(4, n)`, `(6, n)`), or none.
+    fn new(
+        n: usize,
+        od: usize,
+        obs: Option<PyReadwriteArray2<'py, f32>>,
+        flags: Option<PyReadwriteArray2<'py, bool>>,
+        info: Option<PyReadwriteArray2<'py, f64>>,
+    ) -> PyResult<Option<Self>> {
+        match (obs, flags, info) {
+            (Some(obs), Some(flags), Some(info)) => {
+                if obs.shape() != [n, od] || flags.shape() != [FLAG_DIM, n] || info.shape() != [INFO_DIM, n] {
+                    return Err(PyValueError::new_err(format!(
+                        "final_obs/final_flags/final_info must have shapes ({n}, {od}), ({FLAG_DIM}, {n}), \
+                         ({INFO_DIM}, {n}); got {:?}, {:?}, {:?}",
+                        obs.shape(),
+                        flags.shape(),
+                        info.shape()
+                    )));
+                }
+                Ok(Some(FinalBufs { obs, flags, info }))
+            }
+            (None, None, None) => Ok(None),
+            _ => Err(PyValueError::new_err("pass all of final_obs, final_flags, final_info or none")),
+        }
+    }
+
+    fn out(&mut self) -> PyResult<SoaFinalOut<'_>> {
+        Ok(SoaFinalOut {
+            obs: slice_mut("final_obs", &mut self.obs)?,
+            flags: slice_mut("final_flags", &mut self.flags)?,
+            info: slice_mut("final_info", &mut self.info)?,
+        })
+    }
+}
+
 macro_rules! with_out {
     ($bufs:expr, $out:ident, $body:block) => {{
         let b = &mut $bufs;
@@ -459,31 +502,10 @@ impl Kernel {
         let n = self.env.len();
         let mut bufs = Bufs { obs, reward, flags, info };
         bufs.check(n, self.env.obs_dim())?;
+        let mut final_bufs = FinalBufs::new(n, self.env.obs_dim(), final_obs, final_flags, final_info)?;
+        let mut fin = final_bufs.as_mut().map(FinalBufs::out).transpose()?;
         let env = &mut self.env;
-        match (final_obs, final_flags, final_info) {
-            (Some(mut fo), Some(mut ff), Some(mut fi)) => {
-                let od = env.obs_dim();
-                if fo.shape() != [n, od] || ff.shape() != [FLAG_DIM, n] || fi.shape() != [INFO_DIM, n] {
-                    return Err(PyValueError::new_err(format!(
-                        "final_obs/final_flags/final_info must have shapes ({n}, {od}), ({FLAG_DIM}, {n}), \
-                         ({INFO_DIM}, {n}); got {:?}, {:?}, {:?}",
-                        fo.shape(),
-                        ff.shape(),
-                        fi.shape()
-                    )));
-                }
-                let fin = &mut SoaFinalOut {
-                    obs: slice_mut("final_obs", &mut fo)?,
-                    flags: slice_mut("final_flags", &mut ff)?,
-                    info: slice_mut("final_info", &mut fi)?,
-                };
-                with_out!(bufs, out, { py.detach(|| env.step_soa(out, Some(fin))).map_err(PyAuvError)? });
-            }
-            (None, None, None) => {
-                with_out!(bufs, out, { py.detach(|| env.step_soa(out, None)).map_err(PyAuvError)? });
-            }
-            _ => return Err(PyValueError::new_err("pass all of final_obs, final_flags, final_info or none")),
-        }
+        with_out!(bufs, out, { py.detach(|| env.step_soa(out, fin.as_mut())).map_err(PyAuvError)? });
         Ok(())
     }
 
@@ -502,6 +524,8 @@ impl Kernel {
     ) -> PyResult<Bound<'py, PyTuple>> {
         self.load_actions(actions)?;
         let n = self.env.len();
+        let mut final_bufs = FinalBufs::new(n, self.env.obs_dim(), final_obs, final_flags, final_info)?;
+        let mut fin = final_bufs.as_mut().map(FinalBufs::out).transpose()?;
         // recycle a set nobody holds any more (no allocation, no page faults), else a new one
         let k = match self.fresh.iter().position(|f| f.unused(py)) {
             Some(k) => k,
@@ -556,25 +580,7 @@ impl Kernel {
             };
             let out = ColumnOut { obs: o, reward: r, flags: fl, info: inf };
             let env = &mut self.env;
-            match (final_obs, final_flags, final_info) {
-                (Some(mut fo), Some(mut ff), Some(mut fi)) => {
-                    let od = env.obs_dim();
-                    if fo.shape() != [n, od] || ff.shape() != [FLAG_DIM, n] || fi.shape() != [INFO_DIM, n] {
-                        return Err(PyValueError::new_err(format!(
-                            "final_obs/final_flags/final_info must have shapes ({n}, {od}), ({FLAG_DIM}, {n}), \
-                             ({INFO_DIM}, {n})"
-                        )));
-                    }
-                    let fin = &mut SoaFinalOut {
-                        obs: slice_mut("final_obs", &mut fo)?,
-                        flags: slice_mut("final_flags", &mut ff)?,
-                        info: slice_mut("final_info", &mut fi)?,
-                    };
-                    py.detach(|| env.step_columns(out, Some(fin))).map_err(PyAuvError)?;
-                }
-                (None, None, None) => py.detach(|| env.step_columns(out, None)).map_err(PyAuvError)?,
-                _ => return Err(PyValueError::new_err("pass all of final_obs, final_flags, final_info or none")),
-            }
+            py.detach(|| env.step_columns(out, fin.as_mut())).map_err(PyAuvError)?;
         }
         let [f0, f1, f2, f3] = flags;
         let [i0, i1, i2, i3, i4, i5] = info;
