@@ -45,7 +45,7 @@ fn env(n: usize, threads: usize) -> (BatchEnv, Bufs) {
         .expect("valid config");
     let mut b = Bufs::new(n);
     let seeds: Vec<u64> = (0..n as u64).collect();
-    e.reset_all_soa(Some(&seeds), &mut b.soa()).expect("sizes match");
+    e.reset_all(Some(&seeds), &mut b.soa()).expect("sizes match");
     for (k, a) in e.actions_mut().iter_mut().enumerate() {
         *a = if k % 2 == 0 { 0.4 } else { -0.2 };
     }
@@ -64,7 +64,7 @@ fn step(c: &mut Criterion) {
             e.set_simd_level(level).expect("supported");
             g.throughput(Throughput::Elements(n as u64));
             g.bench_with_input(BenchmarkId::new(format!("{level:?}"), n), &n, |bench, _| {
-                bench.iter(|| e.step_soa(black_box(&mut b.soa()), None).expect("valid"))
+                bench.iter(|| e.step(black_box(&mut b.soa()), None).expect("valid"))
             });
         }
     }
@@ -79,7 +79,7 @@ fn threads(c: &mut Criterion) {
             let (mut e, mut b) = env(n, t);
             g.throughput(Throughput::Elements(n as u64));
             g.bench_with_input(BenchmarkId::new(format!("{t}"), n), &n, |bench, _| {
-                bench.iter(|| e.step_soa(black_box(&mut b.soa()), None).expect("valid"))
+                bench.iter(|| e.step(black_box(&mut b.soa()), None).expect("valid"))
             });
         }
     }

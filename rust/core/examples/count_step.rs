@@ -19,13 +19,13 @@ fn main() {
         (vec![0f32; n * OBS_DIM], vec![0.0; n], vec![false; n * FLAG_DIM], vec![0.0; n * INFO_DIM]);
     let mut out = SoaOut { obs: &mut obs, reward: &mut rew, flags: &mut fl, info: &mut inf };
     let seeds: Vec<u64> = (0..n as u64).collect();
-    let _ = e.reset_all_soa(Some(&seeds), &mut out);
+    let _ = e.reset_all(Some(&seeds), &mut out);
     let mut rng = auv_core::rng::EnvRng::new(1);
     for a in e.actions_mut().iter_mut() {
         *a = rng.uniform(-1.0, 1.0);
     }
     for _ in 0..steps {
-        let _ = e.step_soa(&mut out, None);
+        let _ = e.step(&mut out, None);
     }
     println!("{}", out.reward.iter().sum::<f64>());
 }

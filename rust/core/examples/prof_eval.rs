@@ -1,6 +1,6 @@
 //! Where the time of the batched NFTSM evaluation goes (medians of repeats, one thread, the
 //! default task): `BatchEnv::evaluate` (one 600-step episode per env), the env step alone
-//! (`step_soa`, same `n` and instruction set) and the controller alone
+//! (`step`, same `n` and instruction set) and the controller alone
 //! (`BaselinePolicy::act_lanes` over the observation rows, compiled for that set), in
 //! million env-steps (decisions) per second:
 //! `cargo run --release --example prof_eval -- [n] [simd: 0 portable, 1 avx2, 2 avx512] [repeats]`.
@@ -77,12 +77,12 @@ fn main() {
         ev.push((n * t_max) as f64 / t.elapsed().as_secs_f64() / 1e6);
         // the env step alone, with the actions the evaluation left
         let mut out = SoaOut { obs: &mut obs, reward: &mut rew, flags: &mut fl, info: &mut inf };
-        if e.reset_all_soa(Some(&seeds), &mut out).is_err() {
+        if e.reset_all(Some(&seeds), &mut out).is_err() {
             return;
         }
         let t = Instant::now();
         for _ in 0..t_max {
-            if e.step_soa(&mut out, None).is_err() {
+            if e.step(&mut out, None).is_err() {
                 return;
             }
         }

@@ -28,7 +28,7 @@ fn main() {
         (vec![0f32; n * OBS_DIM], vec![0.0; n], vec![false; n * FLAG_DIM], vec![0.0; n * INFO_DIM]);
     let seeds: Vec<u64> = (0..n as u64).collect();
     let mut out = SoaOut { obs: &mut obs, reward: &mut rew, flags: &mut fl, info: &mut inf };
-    if e.reset_all_soa(Some(&seeds), &mut out).is_err() {
+    if e.reset_all(Some(&seeds), &mut out).is_err() {
         return;
     }
     let mut rng = auv_core::rng::EnvRng::new(1);
@@ -40,7 +40,7 @@ fn main() {
         }
         let t = std::time::Instant::now();
         for _ in 0..steps {
-            if e.step_soa(&mut out, None).is_err() {
+            if e.step(&mut out, None).is_err() {
                 return;
             }
         }

@@ -1504,7 +1504,7 @@ impl BatchEnv {
     }
 
     /// The normalised action buffer (`n × 2`, row-major: `a_u, a_r` per env) read by the next
-    /// [`BatchEnv::step_soa`]. Callers copy their actions here.
+    /// [`BatchEnv::step`]. Callers copy their actions here.
     pub fn actions_mut(&mut self) -> &mut [f64] {
         &mut self.actions
     }
@@ -1652,7 +1652,7 @@ impl BatchEnv {
     /// # Errors
     /// [`AuvError::InvalidConfig`] for a bad index or an invalid pinned state (nothing changes
     /// then); [`AuvError::ShapeMismatch`] for wrongly sized buffers.
-    pub fn reset_env_soa(
+    pub fn reset_env(
         &mut self,
         i: usize,
         seed: Option<u64>,
@@ -1737,7 +1737,7 @@ impl BatchEnv {
     ///
     /// # Errors
     /// [`AuvError::ShapeMismatch`] for wrongly sized buffers or seeds.
-    pub fn reset_all_soa(&mut self, seeds: Option<&[u64]>, out: &mut SoaOut<'_>) -> Result<()> {
+    pub fn reset_all(&mut self, seeds: Option<&[u64]>, out: &mut SoaOut<'_>) -> Result<()> {
         if let Some(s) = seeds {
             self.check_lens(&[("seeds", s.len(), self.n)])?;
         }
@@ -1749,7 +1749,7 @@ impl BatchEnv {
     ///
     /// # Errors
     /// [`AuvError::ShapeMismatch`] for wrongly sized buffers or seeds.
-    pub fn reset_each_soa(&mut self, seeds: &[Option<u64>], out: &mut SoaOut<'_>) -> Result<()> {
+    pub fn reset_each(&mut self, seeds: &[Option<u64>], out: &mut SoaOut<'_>) -> Result<()> {
         self.check_lens(&[("seeds", seeds.len(), self.n)])?;
         self.reset_every(out, |i| seeds[i])
     }
@@ -1791,15 +1791,15 @@ impl BatchEnv {
     /// # Errors
     /// [`AuvError::NonFinite`] if an action is NaN or infinite (nothing is stepped then);
     /// [`AuvError::ShapeMismatch`] for wrongly sized buffers.
-    pub fn step_soa(&mut self, out: &mut SoaOut<'_>, fin: Option<&mut SoaFinalOut<'_>>) -> Result<()> {
+    pub fn step(&mut self, out: &mut SoaOut<'_>, fin: Option<&mut SoaFinalOut<'_>>) -> Result<()> {
         let n = self.n;
         self.step_columns(out.columns(n), fin)
     }
 
-    /// [`BatchEnv::step_soa`] into separate column slices.
+    /// [`BatchEnv::step`] into separate column slices.
     ///
     /// # Errors
-    /// As [`BatchEnv::step_soa`].
+    /// As [`BatchEnv::step`].
     pub fn step_columns(&mut self, out: ColumnOut<'_>, fin: Option<&mut SoaFinalOut<'_>>) -> Result<()> {
         self.check_out(&out)?;
         let n = self.n;
@@ -1844,7 +1844,7 @@ impl BatchEnv {
     /// entirely in Rust: at each step the policy acts on the env's current observation row
     /// ([`BaselinePolicy::act`]), with a [`ControllerMemory`] reset at the start of every
     /// episode; ended episodes are reset in the same step. The envs are first reset
-    /// ([`BatchEnv::reset_all_soa`], `seeds` as there) and are left wherever the evaluation
+    /// ([`BatchEnv::reset_all`], `seeds` as there) and are left wherever the evaluation
     /// stopped (reset before stepping again). Envs that finished their episodes keep being
     /// stepped with zero actions until all have; nothing of them is recorded.
     ///
@@ -1902,7 +1902,7 @@ impl BatchEnv {
         let mut fflags = vec![false; n * FLAG_DIM];
         let mut finfo = vec![0.0; n * INFO_DIM];
         let mut out = SoaOut { obs: &mut obs, reward: &mut reward, flags: &mut flags, info: &mut info };
-        self.reset_all_soa(seeds, &mut out)?;
+        self.reset_all(seeds, &mut out)?;
         let mut fin = SoaFinalOut { obs: &mut fobs, flags: &mut fflags, info: &mut finfo };
         let mut ev = EvalState {
             mem: vec![ControllerMemory::new(&policy.params); n],
@@ -2452,7 +2452,7 @@ mod tests {
         let mut fo = vec![0f32; n * env.obs_dim()];
         let mut ff = vec![false; n * FLAG_DIM];
         let mut fi = vec![0.0; n * INFO_DIM];
-        env.reset_all_soa(Some(seeds), &mut b.soa()).unwrap();
+        env.reset_all(Some(seeds), &mut b.soa()).unwrap();
         let mut rng = EnvRng::new(99);
         let mut trace = Vec::new();
         for _ in 0..steps {
@@ -2462,7 +2462,7 @@ mod tests {
             }
             let mut fin = SoaFinalOut { obs: &mut fo, flags: &mut ff, info: &mut fi };
             let same = env.autoreset() == Autoreset::SameStep;
-            env.step_soa(&mut b.soa(), if same { Some(&mut fin) } else { None }).unwrap();
+            env.step(&mut b.soa(), if same { Some(&mut fin) } else { None }).unwrap();
             trace.extend(b.obs.iter().map(|x| u64::from(x.to_bits())));
             trace.extend(b.reward.iter().map(|x| x.to_bits()));
             trace.extend(b.flags.iter().map(|&x| u64::from(x)));
@@ -2507,10 +2507,10 @@ mod tests {
                 (0..n).map(|_| BatchEnv::new(cfg.clone(), 1, Autoreset::Disabled).unwrap()).collect();
             let mut bb = Bufs::with_obs_dim(n, od);
             let seeds: Vec<u64> = (100..100 + n as u64).collect();
-            batch.reset_all_soa(Some(&seeds), &mut bb.soa()).unwrap();
+            batch.reset_all(Some(&seeds), &mut bb.soa()).unwrap();
             let mut sb: Vec<Bufs> = (0..n).map(|_| Bufs::with_obs_dim(1, od)).collect();
             for (i, s) in singles.iter_mut().enumerate() {
-                s.reset_env_soa(0, Some(seeds[i]), None, &mut sb[i].soa()).unwrap();
+                s.reset_env(0, Some(seeds[i]), None, &mut sb[i].soa()).unwrap();
             }
             let mut rng = EnvRng::new(9);
             #[allow(clippy::needless_range_loop)]
@@ -2519,9 +2519,9 @@ mod tests {
                     let a = [rng.uniform(-1.2, 1.2), rng.uniform(-1.2, 1.2)];
                     batch.actions_mut()[2 * i..2 * i + 2].copy_from_slice(&a);
                     singles[i].actions_mut().copy_from_slice(&a);
-                    singles[i].step_soa(&mut sb[i].soa(), None).unwrap();
+                    singles[i].step(&mut sb[i].soa(), None).unwrap();
                 }
-                batch.step_soa(&mut bb.soa(), None).unwrap();
+                batch.step(&mut bb.soa(), None).unwrap();
                 for i in 0..n {
                     assert_eq!(&bb.obs[i * od..(i + 1) * od], &sb[i].obs[..]);
                     assert_eq!(bb.reward[i].to_bits(), sb[i].reward[0].to_bits());
@@ -2575,7 +2575,7 @@ mod tests {
         };
         let mut e = BatchEnv::new(cfg, 3, Autoreset::Disabled).unwrap();
         let mut b = Bufs::new(3);
-        e.reset_all_soa(Some(&[1, 2, 3]), &mut b.soa()).unwrap();
+        e.reset_all(Some(&[1, 2, 3]), &mut b.soa()).unwrap();
         e.set_state(1, State { x: 0.0, y: 5.0, psi: 3.0e6, u: 0.5, v: 0.0, r: 0.1 }).unwrap();
         let mut reference = e.clone();
         reference.set_simd_level(SimdLevel::Portable).unwrap();
@@ -2583,8 +2583,8 @@ mod tests {
         for _ in 0..5 {
             e.actions_mut().copy_from_slice(&[0.2, 0.1, 0.3, -0.4, 1.0, 1.0]);
             reference.actions_mut().copy_from_slice(&[0.2, 0.1, 0.3, -0.4, 1.0, 1.0]);
-            e.step_soa(&mut b.soa(), None).unwrap();
-            reference.step_soa(&mut rb.soa(), None).unwrap();
+            e.step(&mut b.soa(), None).unwrap();
+            reference.step(&mut rb.soa(), None).unwrap();
             assert_eq!(b.obs, rb.obs);
             assert_eq!(
                 b.info.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
@@ -2600,11 +2600,11 @@ mod tests {
     /// Steps `env` (one env) with `actions` and returns (observations, rewards, states).
     fn run_one(env: &mut BatchEnv, seed: u64, actions: &[[f64; 2]]) -> (Vec<Vec<f32>>, Vec<f64>, Vec<State>) {
         let mut b = Bufs::with_obs_dim(1, env.obs_dim());
-        env.reset_all_soa(Some(&[seed]), &mut b.soa()).unwrap();
+        env.reset_all(Some(&[seed]), &mut b.soa()).unwrap();
         let (mut obs, mut rew, mut st) = (vec![b.obs.clone()], Vec::new(), vec![env.state(0).unwrap()]);
         for a in actions {
             env.actions_mut().copy_from_slice(a);
-            env.step_soa(&mut b.soa(), None).unwrap();
+            env.step(&mut b.soa(), None).unwrap();
             obs.push(b.obs.clone());
             rew.push(b.reward[0]);
             st.push(env.state(0).unwrap());
@@ -2704,7 +2704,7 @@ mod tests {
         assert_eq!(e.obs_bounds().len(), OBS_DIM + CONTEXT_DIM);
         let od = e.obs_dim();
         let mut b = Bufs::with_obs_dim(2, od);
-        e.reset_all_soa(Some(&[1, 2]), &mut b.soa()).unwrap();
+        e.reset_all(Some(&[1, 2]), &mut b.soa()).unwrap();
         let first: Vec<f32> = b.obs[OBS_DIM..od].to_vec();
         let want = e.context(0).unwrap().unwrap().map(|c| c as f32);
         assert_eq!(first, want.to_vec());
@@ -2716,7 +2716,7 @@ mod tests {
         let mut ended = false;
         for _ in 0..e.max_steps() + 2 {
             e.actions_mut().copy_from_slice(&[0.3, 0.1, -0.2, 0.4]);
-            e.step_soa(&mut b.soa(), None).unwrap();
+            e.step(&mut b.soa(), None).unwrap();
             for (x, bd) in b.obs.iter().zip(bounds.iter().cycle()) {
                 assert!(f64::from(x.abs()) <= *bd, "{x} outside {bd}");
             }
@@ -2747,8 +2747,8 @@ mod tests {
             let a: Vec<f64> = (0..18).map(|j| ((k * 18 + j) as f64 * 0.37).sin()).collect();
             e.actions_mut().copy_from_slice(&a);
             copy.actions_mut().copy_from_slice(&a);
-            e.step_soa(&mut b1.soa(), None).unwrap();
-            copy.step_soa(&mut b2.soa(), None).unwrap();
+            e.step(&mut b1.soa(), None).unwrap();
+            copy.step(&mut b2.soa(), None).unwrap();
             assert_eq!(b1.obs, b2.obs);
             assert_eq!(b1.reward, b2.reward);
         }
@@ -2818,10 +2818,10 @@ mod tests {
     fn nan_action_is_rejected_and_nothing_moves() {
         let mut e = BatchEnv::new(TaskConfig::default(), 2, Autoreset::Disabled).unwrap();
         let mut b = Bufs::new(2);
-        e.reset_all_soa(Some(&[1, 2]), &mut b.soa()).unwrap();
+        e.reset_all(Some(&[1, 2]), &mut b.soa()).unwrap();
         let before = e.state(0).unwrap();
         e.actions_mut().copy_from_slice(&[0.1, 0.2, f64::NAN, 0.0]);
-        let err = e.step_soa(&mut b.soa(), None).unwrap_err();
+        let err = e.step(&mut b.soa(), None).unwrap_err();
         assert!(matches!(err, AuvError::NonFinite { env_index: 1, .. }));
         assert_eq!(e.state(0).unwrap(), before);
         assert_eq!(e.elapsed_steps(0).unwrap(), 0);
@@ -2832,16 +2832,16 @@ mod tests {
         let n = 3;
         let mut e = BatchEnv::new(TaskConfig::default(), n, Autoreset::Disabled).unwrap();
         let mut b = Bufs::new(n);
-        e.reset_all_soa(Some(&[1, 2, 3]), &mut b.soa()).unwrap();
+        e.reset_all(Some(&[1, 2, 3]), &mut b.soa()).unwrap();
         let before = e.snapshot();
         for (flags, info) in [(FLAG_DIM * n - 1, INFO_DIM * n), (FLAG_DIM * n + 1, INFO_DIM * n), (FLAG_DIM * n, 2)] {
             let (mut fl, mut inf) = (vec![false; flags], vec![0.0; info]);
             let mut out = SoaOut { obs: &mut b.obs, reward: &mut b.reward, flags: &mut fl, info: &mut inf };
             let shape = |r: Result<()>| matches!(r, Err(AuvError::ShapeMismatch { .. }));
-            assert!(shape(e.step_soa(&mut out, None)), "step, {flags} flags, {info} infos");
-            assert!(shape(e.reset_all_soa(Some(&[4, 5, 6]), &mut out)), "reset_all");
-            assert!(shape(e.reset_each_soa(&[None; 3], &mut out)), "reset_each");
-            assert!(shape(e.reset_env_soa(1, Some(7), None, &mut out)), "reset_env");
+            assert!(shape(e.step(&mut out, None)), "step, {flags} flags, {info} infos");
+            assert!(shape(e.reset_all(Some(&[4, 5, 6]), &mut out)), "reset_all");
+            assert!(shape(e.reset_each(&[None; 3], &mut out)), "reset_each");
+            assert!(shape(e.reset_env(1, Some(7), None, &mut out)), "reset_env");
         }
         let mut short = vec![0.0; n - 1];
         let cols = ColumnOut {
@@ -2859,13 +2859,13 @@ mod tests {
         let cfg = TaskConfig { horizon_s: 0.25, ..TaskConfig::default() };
         let mut e = BatchEnv::new(cfg, 1, Autoreset::NextStep).unwrap();
         let mut b = Bufs::new(1);
-        e.reset_all_soa(Some(&[3]), &mut b.soa()).unwrap();
+        e.reset_all(Some(&[3]), &mut b.soa()).unwrap();
         for k in 1..=5 {
-            e.step_soa(&mut b.soa(), None).unwrap();
+            e.step(&mut b.soa(), None).unwrap();
             assert_eq!(b.flags[1], k == 5, "step {k}");
         }
         assert!(e.pending_reset(0).unwrap());
-        e.step_soa(&mut b.soa(), None).unwrap();
+        e.step(&mut b.soa(), None).unwrap();
         assert_eq!(b.reward[0], 0.0);
         assert_eq!(&b.flags[..], &[false; FLAG_DIM]);
         assert_eq!(e.elapsed_steps(0).unwrap(), 0);
@@ -2878,15 +2878,14 @@ mod tests {
         let mut same = BatchEnv::new(cfg.clone(), 1, Autoreset::SameStep).unwrap();
         let mut next = BatchEnv::new(cfg, 1, Autoreset::NextStep).unwrap();
         let (mut bs, mut bn) = (Bufs::new(1), Bufs::new(1));
-        same.reset_all_soa(Some(&[4]), &mut bs.soa()).unwrap();
-        next.reset_all_soa(Some(&[4]), &mut bn.soa()).unwrap();
+        same.reset_all(Some(&[4]), &mut bs.soa()).unwrap();
+        next.reset_all(Some(&[4]), &mut bn.soa()).unwrap();
         let (mut fo, mut ff, mut fi) = (vec![0f32; OBS_DIM], vec![false; FLAG_DIM], vec![0.0; INFO_DIM]);
         for _ in 0..2 {
             same.actions_mut().copy_from_slice(&[0.5, -0.5]);
             next.actions_mut().copy_from_slice(&[0.5, -0.5]);
-            same.step_soa(&mut bs.soa(), Some(&mut SoaFinalOut { obs: &mut fo, flags: &mut ff, info: &mut fi }))
-                .unwrap();
-            next.step_soa(&mut bn.soa(), None).unwrap();
+            same.step(&mut bs.soa(), Some(&mut SoaFinalOut { obs: &mut fo, flags: &mut ff, info: &mut fi })).unwrap();
+            next.step(&mut bn.soa(), None).unwrap();
         }
         // the terminal step of NEXT_STEP is SAME_STEP's final data
         assert_eq!(fo, bn.obs);
@@ -2895,7 +2894,7 @@ mod tests {
         assert_eq!(bs.reward, bn.reward);
         assert_eq!(&bs.flags[..], &[false, true, false, false]);
         // and NEXT_STEP's reset step is SAME_STEP's observation and info
-        next.step_soa(&mut bn.soa(), None).unwrap();
+        next.step(&mut bn.soa(), None).unwrap();
         assert_eq!(bs.obs, bn.obs);
         assert_eq!(bs.info, bn.info);
         assert_eq!(same.elapsed_steps(0).unwrap(), 0);
@@ -2910,9 +2909,9 @@ mod tests {
         let mut b = Bufs::new(1);
         let r0 = e.trajectory(0).unwrap().eval(0.0);
         let pinned = State { x: r0.p[0], y: r0.p[1], psi: 0.0, u: 9.9, v: 9.9, r: 9.9 };
-        e.reset_env_soa(0, Some(1), Some(pinned), &mut b.soa()).unwrap();
+        e.reset_env(0, Some(1), Some(pinned), &mut b.soa()).unwrap();
         e.actions_mut().copy_from_slice(&[1.0, 1.0]);
-        e.step_soa(&mut b.soa(), None).unwrap();
+        e.step(&mut b.soa(), None).unwrap();
         assert!(b.flags[0] && b.flags[2], "flags {:?}", b.flags);
         assert!(b.obs.iter().all(|x| x.is_finite()) && b.reward[0].is_finite());
         assert_eq!(e.state(0).unwrap(), pinned);
@@ -2922,10 +2921,10 @@ mod tests {
     fn invalid_pinned_state_changes_nothing() {
         let mut e = BatchEnv::new(TaskConfig::default(), 1, Autoreset::Disabled).unwrap();
         let mut b = Bufs::new(1);
-        e.reset_env_soa(0, Some(5), None, &mut b.soa()).unwrap();
+        e.reset_env(0, Some(5), None, &mut b.soa()).unwrap();
         let before = (e.state(0).unwrap(), e.rng(0).unwrap().clone());
         let bad = State { x: f64::NAN, ..State::default() };
-        assert!(e.reset_env_soa(0, Some(6), Some(bad), &mut b.soa()).is_err());
+        assert!(e.reset_env(0, Some(6), Some(bad), &mut b.soa()).is_err());
         assert_eq!((e.state(0).unwrap(), e.rng(0).unwrap().clone()), before);
     }
 
@@ -2940,8 +2939,8 @@ mod tests {
         for _ in 0..50 {
             e.actions_mut().fill(0.3);
             other.actions_mut().fill(0.3);
-            e.step_soa(&mut a.soa(), None).unwrap();
-            other.step_soa(&mut b.soa(), None).unwrap();
+            e.step(&mut a.soa(), None).unwrap();
+            other.step(&mut b.soa(), None).unwrap();
             assert_eq!(a.obs, b.obs);
             assert_eq!(a.info, b.info);
         }
@@ -2976,10 +2975,10 @@ mod tests {
         let i = 2;
         let mut single = BatchEnv::new(cfg.clone(), 1, Autoreset::Disabled).unwrap();
         let mut b = Bufs::with_obs_dim(1, cfg.obs_dim());
-        single.reset_env_soa(0, Some(seeds[i]), None, &mut b.soa()).unwrap();
+        single.reset_env(0, Some(seeds[i]), None, &mut b.soa()).unwrap();
         for ep in 0..eps {
             if ep > 0 {
-                single.reset_env_soa(0, None, None, &mut b.soa()).unwrap();
+                single.reset_env(0, None, None, &mut b.soa()).unwrap();
             }
             let mut mem = ControllerMemory::new(&pol.params);
             let (mut ret, mut len, mut max_e) = (0.0, 0usize, 0.0f64);
@@ -2987,7 +2986,7 @@ mod tests {
                 let obs: [f32; OBS_DIM] = b.obs[..OBS_DIM].try_into().unwrap();
                 let d = pol.act(&mut mem, &obs);
                 single.actions_mut().copy_from_slice(&d.action);
-                single.step_soa(&mut b.soa(), None).unwrap();
+                single.step(&mut b.soa(), None).unwrap();
                 let base = ((i * eps + ep) * t_max + len) * TRACE_DIM;
                 assert_eq!(&trace[base..base + TRACE_DIM], &[b.info[2], b.info[3], b.info[0], b.info[1]]);
                 ret += b.reward[0];

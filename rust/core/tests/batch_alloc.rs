@@ -140,17 +140,17 @@ fn stepping_resetting_and_autoresetting_allocate_nothing(cfg: TaskConfig) {
         let mut ended = 0usize;
         let allocs = count(|| {
             let mut out = SoaOut { obs: &mut b.obs, reward: &mut b.reward, flags: &mut b.flags, info: &mut b.info };
-            e.reset_all_soa(Some(&seeds), &mut out).unwrap();
+            e.reset_all(Some(&seeds), &mut out).unwrap();
             for _ in 0..steps {
                 fill_actions(&mut e, &mut rng);
                 let mut fin = SoaFinalOut { obs: &mut b.fobs, flags: &mut b.fflags, info: &mut b.finfo };
                 let fin = if mode == Autoreset::SameStep { Some(&mut fin) } else { None };
-                e.step_soa(&mut out, fin).unwrap();
+                e.step(&mut out, fin).unwrap();
                 for i in 0..n {
                     if out.flags[i] || out.flags[n + i] {
                         ended += 1;
                         if mode == Autoreset::Disabled {
-                            e.reset_env_soa(i, None, None, &mut out).unwrap();
+                            e.reset_env(i, None, None, &mut out).unwrap();
                         }
                     }
                 }
@@ -189,7 +189,7 @@ fn parallel_steps_allocate_nothing() {
         let mut rng = EnvRng::new(3);
         let allocs = count(|| {
             let mut out = SoaOut { obs: &mut b.obs, reward: &mut b.reward, flags: &mut b.flags, info: &mut b.info };
-            e.reset_all_soa(None, &mut out).unwrap();
+            e.reset_all(None, &mut out).unwrap();
             for k in 0..300 {
                 if k % 100 == 0 {
                     std::thread::sleep(std::time::Duration::from_millis(1)); // the workers park
@@ -197,7 +197,7 @@ fn parallel_steps_allocate_nothing() {
                 fill_actions(&mut e, &mut rng);
                 let mut fin = SoaFinalOut { obs: &mut b.fobs, flags: &mut b.fflags, info: &mut b.finfo };
                 let fin = if mode == Autoreset::SameStep { Some(&mut fin) } else { None };
-                e.step_soa(&mut out, fin).unwrap();
+                e.step(&mut out, fin).unwrap();
             }
         });
         assert_eq!(allocs, 0, "{allocs} allocations in 300 parallel steps ({mode:?})");

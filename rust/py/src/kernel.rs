@@ -454,7 +454,7 @@ impl Kernel {
         bufs.check(self.env.len(), self.env.obs_dim())?;
         let pinned = state.map(State::from_array);
         let env = &mut self.env;
-        with_out!(bufs, out, { env.reset_env_soa(i, seed, pinned, out).map_err(PyAuvError)? });
+        with_out!(bufs, out, { env.reset_env(i, seed, pinned, out).map_err(PyAuvError)? });
         Ok(())
     }
 
@@ -476,7 +476,7 @@ impl Kernel {
         bufs.check(n, self.env.obs_dim())?;
         let seeds = seeds.unwrap_or_else(|| vec![None; n]);
         let env = &mut self.env;
-        with_out!(bufs, out, { py.detach(|| env.reset_each_soa(&seeds, out)).map_err(PyAuvError)? });
+        with_out!(bufs, out, { py.detach(|| env.reset_each(&seeds, out)).map_err(PyAuvError)? });
         Ok(())
     }
 
@@ -505,7 +505,7 @@ impl Kernel {
         let mut final_bufs = FinalBufs::new(n, self.env.obs_dim(), final_obs, final_flags, final_info)?;
         let mut fin = final_bufs.as_mut().map(FinalBufs::out).transpose()?;
         let env = &mut self.env;
-        with_out!(bufs, out, { py.detach(|| env.step_soa(out, fin.as_mut())).map_err(PyAuvError)? });
+        with_out!(bufs, out, { py.detach(|| env.step(out, fin.as_mut())).map_err(PyAuvError)? });
         Ok(())
     }
 
@@ -616,7 +616,7 @@ impl Kernel {
         self.env.actions_mut().copy_from_slice(&a);
         // One env steps in about 0.2 µs, less than releasing and re-taking the GIL would add
         // (see `auv-gym perf`); the batch methods release it.
-        self.env.step_soa(&mut self.one.out(), None).map_err(PyAuvError)?;
+        self.env.step(&mut self.one.out(), None).map_err(PyAuvError)?;
         Ok(Some(self.single_result(py, true)?))
     }
 
@@ -631,7 +631,7 @@ impl Kernel {
     ) -> PyResult<Bound<'py, PyTuple>> {
         self.check_single()?;
         let mut out = self.one.out();
-        self.env.reset_env_soa(0, seed, state.map(State::from_array), &mut out).map_err(PyAuvError)?;
+        self.env.reset_env(0, seed, state.map(State::from_array), &mut out).map_err(PyAuvError)?;
         self.single_result(py, false)
     }
 
