@@ -29,9 +29,9 @@
 //! **Threads.** With more than one thread ([`crate::parallel`]), the batch is cut into
 //! contiguous ranges (multiples of 64 envs) stepped concurrently; nothing crosses ranges.
 //!
-//! **Outputs.** [`SoaOut`] (flags and infos column by column: `FLAG_DIM × n`, `INFO_DIM × n`)
-//! and [`ColumnOut`] (one slice per flag and info) are what the step writes; [`Out`] (row by
-//! row) is kept for callers that want rows and costs a transposition.
+//! **Outputs.** Observations row by row (`n × obs_dim`), rewards, and the flags and infos
+//! column by column: in one buffer each ([`SoaOut`]: `FLAG_DIM × n`, `INFO_DIM × n`) or in
+//! one slice per flag and info ([`ColumnOut`]).
 
 // Indices below are bounded by `n`, and every buffer's length is checked against `n` at
 // construction or at the entry of the public method that receives it.
@@ -103,32 +103,9 @@ impl SimdLevel {
     }
 }
 
-/// Output buffers of a step or reset, row-major with one row per env.
-#[derive(Debug)]
-pub struct Out<'a> {
-    /// `n × OBS_DIM` observations.
-    pub obs: &'a mut [f32],
-    /// `n` rewards.
-    pub reward: &'a mut [f64],
-    /// `n × FLAG_DIM` flags: terminated, truncated, diverged, lost_track.
-    pub flags: &'a mut [bool],
-    /// `n × INFO_DIM` info values: tau_u, tau_r, x_e, y_e, pos_error, t.
-    pub info: &'a mut [f64],
-}
-
-/// Terminal data written under [`Autoreset::SameStep`] for the envs that ended in a step.
-#[derive(Debug)]
-pub struct FinalOut<'a> {
-    /// `n × OBS_DIM` terminal observations (rows of envs that did not end are left untouched).
-    pub obs: &'a mut [f32],
-    /// `n × INFO_DIM` terminal info values.
-    pub info: &'a mut [f64],
-    /// `n × FLAG_DIM` terminal flags.
-    pub flags: &'a mut [bool],
-}
-
-/// Output buffers of a step or reset with flags and infos stored column by column: the
-/// layout the step writes directly (and the one Python's dict-of-arrays infos need).
+/// Output buffers of a step or reset with flags and infos stored column by column, each in
+/// one buffer (the layout Python's dict-of-arrays infos need). A [`ColumnOut`] with contiguous
+/// columns: see [`SoaOut::columns`].
 #[derive(Debug)]
 pub struct SoaOut<'a> {
     /// `n × OBS_DIM` observations, one row per env.
@@ -155,7 +132,8 @@ pub struct SoaFinalOut<'a> {
 }
 
 /// Output buffers of a step with every flag and info in its own slice of `n` (what a caller
-/// that hands out one array per info key writes into directly).
+/// that hands out one array per info key writes into directly): what the step and the resets
+/// write.
 #[derive(Debug)]
 pub struct ColumnOut<'a> {
     /// `n × OBS_DIM` observations, one row per env.
@@ -166,6 +144,27 @@ pub struct ColumnOut<'a> {
     pub flags: [&'a mut [bool]; FLAG_DIM],
     /// tau_u, tau_r, x_e, y_e, pos_error, t: `n` each.
     pub info: [&'a mut [f64]; INFO_DIM],
+}
+
+impl SoaOut<'_> {
+    /// The same buffers as a [`ColumnOut`] of `n` envs: `flags` and `info` cut into their
+    /// columns of `n`. Never panics: a buffer of the wrong length gives a column of the wrong
+    /// length, which the step and the resets reject.
+    pub fn columns(&mut self, n: usize) -> ColumnOut<'_> {
+        ColumnOut {
+            obs: &mut *self.obs,
+            reward: &mut *self.reward,
+            flags: columns(&mut *self.flags, n),
+            info: columns(&mut *self.info, n),
+        }
+    }
+}
+
+impl ColumnOut<'_> {
+    /// No buffers: for lane views that write no outputs (drawing episodes).
+    fn empty() -> ColumnOut<'static> {
+        ColumnOut { obs: &mut [], reward: &mut [], flags: Default::default(), info: Default::default() }
+    }
 }
 
 /// Number of per-episode statistics of [`BatchEnv::evaluate`].
@@ -372,11 +371,14 @@ fn split_cols<T, const K: usize>(cols: [&mut [T]; K], mid: usize) -> ([&mut [T];
     (left, right)
 }
 
-/// Cuts a `K × n` column-major buffer into its `K` columns.
+/// Cuts a `K × n` column-major buffer into its `K` columns. A buffer of another length than
+/// `K n` gives a short column (or a long last one) instead of a panic.
 fn columns<T, const K: usize>(flat: &mut [T], n: usize) -> [&mut [T]; K] {
     let mut rest = flat;
-    std::array::from_fn(|_| {
-        let (col, tail) = std::mem::take(&mut rest).split_at_mut(n);
+    std::array::from_fn(|k| {
+        let rest_now = std::mem::take(&mut rest);
+        let len = if k + 1 == K { rest_now.len() } else { n.min(rest_now.len()) };
+        let (col, tail) = rest_now.split_at_mut(len);
         rest = tail;
         col
     })
@@ -441,33 +443,10 @@ impl<'a> FinLanes<'a> {
 }
 
 impl<'a> Lanes<'a> {
-    /// Views of the whole batch writing into `out`; an `out` with empty buffers gives a view
-    /// for operations that write no outputs (drawing episodes).
-    fn new(
-        st: &'a mut Soa,
-        od: usize,
-        actions: &'a mut [f64],
-        out: &'a mut SoaOut<'_>,
-        fin: Option<FinLanes<'a>>,
-    ) -> Self {
-        let n = out.reward.len();
-        let cols = ColumnOut {
-            obs: &mut *out.obs,
-            reward: &mut *out.reward,
-            flags: columns(&mut *out.flags, n),
-            info: columns(&mut *out.info, n),
-        };
-        Lanes::from_columns(st, od, actions, cols, fin)
-    }
-
-    /// Views of the whole batch writing into the column slices of `out`.
-    fn from_columns(
-        st: &'a mut Soa,
-        od: usize,
-        actions: &'a mut [f64],
-        out: ColumnOut<'a>,
-        fin: Option<FinLanes<'a>>,
-    ) -> Self {
+    /// Views of the whole batch writing into the column slices of `out`; an empty `out`
+    /// ([`ColumnOut::empty`]) gives a view for operations that write no outputs (drawing
+    /// episodes).
+    fn new(st: &'a mut Soa, od: usize, actions: &'a mut [f64], out: ColumnOut<'a>, fin: Option<FinLanes<'a>>) -> Self {
         Lanes {
             x: &mut st.x,
             y: &mut st.y,
@@ -1415,11 +1394,6 @@ pub struct BatchEnv {
     st: Soa,
     actions: Vec<f64>,
     threads: Threads,
-    // column-major staging for the row-major [`Out`] API
-    rows_flags: Vec<bool>,
-    rows_info: Vec<f64>,
-    rows_fin_flags: Vec<bool>,
-    rows_fin_info: Vec<f64>,
 }
 
 /// The saved dynamic state of one env (for restoring it after a rejected reset).
@@ -1452,23 +1426,9 @@ impl BatchEnv {
             TrajectorySpec::Fixed { trajectory } => trajectory.clone(),
             spec => spec.sample(&mut EnvRng::new(0)),
         };
-        let mut env = BatchEnv {
-            st: Soa::new(n, traj0, &p),
-            p,
-            autoreset,
-            n,
-            actions: vec![0.0; 2 * n],
-            threads,
-            rows_flags: vec![false; FLAG_DIM * n],
-            rows_info: vec![0.0; INFO_DIM * n],
-            rows_fin_flags: vec![false; FLAG_DIM * n],
-            rows_fin_info: vec![0.0; INFO_DIM * n],
-            cfg,
-        };
-        let mut none = DummyOut::new();
-        let mut out = none.soa();
+        let mut env = BatchEnv { st: Soa::new(n, traj0, &p), p, autoreset, n, actions: vec![0.0; 2 * n], threads, cfg };
         let BatchEnv { cfg, p, st, actions, .. } = &mut env;
-        let mut lanes = Lanes::new(st, p.od, actions, &mut out, None);
+        let mut lanes = Lanes::new(st, p.od, actions, ColumnOut::empty(), None);
         for i in 0..n {
             lanes.draw_episode(p, cfg, i);
         }
@@ -1671,24 +1631,18 @@ impl BatchEnv {
         Ok(())
     }
 
-    fn check_soa_out(&self, out: &SoaOut<'_>) -> Result<()> {
+    /// Checks the lengths of the outputs: `n × obs_dim` observations, `n` rewards, `n` per flag
+    /// and info.
+    fn check_out(&self, out: &ColumnOut<'_>) -> Result<()> {
         let n = self.n;
-        self.check_lens(&[
-            ("obs", out.obs.len(), n * self.p.od),
-            ("reward", out.reward.len(), n),
-            ("flags", out.flags.len(), n * FLAG_DIM),
-            ("info", out.info.len(), n * INFO_DIM),
-        ])
-    }
-
-    fn check_out(&self, out: &Out<'_>) -> Result<()> {
-        let n = self.n;
-        self.check_lens(&[
-            ("obs", out.obs.len(), n * self.p.od),
-            ("reward", out.reward.len(), n),
-            ("flags", out.flags.len(), n * FLAG_DIM),
-            ("info", out.info.len(), n * INFO_DIM),
-        ])
+        self.check_lens(&[("obs", out.obs.len(), n * self.p.od), ("reward", out.reward.len(), n)])?;
+        for (name, c) in FLAG_NAMES.iter().zip(&out.flags) {
+            self.check_lens(&[(name, c.len(), n)])?;
+        }
+        for (name, c) in INFO_NAMES.iter().zip(&out.info) {
+            self.check_lens(&[(name, c.len(), n)])?;
+        }
+        Ok(())
     }
 
     /// Resets env `i` into column `i` of `out`: reseeds its stream if `seed` is given
@@ -1698,7 +1652,7 @@ impl BatchEnv {
     /// # Errors
     /// [`AuvError::InvalidConfig`] for a bad index or an invalid pinned state (nothing changes
     /// then); [`AuvError::ShapeMismatch`] for wrongly sized buffers.
-    pub fn reset_env_soa(
+    pub fn reset_env(
         &mut self,
         i: usize,
         seed: Option<u64>,
@@ -1706,14 +1660,15 @@ impl BatchEnv {
         out: &mut SoaOut<'_>,
     ) -> Result<()> {
         self.check_index(i)?;
-        self.check_soa_out(out)?;
+        let out = out.columns(self.n);
+        self.check_out(&out)?;
         let saved = if pinned.is_some() { Some(self.save_env(i)) } else { None };
         if let Some(s) = seed {
             self.st.rng[i] = EnvRng::new(s);
         }
         {
             let BatchEnv { cfg, p, st, actions, .. } = self;
-            Lanes::new(st, p.od, actions, out, None).draw_episode(p, cfg, i);
+            Lanes::new(st, p.od, actions, ColumnOut::empty(), None).draw_episode(p, cfg, i);
         }
         if let Some(pin) = pinned {
             if let Err(e) = self.cfg.validate_pinned(&pin, &self.st.traj[i]) {
@@ -1727,30 +1682,6 @@ impl BatchEnv {
         let BatchEnv { p, st, actions, .. } = self;
         Lanes::new(st, p.od, actions, out, None).write_reset(p, i);
         Ok(())
-    }
-
-    /// Resets env `i` (see [`BatchEnv::reset_env_soa`]) into row `i` of `out`.
-    ///
-    /// # Errors
-    /// As [`BatchEnv::reset_env_soa`].
-    pub fn reset_env(&mut self, i: usize, seed: Option<u64>, pinned: Option<State>, out: &mut Out<'_>) -> Result<()> {
-        self.check_index(i)?;
-        self.check_out(out)?;
-        let mut flags = std::mem::take(&mut self.rows_flags);
-        let mut info = std::mem::take(&mut self.rows_info);
-        let res = self.reset_env_soa(
-            i,
-            seed,
-            pinned,
-            &mut SoaOut { obs: &mut *out.obs, reward: &mut *out.reward, flags: &mut flags, info: &mut info },
-        );
-        if res.is_ok() {
-            copy_row_from_columns(&flags, out.flags, self.n, i);
-            copy_row_from_columns(&info, out.info, self.n, i);
-        }
-        self.rows_flags = flags;
-        self.rows_info = info;
-        res
     }
 
     fn save_env(&self, i: usize) -> EnvSave {
@@ -1806,21 +1737,11 @@ impl BatchEnv {
     ///
     /// # Errors
     /// [`AuvError::ShapeMismatch`] for wrongly sized buffers or seeds.
-    pub fn reset_all_soa(&mut self, seeds: Option<&[u64]>, out: &mut SoaOut<'_>) -> Result<()> {
-        self.check_soa_out(out)?;
+    pub fn reset_all(&mut self, seeds: Option<&[u64]>, out: &mut SoaOut<'_>) -> Result<()> {
         if let Some(s) = seeds {
             self.check_lens(&[("seeds", s.len(), self.n)])?;
         }
-        let BatchEnv { cfg, p, st, actions, .. } = self;
-        let mut l = Lanes::new(st, p.od, actions, out, None);
-        for i in 0..l.len() {
-            if let Some(s) = seeds {
-                l.rng[i] = EnvRng::new(s[i]);
-            }
-            l.draw_episode(p, cfg, i);
-            l.write_reset(p, i);
-        }
-        Ok(())
+        self.reset_every(out, |i| seeds.map(|s| s[i]))
     }
 
     /// Resets every env into `out`, each with its own optional seed (`seeds[i] = None`
@@ -1828,40 +1749,25 @@ impl BatchEnv {
     ///
     /// # Errors
     /// [`AuvError::ShapeMismatch`] for wrongly sized buffers or seeds.
-    pub fn reset_each_soa(&mut self, seeds: &[Option<u64>], out: &mut SoaOut<'_>) -> Result<()> {
-        self.check_soa_out(out)?;
+    pub fn reset_each(&mut self, seeds: &[Option<u64>], out: &mut SoaOut<'_>) -> Result<()> {
         self.check_lens(&[("seeds", seeds.len(), self.n)])?;
+        self.reset_every(out, |i| seeds[i])
+    }
+
+    /// Resets every env `i` into `out`, reseeding it with `seed(i)` if that is given.
+    fn reset_every(&mut self, out: &mut SoaOut<'_>, seed: impl Fn(usize) -> Option<u64>) -> Result<()> {
+        let out = out.columns(self.n);
+        self.check_out(&out)?;
         let BatchEnv { cfg, p, st, actions, .. } = self;
         let mut l = Lanes::new(st, p.od, actions, out, None);
-        for (i, seed) in seeds.iter().enumerate() {
-            if let Some(s) = seed {
-                l.rng[i] = EnvRng::new(*s);
+        for i in 0..l.len() {
+            if let Some(s) = seed(i) {
+                l.rng[i] = EnvRng::new(s);
             }
             l.draw_episode(p, cfg, i);
             l.write_reset(p, i);
         }
         Ok(())
-    }
-
-    /// Resets every env (see [`BatchEnv::reset_all_soa`]) into the rows of `out`.
-    ///
-    /// # Errors
-    /// As [`BatchEnv::reset_all_soa`].
-    pub fn reset_all(&mut self, seeds: Option<&[u64]>, out: &mut Out<'_>) -> Result<()> {
-        self.check_out(out)?;
-        let mut flags = std::mem::take(&mut self.rows_flags);
-        let mut info = std::mem::take(&mut self.rows_info);
-        let res = self.reset_all_soa(
-            seeds,
-            &mut SoaOut { obs: &mut *out.obs, reward: &mut *out.reward, flags: &mut flags, info: &mut info },
-        );
-        if res.is_ok() {
-            transpose_into_rows(&flags, out.flags, self.n);
-            transpose_into_rows(&info, out.info, self.n);
-        }
-        self.rows_flags = flags;
-        self.rows_info = info;
-        res
     }
 
     fn check_actions(&self) -> Result<()> {
@@ -1885,31 +1791,18 @@ impl BatchEnv {
     /// # Errors
     /// [`AuvError::NonFinite`] if an action is NaN or infinite (nothing is stepped then);
     /// [`AuvError::ShapeMismatch`] for wrongly sized buffers.
-    pub fn step_soa(&mut self, out: &mut SoaOut<'_>, fin: Option<&mut SoaFinalOut<'_>>) -> Result<()> {
-        self.check_soa_out(out)?;
+    pub fn step(&mut self, out: &mut SoaOut<'_>, fin: Option<&mut SoaFinalOut<'_>>) -> Result<()> {
         let n = self.n;
-        let cols = ColumnOut {
-            obs: &mut *out.obs,
-            reward: &mut *out.reward,
-            flags: columns(&mut *out.flags, n),
-            info: columns(&mut *out.info, n),
-        };
-        self.step_columns(cols, fin)
+        self.step_columns(out.columns(n), fin)
     }
 
-    /// [`BatchEnv::step_soa`] into separate column slices.
+    /// [`BatchEnv::step`] into separate column slices.
     ///
     /// # Errors
-    /// As [`BatchEnv::step_soa`].
+    /// As [`BatchEnv::step`].
     pub fn step_columns(&mut self, out: ColumnOut<'_>, fin: Option<&mut SoaFinalOut<'_>>) -> Result<()> {
+        self.check_out(&out)?;
         let n = self.n;
-        self.check_lens(&[("obs", out.obs.len(), n * self.p.od), ("reward", out.reward.len(), n)])?;
-        for (k, c) in out.flags.iter().enumerate() {
-            self.check_lens(&[(FLAG_NAMES[k], c.len(), n)])?;
-        }
-        for (k, c) in out.info.iter().enumerate() {
-            self.check_lens(&[(INFO_NAMES[k], c.len(), n)])?;
-        }
         let fin = match (self.autoreset, fin) {
             (Autoreset::SameStep, Some(f)) => {
                 self.check_lens(&[
@@ -1939,7 +1832,7 @@ impl BatchEnv {
         let n = self.n;
         let BatchEnv { cfg, p, st, actions, threads, .. } = self;
         let fin = fin.map(|f| FinLanes::new(f, n, p.od));
-        let mut lanes = Lanes::from_columns(st, p.od, actions, out, fin);
+        let mut lanes = Lanes::new(st, p.od, actions, out, fin);
         if threads.count() > 1 && n > SPLIT {
             run_parallel(p, cfg, mode, lanes, threads);
         } else {
@@ -1947,63 +1840,11 @@ impl BatchEnv {
         }
     }
 
-    /// Steps every env (see [`BatchEnv::step_soa`]) and writes the rows of `out`; with
-    /// [`Autoreset::SameStep`] the rows of `fin` of the envs that ended.
-    ///
-    /// # Errors
-    /// As [`BatchEnv::step_soa`].
-    pub fn step(&mut self, out: &mut Out<'_>, fin: Option<&mut FinalOut<'_>>) -> Result<()> {
-        self.check_out(out)?;
-        let n = self.n;
-        if let Some(f) = fin.as_deref() {
-            self.check_lens(&[
-                ("final_obs", f.obs.len(), n * self.p.od),
-                ("final_flags", f.flags.len(), n * FLAG_DIM),
-                ("final_info", f.info.len(), n * INFO_DIM),
-            ])?;
-        }
-        let mut flags = std::mem::take(&mut self.rows_flags);
-        let mut info = std::mem::take(&mut self.rows_info);
-        let mut fflags = std::mem::take(&mut self.rows_fin_flags);
-        let mut finfo = std::mem::take(&mut self.rows_fin_info);
-        let res = match fin {
-            Some(f) => {
-                let mut sf = SoaFinalOut { obs: &mut *f.obs, flags: &mut fflags, info: &mut finfo };
-                let mut so =
-                    SoaOut { obs: &mut *out.obs, reward: &mut *out.reward, flags: &mut flags, info: &mut info };
-                let res = self.step_soa(&mut so, Some(&mut sf));
-                if res.is_ok() && self.autoreset == Autoreset::SameStep {
-                    for i in 0..n {
-                        if flags[i] || flags[n + i] {
-                            copy_row_from_columns(&fflags, f.flags, n, i);
-                            copy_row_from_columns(&finfo, f.info, n, i);
-                        }
-                    }
-                }
-                res
-            }
-            None => {
-                let mut so =
-                    SoaOut { obs: &mut *out.obs, reward: &mut *out.reward, flags: &mut flags, info: &mut info };
-                self.step_soa(&mut so, None)
-            }
-        };
-        if res.is_ok() {
-            transpose_into_rows(&flags, out.flags, n);
-            transpose_into_rows(&info, out.info, n);
-        }
-        self.rows_flags = flags;
-        self.rows_info = info;
-        self.rows_fin_flags = fflags;
-        self.rows_fin_info = finfo;
-        res
-    }
-
     /// Runs `policy` (NFTSM or NTSMC) on every env for `episodes_per_env` episodes each,
     /// entirely in Rust: at each step the policy acts on the env's current observation row
     /// ([`BaselinePolicy::act`]), with a [`ControllerMemory`] reset at the start of every
     /// episode; ended episodes are reset in the same step. The envs are first reset
-    /// ([`BatchEnv::reset_all_soa`], `seeds` as there) and are left wherever the evaluation
+    /// ([`BatchEnv::reset_all`], `seeds` as there) and are left wherever the evaluation
     /// stopped (reset before stepping again). Envs that finished their episodes keep being
     /// stepped with zero actions until all have; nothing of them is recorded.
     ///
@@ -2061,7 +1902,7 @@ impl BatchEnv {
         let mut fflags = vec![false; n * FLAG_DIM];
         let mut finfo = vec![0.0; n * INFO_DIM];
         let mut out = SoaOut { obs: &mut obs, reward: &mut reward, flags: &mut flags, info: &mut info };
-        self.reset_all_soa(seeds, &mut out)?;
+        self.reset_all(seeds, &mut out)?;
         let mut fin = SoaFinalOut { obs: &mut fobs, flags: &mut fflags, info: &mut finfo };
         let mut ev = EvalState {
             mem: vec![ControllerMemory::new(&policy.params); n],
@@ -2070,7 +1911,7 @@ impl BatchEnv {
         };
         let BatchEnv { cfg, p, st, actions, threads, .. } = self;
         let fin = FinLanes::new(&mut fin, n, od);
-        let lanes = Lanes::new(st, od, actions, &mut out, Some(fin));
+        let lanes = Lanes::new(st, od, actions, out.columns(n), Some(fin));
         let mut trace_empty: [f64; 0] = [];
         let trace_on = trace.is_some();
         let tr = trace.unwrap_or(&mut trace_empty);
@@ -2088,24 +1929,6 @@ impl BatchEnv {
             eval_lanes(&ctx, lanes, el)
         };
         Ok(decisions)
-    }
-}
-
-/// Placeholder outputs for lane views that never write outputs.
-struct DummyOut {
-    obs: [f32; 0],
-    reward: [f64; 0],
-    flags: [bool; 0],
-    info: [f64; 0],
-}
-
-impl DummyOut {
-    fn new() -> Self {
-        DummyOut { obs: [], reward: [], flags: [], info: [] }
-    }
-
-    fn soa(&mut self) -> SoaOut<'_> {
-        SoaOut { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
     }
 }
 
@@ -2451,24 +2274,6 @@ fn eval_policy(
     }
 }
 
-/// Copies row `i` of a `K × n` column-major buffer into row `i` of an `n × K` row-major one.
-fn copy_row_from_columns<T: Copy>(cols: &[T], rows: &mut [T], n: usize, i: usize) {
-    let k = rows.len() / n.max(1);
-    for c in 0..k {
-        rows[i * k + c] = cols[c * n + i];
-    }
-}
-
-/// Transposes a `K × n` column-major buffer into an `n × K` row-major one.
-fn transpose_into_rows<T: Copy>(cols: &[T], rows: &mut [T], n: usize) {
-    let k = rows.len() / n.max(1);
-    for (c, col) in cols.chunks_exact(n).enumerate().take(k) {
-        for (i, v) in col.iter().enumerate() {
-            rows[i * k + c] = *v;
-        }
-    }
-}
-
 /// The complete dynamic state of a batch (for pickling and copying): everything but the
 /// configuration. Restoring it reproduces the next steps bit for bit.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -2621,9 +2426,6 @@ mod tests {
                 info: vec![0.0; n * INFO_DIM],
             }
         }
-        fn out(&mut self) -> Out<'_> {
-            Out { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
-        }
         fn soa(&mut self) -> SoaOut<'_> {
             SoaOut { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
         }
@@ -2650,7 +2452,7 @@ mod tests {
         let mut fo = vec![0f32; n * env.obs_dim()];
         let mut ff = vec![false; n * FLAG_DIM];
         let mut fi = vec![0.0; n * INFO_DIM];
-        env.reset_all_soa(Some(seeds), &mut b.soa()).unwrap();
+        env.reset_all(Some(seeds), &mut b.soa()).unwrap();
         let mut rng = EnvRng::new(99);
         let mut trace = Vec::new();
         for _ in 0..steps {
@@ -2660,7 +2462,7 @@ mod tests {
             }
             let mut fin = SoaFinalOut { obs: &mut fo, flags: &mut ff, info: &mut fi };
             let same = env.autoreset() == Autoreset::SameStep;
-            env.step_soa(&mut b.soa(), if same { Some(&mut fin) } else { None }).unwrap();
+            env.step(&mut b.soa(), if same { Some(&mut fin) } else { None }).unwrap();
             trace.extend(b.obs.iter().map(|x| u64::from(x.to_bits())));
             trace.extend(b.reward.iter().map(|x| x.to_bits()));
             trace.extend(b.flags.iter().map(|&x| u64::from(x)));
@@ -2705,10 +2507,10 @@ mod tests {
                 (0..n).map(|_| BatchEnv::new(cfg.clone(), 1, Autoreset::Disabled).unwrap()).collect();
             let mut bb = Bufs::with_obs_dim(n, od);
             let seeds: Vec<u64> = (100..100 + n as u64).collect();
-            batch.reset_all(Some(&seeds), &mut bb.out()).unwrap();
+            batch.reset_all(Some(&seeds), &mut bb.soa()).unwrap();
             let mut sb: Vec<Bufs> = (0..n).map(|_| Bufs::with_obs_dim(1, od)).collect();
             for (i, s) in singles.iter_mut().enumerate() {
-                s.reset_env(0, Some(seeds[i]), None, &mut sb[i].out()).unwrap();
+                s.reset_env(0, Some(seeds[i]), None, &mut sb[i].soa()).unwrap();
             }
             let mut rng = EnvRng::new(9);
             #[allow(clippy::needless_range_loop)]
@@ -2717,14 +2519,18 @@ mod tests {
                     let a = [rng.uniform(-1.2, 1.2), rng.uniform(-1.2, 1.2)];
                     batch.actions_mut()[2 * i..2 * i + 2].copy_from_slice(&a);
                     singles[i].actions_mut().copy_from_slice(&a);
-                    singles[i].step(&mut sb[i].out(), None).unwrap();
+                    singles[i].step(&mut sb[i].soa(), None).unwrap();
                 }
-                batch.step(&mut bb.out(), None).unwrap();
+                batch.step(&mut bb.soa(), None).unwrap();
                 for i in 0..n {
                     assert_eq!(&bb.obs[i * od..(i + 1) * od], &sb[i].obs[..]);
                     assert_eq!(bb.reward[i].to_bits(), sb[i].reward[0].to_bits());
-                    assert_eq!(&bb.flags[i * FLAG_DIM..(i + 1) * FLAG_DIM], &sb[i].flags[..]);
-                    assert_eq!(&bb.info[i * INFO_DIM..(i + 1) * INFO_DIM], &sb[i].info[..]);
+                    for k in 0..FLAG_DIM {
+                        assert_eq!(bb.flags[k * n + i], sb[i].flags[k]);
+                    }
+                    for k in 0..INFO_DIM {
+                        assert_eq!(bb.info[k * n + i].to_bits(), sb[i].info[k].to_bits());
+                    }
                 }
             }
         }
@@ -2769,7 +2575,7 @@ mod tests {
         };
         let mut e = BatchEnv::new(cfg, 3, Autoreset::Disabled).unwrap();
         let mut b = Bufs::new(3);
-        e.reset_all_soa(Some(&[1, 2, 3]), &mut b.soa()).unwrap();
+        e.reset_all(Some(&[1, 2, 3]), &mut b.soa()).unwrap();
         e.set_state(1, State { x: 0.0, y: 5.0, psi: 3.0e6, u: 0.5, v: 0.0, r: 0.1 }).unwrap();
         let mut reference = e.clone();
         reference.set_simd_level(SimdLevel::Portable).unwrap();
@@ -2777,8 +2583,8 @@ mod tests {
         for _ in 0..5 {
             e.actions_mut().copy_from_slice(&[0.2, 0.1, 0.3, -0.4, 1.0, 1.0]);
             reference.actions_mut().copy_from_slice(&[0.2, 0.1, 0.3, -0.4, 1.0, 1.0]);
-            e.step_soa(&mut b.soa(), None).unwrap();
-            reference.step_soa(&mut rb.soa(), None).unwrap();
+            e.step(&mut b.soa(), None).unwrap();
+            reference.step(&mut rb.soa(), None).unwrap();
             assert_eq!(b.obs, rb.obs);
             assert_eq!(
                 b.info.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
@@ -2794,11 +2600,11 @@ mod tests {
     /// Steps `env` (one env) with `actions` and returns (observations, rewards, states).
     fn run_one(env: &mut BatchEnv, seed: u64, actions: &[[f64; 2]]) -> (Vec<Vec<f32>>, Vec<f64>, Vec<State>) {
         let mut b = Bufs::with_obs_dim(1, env.obs_dim());
-        env.reset_all_soa(Some(&[seed]), &mut b.soa()).unwrap();
+        env.reset_all(Some(&[seed]), &mut b.soa()).unwrap();
         let (mut obs, mut rew, mut st) = (vec![b.obs.clone()], Vec::new(), vec![env.state(0).unwrap()]);
         for a in actions {
             env.actions_mut().copy_from_slice(a);
-            env.step_soa(&mut b.soa(), None).unwrap();
+            env.step(&mut b.soa(), None).unwrap();
             obs.push(b.obs.clone());
             rew.push(b.reward[0]);
             st.push(env.state(0).unwrap());
@@ -2898,7 +2704,7 @@ mod tests {
         assert_eq!(e.obs_bounds().len(), OBS_DIM + CONTEXT_DIM);
         let od = e.obs_dim();
         let mut b = Bufs::with_obs_dim(2, od);
-        e.reset_all_soa(Some(&[1, 2]), &mut b.soa()).unwrap();
+        e.reset_all(Some(&[1, 2]), &mut b.soa()).unwrap();
         let first: Vec<f32> = b.obs[OBS_DIM..od].to_vec();
         let want = e.context(0).unwrap().unwrap().map(|c| c as f32);
         assert_eq!(first, want.to_vec());
@@ -2910,7 +2716,7 @@ mod tests {
         let mut ended = false;
         for _ in 0..e.max_steps() + 2 {
             e.actions_mut().copy_from_slice(&[0.3, 0.1, -0.2, 0.4]);
-            e.step_soa(&mut b.soa(), None).unwrap();
+            e.step(&mut b.soa(), None).unwrap();
             for (x, bd) in b.obs.iter().zip(bounds.iter().cycle()) {
                 assert!(f64::from(x.abs()) <= *bd, "{x} outside {bd}");
             }
@@ -2941,8 +2747,8 @@ mod tests {
             let a: Vec<f64> = (0..18).map(|j| ((k * 18 + j) as f64 * 0.37).sin()).collect();
             e.actions_mut().copy_from_slice(&a);
             copy.actions_mut().copy_from_slice(&a);
-            e.step_soa(&mut b1.soa(), None).unwrap();
-            copy.step_soa(&mut b2.soa(), None).unwrap();
+            e.step(&mut b1.soa(), None).unwrap();
+            copy.step(&mut b2.soa(), None).unwrap();
             assert_eq!(b1.obs, b2.obs);
             assert_eq!(b1.reward, b2.reward);
         }
@@ -3012,13 +2818,40 @@ mod tests {
     fn nan_action_is_rejected_and_nothing_moves() {
         let mut e = BatchEnv::new(TaskConfig::default(), 2, Autoreset::Disabled).unwrap();
         let mut b = Bufs::new(2);
-        e.reset_all(Some(&[1, 2]), &mut b.out()).unwrap();
+        e.reset_all(Some(&[1, 2]), &mut b.soa()).unwrap();
         let before = e.state(0).unwrap();
         e.actions_mut().copy_from_slice(&[0.1, 0.2, f64::NAN, 0.0]);
-        let err = e.step(&mut b.out(), None).unwrap_err();
+        let err = e.step(&mut b.soa(), None).unwrap_err();
         assert!(matches!(err, AuvError::NonFinite { env_index: 1, .. }));
         assert_eq!(e.state(0).unwrap(), before);
         assert_eq!(e.elapsed_steps(0).unwrap(), 0);
+    }
+
+    #[test]
+    fn wrongly_sized_outputs_are_rejected_and_nothing_moves() {
+        let n = 3;
+        let mut e = BatchEnv::new(TaskConfig::default(), n, Autoreset::Disabled).unwrap();
+        let mut b = Bufs::new(n);
+        e.reset_all(Some(&[1, 2, 3]), &mut b.soa()).unwrap();
+        let before = e.snapshot();
+        for (flags, info) in [(FLAG_DIM * n - 1, INFO_DIM * n), (FLAG_DIM * n + 1, INFO_DIM * n), (FLAG_DIM * n, 2)] {
+            let (mut fl, mut inf) = (vec![false; flags], vec![0.0; info]);
+            let mut out = SoaOut { obs: &mut b.obs, reward: &mut b.reward, flags: &mut fl, info: &mut inf };
+            let shape = |r: Result<()>| matches!(r, Err(AuvError::ShapeMismatch { .. }));
+            assert!(shape(e.step(&mut out, None)), "step, {flags} flags, {info} infos");
+            assert!(shape(e.reset_all(Some(&[4, 5, 6]), &mut out)), "reset_all");
+            assert!(shape(e.reset_each(&[None; 3], &mut out)), "reset_each");
+            assert!(shape(e.reset_env(1, Some(7), None, &mut out)), "reset_env");
+        }
+        let mut short = vec![0.0; n - 1];
+        let cols = ColumnOut {
+            obs: &mut b.obs,
+            reward: &mut b.reward,
+            flags: columns(&mut b.flags, n),
+            info: [&mut short, &mut [0.0; 3], &mut [0.0; 3], &mut [0.0; 3], &mut [0.0; 3], &mut [0.0; 3]],
+        };
+        assert!(matches!(e.step_columns(cols, None), Err(AuvError::ShapeMismatch { .. })));
+        assert_eq!(e.snapshot(), before);
     }
 
     #[test]
@@ -3026,13 +2859,13 @@ mod tests {
         let cfg = TaskConfig { horizon_s: 0.25, ..TaskConfig::default() };
         let mut e = BatchEnv::new(cfg, 1, Autoreset::NextStep).unwrap();
         let mut b = Bufs::new(1);
-        e.reset_all(Some(&[3]), &mut b.out()).unwrap();
+        e.reset_all(Some(&[3]), &mut b.soa()).unwrap();
         for k in 1..=5 {
-            e.step(&mut b.out(), None).unwrap();
+            e.step(&mut b.soa(), None).unwrap();
             assert_eq!(b.flags[1], k == 5, "step {k}");
         }
         assert!(e.pending_reset(0).unwrap());
-        e.step(&mut b.out(), None).unwrap();
+        e.step(&mut b.soa(), None).unwrap();
         assert_eq!(b.reward[0], 0.0);
         assert_eq!(&b.flags[..], &[false; FLAG_DIM]);
         assert_eq!(e.elapsed_steps(0).unwrap(), 0);
@@ -3045,15 +2878,14 @@ mod tests {
         let mut same = BatchEnv::new(cfg.clone(), 1, Autoreset::SameStep).unwrap();
         let mut next = BatchEnv::new(cfg, 1, Autoreset::NextStep).unwrap();
         let (mut bs, mut bn) = (Bufs::new(1), Bufs::new(1));
-        same.reset_all_soa(Some(&[4]), &mut bs.soa()).unwrap();
-        next.reset_all_soa(Some(&[4]), &mut bn.soa()).unwrap();
+        same.reset_all(Some(&[4]), &mut bs.soa()).unwrap();
+        next.reset_all(Some(&[4]), &mut bn.soa()).unwrap();
         let (mut fo, mut ff, mut fi) = (vec![0f32; OBS_DIM], vec![false; FLAG_DIM], vec![0.0; INFO_DIM]);
         for _ in 0..2 {
             same.actions_mut().copy_from_slice(&[0.5, -0.5]);
             next.actions_mut().copy_from_slice(&[0.5, -0.5]);
-            same.step_soa(&mut bs.soa(), Some(&mut SoaFinalOut { obs: &mut fo, flags: &mut ff, info: &mut fi }))
-                .unwrap();
-            next.step_soa(&mut bn.soa(), None).unwrap();
+            same.step(&mut bs.soa(), Some(&mut SoaFinalOut { obs: &mut fo, flags: &mut ff, info: &mut fi })).unwrap();
+            next.step(&mut bn.soa(), None).unwrap();
         }
         // the terminal step of NEXT_STEP is SAME_STEP's final data
         assert_eq!(fo, bn.obs);
@@ -3062,7 +2894,7 @@ mod tests {
         assert_eq!(bs.reward, bn.reward);
         assert_eq!(&bs.flags[..], &[false, true, false, false]);
         // and NEXT_STEP's reset step is SAME_STEP's observation and info
-        next.step_soa(&mut bn.soa(), None).unwrap();
+        next.step(&mut bn.soa(), None).unwrap();
         assert_eq!(bs.obs, bn.obs);
         assert_eq!(bs.info, bn.info);
         assert_eq!(same.elapsed_steps(0).unwrap(), 0);
@@ -3077,9 +2909,9 @@ mod tests {
         let mut b = Bufs::new(1);
         let r0 = e.trajectory(0).unwrap().eval(0.0);
         let pinned = State { x: r0.p[0], y: r0.p[1], psi: 0.0, u: 9.9, v: 9.9, r: 9.9 };
-        e.reset_env(0, Some(1), Some(pinned), &mut b.out()).unwrap();
+        e.reset_env(0, Some(1), Some(pinned), &mut b.soa()).unwrap();
         e.actions_mut().copy_from_slice(&[1.0, 1.0]);
-        e.step(&mut b.out(), None).unwrap();
+        e.step(&mut b.soa(), None).unwrap();
         assert!(b.flags[0] && b.flags[2], "flags {:?}", b.flags);
         assert!(b.obs.iter().all(|x| x.is_finite()) && b.reward[0].is_finite());
         assert_eq!(e.state(0).unwrap(), pinned);
@@ -3089,10 +2921,10 @@ mod tests {
     fn invalid_pinned_state_changes_nothing() {
         let mut e = BatchEnv::new(TaskConfig::default(), 1, Autoreset::Disabled).unwrap();
         let mut b = Bufs::new(1);
-        e.reset_env(0, Some(5), None, &mut b.out()).unwrap();
+        e.reset_env(0, Some(5), None, &mut b.soa()).unwrap();
         let before = (e.state(0).unwrap(), e.rng(0).unwrap().clone());
         let bad = State { x: f64::NAN, ..State::default() };
-        assert!(e.reset_env(0, Some(6), Some(bad), &mut b.out()).is_err());
+        assert!(e.reset_env(0, Some(6), Some(bad), &mut b.soa()).is_err());
         assert_eq!((e.state(0).unwrap(), e.rng(0).unwrap().clone()), before);
     }
 
@@ -3107,8 +2939,8 @@ mod tests {
         for _ in 0..50 {
             e.actions_mut().fill(0.3);
             other.actions_mut().fill(0.3);
-            e.step_soa(&mut a.soa(), None).unwrap();
-            other.step_soa(&mut b.soa(), None).unwrap();
+            e.step(&mut a.soa(), None).unwrap();
+            other.step(&mut b.soa(), None).unwrap();
             assert_eq!(a.obs, b.obs);
             assert_eq!(a.info, b.info);
         }
@@ -3143,10 +2975,10 @@ mod tests {
         let i = 2;
         let mut single = BatchEnv::new(cfg.clone(), 1, Autoreset::Disabled).unwrap();
         let mut b = Bufs::with_obs_dim(1, cfg.obs_dim());
-        single.reset_env(0, Some(seeds[i]), None, &mut b.out()).unwrap();
+        single.reset_env(0, Some(seeds[i]), None, &mut b.soa()).unwrap();
         for ep in 0..eps {
             if ep > 0 {
-                single.reset_env(0, None, None, &mut b.out()).unwrap();
+                single.reset_env(0, None, None, &mut b.soa()).unwrap();
             }
             let mut mem = ControllerMemory::new(&pol.params);
             let (mut ret, mut len, mut max_e) = (0.0, 0usize, 0.0f64);
@@ -3154,7 +2986,7 @@ mod tests {
                 let obs: [f32; OBS_DIM] = b.obs[..OBS_DIM].try_into().unwrap();
                 let d = pol.act(&mut mem, &obs);
                 single.actions_mut().copy_from_slice(&d.action);
-                single.step(&mut b.out(), None).unwrap();
+                single.step(&mut b.soa(), None).unwrap();
                 let base = ((i * eps + ep) * t_max + len) * TRACE_DIM;
                 assert_eq!(&trace[base..base + TRACE_DIM], &[b.info[2], b.info[3], b.info[0], b.info[1]]);
                 ret += b.reward[0];
