@@ -234,6 +234,9 @@ struct Params {
     lost_m: f64,
     reward_lo: f64,
     fast: FastTraj,
+    /// The reference at `t = 0` of a fixed trajectory (every reset needs it; `None`: drawn
+    /// per episode, evaluated at each reset).
+    ref0: Option<RefPoint>,
     simd: SimdLevel,
     /// The domain randomisation, `None` when it is off (the vectorised path without it).
     rz: Option<Randomizer>,
@@ -290,6 +293,10 @@ impl Params {
             lost_m: cfg.lost_track_m,
             reward_lo: cfg.reward.bounds().0,
             fast,
+            ref0: match &cfg.trajectory {
+                TrajectorySpec::Fixed { trajectory } => Some(trajectory.eval(0.0)),
+                _ => None,
+            },
             simd: SimdLevel::detect(),
             noise: cfg.randomization.obs_noise.is_on(),
             od: cfg.obs_dim(),
@@ -382,6 +389,12 @@ fn columns<T, const K: usize>(flat: &mut [T], n: usize) -> [&mut [T]; K] {
         rest = tail;
         col
     })
+}
+
+#[cold]
+#[inline(never)]
+fn shape_mismatch(what: &str, got: usize, want: usize) -> AuvError {
+    AuvError::ShapeMismatch { what: what.into(), expected: want.to_string(), got: got.to_string() }
 }
 
 /// Mutable views of a contiguous range of envs: state, actions and outputs.
@@ -606,14 +619,20 @@ impl<'a> Lanes<'a> {
     /// Draws the next episode of env `i` from its stream: trajectory, disturbance, initial
     /// state, then the randomisation's episode settings (none when it is off, so the first
     /// three do not depend on it).
-    fn draw_episode(&mut self, p: &Params, cfg: &TaskConfig, i: usize) {
+    /// Returns the episode's reference at `t = 0` (for [`Lanes::write_reset`]).
+    fn draw_episode(&mut self, p: &Params, cfg: &TaskConfig, i: usize) -> RefPoint {
         let rng = &mut self.rng[i];
-        // a fixed trajectory is already in place (it consumes no draws): skip the copy
-        if !matches!(cfg.trajectory, TrajectorySpec::Fixed { .. }) {
-            self.traj[i] = cfg.trajectory.sample(rng);
-        }
+        // a fixed trajectory is already in place (it consumes no draws): skip the copy, and
+        // take its point at t = 0 from `p` (a reset touches neither the env's copy nor libm)
+        let r0 = match p.ref0 {
+            Some(r0) => r0,
+            None => {
+                self.traj[i] = cfg.trajectory.sample(rng);
+                self.traj[i].eval(0.0)
+            }
+        };
         let m = cfg.disturbance.sample(rng);
-        let s = cfg.init.sample(&self.traj[i], rng);
+        let s = cfg.init.sample_at(&r0, rng);
         self.d_u[i] = m.d_u;
         self.d_v[i] = m.d_v;
         self.d_r[i] = m.d_r;
@@ -629,13 +648,14 @@ impl<'a> Lanes<'a> {
             self.coeffs[i] = plant.coeffs();
             self.ctx[i] = episode_context(rz, &self.rz[i], [m.d_u, m.d_v, m.d_r]);
         }
+        r0
     }
 
     /// Writes the reset outputs of env `i`: the observation at `t = 0` with no previous action,
     /// reward 0, flags false, `tau = 0`, the errors and `t = 0`.
-    fn write_reset(&mut self, p: &Params, i: usize) {
+    /// `rf`: the episode's reference at `t = 0` ([`Lanes::draw_episode`] returns it).
+    fn write_reset(&mut self, p: &Params, i: usize, rf: &RefPoint) {
         let s = self.state(i);
-        let rf = self.traj[i].eval(0.0);
         let row = obs_row(self.obs, self.od, i);
         let (so, sn, cs) = match &p.rz {
             Some(rz) if p.noise => {
@@ -645,9 +665,9 @@ impl<'a> Lanes<'a> {
             }
             _ => (s, self.sn[i], self.cs[i]),
         };
-        task::observe(&so, sn, cs, &rf, [0.0, 0.0], &p.ob, row);
+        task::observe(&so, sn, cs, rf, [0.0, 0.0], &p.ob, row);
         if p.ext {
-            let ev = task::observation_ext(so.x - rf.p[0], so.y - rf.p[1], sn, cs, &rf, &p.ob_ext);
+            let ev = task::observation_ext(so.x - rf.p[0], so.y - rf.p[1], sn, cs, rf, &p.ob_ext);
             let o = i * self.od + OBS_DIM;
             for (x, v) in self.obs[o..o + EXT_DIM].iter_mut().zip(ev) {
                 *x = v;
@@ -1202,8 +1222,8 @@ fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
     for k in 0..m {
         let i = o + k;
         if pending[k] {
-            l.draw_episode(p, cfg, i);
-            l.write_reset(p, i);
+            let r0 = l.draw_episode(p, cfg, i);
+            l.write_reset(p, i, &r0);
             continue;
         }
         let (term, trunc) = (term[k], trunc[k]);
@@ -1224,8 +1244,8 @@ fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
                     }
                 }
                 let rew = l.reward[i];
-                l.draw_episode(p, cfg, i);
-                l.write_reset(p, i);
+                let r0 = l.draw_episode(p, cfg, i);
+                l.write_reset(p, i, &r0);
                 l.reward[i] = rew;
                 l.flags[0][i] = term;
                 l.flags[1][i] = trunc;
@@ -1430,7 +1450,7 @@ impl BatchEnv {
         let BatchEnv { cfg, p, st, actions, .. } = &mut env;
         let mut lanes = Lanes::new(st, p.od, actions, ColumnOut::empty(), None);
         for i in 0..n {
-            lanes.draw_episode(p, cfg, i);
+            let _ = lanes.draw_episode(p, cfg, i);
         }
         Ok(env)
     }
@@ -1618,14 +1638,13 @@ impl BatchEnv {
         }
     }
 
+    // inlined: a step checks a dozen lengths, which should cost a dozen compares (the single
+    // env pays them on every call), not a loop and an error constructor each
+    #[inline]
     fn check_lens(&self, parts: &[(&str, usize, usize)]) -> Result<()> {
         for &(what, got, want) in parts {
             if got != want {
-                return Err(AuvError::ShapeMismatch {
-                    what: what.into(),
-                    expected: want.to_string(),
-                    got: got.to_string(),
-                });
+                return Err(shape_mismatch(what, got, want));
             }
         }
         Ok(())
@@ -1633,6 +1652,7 @@ impl BatchEnv {
 
     /// Checks the lengths of the outputs: `n × obs_dim` observations, `n` rewards, `n` per flag
     /// and info.
+    #[inline]
     fn check_out(&self, out: &ColumnOut<'_>) -> Result<()> {
         let n = self.n;
         self.check_lens(&[("obs", out.obs.len(), n * self.p.od), ("reward", out.reward.len(), n)])?;
@@ -1666,10 +1686,10 @@ impl BatchEnv {
         if let Some(s) = seed {
             self.st.rng[i] = EnvRng::new(s);
         }
-        {
+        let r0 = {
             let BatchEnv { cfg, p, st, actions, .. } = self;
-            Lanes::new(st, p.od, actions, ColumnOut::empty(), None).draw_episode(p, cfg, i);
-        }
+            Lanes::new(st, p.od, actions, ColumnOut::empty(), None).draw_episode(p, cfg, i)
+        };
         if let Some(pin) = pinned {
             if let Err(e) = self.cfg.validate_pinned(&pin, &self.st.traj[i]) {
                 if let Some(saved) = saved {
@@ -1680,7 +1700,7 @@ impl BatchEnv {
             self.set_state_unchecked(i, pin);
         }
         let BatchEnv { p, st, actions, .. } = self;
-        Lanes::new(st, p.od, actions, out, None).write_reset(p, i);
+        Lanes::new(st, p.od, actions, out, None).write_reset(p, i, &r0);
         Ok(())
     }
 
@@ -1764,8 +1784,8 @@ impl BatchEnv {
             if let Some(s) = seed(i) {
                 l.rng[i] = EnvRng::new(s);
             }
-            l.draw_episode(p, cfg, i);
-            l.write_reset(p, i);
+            let r0 = l.draw_episode(p, cfg, i);
+            l.write_reset(p, i, &r0);
         }
         Ok(())
     }

@@ -218,9 +218,14 @@ impl InitSpec {
 
     /// Draws an initial state for reference `traj`. `Fixed` consumes no random draws.
     pub fn sample(&self, traj: &Trajectory, rng: &mut EnvRng) -> State {
+        self.sample_at(&traj.eval(0.0), rng)
+    }
+
+    /// [`InitSpec::sample`] with the reference point at `t = 0`, `r0`, given (the batch
+    /// evaluates it once per reset, or once per batch for a fixed trajectory).
+    pub fn sample_at(&self, r0: &RefPoint, rng: &mut EnvRng) -> State {
         match *self {
             InitSpec::Random { pos_offset_max_m, heading_offset_max_rad, u_min_m_s, u_max_m_s } => {
-                let r0 = traj.eval(0.0);
                 let (dx, dy) = rng.in_disc(pos_offset_max_m);
                 let course = r0.v[1].atan2(r0.v[0]);
                 let psi = course + rng.uniform(-heading_offset_max_rad, heading_offset_max_rad);
