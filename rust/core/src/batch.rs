@@ -391,6 +391,23 @@ fn columns<T, const K: usize>(flat: &mut [T], n: usize) -> [&mut [T]; K] {
     })
 }
 
+/// Asks the CPU to bring `x` into the cache (L2 and up) ahead of its use; no effect on the
+/// program's state, a no-op on other architectures.
+#[inline(always)]
+fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
+        let p = (x as *const T).cast::<i8>();
+        for k in 0..std::mem::size_of::<T>().div_ceil(64) {
+            // SAFETY: a prefetch is a hint; it never faults, whatever the address.
+            unsafe { _mm_prefetch::<_MM_HINT_T1>(p.wrapping_add(64 * k)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
+}
+
 #[cold]
 #[inline(never)]
 fn shape_mismatch(what: &str, got: usize, want: usize) -> AuvError {
@@ -1232,7 +1249,16 @@ fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
         }
         match mode {
             Autoreset::Disabled => {}
-            Autoreset::NextStep => l.pending[i] = true,
+            Autoreset::NextStep => {
+                l.pending[i] = true;
+                // the reset at the next step draws from the env's stream (and, for a
+                // per-episode trajectory, replaces its copy): memory no step touches, so
+                // request it now rather than miss on it then
+                prefetch(&l.rng[i]);
+                if p.ref0.is_none() {
+                    prefetch(&l.traj[i]);
+                }
+            }
             Autoreset::SameStep => {
                 if let Some(f) = l.fin.as_mut() {
                     f.obs[i * od..(i + 1) * od].copy_from_slice(&l.obs[i * od..(i + 1) * od]);
