@@ -1293,29 +1293,44 @@ fn run_lanes_impl(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'
 
 #[inline(always)]
 fn run_lanes_with<const DR: bool>(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
-    let n = l.len();
-    let mut o = 0;
+    // full chunks of LANES envs, then the remainder one env at a time
+    let full = l.len() - l.len() % LANES;
     let mut dr8 = DrChunk::<LANES>::nominal(p);
-    let mut dr1 = DrChunk::<1>::nominal(p);
-    while o < n {
-        // full chunks of LANES envs, the remainder one env at a time
-        if n - o >= LANES {
-            if DR {
-                dr8.fill(p, l, o, LANES);
-            }
-            if step_chunk::<Fast, LANES, DR>(p, cfg, mode, l, o, LANES, &dr8) {
-                step_chunk::<Checked, LANES, DR>(p, cfg, mode, l, o, LANES, &dr8);
-            }
-            o += LANES;
-        } else {
-            if DR {
-                dr1.fill(p, l, o, 1);
-            }
-            if step_chunk::<Fast, 1, DR>(p, cfg, mode, l, o, 1, &dr1) {
-                step_chunk::<Checked, 1, DR>(p, cfg, mode, l, o, 1, &dr1);
-            }
-            o += 1;
+    for o in (0..full).step_by(LANES) {
+        if DR {
+            dr8.fill(p, l, o, LANES);
         }
+        if step_chunk::<Fast, LANES, DR>(p, cfg, mode, l, o, LANES, &dr8) {
+            step_chunk::<Checked, LANES, DR>(p, cfg, mode, l, o, LANES, &dr8);
+        }
+    }
+    run_tail::<DR>(p, cfg, mode, l, full);
+}
+
+/// Steps envs `from..` of `l` one at a time (the scalar instance of [`step_chunk`]).
+#[inline(always)]
+fn run_tail<const DR: bool>(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>, from: usize) {
+    let mut dr1 = DrChunk::<1>::nominal(p);
+    for o in from..l.len() {
+        if DR {
+            dr1.fill(p, l, o, 1);
+        }
+        if step_chunk::<Fast, 1, DR>(p, cfg, mode, l, o, 1, &dr1) {
+            step_chunk::<Checked, 1, DR>(p, cfg, mode, l, o, 1, &dr1);
+        }
+    }
+}
+
+/// [`run_lanes`] below one chunk (the single env): only the scalar code. A separate function,
+/// so that it does not pay the vector path's set-up (the constants it broadcasts, which the
+/// compiler hoists to the entry of any function that contains that path: ~850 instructions
+/// per call by callgrind).
+#[inline(never)]
+fn run_lanes_scalar(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
+    if p.rz.is_some() {
+        run_tail::<true>(p, cfg, mode, l, 0);
+    } else {
+        run_tail::<false>(p, cfg, mode, l, 0);
     }
 }
 
@@ -1372,8 +1387,8 @@ fn run_lanes_portable(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lan
 /// Steps every env of `l` on the calling thread with the widest supported instruction set.
 fn run_lanes(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
     if l.len() < LANES {
-        // no full chunk: the scalar code, without the vector set-up (results are the same)
-        run_lanes_portable(p, cfg, mode, l);
+        // no full chunk: the scalar code alone (results are the same)
+        run_lanes_scalar(p, cfg, mode, l);
         return;
     }
     match p.simd {
