@@ -1293,31 +1293,51 @@ fn run_lanes_impl(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'
 
 #[inline(always)]
 fn run_lanes_with<const DR: bool>(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
-    // full chunks of LANES envs, then the remainder one env at a time
-    let full = l.len() - l.len() % LANES;
+    let n = l.len();
+    let mut o = 0;
     let mut dr8 = DrChunk::<LANES>::nominal(p);
-    for o in (0..full).step_by(LANES) {
-        if DR {
-            dr8.fill(p, l, o, LANES);
-        }
-        if step_chunk::<Fast, LANES, DR>(p, cfg, mode, l, o, LANES, &dr8) {
-            step_chunk::<Checked, LANES, DR>(p, cfg, mode, l, o, LANES, &dr8);
+    let mut dr1 = DrChunk::<1>::nominal(p);
+    while o < n {
+        // full chunks of LANES envs, the remainder one env at a time
+        if n - o >= LANES {
+            if DR {
+                dr8.fill(p, l, o, LANES);
+            }
+            if step_chunk::<Fast, LANES, DR>(p, cfg, mode, l, o, LANES, &dr8) {
+                step_chunk::<Checked, LANES, DR>(p, cfg, mode, l, o, LANES, &dr8);
+            }
+            o += LANES;
+        } else {
+            step_one::<DR>(p, cfg, mode, l, o, &mut dr1);
+            o += 1;
         }
     }
-    run_tail::<DR>(p, cfg, mode, l, full);
 }
 
-/// Steps envs `from..` of `l` one at a time (the scalar instance of [`step_chunk`]).
+/// Steps env `o` of `l` alone (the scalar instance of [`step_chunk`]).
 #[inline(always)]
-fn run_tail<const DR: bool>(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>, from: usize) {
+fn step_one<const DR: bool>(
+    p: &Params,
+    cfg: &TaskConfig,
+    mode: Autoreset,
+    l: &mut Lanes<'_>,
+    o: usize,
+    dr1: &mut DrChunk<1>,
+) {
+    if DR {
+        dr1.fill(p, l, o, 1);
+    }
+    if step_chunk::<Fast, 1, DR>(p, cfg, mode, l, o, 1, dr1) {
+        step_chunk::<Checked, 1, DR>(p, cfg, mode, l, o, 1, dr1);
+    }
+}
+
+/// Steps every env of `l` one at a time.
+#[inline(always)]
+fn run_tail<const DR: bool>(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
     let mut dr1 = DrChunk::<1>::nominal(p);
-    for o in from..l.len() {
-        if DR {
-            dr1.fill(p, l, o, 1);
-        }
-        if step_chunk::<Fast, 1, DR>(p, cfg, mode, l, o, 1, &dr1) {
-            step_chunk::<Checked, 1, DR>(p, cfg, mode, l, o, 1, &dr1);
-        }
+    for o in 0..l.len() {
+        step_one::<DR>(p, cfg, mode, l, o, &mut dr1);
     }
 }
 
@@ -1328,9 +1348,9 @@ fn run_tail<const DR: bool>(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &m
 #[inline(never)]
 fn run_lanes_scalar(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
     if p.rz.is_some() {
-        run_tail::<true>(p, cfg, mode, l, 0);
+        run_tail::<true>(p, cfg, mode, l);
     } else {
-        run_tail::<false>(p, cfg, mode, l, 0);
+        run_tail::<false>(p, cfg, mode, l);
     }
 }
 
