@@ -1343,8 +1343,8 @@ fn run_tail<const DR: bool>(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &m
 
 /// [`run_lanes`] below one chunk (the single env): only the scalar code. A separate function,
 /// so that it does not pay the vector path's set-up (the constants it broadcasts, which the
-/// compiler hoists to the entry of any function that contains that path: ~850 instructions
-/// per call by callgrind).
+/// compiler hoists to the entry of any function that contains that path): one env's step
+/// takes 2229 instructions instead of 2499 (callgrind, `examples/count_step.rs 1`).
 #[inline(never)]
 fn run_lanes_scalar(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
     if p.rz.is_some() {
