@@ -364,12 +364,18 @@ impl Kernel {
     /// for an invalid configuration.
     #[new]
     #[pyo3(signature = (config_json, num_envs, autoreset = "disabled", num_threads = None))]
-    fn new(config_json: &str, num_envs: usize, autoreset: &str, num_threads: Option<usize>) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        config_json: &str,
+        num_envs: usize,
+        autoreset: &str,
+        num_threads: Option<usize>,
+    ) -> PyResult<Self> {
         let cfg = TaskConfig::from_json(config_json).map_err(PyAuvError)?;
         let env = BatchEnv::with_threads(cfg, num_envs, parse_autoreset(autoreset)?, thread_setting(num_threads))
             .map_err(PyAuvError)?;
         let one = One::new(env.obs_dim());
-        let info_template = Python::attach(info_template)?;
+        let info_template = info_template(py)?;
         Ok(Kernel { env, one, fresh: Vec::new(), fresh_next: 0, info_template, action_parser: None })
     }
 
