@@ -640,7 +640,7 @@ impl<'a> Lanes<'a> {
     fn draw_episode(&mut self, p: &Params, cfg: &TaskConfig, i: usize) -> RefPoint {
         let rng = &mut self.rng[i];
         // a fixed trajectory is already in place (it consumes no draws): skip the copy, and
-        // take its point at t = 0 from `p` (a reset touches neither the env's copy nor libm)
+        // take its point at t = 0 from `p` (a reset neither reads the env's copy nor evaluates it)
         let r0 = match p.ref0 {
             Some(r0) => r0,
             None => {
