@@ -1,8 +1,8 @@
 //! Fixed work for instruction counting of the batched NFTSM evaluation
 //! (`valgrind --tool=callgrind`, then `callgrind_annotate --inclusive=yes`: the controller is
-//! `eval_policy_*`, the env step `run_lanes_*`): `n` envs of the default task, one episode of
-//! `steps` steps each, with the given SIMD level (0 portable, 1 AVX2, 2 AVX-512; valgrind runs
-//! AVX2 at most). `cargo run --release --example count_eval -- [n] [steps] [simd]`.
+//! `eval_policy`'s builds, the env step `run_lanes_simd`'s): `n` envs of the default task, one
+//! episode of `steps` steps each, with the given SIMD level (0 portable, 1 AVX2, 2 AVX-512;
+//! valgrind runs AVX2 at most). `cargo run --release --example count_eval -- [n] [steps] [simd]`.
 use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, EVAL_DIM};
 use auv_core::control::{BaselinePolicy, ControllerParams};
 use auv_core::dynamics::ModelParams;

@@ -103,6 +103,46 @@ impl SimdLevel {
     }
 }
 
+/// `fn $name(level: SimdLevel, args) -> ret`: calls `$body(args)` compiled for `level`, i.e.
+/// once with AVX-512F/DQ, once with AVX2 and once for the target's baseline (the body is
+/// `#[inline(always)]`, so each build vectorises for its instruction set). `level` must be one
+/// this CPU supports: [`SimdLevel::detect`]'s, or one [`SimdLevel::supported`] confirmed (the
+/// batch's `Params::simd` is only ever set so).
+macro_rules! simd_dispatch {
+    ($(#[$m:meta])* fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $body:ident) => {
+        $(#[$m])*
+        fn $name(level: SimdLevel, $($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            $(#[$m])*
+            unsafe fn avx2($($arg: $ty),*) $(-> $ret)? {
+                $body($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx512f,avx512dq")]
+            $(#[$m])*
+            unsafe fn avx512($($arg: $ty),*) $(-> $ret)? {
+                $body($($arg),*)
+            }
+            #[inline(never)]
+            $(#[$m])*
+            fn portable($($arg: $ty),*) $(-> $ret)? {
+                $body($($arg),*)
+            }
+            match level {
+                // SAFETY: `level` is supported by this CPU (the macro's contract, above).
+                #[cfg(target_arch = "x86_64")]
+                SimdLevel::Avx512 => unsafe { avx512($($arg),*) },
+                // SAFETY: as above.
+                #[cfg(target_arch = "x86_64")]
+                SimdLevel::Avx2 => unsafe { avx2($($arg),*) },
+                _ => portable($($arg),*),
+            }
+        }
+    };
+}
+pub(crate) use simd_dispatch;
+
 /// Output buffers of a step or reset with flags and infos stored column by column, each in
 /// one buffer (the layout Python's dict-of-arrays infos need). A [`ColumnOut`] with contiguous
 /// columns: see [`SoaOut::columns`].
@@ -1387,21 +1427,9 @@ impl<const W: usize> DrChunk<W> {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn run_lanes_avx2(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
-    run_lanes_impl(p, cfg, mode, l);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq")]
-unsafe fn run_lanes_avx512(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
-    run_lanes_impl(p, cfg, mode, l);
-}
-
-#[inline(never)]
-fn run_lanes_portable(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
-    run_lanes_impl(p, cfg, mode, l);
+simd_dispatch! {
+    /// [`run_lanes_impl`] compiled for `level` (see [`simd_dispatch`]).
+    fn run_lanes_simd(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) => run_lanes_impl
 }
 
 /// Steps every env of `l` on the calling thread with the widest supported instruction set.
@@ -1411,16 +1439,9 @@ fn run_lanes(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
         run_lanes_scalar(p, cfg, mode, l);
         return;
     }
-    match p.simd {
-        // SAFETY: `p.simd` is only ever set to a level that `SimdLevel::supported` confirmed
-        // on this CPU (`Params::new` detects it, `BatchEnv::set_simd_level` checks it).
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx512 => unsafe { run_lanes_avx512(p, cfg, mode, l) },
-        // SAFETY: as above.
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx2 => unsafe { run_lanes_avx2(p, cfg, mode, l) },
-        _ => run_lanes_portable(p, cfg, mode, l),
-    }
+    // `p.simd` is only ever set to a supported level (`Params::new` detects it,
+    // `BatchEnv::set_simd_level` checks it)
+    run_lanes_simd(p.simd, p, cfg, mode, l);
 }
 
 /// Granularity of the split across threads (envs).
@@ -2284,75 +2305,22 @@ fn eval_policy_impl(
     active
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn eval_policy_avx2(
-    pol: &BaselinePolicy,
-    e: usize,
-    obs: ObsRows<'_>,
-    actions: &mut [f64],
-    mem: &mut [ControllerMemory],
-    done: &[u32],
-    acc: &mut [Acc],
-) -> bool {
-    eval_policy_impl(pol, e, obs, actions, mem, done, acc)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn eval_policy_avx512(
-    pol: &BaselinePolicy,
-    e: usize,
-    obs: ObsRows<'_>,
-    actions: &mut [f64],
-    mem: &mut [ControllerMemory],
-    done: &[u32],
-    acc: &mut [Acc],
-) -> bool {
-    eval_policy_impl(pol, e, obs, actions, mem, done, acc)
-}
-
-#[inline(never)]
-fn eval_policy_portable(
-    pol: &BaselinePolicy,
-    e: usize,
-    obs: ObsRows<'_>,
-    actions: &mut [f64],
-    mem: &mut [ControllerMemory],
-    done: &[u32],
-    acc: &mut [Acc],
-) -> bool {
-    eval_policy_impl(pol, e, obs, actions, mem, done, acc)
-}
-
-/// One decision of `pol` for every env of the range that has episodes left (`done[i] < e`),
-/// from its observation row, written to `actions` (zero for the others) and counted in
-/// `acc`; returns whether any env was still active. Chunks of [`LANES`] envs go through
-/// [`BaselinePolicy::act_lanes`], compiled for the widest instruction set `simd`; the
-/// decisions equal [`BaselinePolicy::act`] env by env, bit for bit.
-#[allow(clippy::too_many_arguments)]
-fn eval_policy(
-    simd: SimdLevel,
-    pol: &BaselinePolicy,
-    e: usize,
-    obs: ObsRows<'_>,
-    actions: &mut [f64],
-    mem: &mut [ControllerMemory],
-    done: &[u32],
-    acc: &mut [Acc],
-) -> bool {
-    match simd {
-        // SAFETY: `simd` is `Params::simd`, only ever set to a level that
-        // `SimdLevel::supported` confirmed on this CPU (as in `run_lanes`).
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx512 => unsafe { eval_policy_avx512(pol, e, obs, actions, mem, done, acc) },
-        // SAFETY: as above.
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx2 => unsafe { eval_policy_avx2(pol, e, obs, actions, mem, done, acc) },
-        _ => eval_policy_portable(pol, e, obs, actions, mem, done, acc),
-    }
+simd_dispatch! {
+    /// One decision of `pol` for every env of the range that has episodes left (`done[i] < e`),
+    /// from its observation row, written to `actions` (zero for the others) and counted in
+    /// `acc`; returns whether any env was still active. Chunks of [`LANES`] envs go through
+    /// [`BaselinePolicy::act_lanes`], compiled for the widest instruction set `simd`; the
+    /// decisions equal [`BaselinePolicy::act`] env by env, bit for bit.
+    #[allow(clippy::too_many_arguments)]
+    fn eval_policy(
+        pol: &BaselinePolicy,
+        e: usize,
+        obs: ObsRows<'_>,
+        actions: &mut [f64],
+        mem: &mut [ControllerMemory],
+        done: &[u32],
+        acc: &mut [Acc],
+    ) -> bool => eval_policy_impl
 }
 
 /// The complete dynamic state of a batch (for pickling and copying): everything but the

@@ -2,6 +2,7 @@
 //! (`crate::task::OBS_NAMES`), at the env's control period, within the env's actuator limits,
 //! on the nominal model. Used by the Python predictors and the batched evaluation.
 
+use crate::batch::{simd_dispatch, SimdLevel};
 use crate::dynamics::{ActuatorLimits, Coeffs, ModelParams};
 use crate::error::{check_range_open_lo, AuvError, Result};
 use crate::task::{OBS_DIM, OBS_NAMES};
@@ -461,15 +462,7 @@ impl PolicyBatch {
             self.mem.iter_mut().zip(es).filter(|(_, r)| **r).for_each(|(m, _)| m.reset(&p));
         }
         let (pol, mem, st) = (&self.policy, &mut self.mem[..], &mut self.stats);
-        match crate::batch::SimdLevel::detect() {
-            // SAFETY: `detect` returns a level this CPU supports.
-            #[cfg(target_arch = "x86_64")]
-            crate::batch::SimdLevel::Avx512 => unsafe { act_rows_avx512(pol, obs, mem, actions, st) },
-            // SAFETY: as above.
-            #[cfg(target_arch = "x86_64")]
-            crate::batch::SimdLevel::Avx2 => unsafe { act_rows_avx2(pol, obs, mem, actions, st) },
-            _ => act_rows_portable(pol, obs, mem, actions, st),
-        }
+        act_rows(SimdLevel::detect(), pol, obs, mem, actions, st);
         Ok(())
     }
 }
@@ -524,39 +517,15 @@ fn act_rows_impl(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn act_rows_avx2(
-    pol: &BaselinePolicy,
-    obs: &[f32],
-    mem: &mut [ControllerMemory],
-    actions: &mut [f32],
-    st: &mut PolicyStats,
-) {
-    act_rows_impl(pol, obs, mem, actions, st);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq")]
-unsafe fn act_rows_avx512(
-    pol: &BaselinePolicy,
-    obs: &[f32],
-    mem: &mut [ControllerMemory],
-    actions: &mut [f32],
-    st: &mut PolicyStats,
-) {
-    act_rows_impl(pol, obs, mem, actions, st);
-}
-
-#[inline(never)]
-fn act_rows_portable(
-    pol: &BaselinePolicy,
-    obs: &[f32],
-    mem: &mut [ControllerMemory],
-    actions: &mut [f32],
-    st: &mut PolicyStats,
-) {
-    act_rows_impl(pol, obs, mem, actions, st);
+simd_dispatch! {
+    /// [`act_rows_impl`] compiled for `level` (see `crate::batch::simd_dispatch`).
+    fn act_rows(
+        pol: &BaselinePolicy,
+        obs: &[f32],
+        mem: &mut [ControllerMemory],
+        actions: &mut [f32],
+        st: &mut PolicyStats,
+    ) => act_rows_impl
 }
 
 #[cfg(test)]
