@@ -19,7 +19,7 @@ import auv_gym
 from auv_gym import _core
 from auv_gym.randomization import CONTEXT_NAMES, PRESETS, dumps_json, dumps_toml, load, loads, resolve
 from auv_gym.wrappers.sb3 import make_sb3_vec_env
-from tests.test_vector import SHORT, _pair, _same
+from tests.test_vector import SHORT, _compare_across_resets, _pair
 
 DR = "auv_gym/RandomTrackingDR-v0"
 WITH_INFO = {**PRESETS["dr"], "context": "info"}
@@ -72,15 +72,7 @@ def test_same_seed_same_rollout_bit_for_bit() -> None:
 def test_native_vector_env_equals_sync_vector_env_with_context(rz: dict, mode: AutoresetMode) -> None:
     n = 4
     native, sync = _pair(DR, n, mode, randomization=rz, **SHORT)
-    rng = np.random.default_rng(1)
-    ended = 0
-    for phase, seed in enumerate([5, None]):
-        _same(native.reset(seed=seed), sync.reset(seed=seed), f"reset {phase}")
-        for k in range(30):
-            a = rng.uniform(-1.2, 1.2, size=(n, 2)).astype(np.float32)
-            got, want = native.step(a), sync.step(a)
-            _same(got, want, f"phase {phase} step {k}")
-            ended += int(np.sum(got[2] | got[3]))
+    ended = _compare_across_resets(native, sync, n, [5, None], 30, 1.2, 1)
     assert ended > 5
 
 

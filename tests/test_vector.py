@@ -51,22 +51,29 @@ def _pair(env_id: str, n: int, mode: AutoresetMode, **kwargs):
     return native, sync
 
 
+def _compare_across_resets(native, sync, n: int, seeds: list, steps: int, amplitude: float, rng_seed: int) -> int:
+    """Resets both with each of `seeds`, then steps both `steps` times with the same random
+    actions in [-amplitude, amplitude] (beyond the bounds too: clipped in Rust in both),
+    asserting bit-identical results; returns how many episodes ended."""
+    rng = np.random.default_rng(rng_seed)
+    ended = 0
+    for phase, seed in enumerate(seeds):
+        _same(native.reset(seed=seed), sync.reset(seed=seed), f"reset {phase}")
+        for k in range(steps):
+            a = rng.uniform(-amplitude, amplitude, size=(n, 2)).astype(np.float32)
+            got, want = native.step(a), sync.step(a)
+            _same(got, want, f"phase {phase} step {k}")
+            ended += int(np.sum(got[2] | got[3]))
+    return ended
+
+
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
 @pytest.mark.parametrize("env_id", auv_gym.ENV_IDS)
 def test_bit_identical_to_sync_vector_env_across_autoresets(env_id: str, mode: AutoresetMode) -> None:
     n = 5
     native, sync = _pair(env_id, n, mode, **SHORT)
     assert isinstance(native.unwrapped, TrackingVectorEnv)
-    rng = np.random.default_rng(7)
-    ended = 0
-    for phase, seed in enumerate([42, None, [3, None, 5, None, 11]]):
-        _same(native.reset(seed=seed), sync.reset(seed=seed), f"reset {phase}")
-        for k in range(40):
-            # beyond the action bounds too: clipped in Rust in both
-            a = rng.uniform(-1.3, 1.3, size=(n, 2)).astype(np.float32)
-            got, want = native.step(a), sync.step(a)
-            _same(got, want, f"phase {phase} step {k}")
-            ended += int(np.sum(got[2] | got[3]))
+    ended = _compare_across_resets(native, sync, n, [42, None, [3, None, 5, None, 11]], 40, 1.3, 7)
     assert ended > 10  # the comparison went through many autoresets
     native.close()
     sync.close()
