@@ -1,6 +1,9 @@
 //! No heap allocation per step (STYLE §6): a counting global allocator around
-//! `begin_episode`, `medium`, `actuate`, `measure` and `context` with every process on. The
-//! test binary holds this single test, so no other thread allocates while it counts.
+//! `begin_episode`, `medium`, `actuate`, `measure` and `context` with every process on.
+//!
+//! The counter is process-wide, so this test has its own `main` (`harness = false` in
+//! Cargo.toml, as `batch_alloc.rs`): under libtest's harness its other threads allocated now
+//! and then while the test counted, and the test failed under load.
 
 #![allow(clippy::unwrap_used, clippy::panic)]
 
@@ -33,7 +36,11 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-#[test]
+fn main() {
+    stepping_allocates_nothing();
+    println!("stepping_allocates_nothing: ok");
+}
+
 fn stepping_allocates_nothing() {
     let accels = [
         DisturbanceSpec::GaussMarkov {
