@@ -173,18 +173,9 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 /// ```
 #[inline(always)]
 pub fn exp_fast(x: f64) -> f64 {
-    let t = x * INV_LN2 + TOINT;
-    let k = t - TOINT;
-    let hi = x - k * LN2_HI;
-    let lo = k * LN2_LO;
-    let r = hi - lo;
-    let rr = r * r;
-    let c = r - rr * (P1 + rr * (P2 + rr * (P3 + rr * (P4 + rr * P5))));
-    let y = 1.0 + ((r * c) / (2.0 - c) - lo + hi);
-    // k from the low mantissa bits of t (two's complement), the exponent field of 2^k
-    let ki = t.to_bits().wrapping_sub(TOINT.to_bits());
-    let scale = f64::from_bits(ki.wrapping_add(1023) << 52);
-    y * scale
+    // the double-double kernel with a zero low part: `k ln2_lo - 0.0` is `k ln2_lo` exactly
+    // (also for -0.0), so this is the same arithmetic, bit for bit
+    exp_dd_fast(x, 0.0)
 }
 
 /// True when [`exp_fast`] is accurate for `x` (false for NaN).
@@ -348,6 +339,7 @@ fn exp_dd_fast(xh: f64, xl: f64) -> f64 {
     let rr = r * r;
     let c = r - rr * (P1 + rr * (P2 + rr * (P3 + rr * (P4 + rr * P5))));
     let y = 1.0 + ((r * c) / (2.0 - c) - lo + hi);
+    // k from the low mantissa bits of t (two's complement), the exponent field of 2^k
     let ki = t.to_bits().wrapping_sub(TOINT.to_bits());
     let scale = f64::from_bits(ki.wrapping_add(1023) << 52);
     y * scale
