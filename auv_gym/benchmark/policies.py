@@ -14,7 +14,8 @@ Policy specs accepted by :func:`load_policy` and ``auv-gym bench --policy``:
   ``ntsmc-paper``: with the paper's gains;
 - ``zero``: zero action; ``random``: uniform random actions (seeded per scenario);
 - a path to a stable-baselines3 ``.zip`` (PPO, SAC, TD3 or A2C), with ``vecnormalize.pkl``
-  beside it applied to the observations if present;
+  beside it applied to the observations if present. Both files are pickled: loading them runs
+  the code they contain, so only load files you trust;
 - ``module:attribute``: a Python callable ``f(obs_batch) -> action_batch`` or an object with
   SB3's ``predict(observation, state=None, episode_start=None, deterministic=True)``.
 """
@@ -76,9 +77,10 @@ class _Random:
 class _Predictor:
     """Any object with SB3's ``predict``; optional observation normalisation."""
 
-    def __init__(self, model: Any, normalize: Callable[[Obs], Obs] | None = None) -> None:
+    def __init__(self, model: Any, normalize: Callable[[Obs], Obs] | None = None, name: str = "policy") -> None:
         self._model = model
         self._normalize = normalize
+        self._name = name
         self._state: Any = None
         space = getattr(model, "observation_space", None)
         shape = getattr(space, "shape", None)
@@ -88,17 +90,48 @@ class _Predictor:
 
     def act(self, obs: Obs, episode_start: NDArray[np.bool_]) -> Act:
         x = self._normalize(obs) if self._normalize is not None else obs
-        action, self._state = self._model.predict(x, state=self._state, episode_start=episode_start,
-                                                  deterministic=True)
-        return np.asarray(action, dtype=np.float32).reshape(obs.shape[0], 2)
+        try:
+            action, self._state = self._model.predict(x, state=self._state, episode_start=episode_start,
+                                                      deterministic=True)
+        except Exception as e:
+            raise RuntimeError(f"policy {self._name!r}: predict() raised {_why(e)}") from e
+        return _actions(action, obs.shape[0], self._name)
 
 
 class _Callable:
-    def __init__(self, fn: Callable[[Obs], Any]) -> None:
+    def __init__(self, fn: Callable[[Obs], Any], name: str = "policy") -> None:
         self._fn = fn
+        self._name = name
 
     def act(self, obs: Obs, episode_start: NDArray[np.bool_]) -> Act:
-        return np.asarray(self._fn(obs), dtype=np.float32).reshape(obs.shape[0], 2)
+        try:
+            out = self._fn(obs)
+        except Exception as e:
+            raise RuntimeError(f"policy {self._name!r} raised {_why(e)}") from e
+        return _actions(out, obs.shape[0], self._name)
+
+
+def _why(e: BaseException) -> str:
+    """``Type: first line of the message`` (torch's unpickling errors: the line that says
+    what was wrong)."""
+    text = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
+    marker = "WeightsUnpickler error:"
+    if marker in text:
+        text = text.split(marker, 1)[1]
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    return f"{type(e).__name__}: {lines[0]}" if lines else type(e).__name__
+
+
+def _actions(out: Any, n: int, name: str) -> Act:
+    """A policy's output as an ``(n, 2)`` float32 batch, or a ValueError naming the policy."""
+    try:
+        a = np.asarray(out, dtype=np.float32)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"policy {name!r} returned {type(out).__name__}, not an array of actions ({e})") from e
+    if a.size != 2 * n:
+        raise ValueError(f"policy {name!r} returned actions of shape {a.shape} for {n} observations, "
+                         f"expected {(n, 2)}")
+    return a.reshape(n, 2)
 
 
 def _baseline(kind: str, gains: str) -> Callable[[dict[str, Any], int], BuiltPolicy]:
@@ -106,7 +139,7 @@ def _baseline(kind: str, gains: str) -> Callable[[dict[str, Any], int], BuiltPol
         from auv_gym import controllers
 
         cls = controllers.NFTSM if kind == "nftsm" else controllers.NTSMC
-        return _Predictor(cls.from_config(config, gains=gains))
+        return _Predictor(cls.from_config(config, gains=gains), name=f"{kind.upper()} ({gains} gains)")
 
     return build
 
@@ -133,26 +166,58 @@ def sb3_algorithm(path: Path) -> str:
     raise ValueError(f"{path}: cannot tell which stable-baselines3 algorithm saved this model")
 
 
-def _sb3(path: Path) -> Callable[[dict[str, Any], int], BuiltPolicy]:
+def _load_sb3_model(path: Path, algo: str) -> Any:
+    """The model in ``path``; a ValueError naming the file if it cannot be loaded."""
+    try:
+        import stable_baselines3
+    except ImportError as e:
+        raise ImportError(f"{path}: scoring a stable-baselines3 model needs stable-baselines3: "
+                          "pip install 'auv-gym[sb3]'") from e
+    try:
+        model = getattr(stable_baselines3, algo).load(str(path), device="cpu")
+    except Exception as e:
+        raise ValueError(f"{path}: cannot load the {algo} model ({_why(e)})") from e
+    space = getattr(model, "action_space", None)
+    if getattr(space, "shape", None) != (2,):
+        raise ValueError(f"{path}: the model's action space is {space}, expected a Box of shape (2,)")
+    return model
+
+
+def _load_vecnormalize(path: Path) -> Any:
+    """The VecNormalize statistics pickled in ``path``; a ValueError naming the file if it
+    cannot be read or holds something else."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    try:
+        with path.open("rb") as f:
+            vn = pickle.load(f)
+    except Exception as e:
+        raise ValueError(f"{path}: cannot read the VecNormalize statistics ({_why(e)})") from e
+    if not isinstance(vn, VecNormalize):
+        raise ValueError(f"{path}: holds a {type(vn).__module__}.{type(vn).__name__}, expected the pickled "
+                         "VecNormalize statistics that stable-baselines3 saves")
+    return vn
+
+
+def _sb3(path: Path, name: str) -> Callable[[dict[str, Any], int], BuiltPolicy]:
     algo = sb3_algorithm(path)
     norm_path = path.with_name("vecnormalize.pkl")
 
     def build(config: dict[str, Any], seed: int) -> BuiltPolicy:
-        import stable_baselines3
-
-        model = getattr(stable_baselines3, algo).load(str(path), device="cpu")
+        model = _load_sb3_model(path, algo)
         normalize = None
         if norm_path.exists():
-            with norm_path.open("rb") as f:
-                vn = pickle.load(f)
+            vn = _load_vecnormalize(norm_path)
             vn.training = False
 
             def normalize(obs: Obs) -> Obs:
                 out: Obs = np.asarray(vn.normalize_obs(obs), dtype=np.float32)
                 return out
 
-        return _Predictor(model, normalize)
+        return _Predictor(model, normalize, name)
 
+    # load once now, so that a broken file is an error before any scenario runs
+    build({}, 0)
     return build
 
 
@@ -179,7 +244,7 @@ def load_policy(spec: str) -> PolicySpec:
             raise ValueError(f"policy file {s!r} does not exist")
         # agents are stored as <name>/model.zip: name them after their folder
         name = path.parent.name if path.stem == "model" and path.parent.name else path.stem
-        return PolicySpec(name, _sb3(path), "sb3")
+        return PolicySpec(name, _sb3(path, name), "sb3")
     if ":" in s:
         mod_name, _, attr = s.partition(":")
         try:
@@ -187,9 +252,9 @@ def load_policy(spec: str) -> PolicySpec:
         except (ImportError, AttributeError) as e:
             raise ValueError(f"cannot import policy {s!r}: {e}") from e
         if hasattr(obj, "predict"):
-            return PolicySpec(s, lambda c, s_: _Predictor(obj), "python")
+            return PolicySpec(s, lambda c, s_: _Predictor(obj, name=s), "python")
         if callable(obj):
-            return PolicySpec(s, lambda c, s_: _Callable(obj), "python")
+            return PolicySpec(s, lambda c, s_: _Callable(obj, s), "python")
         raise ValueError(f"{s!r} is neither callable nor has a predict method")
     raise ValueError(
         f"unknown policy {spec!r}: expected nftsm, ntsmc, nftsm-paper, ntsmc-paper, zero, random, "
@@ -202,9 +267,9 @@ def from_object(obj: Any, name: str = "policy") -> PolicySpec:
     callable on observation batches, or a factory ``f(config) -> predictor`` marked by the
     attribute ``per_scenario = True``."""
     if getattr(obj, "per_scenario", False):
-        return PolicySpec(name, lambda c, s_: _Predictor(obj(c)), "python")
+        return PolicySpec(name, lambda c, s_: _Predictor(obj(c), name=name), "python")
     if hasattr(obj, "predict"):
-        return PolicySpec(name, lambda c, s_: _Predictor(obj), "python")
+        return PolicySpec(name, lambda c, s_: _Predictor(obj, name=name), "python")
     if callable(obj):
-        return PolicySpec(name, lambda c, s_: _Callable(obj), "python")
+        return PolicySpec(name, lambda c, s_: _Callable(obj, name), "python")
     raise TypeError(f"cannot score {type(obj).__name__}: need predict(), a callable, or a PolicySpec")
