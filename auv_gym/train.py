@@ -119,7 +119,9 @@ class _Callbacks:
                     self.next_eval += int(cfg["eval"]["every_steps"])
                     evaluate_into(self.model, out, cfg, n, self.logger)
                 if n >= self.next_ckpt:
-                    self.next_ckpt += every_ckpt
+                    # the next multiple of every_ckpt after n: one checkpoint per period even
+                    # when a vector step is longer than the period, or after a resume
+                    self.next_ckpt = (n // every_ckpt + 1) * every_ckpt
                     save_run(self.model, out / "checkpoints" / f"step_{n:09d}")
                 return True
 
@@ -186,6 +188,10 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
     import stable_baselines3
     import torch
 
+    if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
+        raise ValueError(f"invalid timesteps = {timesteps!r}: must be a whole number >= 1")
+    if isinstance(checkpoint_every, bool) or not isinstance(checkpoint_every, int) or checkpoint_every < 1:
+        raise ValueError(f"invalid checkpoint_every = {checkpoint_every!r}: must be a whole number of steps >= 1")
     cfg_path = config or default_config_path(algo)
     cfg = load_config(cfg_path)
     if cfg["algo"] != algo:

@@ -6,9 +6,11 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
+import auv_gym.train as train_mod
 from auv_gym.benchmark import load_policy, run_benchmark
 from auv_gym.train import train
 
@@ -74,3 +76,26 @@ def test_bad_config(tmp_path: Path) -> None:
     bad.write_text('version = 1\nalgo = "dqn"\nenv = "x"\n[vec]\n[hyperparameters]\n')
     with pytest.raises(ValueError, match="algo"):
         train("ppo", None, 10, seed=0, out=tmp_path / "o", config=bad, progress=False)
+
+
+def test_checkpoints_once_per_period_after_a_resume(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`--checkpoint-every N` saves one checkpoint per N steps; resumed at 5000 with N = 1000,
+    the old counter (N, 2N, ... behind the step count) saved at five vector steps in a row."""
+    pytest.importorskip("stable_baselines3")
+
+    saved: list[str] = []
+    monkeypatch.setattr(train_mod, "save_run", lambda model, folder: saved.append(folder.name))
+    cb = train_mod._Callbacks.make(10_000, tmp_path, {"algo": "ppo"}, 1000, False, 0)
+    cb.model = SimpleNamespace(num_timesteps=5000)  # type: ignore[assignment]
+    for _ in range(15):
+        cb.model.num_timesteps += 100
+        cb._on_step()
+    assert saved == ["step_000005100", "step_000006000"]
+
+
+def test_train_rejects_bad_counts_as_a_library(tmp_path: Path) -> None:
+    pytest.importorskip("stable_baselines3")
+    with pytest.raises(ValueError, match="checkpoint_every = 0"):
+        train("ppo", None, 100, seed=0, out=tmp_path, checkpoint_every=0, progress=False)
+    with pytest.raises(ValueError, match="timesteps = 0"):
+        train("ppo", None, 0, seed=0, out=tmp_path, progress=False)
