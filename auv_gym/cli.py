@@ -1,13 +1,26 @@
-"""The ``auv-gym`` command line. Each command lives in its own module exposing
-``add_arguments(parser)`` and ``run(args) -> int``; heavy imports happen only when it runs."""
+"""The ``auv-gym`` command line.
+
+Each command lives in its own module exposing ``DESCRIPTION`` and ``EPILOG`` (plain text for
+the terminal), ``add_arguments(parser)`` and ``run(args) -> int``; heavy imports happen only
+when it runs. :func:`main` turns every failure into one line on stderr: exit 2 for a bad
+argument (argparse's errors and :class:`UsageError`), 1 for a failure while running, 130 for
+Ctrl-C; ``--debug`` shows the traceback instead.
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
 import importlib.util
+import math
+import os
 import sys
-from collections.abc import Sequence
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+__all__ = ["COMMANDS", "UsageError", "check_out_dir", "check_out_file", "main", "note_pickled"]
 
 #: command -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -19,10 +32,180 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("auv_gym.demo", "short demo rollout that writes a trajectory plot"),
 }
 
+DESCRIPTION = """\
+auv-gym: a reinforcement-learning benchmark for trajectory tracking of an
+underactuated AUV (Gymnasium environments, model-based baselines, scoring).
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="auv-gym", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+Run 'auv-gym COMMAND --help' for the options of a command."""
+
+EPILOG = """\
+examples:
+  auv-gym demo
+  auv-gym bench --episodes 2
+  auv-gym reproduce --out out/paper
+  auv-gym train --algo ppo --timesteps 2048 --out runs/ppo_smoke
+
+Errors are one line on stderr, with exit status 2 for a bad argument, 1 for a
+failure while running and 130 for Ctrl-C; --debug shows the traceback."""
+
+#: the trust paragraph of the commands whose ``--policy`` takes stable-baselines3 files
+TRUST = """\
+Trust: SB3 .zip files and the vecnormalize.pkl beside them are pickled, and
+loading one runs the code it contains: only load files you trust. The shipped
+agents are loaded from the package's own files; for any other .zip a one-line
+note on stderr names the files that are loaded."""
+
+
+class UsageError(ValueError):
+    """A bad command-line value, found by a command before it runs: exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors (``auv-gym bench: error: ...``), as for errors
+    found while running; the usage itself is in ``--help``."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def _formatter(prog: str) -> argparse.HelpFormatter:
+    # descriptions and epilogs are written for the terminal: keep their line breaks
+    return argparse.RawDescriptionHelpFormatter(prog, max_help_position=32)
+
+
+def _fmt(x: float) -> str:
+    return f"{x:g}"
+
+
+def int_in(lo: int, hi: int | None = None) -> Callable[[str], int]:
+    """An argparse ``type``: an integer in ``[lo, hi]`` (``hi`` None: no upper bound)."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid integer {text!r}") from None
+        if v < lo or (hi is not None and v > hi):
+            rng = f"in [{lo}, {hi}]" if hi is not None else f">= {lo}"
+            raise argparse.ArgumentTypeError(f"{v} is out of range: must be {rng}")
+        return v
+
+    parse.__name__ = "integer"
+    return parse
+
+
+def float_in(lo: float, hi: float, lo_open: bool = False) -> Callable[[str], float]:
+    """An argparse ``type``: a finite number in ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``)."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid number {text!r}") from None
+        if not (math.isfinite(v) and (lo < v if lo_open else lo <= v) and v <= hi):
+            rng = f"{'(' if lo_open else '['}{_fmt(lo)}, {_fmt(hi)}]"
+            raise argparse.ArgumentTypeError(f"{text} is out of range: must be in {rng}")
+        return v
+
+    parse.__name__ = "number"
+    return parse
+
+
+def _first_existing(path: Path) -> Path:
+    p = path.absolute()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def _probe(folder: Path) -> None:
+    """Writes and removes a temporary file in an existing ``folder`` (root ignores the mode
+    bits, so ``os.access`` would not tell)."""
+    fd, name = tempfile.mkstemp(prefix=".auv-gym-probe-", dir=folder)
+    os.close(fd)
+    os.unlink(name)
+
+
+def check_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
+    """Checks, before any work, that the output folder ``path`` exists or can be created and
+    can be written, without creating it.
+
+    Raises:
+        UsageError: naming the option, the path and why.
+    """
+    p = Path(path)
+    base = _first_existing(p)
+    try:
+        if not base.is_dir():
+            what = "is a file" if base == p.absolute() else f"is below a file ({base})"
+            raise UsageError(f"{option} {p}: {what}, not a folder")
+        _probe(base)
+    except OSError as e:
+        raise UsageError(f"{option} {p}: cannot write to {base} ({e.strerror or e})") from e
+    return p
+
+
+def check_out_file(path: str | os.PathLike[str], option: str) -> Path:
+    """Checks that the output file ``path`` can be written (its folder exists or can be
+    created, and it is not a folder), without creating anything.
+
+    Raises:
+        UsageError: naming the option, the path and why.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise UsageError(f"{option} {p}: is a folder, not a file")
+    base = _first_existing(p.parent)
+    try:
+        if not base.is_dir():
+            raise UsageError(f"{option} {p}: {base} is a file, not a folder")
+        _probe(base)
+    except OSError as e:
+        raise UsageError(f"{option} {p}: cannot write to {base} ({e.strerror or e})") from e
+    return p
+
+
+def note_pickled(prog: str, specs: Sequence[str]) -> None:
+    """Prints the one-line trust notice for every SB3 ``.zip`` policy in ``specs`` that is not
+    one of the package's own files."""
+    import auv_gym
+
+    pkg = Path(auv_gym.__file__).resolve().parent
+    for s in specs:
+        s = s.strip()
+        if not s.lower().endswith(".zip"):
+            continue
+        path = Path(s).resolve()
+        if path.is_relative_to(pkg) or not path.is_file():
+            continue
+        files = [path.name] + (["vecnormalize.pkl"] if path.with_name("vecnormalize.pkl").is_file() else [])
+        print(f"{prog}: note: loading pickled files from {path.parent} ({', '.join(files)}); "
+              "only load files you trust", file=sys.stderr)
+
+
+def _message(e: BaseException) -> str:
+    """One line for an exception: its message's first line, with the type where the message
+    alone does not say what went wrong."""
+    text = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    first = lines[0] if lines else ""
+    if isinstance(e, (ValueError, TypeError, OSError, RuntimeError, MemoryError, ImportError)) and first:
+        return first
+    name = type(e).__name__
+    return f"{name}: {first}" if first else name
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of every available command."""
+    from auv_gym import __version__
+
+    common = _Parser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="show the full traceback of an error")
+    parser = _Parser(prog="auv-gym", description=DESCRIPTION, epilog=EPILOG, formatter_class=_formatter,
+                     parents=[common])
+    parser.add_argument("--version", action="version", version=f"auv-gym {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", title="commands")
     for name, (module, help_text) in COMMANDS.items():
         try:
             if importlib.util.find_spec(module) is None:
@@ -30,12 +213,47 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ModuleNotFoundError:
             continue
         mod = importlib.import_module(module)
-        p = sub.add_parser(name, help=help_text, description=mod.__doc__)
+        p = sub.add_parser(name, help=help_text, description=getattr(mod, "DESCRIPTION", help_text),
+                           epilog=getattr(mod, "EPILOG", None), formatter_class=_formatter, parents=[common])
         mod.add_arguments(p)
         p.set_defaults(func=mod.run)
-    args = parser.parse_args(argv)
-    return int(args.func(args))
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs ``auv-gym`` with ``argv`` (default: the process's) and returns its exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # --help, --version and argparse's usage errors
+        return e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
+    prog = f"auv-gym {args.command}"
+    debug = bool(getattr(args, "debug", False))
+    func: Callable[[argparse.Namespace], Any] = args.func
+    try:
+        return int(func(args))
+    except SystemExit:
+        raise
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+    except UsageError as e:
+        if debug:
+            raise
+        print(f"{prog}: error: {_message(e)}", file=sys.stderr)
+        return 2
+    except BaseException as e:  # also a Rust panic (pyo3_runtime.PanicException)
+        if debug or isinstance(e, GeneratorExit):
+            raise
+        print(f"{prog}: error: {_message(e)}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # run the imported module's main, not this __main__ copy: the commands raise
+    # auv_gym.cli.UsageError, which is another class than __main__.UsageError
+    from auv_gym.cli import main as _main
+
+    sys.exit(_main())

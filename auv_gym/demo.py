@@ -1,9 +1,9 @@
-"""``auv-gym demo``: a short rollout of a simple line-of-sight law, plotted to PNG."""
+"""``auv-gym demo``: a short rollout of a simple line-of-sight law, plotted to PNG (the text of
+``auv-gym demo --help`` is :data:`DESCRIPTION` and :data:`EPILOG`)."""
 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -14,11 +14,16 @@ def run(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
     import auv_gym
+    from auv_gym.cli import UsageError, check_out_dir
     from auv_gym.plotting import plot_rollout
 
+    if args.env not in auv_gym.ENV_IDS:
+        raise UsageError(f"--env {args.env!r}: the demo runs the auv_gym ids: {', '.join(auv_gym.ENV_IDS)}")
+    out = check_out_dir(args.out)
     env = gym.make(args.env)
     raw = env.unwrapped
-    assert isinstance(raw, auv_gym.TrackingEnv)
+    if not isinstance(raw, auv_gym.TrackingEnv):  # a re-registered id
+        raise UsageError(f"--env {args.env!r} is not an auv_gym.TrackingEnv (it makes {type(raw).__name__})")
     obs, info = env.reset(seed=args.seed)
     xs, refs = [raw.state.copy()], [raw.reference()]
     total, steps = 0.0, 0
@@ -31,7 +36,6 @@ def run(args: argparse.Namespace) -> int:
         total += float(rew)
         steps += 1
         done = term or trunc
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     png = out / "demo_trajectory.png"
     plot_rollout(np.array(xs), np.array(refs), raw.dt_s, png, title=f"{args.env}, seed {args.seed}")
@@ -53,7 +57,23 @@ def _demo_action(obs: NDArray[np.float32]) -> NDArray[np.float32]:
     return np.array([a_u, a_r], dtype=np.float32)
 
 
+DESCRIPTION = """\
+A short rollout of a simple proportional line-of-sight law (not one of the
+benchmark's baselines) on a registered id, plotted to PNG.
+
+Prints the number of steps, the return and the final position error, and
+writes demo_trajectory.png (the path and the reference) to --out."""
+
+EPILOG = """\
+examples:
+  auv-gym demo
+  auv-gym demo --env auv_gym/PaperCircle-v0 --seed 3 --out out/demo_circle"""
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--env", default="auv_gym/Tracking-v0", help="registered id")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default="out/demo", help="output folder")
+    from auv_gym.cli import int_in
+
+    p.add_argument("--env", default="auv_gym/Tracking-v0", metavar="ID",
+                   help="an auv_gym id (default: auv_gym/Tracking-v0)")
+    p.add_argument("--seed", type=int_in(0, 2**64 - 1), default=0, help="reset seed (default: 0)")
+    p.add_argument("--out", default="out/demo", metavar="DIR", help="output folder (default: out/demo)")

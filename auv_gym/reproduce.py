@@ -14,12 +14,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from auv_gym.cli import UsageError, check_out_dir, float_in
 
 __all__ = ["CASES", "PAPER_TABLES", "Case", "add_arguments", "run", "run_cases", "tables", "tables_markdown",
            "write_figures"]
@@ -291,9 +292,33 @@ def write_figures(traces: Traces, out: Path) -> list[Path]:
     return files
 
 
+DT_MIN_S = 2e-5
+"""Smallest ``--dt``: 10^6 steps per run, about 1 GB of traces for the six runs."""
+DT_MAX_S = 1e-2
+
+DESCRIPTION = """\
+Reproduce the paper's three simulation cases (Wang & Du 2024, section 4) with
+NFTSM and NTSMC, and write Tables 1-2 next to the paper's values (Markdown and
+JSON) and figures like the paper's Figs. 2-16, plus the control inputs (PNG).
+
+Protocol: the controller is evaluated at every RK4 step of --dt, horizon 20 s,
+start at rest at the origin with heading 0, no actuator limits, the paper's
+gains; NTSMC is read as alpha1 = alpha2 = 0. Convergence time of an error e:
+the first t after which |e| < eps for the rest of the run (eps 0.05 and 0.01).
+
+The default --dt 2e-4 is the step of the published tables, which a run at that
+step regenerates byte for byte; a smaller step takes longer and more memory."""
+
+EPILOG = """\
+examples:
+  auv-gym reproduce --out out/paper
+  auv-gym reproduce --out out/paper_1ms --dt 1e-3 --no-figures"""
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", default="docs/reproduce", help="output folder (default docs/reproduce)")
-    p.add_argument("--dt", type=float, default=2e-4, help="RK4 step = control period [s] (default 2e-4)")
+    p.add_argument("--out", default="docs/reproduce", metavar="DIR", help="output folder (default: docs/reproduce)")
+    p.add_argument("--dt", type=float_in(DT_MIN_S, DT_MAX_S), default=2e-4, metavar="SECONDS",
+                   help=f"RK4 step = control period [s], in [{DT_MIN_S:g}, {DT_MAX_S:g}] (default: 2e-4)")
     p.add_argument("--no-figures", action="store_true", help="write the tables only")
 
 
@@ -301,12 +326,11 @@ def run(args: argparse.Namespace) -> int:
     """Runs the cases and writes ``tables.md``, ``tables.json`` and the PNG figures."""
     t0 = time.perf_counter()
     dt = float(args.dt)
-    if not (math.isfinite(dt) and 0.0 < dt <= 1e-2):
-        print(f"auv-gym reproduce: error: --dt must be in (0, 0.01] s, got {args.dt}", file=sys.stderr)
-        return 2
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    if not (math.isfinite(dt) and DT_MIN_S <= dt <= DT_MAX_S):  # run() called without the parser
+        raise UsageError(f"--dt must be in [{DT_MIN_S:g}, {DT_MAX_S:g}] s, got {args.dt}")
+    out = check_out_dir(args.out)
     traces = run_cases(dt)
+    out.mkdir(parents=True, exist_ok=True)
     tab = tables(traces, dt)
     md = tables_markdown(tab)
     (out / "tables.json").write_text(json.dumps(tab, indent=2, sort_keys=True) + "\n", encoding="utf-8")

@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -36,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from auv_gym.cli import TRUST, UsageError, check_out_dir, int_in, note_pickled
 from auv_gym.config import PARAMS_PRESETS
 
 __all__ = ["FACTORS", "Factor", "parse_factor", "sweep"]
@@ -292,30 +292,87 @@ def _plots(study: dict[str, Any], out: Path) -> list[Path]:
     return files
 
 
+DESCRIPTION = """\
+Sweep one or two factors over a grid and score policies at every grid point.
+
+Each point is an evaluation scenario (random training-family references on the
+evaluation seeds, random starts, 30 s) with the factor applied to the simulated
+plant; the controllers keep the nominal model. Writes robustness.json, .csv and
+.md, and plots of score, success rate and RMS error against the factor with 95%
+confidence intervals (a heat-map for two factors).
+
+A factor is NAME=LO:HI:N (N evenly spaced values) or NAME=V1,V2,...:
+  disturbance       scale of the paper's constant disturbance (d_u 0.7, d_r 0.45)
+  damping_scale     the damping coefficients Xu, Yv, Nr / nominal
+  mass_scale        the mass, inertia and added masses / nominal
+  added_mass_scale  the added masses Xu_dot, Yv_dot, Nr_dot / nominal
+  current_speed     an ocean current of that speed [m/s], random direction
+  noise_scale       measurement noise / the dr preset's
+  delay_steps       an input delay in control periods (whole numbers)
+  lag_tau_s         a first-order actuator lag time constant [s]
+
+--randomization sets a base domain randomisation at every point; a factor
+replaces the part it varies.
+
+Policies are given as for 'auv-gym bench'.
+
+""" + TRUST
+
+EPILOG = """\
+examples:
+  auv-gym robustness --factor disturbance=0:2:3 --episodes 2
+  auv-gym robustness --factor damping_scale=0.5:1.5:5 --policy nftsm --policy ntsmc
+  auv-gym robustness --factor mass_scale=0.8,1.2 --factor current_speed=0,0.3 --no-plots
+  auv-gym robustness --factor noise_scale=0:2:3 --randomization dr --out out/rob_dr"""
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--factor", action="append", required=True,
-                   help=f"name=lo:hi:n or name=v1,v2 (one or two); names: {', '.join(FACTORS)}")
-    p.add_argument("--policy", action="append", default=None, help="policy specs as for bench (default nftsm, ntsmc)")
-    p.add_argument("--episodes", type=int, default=8)
-    p.add_argument("--out", default="out/robustness")
-    p.add_argument("--no-plots", action="store_true")
-    p.add_argument("--no-progress", action="store_true")
-    p.add_argument("--randomization", default=None,
+    p.add_argument("--factor", action="append", required=True, metavar="NAME=GRID",
+                   help="a factor and its grid, LO:HI:N or V1,V2,... (one or two factors, each once)")
+    p.add_argument("--policy", action="append", default=None, metavar="SPEC",
+                   help="policy to score, as for bench (repeatable; default: nftsm and ntsmc)")
+    p.add_argument("--episodes", type=int_in(1), default=8, metavar="N",
+                   help="episodes per grid point (default: 8)")
+    p.add_argument("--out", default="out/robustness", metavar="DIR", help="output folder (default: out/robustness)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--randomization", default=None, metavar="SPEC",
                    help="base domain randomisation at every grid point: a preset (dr, none) or a .json/.toml file")
 
 
 def run(args: argparse.Namespace) -> int:
-    t0 = time.perf_counter()
+    from auv_gym.benchmark import load_policy
+    from auv_gym.randomization import resolve
+
+    # every argument is checked before the sweep, which can take minutes
     try:
         factors = [parse_factor(f) for f in args.factor]
-        if args.episodes < 1:
-            raise ValueError(f"invalid episodes = {args.episodes}: must be >= 1")
-        study = sweep(args.policy or ["nftsm", "ntsmc"], factors, episodes=args.episodes,
-                      progress=not args.no_progress, randomization=args.randomization)
+        for f in factors:
+            for x in f.values:
+                FACTORS[f.name][0](_base_kwargs(), x)
+        if args.randomization is not None:
+            resolve(args.randomization)
     except ValueError as e:
-        print(f"auv-gym robustness: error: {e}", file=sys.stderr)
-        return 2
-    files = write(study, Path(args.out), plots=not args.no_plots)
-    print((Path(args.out) / "robustness.md").read_text())
+        raise UsageError(str(e)) from e
+    names = [f.name for f in factors]
+    if len(names) > 2:
+        raise UsageError(f"--factor given {len(names)} times: give one or two factors")
+    if len(set(names)) != len(names):
+        raise UsageError(f"--factor {names[0]} given twice: give each factor once, with all its values")
+    out = check_out_dir(args.out)
+    policies = args.policy or ["nftsm", "ntsmc"]
+    note_pickled("auv-gym robustness", policies)
+    for p in policies:
+        try:
+            load_policy(p)
+        except ValueError as e:
+            if p.strip().lower().endswith(".zip") and Path(p.strip()).is_file():
+                raise  # the file exists but does not load: a runtime error
+            raise UsageError(str(e)) from e
+    t0 = time.perf_counter()
+    study = sweep(policies, factors, episodes=args.episodes, progress=not args.no_progress,
+                  randomization=args.randomization)
+    files = write(study, out, plots=not args.no_plots)
+    print((out / "robustness.md").read_text())
     print(f"{len(study['rows'])} rows in {time.perf_counter() - t0:.1f} s; wrote {', '.join(map(str, files))}")
     return 0

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import sys
@@ -247,29 +248,84 @@ def _has_tensorboard() -> bool:
     return True
 
 
+TIMESTEPS_MAX = 10**12
+
+DESCRIPTION = """\
+Train PPO or SAC (stable-baselines3) on the native vector env.
+
+Hyperparameters come from a versioned TOML config (default: the one shipped for
+--algo). The run folder --out holds model.zip and vecnormalize.pkl (the
+observation and reward normalisation statistics, also saved beside every
+checkpoint), checkpoints/, TensorBoard logs under tb/, evaluations.csv
+(periodic scores on held-out benchmark scenarios) and run.json (the exact
+command, config, versions, hardware and wall time).
+
+--resume continues from the newest checkpoint in --out. Its model.zip and
+vecnormalize.pkl are pickled and run code when loaded: only resume runs whose
+folder you trust.
+
+Needs the sb3 extra: pip install 'auv-gym[sb3]'."""
+
+EPILOG = """\
+examples:
+  auv-gym train --algo ppo --timesteps 2048 --out runs/ppo_smoke --no-eval
+  auv-gym train --algo ppo --timesteps 3e6 --seed 0
+  auv-gym train --algo sac --timesteps 1e6 --randomization dr --out runs/sac_dr
+  auv-gym train --algo ppo --timesteps 5e6 --seed 0 --resume"""
+
+
+def _timesteps(text: str) -> int:
+    """``--timesteps``: a whole number of steps (``3e6`` allowed) in [1, TIMESTEPS_MAX]."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid number {text!r}") from None
+    if not (math.isfinite(v) and v == int(v) and 1 <= v <= TIMESTEPS_MAX):
+        raise argparse.ArgumentTypeError(f"{text}: must be a whole number of steps in [1, {TIMESTEPS_MAX:.0e}]")
+    return int(v)
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--algo", choices=["ppo", "sac"], required=True)
-    p.add_argument("--env", default=None, help="registered id (default: the config's)")
-    p.add_argument("--timesteps", type=float, required=True, help="total environment steps")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--config", type=Path, default=None, help="TOML config (default baselines/configs/<algo>.toml)")
-    p.add_argument("--out", type=Path, default=None, help="run folder (default runs/<algo>_seed<seed>)")
-    p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in --out")
+    from auv_gym.cli import int_in
+
+    p.add_argument("--algo", choices=["ppo", "sac"], required=True, help="the algorithm")
+    p.add_argument("--env", default=None, metavar="ID", help="registered id (default: the config's)")
+    p.add_argument("--timesteps", type=_timesteps, required=True, metavar="N",
+                   help="total environment steps, e.g. 2048 or 3e6")
+    p.add_argument("--seed", type=int_in(0, 2**32 - 1), default=0, help="seed of the run (default: 0)")
+    p.add_argument("--config", type=Path, default=None, metavar="FILE",
+                   help="TOML config (default: the shipped config of --algo)")
+    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="run folder (default: runs/<algo>_seed<seed>)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue from the newest checkpoint in --out (loads pickled files: trust them)")
     p.add_argument("--no-eval", action="store_true", help="skip the periodic held-out evaluation")
-    p.add_argument("--no-progress", action="store_true")
-    p.add_argument("--checkpoint-every", type=int, default=100_000)
-    p.add_argument("--randomization", default=None,
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--checkpoint-every", type=int_in(1), default=100_000, metavar="N",
+                   help="save a checkpoint every N environment steps, N >= 1 (default: 100000)")
+    p.add_argument("--randomization", default=None, metavar="SPEC",
                    help="domain randomisation for training: a preset (dr, none) or a .json/.toml file")
 
 
 def run(args: argparse.Namespace) -> int:
-    out = args.out or Path("runs") / f"{args.algo}_seed{args.seed}"
+    from auv_gym.cli import UsageError, check_out_dir
+
+    out = check_out_dir(args.out or Path("runs") / f"{args.algo}_seed{args.seed}")
+    if args.config is not None and not args.config.is_file():
+        raise UsageError(f"--config {args.config}: no such file")
+    if args.randomization is not None:
+        from auv_gym.randomization import resolve
+
+        try:
+            resolve(args.randomization)
+        except ValueError as e:
+            raise UsageError(str(e)) from e
     try:
-        rec = train(args.algo, args.env, int(args.timesteps), args.seed, out, config=args.config,
-                    resume=args.resume, progress=not args.no_progress, eval_enabled=not args.no_eval,
-                    checkpoint_every=args.checkpoint_every, randomization=args.randomization)
-    except (ValueError, FileNotFoundError) as e:
-        print(f"auv-gym train: error: {e}", file=sys.stderr)
-        return 2
+        import stable_baselines3  # noqa: F401
+    except ImportError as e:
+        raise ImportError("training needs stable-baselines3: pip install 'auv-gym[sb3]'") from e
+    rec = train(args.algo, args.env, args.timesteps, args.seed, out, config=args.config,
+                resume=args.resume, progress=not args.no_progress, eval_enabled=not args.no_eval,
+                checkpoint_every=args.checkpoint_every, randomization=args.randomization)
     print(f"trained {rec['algo']} seed {rec['seed']}: {rec['timesteps']} steps in {rec['wall_time_s']} s -> {out}")
     return 0

@@ -131,5 +131,5 @@ def test_docs_quote_the_committed_tables() -> None:
 
 def test_reproduce_rejects_a_bad_step(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["reproduce", "--out", str(tmp_path), "--dt", "0"]) == 2
-    assert "--dt must be in (0, 0.01]" in capsys.readouterr().err
+    assert "--dt: 0 is out of range: must be in [2e-05, 0.01]" in capsys.readouterr().err
     assert not (tmp_path / "tables.json").exists()

@@ -1,15 +1,44 @@
 """``auv-gym bench``: score policies on the standard suite and write the scoreboard, tables and
-plots. With no arguments it scores the built-in baselines (tuned NFTSM and NTSMC, their
-paper-gain variants, zero and random references) and the shipped trained agents."""
+plots (the text of ``auv-gym bench --help`` is :data:`DESCRIPTION` and :data:`EPILOG`)."""
 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
+from auv_gym.cli import TRUST, UsageError, check_out_dir, int_in, note_pickled
+
 DEFAULT_POLICIES = ["nftsm", "ntsmc", "nftsm-paper", "ntsmc-paper", "zero", "random"]
+
+DESCRIPTION = """\
+Score policies on a benchmark suite and write the scoreboard, tables and plots.
+
+With no --policy it scores the built-in baselines (tuned NFTSM and NTSMC, their
+paper-gain variants, the zero and random references) and the trained agents
+shipped with the package. The tuned NFTSM is always run: it is the score's
+reference (score 1).
+
+A policy is one of:
+  nftsm, ntsmc             the model-based baselines with the tuned gains
+  nftsm-paper, ntsmc-paper the same with the paper's gains
+  zero, random             reference policies
+  PATH.zip                 a stable-baselines3 model (PPO, SAC, TD3, A2C); a
+                           vecnormalize.pkl beside it normalises the observations
+  MODULE:ATTRIBUTE         a Python callable f(obs_batch) -> action_batch, or an
+                           object with SB3's predict()
+
+""" + TRUST
+
+EPILOG = """\
+examples:
+  auv-gym bench
+  auv-gym bench --episodes 2 --no-plots --out out/bench_quick
+  auv-gym bench --policy nftsm --policy zero --scenarios paper_line,circle_calm
+  auv-gym bench --policy runs/ppo_seed0/model.zip --out out/bench_ppo
+
+Writes results.json, scoreboard.csv, scoreboard.md and (unless --no-plots) PNG
+plots to --out, and prints the scoreboard."""
 
 
 def shipped_agents() -> list[str]:
@@ -19,31 +48,55 @@ def shipped_agents() -> list[str]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--policy", action="append", default=None,
-                   help="policy to score (repeatable): nftsm, ntsmc, nftsm-paper, ntsmc-paper, zero, random, "
-                        "a path to an SB3 .zip, or module:attribute (default: baselines and shipped agents)")
-    p.add_argument("--suite", default="v0", help="suite name (default v0)")
-    p.add_argument("--scenarios", default=None, help="comma-separated scenario names (default: all)")
-    p.add_argument("--episodes", type=int, default=None, help="episodes per scenario (default: the suite's)")
-    p.add_argument("--out", default="out/bench", help="output folder (default out/bench)")
+    p.add_argument("--policy", action="append", default=None, metavar="SPEC",
+                   help="policy to score (repeatable; see above; default: the baselines and the shipped agents)")
+    p.add_argument("--suite", default="v0", help="suite name (default: v0)")
+    p.add_argument("--scenarios", default=None, metavar="NAMES",
+                   help="comma-separated scenario names (default: all of the suite's)")
+    p.add_argument("--episodes", type=int_in(1), default=None, metavar="N",
+                   help="episodes per scenario (default: the suite's)")
+    p.add_argument("--out", default="out/bench", metavar="DIR", help="output folder (default: out/bench)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def parse_names(text: str | None, option: str) -> list[str] | None:
+    """A comma-separated list of names (None: not given); an empty list is a usage error."""
+    if text is None:
+        return None
+    names = [s.strip() for s in text.split(",") if s.strip()]
+    if not names:
+        raise UsageError(f"{option} {text!r}: no names given; expected comma-separated names")
+    return names
+
+
 def run(args: argparse.Namespace) -> int:
-    from auv_gym.benchmark import run_benchmark
+    from auv_gym.benchmark import get_suite, load_policy, run_benchmark
     from auv_gym.benchmark.report import scoreboard_markdown
 
+    # everything that can be checked is checked before the run, which can take minutes
     policies = args.policy if args.policy else DEFAULT_POLICIES + shipped_agents()
-    scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()] if args.scenarios else None
-    t0 = time.perf_counter()
+    scenarios = parse_names(args.scenarios, "--scenarios")
+    out = check_out_dir(args.out)
     try:
-        res = run_benchmark(policies, suite=args.suite, scenarios=scenarios, episodes=args.episodes,
-                            progress=not args.no_progress)
-    except (ValueError, FileNotFoundError) as e:
-        print(f"auv-gym bench: error: {e}", file=sys.stderr)
-        return 2
-    files = res.write(args.out, plots=not args.no_plots)
+        get_suite(args.suite, scenarios)
+    except ValueError as e:
+        raise UsageError(str(e)) from e
+    note_pickled("auv-gym bench", policies)
+    specs = []
+    for p in policies:
+        try:
+            specs.append(load_policy(p))
+        except ValueError as e:
+            # a name or path that does not resolve is a bad argument; a file that exists but
+            # does not load is a failure of that file
+            if p.strip().lower().endswith(".zip") and Path(p.strip()).is_file():
+                raise
+            raise UsageError(str(e)) from e
+    t0 = time.perf_counter()
+    res = run_benchmark(specs, suite=args.suite, scenarios=scenarios, episodes=args.episodes,
+                        progress=not args.no_progress)
+    files = res.write(out, plots=not args.no_plots)
     print(scoreboard_markdown(res))
     print(f"{len(res.policies)} policies x {len(res.scenarios)} scenarios in {time.perf_counter() - t0:.1f} s; "
           f"wrote {', '.join(str(f) for f in files)}")

@@ -19,20 +19,54 @@ import argparse
 __all__ = ["add_arguments", "run"]
 
 
+SIZE_MAX = 1 << 20
+
+DESCRIPTION = """\
+Throughput of the kernel and the bindings, side by side in one run.
+
+Measures the single env (bare and through gymnasium.make, with a no-op env
+through gymnasium.make as the wrapper floor), the native vector env at several
+batch sizes on 1 and 2 threads, independent pure-Python and NumPy
+implementations of the same env, SyncVectorEnv over the single env, the
+kernel's call overhead and the batched NFTSM evaluation.
+
+Every figure is the median of several repeats on the same machine in the same
+run; the repeats are interleaved across measurements, so that a busy spell of a
+shared machine hits all of them alike. Prints a Markdown table and the target
+ratios; --json and --markdown also write them to files. The default run takes
+about a minute and a half."""
+
+EPILOG = """\
+examples:
+  auv-gym perf --quick
+  auv-gym perf --sizes 1 64 1024 --repeats 3
+  auv-gym perf --json out/perf.json --markdown out/perf.md"""
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 4096, 16384],
-                        help="batch sizes of the vector envs (default: 1 64 1024 4096 16384)")
-    parser.add_argument("--repeats", type=int, default=7,
-                        help="interleaved repeats of every measurement; the median is reported")
-    parser.add_argument("--min-time", type=float, default=0.2,
-                        help="seconds per repeat (the number of steps is calibrated to it)")
-    parser.add_argument("--sync-max", type=int, default=1024, help="largest N for SyncVectorEnv (slow)")
-    parser.add_argument("--json", default=None, help="write the raw results to this JSON file")
-    parser.add_argument("--markdown", default=None, help="write the Markdown tables to this file")
+    from auv_gym.cli import float_in, int_in
+
+    parser.add_argument("--sizes", type=int_in(1, SIZE_MAX), nargs="+", default=[1, 64, 1024, 4096, 16384],
+                        metavar="N", help=f"batch sizes of the vector envs, in [1, {SIZE_MAX}] "
+                                          "(default: 1 64 1024 4096 16384)")
+    parser.add_argument("--repeats", type=int_in(1, 1000), default=7, metavar="N",
+                        help="interleaved repeats of every measurement; the median is reported (default: 7)")
+    parser.add_argument("--min-time", type=float_in(0.0, 60.0, lo_open=True), default=0.2, metavar="SECONDS",
+                        help="seconds per repeat, in (0, 60]; the number of steps is calibrated to it "
+                             "(default: 0.2)")
+    parser.add_argument("--sync-max", type=int_in(0, SIZE_MAX), default=1024, metavar="N",
+                        help="largest N for SyncVectorEnv, which is slow (default: 1024)")
+    parser.add_argument("--json", default=None, metavar="FILE", help="write the raw results to this JSON file")
+    parser.add_argument("--markdown", default=None, metavar="FILE", help="write the Markdown tables to this file")
     parser.add_argument("--quick", action="store_true", help="tiny sizes and one short repeat (smoke test)")
 
 
 def run(args: argparse.Namespace) -> int:
+    from auv_gym.cli import check_out_file
     from auv_gym.perf.bench import main
 
+    # the output files are checked before the measurements, which take minutes
+    for option, path in (("--json", args.json), ("--markdown", args.markdown)):
+        if path is not None:
+            check_out_file(path, option)
     return main(args)

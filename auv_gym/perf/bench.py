@@ -202,10 +202,10 @@ def main(args: argparse.Namespace) -> int:
     report = build_report(res, sizes, sync_max, eval_n)
     print()
     print(report["markdown"])
-    if args.json:
-        Path(args.json).write_text(json.dumps(report, indent=1))
-    if args.markdown:
-        Path(args.markdown).write_text(report["markdown"])
+    for path, text in ((args.json, json.dumps(report, indent=1)), (args.markdown, report["markdown"])):
+        if path:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+            Path(path).write_text(text)
     return 0
 
 
