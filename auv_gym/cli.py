@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-__all__ = ["COMMANDS", "UsageError", "check_out_dir", "check_out_file", "main", "note_pickled"]
+__all__ = ["COMMANDS", "UsageError", "check_out_dir", "check_out_file", "load_policies", "main", "note_pickled"]
 
 #: command -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -165,22 +165,47 @@ def check_out_file(path: str | os.PathLike[str], option: str) -> Path:
     return p
 
 
-def note_pickled(prog: str, specs: Sequence[str]) -> None:
+def note_pickled(prog: str, specs: Sequence[Any]) -> None:
     """Prints the one-line trust notice for every SB3 ``.zip`` policy in ``specs`` that is not
-    one of the package's own files."""
+    one of the package's own files (specs that are not strings are skipped)."""
     import auv_gym
 
     pkg = Path(auv_gym.__file__).resolve().parent
     for s in specs:
-        s = s.strip()
-        if not s.lower().endswith(".zip"):
+        if not isinstance(s, str) or not s.strip().lower().endswith(".zip"):
             continue
+        s = s.strip()
         path = Path(s).resolve()
         if path.is_relative_to(pkg) or not path.is_file():
             continue
         files = [path.name] + (["vecnormalize.pkl"] if path.with_name("vecnormalize.pkl").is_file() else [])
         print(f"{prog}: note: loading pickled files from {path.parent} ({', '.join(files)}); "
               "only load files you trust", file=sys.stderr)
+
+
+def load_policies(prog: str, specs: Sequence[Any]) -> list[Any]:
+    """Resolves ``--policy`` specs before a run (PolicySpec objects pass through), after the
+    trust notice of :func:`note_pickled`.
+
+    Raises:
+        UsageError: a name, path or ``module:attribute`` that does not resolve.
+        ValueError: a model file that exists but does not load (a runtime error).
+    """
+    from auv_gym.benchmark.policies import PolicySpec, load_policy
+
+    note_pickled(prog, specs)
+    out: list[Any] = []
+    for p in specs:
+        if isinstance(p, PolicySpec):
+            out.append(p)
+            continue
+        try:
+            out.append(load_policy(p))
+        except ValueError as e:
+            if p.strip().lower().endswith(".zip") and Path(p.strip()).is_file():
+                raise
+            raise UsageError(str(e)) from e
+    return out
 
 
 def _message(e: BaseException) -> str:

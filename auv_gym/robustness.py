@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_gym.cli import TRUST, UsageError, check_out_dir, int_in, note_pickled
+from auv_gym.cli import TRUST, UsageError, check_out_dir, int_in, load_policies
 from auv_gym.config import PARAMS_PRESETS
 
 __all__ = ["FACTORS", "Factor", "parse_factor", "sweep"]
@@ -341,7 +341,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from auv_gym.benchmark import load_policy
     from auv_gym.randomization import resolve
 
     # every argument is checked before the sweep, which can take minutes
@@ -361,14 +360,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--factor {names[0]} given twice: give each factor once, with all its values")
     out = check_out_dir(args.out)
     policies = args.policy or ["nftsm", "ntsmc"]
-    note_pickled("auv-gym robustness", policies)
-    for p in policies:
-        try:
-            load_policy(p)
-        except ValueError as e:
-            if p.strip().lower().endswith(".zip") and Path(p.strip()).is_file():
-                raise  # the file exists but does not load: a runtime error
-            raise UsageError(str(e)) from e
+    load_policies("auv-gym robustness", policies)
     t0 = time.perf_counter()
     study = sweep(policies, factors, episodes=args.episodes, progress=not args.no_progress,
                   randomization=args.randomization)

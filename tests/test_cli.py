@@ -365,3 +365,17 @@ def test_process_exit_codes(agent: Path, tmp_path: Path) -> None:
     p = _cli("train", "--algo", "ppo", "--timesteps", "0", cwd=tmp_path)
     assert p.returncode == 2
     _one_error_line(p.stderr, "train")
+
+
+def test_policy_specs_resolve_before_the_run(capsys: pytest.CaptureFixture[str]) -> None:
+    """bench and robustness resolve every --policy first; PolicySpec objects (as a registry of
+    shipped agents may give) pass through, without a note."""
+    from auv_gym.benchmark import load_policy
+    from auv_gym.cli import UsageError, load_policies
+
+    zero = load_policy("zero")
+    got = load_policies("auv-gym bench", [zero, "nftsm"])
+    assert got[0] is zero and got[1].name == "NFTSM"
+    assert capsys.readouterr().err == ""
+    with pytest.raises(UsageError, match="cannot import policy"):
+        load_policies("auv-gym bench", ["no_such_module_xyz:f"])

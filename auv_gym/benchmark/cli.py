@@ -7,7 +7,7 @@ import argparse
 import time
 from pathlib import Path
 
-from auv_gym.cli import TRUST, UsageError, check_out_dir, int_in, note_pickled
+from auv_gym.cli import TRUST, UsageError, check_out_dir, int_in, load_policies
 
 DEFAULT_POLICIES = ["nftsm", "ntsmc", "nftsm-paper", "ntsmc-paper", "zero", "random"]
 
@@ -71,7 +71,7 @@ def parse_names(text: str | None, option: str) -> list[str] | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from auv_gym.benchmark import get_suite, load_policy, run_benchmark
+    from auv_gym.benchmark import get_suite, run_benchmark
     from auv_gym.benchmark.report import scoreboard_markdown
 
     # everything that can be checked is checked before the run, which can take minutes
@@ -82,17 +82,7 @@ def run(args: argparse.Namespace) -> int:
         get_suite(args.suite, scenarios)
     except ValueError as e:
         raise UsageError(str(e)) from e
-    note_pickled("auv-gym bench", policies)
-    specs = []
-    for p in policies:
-        try:
-            specs.append(load_policy(p))
-        except ValueError as e:
-            # a name or path that does not resolve is a bad argument; a file that exists but
-            # does not load is a failure of that file
-            if p.strip().lower().endswith(".zip") and Path(p.strip()).is_file():
-                raise
-            raise UsageError(str(e)) from e
+    specs = load_policies("auv-gym bench", policies)
     t0 = time.perf_counter()
     res = run_benchmark(specs, suite=args.suite, scenarios=scenarios, episodes=args.episodes,
                         progress=not args.no_progress)
