@@ -308,6 +308,22 @@ def test_an_unexpected_exception_names_its_type(monkeypatch: pytest.MonkeyPatch,
     assert _one_error_line(capsys.readouterr().err, "demo") == "auv-gym demo: error: AssertionError"
 
 
+def test_a_rust_panic_is_one_line_too(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    """pyo3's PanicException derives from BaseException, not Exception."""
+    import auv_gym.demo
+
+    class PanicException(BaseException):
+        pass
+
+    def panic(args: Any) -> int:
+        raise PanicException("index out of bounds\nnote: run with RUST_BACKTRACE=1")
+
+    monkeypatch.setattr(auv_gym.demo, "run", panic)
+    assert main(["demo"]) == 1
+    assert (_one_error_line(capsys.readouterr().err, "demo")
+            == "auv-gym demo: error: PanicException: index out of bounds")
+
+
 def test_library_errors_name_the_file(agent: Path, tmp_path: Path) -> None:
     from auv_gym.benchmark import load_policy
 
