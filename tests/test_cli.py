@@ -115,17 +115,11 @@ def test_perf_checks_its_output_files_first(option: str, a_file: Path, tmp_path:
     assert "is a folder" in _one_error_line(capsys.readouterr().err, "perf")
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes to read-only folders")
-def test_out_in_a_read_only_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                   capsys: pytest.CaptureFixture[str]) -> None:
+def test_out_in_a_folder_that_cannot_be_written(monkeypatch: pytest.MonkeyPatch,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    # /sys refuses new files even to root (who ignores mode bits, so a chmod'ed folder would not do)
     _forbid(monkeypatch, "auv_gym.reproduce.run_cases")
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o500)
-    try:
-        assert main(["reproduce", "--out", str(ro / "paper")]) == 2
-    finally:
-        ro.chmod(0o700)
+    assert main(["reproduce", "--out", "/sys/auv-gym-test/paper"]) == 2
     assert "cannot write" in _one_error_line(capsys.readouterr().err, "reproduce")
 
 
