@@ -1,5 +1,6 @@
 //! The only conversion from `auv_core`'s error enum to Python exceptions.
 
+use auv_core::error::readable;
 use auv_core::AuvError;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::PyErr;
@@ -17,15 +18,25 @@ impl From<PyAuvError> for PyErr {
     fn from(e: PyAuvError) -> PyErr {
         match &e.0 {
             AuvError::InvalidConfig { field, value, reason } => {
-                PyValueError::new_err(format!("invalid {field} = {value}: {reason}"))
+                PyValueError::new_err(format!("invalid {field} = {}: {}", readable(value), readable(reason)))
             }
             AuvError::ShapeMismatch { what, expected, got } => {
                 PyValueError::new_err(format!("{what} has the wrong shape: expected {expected}, got {got}"))
             }
-            AuvError::NonFinite { quantity, env_index, value } => PyValueError::new_err(format!(
-                "{quantity} of env {env_index} is {value}; actions must be finite (check the policy output for NaN/inf)"
-            )),
+            AuvError::NonFinite { quantity, env_index, value } => {
+                let value = readable(&value.to_string());
+                PyValueError::new_err(if quantity.starts_with("action") {
+                    format!(
+                        "{quantity} of env {env_index} is {value}; actions must be finite (check the policy output \
+                         for NaN/inf)"
+                    )
+                } else {
+                    // an observation, a state, a controller's memory or command: name it, not the actions
+                    format!("{quantity} of env {env_index} is {value}: it must be finite")
+                })
+            }
             AuvError::Parse(msg) => {
+                let msg = readable(msg);
                 if msg.starts_with("invalid type") {
                     PyTypeError::new_err(format!("configuration: {msg}"))
                 } else {

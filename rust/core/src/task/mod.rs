@@ -373,6 +373,19 @@ impl TaskConfig {
             return Err(AuvError::invalid("substeps", self.substeps, "must be an integer in [1, 1000]"));
         }
         check_range_open_lo("horizon_s", self.horizon_s, 0.0, 1e5)?;
+        let steps = (self.horizon_s / self.dt_s).round();
+        if steps > f64::from(u32::MAX) {
+            return Err(AuvError::invalid(
+                "horizon_s",
+                self.horizon_s,
+                format!(
+                    "with dt_s = {} an episode would be {steps:e} control steps, more than the 2^32 - 1 = {} \
+                     allowed; raise dt_s or shorten horizon_s",
+                    self.dt_s,
+                    u32::MAX
+                ),
+            ));
+        }
         if self.max_steps() < 1 {
             return Err(AuvError::invalid(
                 "horizon_s",
@@ -659,6 +672,17 @@ mod tests {
         assert!(matches!(c.validate(), Err(AuvError::InvalidConfig { field, .. }) if field == "dt_s"));
         let c = TaskConfig { substeps: 0, ..TaskConfig::default() };
         assert!(matches!(c.validate(), Err(AuvError::InvalidConfig { field, .. }) if field == "substeps"));
+    }
+
+    #[test]
+    fn too_many_steps_is_named_as_such_and_tiny_numbers_print_readably() {
+        let c = TaskConfig { dt_s: 1e-7, horizon_s: 1e5, ..TaskConfig::default() };
+        let msg = c.validate().unwrap_err().to_string();
+        assert!(msg.contains("1e12 control steps") && msg.contains("2^32 - 1"), "{msg}");
+        assert!(msg.contains("dt_s = 1e-7"), "{msg}");
+        let c = TaskConfig { dt_s: 1e-300, ..TaskConfig::default() };
+        let msg = c.validate().unwrap_err().to_string();
+        assert!(msg.contains("1e-300") && msg.len() < 200, "{msg}");
     }
 
     #[test]
