@@ -1,30 +1,49 @@
 """Task configuration: named presets and the keyword arguments of the envs.
 
 The Rust kernel owns the defaults (``auv_gym._core.default_config_json()``) and validates
-every range; this module maps keyword arguments onto that configuration, fills partial
-sub-dicts from named presets, and rejects wrong *types* with ``TypeError`` before anything
-reaches Rust. Range errors come back from Rust as ``ValueError`` naming the field, the value
-and the allowed range.
+every range; this module maps keyword arguments onto that configuration, fills the fields a
+partial sub-dict leaves out with the defaults of its ``kind`` (:data:`DISTURBANCE_DEFAULTS`,
+:data:`TRAJECTORY_DEFAULTS`, :data:`INIT_DEFAULTS`), rejects fields the kind does not take with
+``ValueError`` and wrong *types* with ``TypeError`` before anything reaches Rust. Range errors
+come back from Rust as ``ValueError`` naming the field, the value and the allowed range.
+
+Scalars follow one rule everywhere (:func:`as_real`, :func:`as_int`, :func:`check_seed`): a real
+number is any :class:`numbers.Real` (Python or NumPy scalars, ``np.float32`` included), an
+integer any :class:`numbers.Integral` (``np.int64`` included); ``bool`` is neither.
 """
 
 from __future__ import annotations
 
 import copy
+import decimal
 import json
 import math
+import numbers
+import re
 from collections.abc import Mapping
 from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode
 
 from auv_gym import _core
 
 __all__ = [
+    "DISTURBANCE_DEFAULTS",
     "DISTURBANCE_PRESETS",
+    "INIT_DEFAULTS",
     "INIT_PRESETS",
     "PARAMS_PRESETS",
     "TASK_VERSIONS",
+    "TRAJECTORY_DEFAULTS",
     "TRAJECTORY_PRESETS",
+    "as_int",
+    "as_real",
     "build_config",
+    "check_seed",
     "default_config",
+    "fmt_num",
+    "parse_autoreset_mode",
 ]
 
 #: The paper's line (cases 1 and 3): x_d = 0.5 t + 1, y_d = 0.25 t + 0.5.
@@ -36,9 +55,8 @@ PAPER_LINE: dict[str, Any] = {
     "direction_rad": math.atan2(0.25, 0.5),
 }
 
-#: Named reference trajectories. A dict passed as ``trajectory=`` with a ``kind`` key is filled
-#: from the preset of that kind (``"line"``, ``"circle"``, ``"lemniscate"``, ``"lawnmower"``),
-#: so only the fields that differ need to be given.
+#: Named reference trajectories. A dict passed as ``trajectory=`` with a ``kind`` key takes the
+#: fields it leaves out from :data:`TRAJECTORY_DEFAULTS` (the preset named after the kind).
 TRAJECTORY_PRESETS: dict[str, dict[str, Any]] = {
     "paper_line": PAPER_LINE,
     "line": PAPER_LINE,
@@ -55,6 +73,28 @@ TRAJECTORY_PRESETS: dict[str, dict[str, Any]] = {
     "lawnmower": {"kind": "lawnmower", "x0_m": 0.0, "y0_m": 0.0, "direction_rad": 0.0, "leg_length_m": 20.0,
                   "spacing_m": 6.0, "speed_m_s": 0.75, "num_legs": 4, "turn_duration_s": 17.5,
                   "first_turn_left": True},
+}
+
+#: The defaults of each trajectory kind: a ``trajectory=`` dict with ``"kind": k`` takes the
+#: fields it leaves out from ``TRAJECTORY_DEFAULTS[k]``; a field not listed there raises
+#: ``ValueError``. ``line``: the paper's line (from (1, 0.5) m at 0.559 m/s, direction
+#: atan2(0.25, 0.5)); ``circle``: centre (0, 0), radius 5 m, 0.15 rad/s, phase 0;
+#: ``lemniscate``: centre (0, 0), 20 m x 8 m, 0.06 rad/s, phase 0; ``lawnmower``: from (0, 0)
+#: along x, 4 legs of 20 m, 6 m apart, 0.75 m/s, 17.5 s turns, first turn left.
+TRAJECTORY_DEFAULTS: dict[str, dict[str, Any]] = {
+    k: {f: v for f, v in TRAJECTORY_PRESETS[k].items() if f != "kind"}
+    for k in ("line", "circle", "lemniscate", "lawnmower")
+}
+
+#: The defaults of each disturbance kind (``disturbance=`` dicts): a dict with ``"kind": k``
+#: takes the fields it leaves out from ``DISTURBANCE_DEFAULTS[k]``, and a field not listed
+#: there raises ``ValueError``. ``none``: no fields; ``constant``: ``d_u = d_v = d_r = 0``
+#: (m/s², rad/s²); ``uniform_constant``: each range ``[0, 0]`` (no disturbance on a channel
+#: that is not given). The time-varying kinds belong in ``randomization.accel``.
+DISTURBANCE_DEFAULTS: dict[str, dict[str, Any]] = {
+    "none": {},
+    "constant": {"d_u": 0.0, "d_v": 0.0, "d_r": 0.0},
+    "uniform_constant": {"d_u": [0.0, 0.0], "d_v": [0.0, 0.0], "d_r": [0.0, 0.0]},
 }
 
 #: Named disturbance settings.
@@ -81,7 +121,19 @@ PARAMS_PRESETS: dict[str, dict[str, float]] = {
 }
 PARAMS_PRESETS["prestero"] = {**PARAMS_PRESETS["paper"], "nr_dot_kgm2": -4.88}
 
+#: The defaults of each initial-state kind (``init=`` dicts), as for
+#: :data:`DISTURBANCE_DEFAULTS`: ``fixed`` at rest at the origin with heading 0 (the paper's
+#: start); ``random`` within 1 m of the reference's start, heading within pi/4 of its course,
+#: surge in [0, 0.5] m/s (the kernel's default).
+INIT_DEFAULTS: dict[str, dict[str, Any]] = {
+    "fixed": {k: v for k, v in INIT_PRESETS["paper"].items() if k != "kind"},
+    "random": {k: v for k, v in INIT_PRESETS["random"].items() if k != "kind"},
+}
+
 _SCALARS = ("tau_u_max_n", "tau_r_max_nm", "dt_s", "horizon_s", "lost_track_m")
+
+#: How deep a configuration may nest (the schema itself is 4 levels deep).
+MAX_DEPTH = 16
 
 
 def default_config() -> dict[str, Any]:
@@ -90,8 +142,94 @@ def default_config() -> dict[str, Any]:
     return cfg
 
 
+def fmt_num(x: Any) -> str:
+    """A number as a message shows it: ``repr`` for a float (shortest round trip, in exponent
+    form below 1e-4 and from 1e16 up), an int as is up to 16 digits, else 6 significant
+    digits in exponent form (``10**400`` is ``1e+400``)."""
+    if isinstance(x, bool) or not isinstance(x, numbers.Real):
+        return repr(x)
+    if isinstance(x, numbers.Integral):
+        i = int(x)
+        if abs(i) < 10**16:
+            return str(i)
+        mantissa, exp = f"{decimal.Decimal(i):.6e}".split("e")
+        return f"{mantissa.rstrip('0').rstrip('.')}e{exp}"
+    f = float(x)
+    return repr(f)
+
+
 def _is_number(x: object) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool)
+    return isinstance(x, numbers.Real) and not isinstance(x, bool | np.bool_)
+
+
+def as_real(value: Any, field: str) -> float:
+    """``value`` as a finite float: any :class:`numbers.Real` but ``bool`` (Python and NumPy
+    scalars alike).
+
+    Raises:
+        TypeError: not a real number (``bool`` included).
+        ValueError: NaN, infinite, or too large for a float (``10**400``).
+    """
+    if not _is_number(value):
+        raise TypeError(f"{field} must be a real number, got {type(value).__name__} {value!r}")
+    try:
+        f = float(value)
+    except OverflowError:
+        raise ValueError(f"invalid {field} = {fmt_num(value)}: must be finite (it is too large for a float)") from None
+    if not math.isfinite(f):
+        raise ValueError(f"invalid {field} = {fmt_num(f)}: must be finite")
+    return f
+
+
+def as_int(value: Any, field: str, lo: int | None = None, hi: int | None = None) -> int:
+    """``value`` as an int: any :class:`numbers.Integral` but ``bool`` (``np.int64``
+    included), in ``[lo, hi]`` where given.
+
+    Raises:
+        TypeError: not an integer (``1.0`` and ``True`` included).
+        ValueError: outside ``[lo, hi]``.
+    """
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{field} must be an int, got {type(value).__name__} {value!r}")
+    i = int(value)
+    if lo is not None and i < lo:
+        raise ValueError(f"invalid {field} = {fmt_num(i)}: must be an integer >= {lo}")
+    if hi is not None and i > hi:
+        raise ValueError(f"invalid {field} = {fmt_num(i)}: must be an integer <= {hi}")
+    return i
+
+
+def check_seed(seed: Any, field: str = "seed") -> int | None:
+    """A reset seed: ``None`` or an integer >= 0 (:func:`as_int`), as the native vector envs
+    read it. Gymnasium's ``seeding.np_random`` takes a Python int only (and so ``True``); here
+    NumPy integers are accepted and ``bool`` is not, the same in every env.
+
+    Raises:
+        TypeError: not ``None`` or an integer.
+        ValueError: a negative integer.
+    """
+    return None if seed is None else as_int(seed, field, 0)
+
+
+def parse_autoreset_mode(mode: Any) -> AutoresetMode:
+    """An ``autoreset_mode`` argument as Gymnasium's :class:`~gymnasium.vector.AutoresetMode`:
+    the enum itself, or its name or value in any case (``"next_step"``, ``"NEXT_STEP"``,
+    ``"NextStep"``, ``"nextstep"``; ``-`` for ``_`` too).
+
+    Raises:
+        ValueError: another string or object, naming the accepted ones.
+    """
+    if isinstance(mode, AutoresetMode):
+        return mode
+    if isinstance(mode, str):
+        key = mode.strip().lower().replace("-", "_")
+        for m in AutoresetMode:
+            if key in (m.name.lower(), str(m.value).lower(), m.name.lower().replace("_", "")):
+                return m
+    raise ValueError(
+        f"invalid autoreset_mode = {mode!r}: expected an AutoresetMode or one of "
+        f"{[m.name.lower() for m in AutoresetMode]} (names or values, any case)"
+    )
 
 
 #: Fields whose values are names (strings), and the allowed names where Python checks them.
@@ -100,46 +238,59 @@ _NAME_FIELDS: dict[str, tuple[str, ...] | None] = {
     "context": ("off", "info", "observation"),
 }
 #: Fields whose values are integers >= 0 (the rest are real numbers).
-_INT_FIELDS = ("substeps", "delay_steps")
+_INT_FIELDS = ("substeps", "delay_steps", "num_legs", "num_harmonics")
+_U32_MAX = 2**32 - 1  # the kernel holds them as u32 (their own ranges are the kernel's)
 
 
-def check_types(value: Any, path: str) -> None:
-    """Types only, for a configuration or any part of it (ranges are the kernel's): names are
-    strings (:data:`_NAME_FIELDS`), ``first_turn_left`` a bool, :data:`_INT_FIELDS` integers
-    >= 0, every other leaf a finite real number (or a list of them).
+def _short(path: str) -> str:
+    return path if len(path) <= 200 else f"{path[:120]}...{path[-60:]}"
+
+
+def plain(value: Any, path: str, depth: int = 0) -> Any:
+    """A configuration (or any part of it) as plain JSON values, its types checked (ranges are
+    the kernel's): names are strings (:data:`_NAME_FIELDS`), ``first_turn_left`` a bool,
+    :data:`_INT_FIELDS` integers >= 0 (:func:`as_int`), every other leaf a finite real number
+    (:func:`as_real`) or a list of them (lists, tuples and NumPy arrays). A fresh copy.
 
     Raises:
         TypeError: a value of the wrong type, naming its dotted path.
-        ValueError: a non-finite number, a negative integer or an unknown context name.
+        ValueError: a non-finite number, a negative integer, an unknown context name, or
+            nesting deeper than :data:`MAX_DEPTH`.
     """
+    if depth > MAX_DEPTH:
+        raise ValueError(f"invalid {_short(path)}: the configuration nests more than {MAX_DEPTH} levels deep")
     if isinstance(value, Mapping):
+        out: dict[str, Any] = {}
         for k, v in value.items():
             if not isinstance(k, str):
-                raise TypeError(f"{path}: keys must be strings, got {k!r}")
+                raise TypeError(f"{_short(path)}: keys must be strings, got {k!r}")
             sub = f"{path}.{k}" if path else k
             if k in _NAME_FIELDS:
                 if not isinstance(v, str):
-                    raise TypeError(f"{sub} must be a string, got {type(v).__name__} {v!r}")
+                    raise TypeError(f"{_short(sub)} must be a string, got {type(v).__name__} {v!r}")
                 allowed = _NAME_FIELDS[k]
                 if allowed is not None and v not in allowed:
-                    raise ValueError(f"invalid {sub} = {v!r}: expected one of {list(allowed)}")
+                    raise ValueError(f"invalid {_short(sub)} = {v!r}: expected one of {list(allowed)}")
+                out[k] = v
             elif k == "first_turn_left":
-                if not isinstance(v, bool):
-                    raise TypeError(f"{sub} must be a bool, got {type(v).__name__} {v!r}")
+                if not isinstance(v, bool | np.bool_):
+                    raise TypeError(f"{_short(sub)} must be a bool, got {type(v).__name__} {v!r}")
+                out[k] = bool(v)
             elif k in _INT_FIELDS:
-                if not isinstance(v, int) or isinstance(v, bool):
-                    raise TypeError(f"{sub} must be an int, got {type(v).__name__} {v!r}")
-                if v < 0:
-                    raise ValueError(f"invalid {sub} = {v}: must be an integer >= 0")
+                out[k] = as_int(v, _short(sub), 0, _U32_MAX)
             else:
-                check_types(v, sub)
-    elif isinstance(value, list | tuple):
-        for i, v in enumerate(value):
-            check_types(v, f"{path}[{i}]")
-    elif not _is_number(value):
-        raise TypeError(f"{path} must be a real number, got {type(value).__name__} {value!r}")
-    elif not math.isfinite(value):
-        raise ValueError(f"invalid {path} = {value}: must be finite")
+                out[k] = plain(v, sub, depth + 1)
+        return out
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, list | tuple):
+        return [plain(v, f"{path}[{i}]", depth + 1) for i, v in enumerate(value)]
+    return as_real(value, _short(path))
+
+
+def check_types(value: Any, path: str) -> None:
+    """:func:`plain` without its result: raises as it does."""
+    plain(value, path)
 
 
 def _named(presets: Mapping[str, Mapping[str, Any]], name: str, field: str) -> dict[str, Any]:
@@ -148,26 +299,52 @@ def _named(presets: Mapping[str, Mapping[str, Any]], name: str, field: str) -> d
     return copy.deepcopy(dict(presets[name]))
 
 
-def _trajectory(spec: Any) -> dict[str, Any]:
+def _with_defaults(value: Mapping[str, Any], defaults: Mapping[str, Mapping[str, Any]], field: str,
+                   hint: str = "") -> dict[str, Any]:
+    """``value`` (a dict with a ``kind``) over the defaults of its kind; a field the kind does
+    not take raises ``ValueError``."""
+    kind = value.get("kind")
+    if not isinstance(kind, str):
+        raise TypeError(f"{field} dict needs a string 'kind' (one of {list(defaults)}), got {kind!r}")
+    if kind not in defaults:
+        raise ValueError(f"invalid {field}.kind = {kind!r}: expected one of {list(defaults)}{hint}")
+    fields = defaults[kind]
+    extra = [k for k in value if k != "kind" and k not in fields]
+    if extra:
+        takes = f"takes {sorted(fields)}" if fields else "takes no other fields"
+        raise ValueError(f"invalid {field}.{extra[0]}: not a field of kind {kind!r} ({field} of kind {kind!r} "
+                         f"{takes})")
+    return {"kind": kind, **copy.deepcopy(dict(fields)), **{k: v for k, v in value.items() if k != "kind"}}
+
+
+def _trajectory(spec: Any, field: str = "trajectory") -> dict[str, Any]:
     if isinstance(spec, str):
         if spec == "random":
             return {"source": "random", "family": default_family()}
-        return {"source": "fixed", "trajectory": _named(TRAJECTORY_PRESETS, spec, "trajectory")}
+        return {"source": "fixed", "trajectory": _named(TRAJECTORY_PRESETS, spec, field)}
     if not isinstance(spec, Mapping):
-        raise TypeError(f"trajectory must be a preset name or a dict, got {type(spec).__name__}")
+        raise TypeError(f"{field} must be a preset name or a dict, got {type(spec).__name__}")
     spec = dict(spec)
-    if spec.get("source") == "random":
-        family = {**default_family(), **dict(spec.get("family", {}))}
-        return {**spec, "family": family}
     if "source" in spec:
-        if spec["source"] != "fixed":
-            raise ValueError(f"invalid trajectory.source = {spec['source']!r}: expected 'fixed' or 'random'")
-        return {"source": "fixed", "trajectory": _trajectory(spec["trajectory"])["trajectory"]}
-    kind = spec.get("kind")
-    if not isinstance(kind, str):
-        raise TypeError("trajectory dict needs a string 'kind' (line, circle, lemniscate, lawnmower)")
-    base = _named(TRAJECTORY_PRESETS, kind, "trajectory.kind")
-    return {"source": "fixed", "trajectory": {**base, **spec}}
+        source = spec["source"]
+        if source == "random":
+            extra = sorted(set(spec) - {"source", "family"})
+            if extra:
+                raise ValueError(f"invalid {field}.{extra[0]}: a random trajectory takes only 'family'")
+            family = spec.get("family", {})
+            if not isinstance(family, Mapping):
+                raise TypeError(f"{field}.family must be a dict, got {type(family).__name__}")
+            return {"source": "random", "family": {**default_family(), **dict(family)}}
+        if source != "fixed":
+            raise ValueError(f"invalid {field}.source = {source!r}: expected 'fixed' or 'random'")
+        extra = sorted(set(spec) - {"source", "trajectory"})
+        if extra:
+            raise ValueError(f"invalid {field}.{extra[0]}: a fixed trajectory takes only 'trajectory'")
+        if "trajectory" not in spec:
+            raise ValueError(f"missing {field}.trajectory: a fixed source needs a trajectory (a preset name "
+                             f"of {sorted(TRAJECTORY_PRESETS)} or a dict with a 'kind')")
+        return {"source": "fixed", "trajectory": _trajectory(spec["trajectory"], f"{field}.trajectory")["trajectory"]}
+    return {"source": "fixed", "trajectory": _with_defaults(spec, TRAJECTORY_DEFAULTS, field)}
 
 
 def default_family() -> dict[str, Any]:
@@ -176,21 +353,27 @@ def default_family() -> dict[str, Any]:
     return fam
 
 
-def _merge_named(value: Any, presets: Mapping[str, Mapping[str, Any]], field: str,
-                 base: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def _kind_dict(value: Any, presets: Mapping[str, Mapping[str, Any]], defaults: Mapping[str, Mapping[str, Any]],
+               field: str, hint: str = "") -> dict[str, Any]:
+    """A preset name, or a dict over the defaults of its ``kind``."""
     if isinstance(value, str):
         return _named(presets, value, field)
     if not isinstance(value, Mapping):
         raise TypeError(f"{field} must be a preset name or a dict, got {type(value).__name__}")
-    value = dict(value)
-    kind = value.get("kind")
-    if isinstance(kind, str):
-        same = [p for p in presets.values() if p.get("kind") == kind]
-        start = dict(same[0]) if same else {}
-        if base is not None and base.get("kind") == kind:
-            start = dict(base)
-        return {**start, **value}
-    return {**(dict(base) if base is not None else {}), **value}
+    return _with_defaults(value, defaults, field, hint)
+
+
+def _params(value: Any, base: Mapping[str, Any]) -> dict[str, Any]:
+    """A preset name, or a partial dict over ``base`` (the paper's parameters by default)."""
+    if isinstance(value, str):
+        return _named(PARAMS_PRESETS, value, "params")
+    if not isinstance(value, Mapping):
+        raise TypeError(f"params must be a preset name or a dict, got {type(value).__name__}")
+    extra = [k for k in value if k not in PARAMS_PRESETS["paper"]]
+    if extra:
+        raise ValueError(f"invalid params.{extra[0]}: not a model parameter (expected some of "
+                         f"{list(PARAMS_PRESETS['paper'])})")
+    return {**dict(base), **dict(value)}
 
 
 #: What each task version changes over the kernel's defaults (version 0). Version 1 (the
@@ -223,9 +406,7 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
         ValueError: a value outside its allowed range (the message names the field).
     """
     cfg = copy.deepcopy(dict(base)) if base is not None else default_config()
-    version = kwargs.pop("task_version", 0)
-    if isinstance(version, bool) or not isinstance(version, int):
-        raise TypeError(f"task_version must be an int, got {type(version).__name__} {version!r}")
+    version = as_int(kwargs.pop("task_version", 0), "task_version")
     if version not in TASK_VERSIONS:
         raise ValueError(f"invalid task_version = {version}: must be one of {sorted(TASK_VERSIONS)}")
     for key, value in TASK_VERSIONS[version].items():
@@ -234,11 +415,15 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
         if key == "trajectory":
             cfg["trajectory"] = _trajectory(value)
         elif key == "disturbance":
-            cfg["disturbance"] = _merge_named(value, DISTURBANCE_PRESETS, "disturbance")
+            cfg["disturbance"] = _kind_dict(value, DISTURBANCE_PRESETS, DISTURBANCE_DEFAULTS, "disturbance",
+                                            " (the time-varying kinds go in randomization.accel)")
         elif key == "init":
-            cfg["init"] = _merge_named(value, INIT_PRESETS, "init", cfg["init"])
+            if isinstance(value, Mapping) and "kind" not in value:
+                # no kind: the fields replace those of the base's start
+                value = {**cfg["init"], **dict(value)}
+            cfg["init"] = _kind_dict(value, INIT_PRESETS, INIT_DEFAULTS, "init")
         elif key == "params":
-            cfg["params"] = _merge_named(value, PARAMS_PRESETS, "params", cfg["params"])
+            cfg["params"] = _params(value, cfg["params"])
         elif key == "observation":
             if not isinstance(value, str):
                 raise TypeError(f"observation must be a string ('base' or 'extended'), got {type(value).__name__}")
@@ -257,21 +442,58 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
             if isinstance(heading, str) and heading not in ("course", "body"):
                 raise ValueError(f"invalid reward.heading = {heading!r}: expected 'course' or 'body'")
         elif key in ("tau_u_max_n", "tau_r_max_nm"):
-            if not _is_number(value):
-                raise TypeError(f"{key} must be a real number, got {type(value).__name__} {value!r}")
-            cfg["limits"][key] = float(value)
+            cfg["limits"][key] = as_real(value, key)
         elif key == "substeps":
-            if not isinstance(value, int) or isinstance(value, bool):
-                raise TypeError(f"substeps must be an int, got {type(value).__name__} {value!r}")
-            cfg["substeps"] = value
+            cfg["substeps"] = as_int(value, "substeps")
+            if not 0 <= cfg["substeps"] <= _U32_MAX:  # the kernel's own check covers [1, 1000]
+                raise ValueError(f"invalid substeps = {fmt_num(value)}: must be an integer in [1, 1000]")
         elif key in _SCALARS:
-            if not _is_number(value):
-                raise TypeError(f"{key} must be a real number, got {type(value).__name__} {value!r}")
-            cfg[key] = float(value)
+            cfg[key] = as_real(value, key)
         else:
             raise TypeError(f"unexpected keyword argument {key!r}")
-    if isinstance(cfg.get("substeps"), int) and cfg["substeps"] < 0:
-        raise ValueError(f"invalid substeps = {cfg['substeps']}: must be an integer in [1, 1000]")
-    check_types(cfg, "")  # names every non-finite number too, so the JSON below is valid
-    validated: dict[str, Any] = json.loads(_core.validate_config_json(json.dumps(cfg, allow_nan=False)))
+    cfg = plain(cfg, "")  # names every non-finite number too, so the JSON below is valid
+    try:
+        validated: dict[str, Any] = json.loads(_core.validate_config_json(json.dumps(cfg, allow_nan=False)))
+    except (TypeError, ValueError) as e:
+        # serde names a position in the JSON, not a field: name the field instead
+        m = re.search(r" at line 1 column (\d+)$", str(e))
+        field = _field_at(cfg, int(m.group(1))) if m else None
+        if m is None or field is None:
+            raise
+        raise type(e)(f"{str(e)[: m.start()]} (in {field})") from None
     return validated
+
+
+def _spans(value: Any, path: str, start: int, out: list[tuple[int, int, str]]) -> int:
+    """Appends ``(start, end, dotted path)`` of ``value`` and of everything inside it, as
+    ``json.dumps`` lays it out from offset ``start``; returns the end offset."""
+    if isinstance(value, dict):
+        pos = start + 1
+        for i, (k, v) in enumerate(value.items()):
+            pos += 2 if i else 0
+            key_start = pos
+            pos += len(json.dumps(k)) + 2
+            sub = f"{path}.{k}" if path else str(k)
+            pos = _spans(v, sub, pos, out)
+            out.append((key_start, pos, sub))
+        end = pos + 1
+    elif isinstance(value, list):
+        pos = start + 1
+        for i, v in enumerate(value):
+            pos += 2 if i else 0
+            pos = _spans(v, f"{path}[{i}]", pos, out)
+        end = pos + 1
+    else:
+        end = start + len(json.dumps(value))
+    out.append((start, end, path))
+    return end
+
+
+def _field_at(cfg: Any, column: int) -> str | None:
+    """The dotted path of the innermost value of ``json.dumps(cfg)`` around 1-based ``column``
+    (where serde_json stopped), ``None`` at the top level."""
+    spans: list[tuple[int, int, str]] = []
+    _spans(cfg, "", 0, spans)
+    at = column - 1
+    inside = [(e - s, p) for s, e, p in spans if s <= at < e and p]
+    return min(inside)[1] if inside else None

@@ -45,7 +45,7 @@ from pathlib import Path
 from typing import Any, Literal, TypedDict
 
 from auv_gym import _core
-from auv_gym.config import check_types
+from auv_gym.config import plain
 
 __all__ = [
     "CONTEXT_NAMES",
@@ -73,7 +73,11 @@ class DisturbanceSpec(TypedDict, total=False):
     ``uniform_constant`` and ``piecewise_constant`` (``[lo, hi]`` ranges ``d_u, d_v, d_r``,
     the latter with ``mean_dwell_s``), ``sinusoidal`` (ranges ``amp_u, amp_v, amp_r``,
     ``freq_hz``, offsets ``mean_*``), ``gauss_markov`` (``sigma_u, sigma_v, sigma_r``,
-    ``tau_s``, means ``mean_*``). Accelerations in m/s² (``*_r`` in rad/s²)."""
+    ``tau_s``, means ``mean_*``). Accelerations in m/s² (``*_r`` in rad/s²). The means
+    ``mean_*`` default to 0; every other field of the kind is required (the kernel names a
+    missing one), and ``none`` takes no fields (another one raises ``ValueError``). The task's
+    own ``disturbance=`` takes only the first three kinds, with the defaults of
+    :data:`auv_gym.config.DISTURBANCE_DEFAULTS`."""
 
     kind: Literal["none", "constant", "uniform_constant", "piecewise_constant", "sinusoidal", "gauss_markov"]
     d_u: float | list[float]
@@ -212,20 +216,40 @@ def resolve(spec: str | Mapping[str, Any] | None, base: Mapping[str, Any] | None
                          "path or a dict")
     if not isinstance(spec, Mapping):
         raise TypeError(f"randomization must be a preset name, a path or a dict, got {type(spec).__name__}")
-    unknown = sorted(set(spec) - set(_FIELDS))
+    unknown = sorted(set(spec) - set(_FIELDS), key=str)
     if unknown:
         raise ValueError(f"invalid randomization field(s) {unknown}: expected some of {list(_FIELDS)}")
-    out = copy.deepcopy(dict(base)) if base is not None else {}
-    out.update(copy.deepcopy(dict(spec)))
-    check_types(out, "randomization")
+    given: dict[str, Any] = plain(spec, "randomization")  # a checked copy, before anything recurses
+    for part in ("accel", "current"):
+        sub = given.get(part)
+        if isinstance(sub, Mapping) and sub.get("kind") == "none" and len(sub) > 1:
+            extra = sorted(k for k in sub if k != "kind")
+            raise ValueError(f"invalid randomization.{part}.{extra[0]}: not a field of kind 'none' (it takes no "
+                             "other fields)")
+    out: dict[str, Any] = plain(base, "randomization") if base is not None else {}
+    out.update(given)
     return out
 
 
-def loads(text: str, fmt: Literal["json", "toml"] = "json") -> dict[str, Any]:
-    """Parses a randomisation document (JSON or TOML), checking its types."""
-    data: Any = json.loads(text) if fmt == "json" else tomllib.loads(text)
+def loads(text: str, fmt: Literal["json", "toml"] = "json", source: str = "randomization document") -> dict[str, Any]:
+    """Parses a randomisation document (JSON or TOML), checking its types.
+
+    Raises:
+        ValueError: malformed JSON/TOML (naming ``source`` and the line), a document that is
+            not a table, or one that nests too deeply; as :func:`resolve` otherwise.
+    """
+    if fmt not in ("json", "toml"):
+        raise ValueError(f"invalid fmt = {fmt!r}: expected 'json' or 'toml'")
+    try:
+        data: Any = json.loads(text) if fmt == "json" else tomllib.loads(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{source}: invalid JSON at line {e.lineno}, column {e.colno}: {e.msg}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{source}: invalid TOML: {e}") from None
+    except RecursionError:
+        raise ValueError(f"{source}: nests too deeply to be a randomization document") from None
     if not isinstance(data, Mapping):
-        raise ValueError(f"a randomization document must be a table/object, got {type(data).__name__}")
+        raise ValueError(f"{source}: a randomization document must be a table/object, got {type(data).__name__}")
     # a whole TaskConfig document (or a train config) may hold it under "randomization"
     if "randomization" in data and isinstance(data["randomization"], Mapping):
         data = data["randomization"]
@@ -239,7 +263,11 @@ def load(path: str | Path) -> dict[str, Any]:
         raise ValueError(f"invalid randomization file {str(p)!r}: expected a .json or .toml file")
     if not p.is_file():
         raise ValueError(f"invalid randomization file {str(p)!r}: no such file")
-    return loads(p.read_text(), "json" if p.suffix == ".json" else "toml")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"invalid randomization file {str(p)!r}: cannot read it as UTF-8 text ({e})") from None
+    return loads(text, "json" if p.suffix == ".json" else "toml", source=f"randomization file {str(p)!r}")
 
 
 def dumps_json(cfg: Mapping[str, Any]) -> str:

@@ -144,7 +144,7 @@ def test_invalid_randomization_is_rejected_naming_the_field(rz: object, exc: typ
 
 
 def test_time_varying_kinds_are_rejected_in_the_task_disturbance() -> None:
-    with pytest.raises(ValueError, match=r"disturbance\.kind = gauss_markov.*randomization\.accel"):
+    with pytest.raises(ValueError, match=r"disturbance\.kind = '?gauss_markov'?.*randomization\.accel"):
         gym.make("auv_gym/Tracking-v0", disturbance={"kind": "gauss_markov", "sigma_u": 0.1, "sigma_v": 0.0,
                                                       "sigma_r": 0.0, "tau_s": 1.0})
 

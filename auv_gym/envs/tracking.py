@@ -12,7 +12,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from auv_gym import _core
-from auv_gym.config import build_config
+from auv_gym.config import build_config, check_seed
 from auv_gym.envs._view import KernelView
 
 __all__ = ["EXT_NAMES", "OBS_NAMES", "TrackingEnv"]
@@ -198,7 +198,7 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        super().reset(seed=seed)
+        super().reset(seed=check_seed(seed))
         state = _parse_options(options)
         kseed: int | None = None
         if seed is not None or not self._seeded:

@@ -13,7 +13,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from auv_gym import _core
-from auv_gym.config import build_config
+from auv_gym.config import build_config, parse_autoreset_mode
 from auv_gym.envs._batch import INFO_KEYS, BatchKernel, SubEnv
 from auv_gym.envs.tracking import _parse_options
 
@@ -28,20 +28,6 @@ _MODES = {
     AutoresetMode.SAME_STEP: "same_step",
     AutoresetMode.DISABLED: "disabled",
 }
-
-
-def _autoreset_mode(mode: Any) -> AutoresetMode:
-    if isinstance(mode, AutoresetMode):
-        return mode
-    if isinstance(mode, str):
-        try:
-            return AutoresetMode(mode)
-        except ValueError:
-            pass
-    raise ValueError(
-        f"invalid autoreset_mode = {mode!r}: expected an AutoresetMode or one of "
-        f"{[m.value for m in AutoresetMode]}"
-    )
 
 
 class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[Any]]):
@@ -131,7 +117,7 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         max_episode_steps: int | None = None,
         **kwargs: Any,
     ) -> None:
-        mode = _autoreset_mode(autoreset_mode)
+        mode = parse_autoreset_mode(autoreset_mode)
         if not isinstance(copy, bool):
             raise TypeError(f"copy must be a bool, got {type(copy).__name__}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
