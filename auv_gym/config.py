@@ -299,7 +299,7 @@ def _named(presets: Mapping[str, Mapping[str, Any]], name: str, field: str) -> d
     return copy.deepcopy(dict(presets[name]))
 
 
-def _with_defaults(value: Mapping[str, Any], defaults: Mapping[str, Mapping[str, Any]], field: str,
+def with_kind_defaults(value: Mapping[str, Any], defaults: Mapping[str, Mapping[str, Any]], field: str,
                    hint: str = "") -> dict[str, Any]:
     """``value`` (a dict with a ``kind``) over the defaults of its kind; a field the kind does
     not take raises ``ValueError``."""
@@ -344,7 +344,7 @@ def _trajectory(spec: Any, field: str = "trajectory") -> dict[str, Any]:
             raise ValueError(f"missing {field}.trajectory: a fixed source needs a trajectory (a preset name "
                              f"of {sorted(TRAJECTORY_PRESETS)} or a dict with a 'kind')")
         return {"source": "fixed", "trajectory": _trajectory(spec["trajectory"], f"{field}.trajectory")["trajectory"]}
-    return {"source": "fixed", "trajectory": _with_defaults(spec, TRAJECTORY_DEFAULTS, field)}
+    return {"source": "fixed", "trajectory": with_kind_defaults(spec, TRAJECTORY_DEFAULTS, field)}
 
 
 def default_family() -> dict[str, Any]:
@@ -360,7 +360,7 @@ def _kind_dict(value: Any, presets: Mapping[str, Mapping[str, Any]], defaults: M
         return _named(presets, value, field)
     if not isinstance(value, Mapping):
         raise TypeError(f"{field} must be a preset name or a dict, got {type(value).__name__}")
-    return _with_defaults(value, defaults, field, hint)
+    return with_kind_defaults(value, defaults, field, hint)
 
 
 def _params(value: Any, base: Mapping[str, Any]) -> dict[str, Any]:

@@ -34,7 +34,7 @@ At the benchmark's 20 Hz control period the paper's gains (boundary layer ``phi 
 from __future__ import annotations
 
 import json
-import math
+import numbers
 from collections.abc import Mapping
 from functools import cache
 from importlib import resources
@@ -44,7 +44,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auv_gym import _core
-from auv_gym.config import TRAJECTORY_PRESETS, default_config
+from auv_gym.config import (
+    TRAJECTORY_DEFAULTS,
+    TRAJECTORY_PRESETS,
+    as_int,
+    as_real,
+    default_config,
+    with_kind_defaults,
+)
 
 if TYPE_CHECKING:
     from typing import Self
@@ -114,12 +121,11 @@ def controller_params(kind: str, gains: str | Mapping[str, float] = "tuned") -> 
         if unknown:
             raise ValueError(f"unknown controller parameters {unknown}; allowed: {list(PARAM_FIELDS)}")
         for k, v in gains.items():
-            if not isinstance(v, int | float | np.floating | np.integer) or isinstance(v, bool):
+            if not isinstance(v, numbers.Real) or isinstance(v, bool | np.bool_):
                 raise TypeError(f"gains[{k!r}] must be a real number, got {type(v).__name__} {v!r}")
-            if not math.isfinite(v):
-                raise ValueError(f"invalid controller.{k} = {v}: must be finite")
+        given = {k: as_real(v, f"controller.{k}") for k, v in gains.items()}
         base = json.loads(_core.controller_preset_json("paper_case1", kind == "ntsmc"))
-        params = {**base, **{k: float(v) for k, v in gains.items()}}
+        params = {**base, **given}
     else:
         raise TypeError(f"gains must be a set name or a dict, got {type(gains).__name__}")
     out: dict[str, float] = json.loads(_core.validate_controller_json(json.dumps(params)))
@@ -127,9 +133,7 @@ def controller_params(kind: str, gains: str | Mapping[str, float] = "tuned") -> 
 
 
 def _number(name: str, value: Any) -> float:
-    if not isinstance(value, int | float | np.floating | np.integer) or isinstance(value, bool):
-        raise TypeError(f"{name} must be a real number, got {type(value).__name__} {value!r}")
-    return float(value)
+    return as_real(value, name)
 
 
 class SlidingModeController:
@@ -323,7 +327,8 @@ def simulate(
 ) -> dict[str, Any]:
     """Closed loop with the SPEC §6 protocol: the law is evaluated at every RK4 step of
     ``dt_s`` [s] on the paper's nominal model, driving the paper's plant along
-    ``trajectory`` (a name of :data:`auv_gym.config.TRAJECTORY_PRESETS` or a trajectory dict)
+    ``trajectory`` (a name of :data:`auv_gym.config.TRAJECTORY_PRESETS` or a trajectory dict,
+    whose missing fields come from :data:`auv_gym.config.TRAJECTORY_DEFAULTS`)
     from ``init = [x, y, psi, u, v, r]`` with disturbance accelerations ``(d_u, d_v, d_r)``;
     no actuator limits unless ``limits = (tau_u_max_n, tau_r_max_nm)``.
 
@@ -337,7 +342,7 @@ def simulate(
             raise ValueError(f"invalid trajectory = {trajectory!r}: expected one of {sorted(TRAJECTORY_PRESETS)}")
         traj: Mapping[str, Any] = TRAJECTORY_PRESETS[trajectory]
     elif isinstance(trajectory, Mapping):
-        traj = trajectory
+        traj = with_kind_defaults(trajectory, TRAJECTORY_DEFAULTS, "trajectory")
     else:
         raise TypeError(f"trajectory must be a preset name or a dict, got {type(trajectory).__name__}")
     d = tuple(_number("disturbance", x) for x in disturbance)
@@ -347,10 +352,11 @@ def simulate(
     if len(s0) != 6:
         raise ValueError(f"init must be [x, y, psi, u, v, r], got {len(s0)} values")
     lim = None if limits is None else (_number("limits", limits[0]), _number("limits", limits[1]))
+    every = as_int(record_every, "record_every", 1, 2**63 - 1)
     out: dict[str, Any] = _core.simulate_closed_loop(
         json.dumps(params), json.dumps(dict(traj)),
         disturbance=(d[0], d[1], d[2]), init=s0, dt_s=_number("dt_s", dt_s),
-        horizon_s=_number("horizon_s", horizon_s), limits=lim, record_every=int(record_every),
+        horizon_s=_number("horizon_s", horizon_s), limits=lim, record_every=every,
     )
     return out
 
