@@ -267,3 +267,32 @@ def test_kernel_parse_errors_name_the_field_not_a_json_column(kwargs: dict, exc:
     with pytest.raises(exc, match=where) as e:
         build_config(**kwargs)
     assert "column" not in str(e.value)
+
+
+def test_the_sb3_adapter_checks_seeds_as_the_gymnasium_envs_do() -> None:
+    from auv_gym.wrappers.sb3 import make_sb3_vec_env
+
+    venv = make_sb3_vec_env("auv_gym/Tracking-v0", num_envs=2)
+    for bad, exc in ((True, TypeError), (1.5, TypeError), (-1, ValueError), ("0", TypeError)):
+        with pytest.raises(exc, match="seed"):
+            venv.seed(bad)
+    assert list(venv.seed(np.int64(4))) == [4, 5]
+    obs = venv.reset()
+    ref, _ = auv_gym.TrackingEnv().reset(seed=5)
+    np.testing.assert_array_equal(obs[1], ref)
+    venv.close()
+
+
+def test_evaluate_baseline_takes_numpy_episode_counts_and_rejects_huge_ones() -> None:
+    from auv_gym.controllers import controller_params
+
+    v = gym.make_vec("auv_gym/Tracking-v0", num_envs=2, vectorization_mode=VEC, horizon_s=0.5).unwrapped
+    p = controller_params("nftsm", "tuned")
+    a = v.evaluate_baseline(p, episodes_per_env=np.int64(1), seed=0)
+    b = v.evaluate_baseline(p, episodes_per_env=1, seed=0)
+    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+    with pytest.raises(ValueError, match=r"episodes_per_env = 1e\+400"):
+        v.evaluate_baseline(p, episodes_per_env=10**400)
+    with pytest.raises(TypeError, match="episodes_per_env"):
+        v.evaluate_baseline(p, episodes_per_env=True)
+    v.close()

@@ -13,7 +13,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from auv_gym import _core
-from auv_gym.config import build_config, parse_autoreset_mode
+from auv_gym.config import as_int, build_config, parse_autoreset_mode
 from auv_gym.envs._batch import INFO_KEYS, BatchKernel, SubEnv
 from auv_gym.envs.tracking import _parse_options
 
@@ -309,10 +309,7 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         """
         params_json = params if isinstance(params, str) else json.dumps(dict(params))
         nominal_json = None if nominal is None else nominal if isinstance(nominal, str) else json.dumps(dict(nominal))
-        if isinstance(episodes_per_env, bool) or not isinstance(episodes_per_env, int):
-            raise TypeError(f"episodes_per_env must be an int, got {type(episodes_per_env).__name__}")
-        if episodes_per_env < 1:
-            raise ValueError(f"invalid episodes_per_env = {episodes_per_env}: must be >= 1")
+        episodes_per_env = as_int(episodes_per_env, "episodes_per_env", 1, 2**63 - 1)
         ev = BatchKernel(self.num_envs, "disabled", _threads_setting(self._kernel), {}, config=self.config)
         # a fresh kernel: every env draws a kernel seed (from `seed + i`, or fresh entropy)
         kseeds = [0 if s is None else s for s in ev.kernel_seeds(ev.per_env_seeds(seed))]

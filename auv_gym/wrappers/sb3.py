@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
+from auv_gym.config import check_seed
 from auv_gym.envs._batch import BatchKernel, SubEnv
 from auv_gym.envs.tracking import _parse_options
 
@@ -88,6 +89,11 @@ class TrackingSB3VecEnv(VecEnv):
             for r, v in zip(self._renderers, self._sub_envs(), strict=True):
                 r.reset(v)
         return obs.copy()
+
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
+        """As SB3's ``VecEnv.seed`` (sub-env ``i`` gets ``seed + i`` at the next reset), with the
+        seed checked as the Gymnasium envs check it (:func:`auv_gym.config.check_seed`)."""
+        return super().seed(check_seed(seed))
 
     def step_async(self, actions: np.ndarray) -> None:
         a = actions
