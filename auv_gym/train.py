@@ -34,7 +34,10 @@ def default_config_path(algo: str) -> Path:
 
 def load_config(path: Path) -> dict[str, Any]:
     with path.open("rb") as f:
-        cfg = tomllib.load(f)
+        try:
+            cfg = tomllib.load(f)
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+            raise ValueError(f"{path}: invalid TOML: {e}") from None
     for key in ("version", "algo", "env", "vec", "hyperparameters"):
         if key not in cfg:
             raise ValueError(f"{path}: missing key {key!r}")

@@ -296,3 +296,12 @@ def test_evaluate_baseline_takes_numpy_episode_counts_and_rejects_huge_ones() ->
     with pytest.raises(TypeError, match="episodes_per_env"):
         v.evaluate_baseline(p, episodes_per_env=True)
     v.close()
+
+
+def test_a_malformed_training_config_names_the_file_and_line(tmp_path: Path) -> None:
+    from auv_gym.train import load_config
+
+    bad = tmp_path / "ppo.toml"
+    bad.write_text('version = 1\nalgo = "ppo\n')
+    with pytest.raises(ValueError, match=r"ppo\.toml: invalid TOML: .*line 2"):
+        load_config(bad)
