@@ -20,6 +20,7 @@ import json
 import math
 import numbers
 import re
+import reprlib
 from collections.abc import Mapping
 from typing import Any
 
@@ -158,6 +159,15 @@ def fmt_num(x: Any) -> str:
     return repr(f)
 
 
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxstring, _REPR.maxother = 3, 60, 60
+
+
+def _brief(x: Any) -> str:
+    """``repr(x)`` cut to a readable length (a 100k-deep dict or a huge string included)."""
+    return _REPR.repr(x)
+
+
 def _is_number(x: object) -> bool:
     return isinstance(x, numbers.Real) and not isinstance(x, bool | np.bool_)
 
@@ -171,7 +181,7 @@ def as_real(value: Any, field: str) -> float:
         ValueError: NaN, infinite, or too large for a float (``10**400``).
     """
     if not _is_number(value):
-        raise TypeError(f"{field} must be a real number, got {type(value).__name__} {value!r}")
+        raise TypeError(f"{field} must be a real number, got {type(value).__name__} {_brief(value)}")
     try:
         f = float(value)
     except OverflowError:
@@ -190,7 +200,7 @@ def as_int(value: Any, field: str, lo: int | None = None, hi: int | None = None)
         ValueError: outside ``[lo, hi]``.
     """
     if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{field} must be an int, got {type(value).__name__} {value!r}")
+        raise TypeError(f"{field} must be an int, got {type(value).__name__} {_brief(value)}")
     i = int(value)
     if lo is not None and i < lo:
         raise ValueError(f"invalid {field} = {fmt_num(i)}: must be an integer >= {lo}")
@@ -227,7 +237,7 @@ def parse_autoreset_mode(mode: Any) -> AutoresetMode:
             if key in (m.name.lower(), str(m.value).lower(), m.name.lower().replace("_", "")):
                 return m
     raise ValueError(
-        f"invalid autoreset_mode = {mode!r}: expected an AutoresetMode or one of "
+        f"invalid autoreset_mode = {_brief(mode)}: expected an AutoresetMode or one of "
         f"{[m.name.lower() for m in AutoresetMode]} (names or values, any case)"
     )
 
@@ -263,18 +273,18 @@ def plain(value: Any, path: str, depth: int = 0) -> Any:
         out: dict[str, Any] = {}
         for k, v in value.items():
             if not isinstance(k, str):
-                raise TypeError(f"{_short(path)}: keys must be strings, got {k!r}")
+                raise TypeError(f"{_short(path)}: keys must be strings, got {_brief(k)}")
             sub = f"{path}.{k}" if path else k
             if k in _NAME_FIELDS:
                 if not isinstance(v, str):
-                    raise TypeError(f"{_short(sub)} must be a string, got {type(v).__name__} {v!r}")
+                    raise TypeError(f"{_short(sub)} must be a string, got {type(v).__name__} {_brief(v)}")
                 allowed = _NAME_FIELDS[k]
                 if allowed is not None and v not in allowed:
-                    raise ValueError(f"invalid {_short(sub)} = {v!r}: expected one of {list(allowed)}")
+                    raise ValueError(f"invalid {_short(sub)} = {_brief(v)}: expected one of {list(allowed)}")
                 out[k] = v
             elif k == "first_turn_left":
                 if not isinstance(v, bool | np.bool_):
-                    raise TypeError(f"{_short(sub)} must be a bool, got {type(v).__name__} {v!r}")
+                    raise TypeError(f"{_short(sub)} must be a bool, got {type(v).__name__} {_brief(v)}")
                 out[k] = bool(v)
             elif k in _INT_FIELDS:
                 out[k] = as_int(v, _short(sub), 0, _U32_MAX)
@@ -295,7 +305,7 @@ def check_types(value: Any, path: str) -> None:
 
 def _named(presets: Mapping[str, Mapping[str, Any]], name: str, field: str) -> dict[str, Any]:
     if name not in presets:
-        raise ValueError(f"invalid {field} = {name!r}: expected one of {sorted(presets)} or a dict")
+        raise ValueError(f"invalid {field} = {_brief(name)}: expected one of {sorted(presets)} or a dict")
     return copy.deepcopy(dict(presets[name]))
 
 
@@ -305,15 +315,14 @@ def with_kind_defaults(value: Mapping[str, Any], defaults: Mapping[str, Mapping[
     not take raises ``ValueError``."""
     kind = value.get("kind")
     if not isinstance(kind, str):
-        raise TypeError(f"{field} dict needs a string 'kind' (one of {list(defaults)}), got {kind!r}")
+        raise TypeError(f"{field} dict needs a string 'kind' (one of {list(defaults)}), got {_brief(kind)}")
     if kind not in defaults:
-        raise ValueError(f"invalid {field}.kind = {kind!r}: expected one of {list(defaults)}{hint}")
+        raise ValueError(f"invalid {field}.kind = {_brief(kind)}: expected one of {list(defaults)}{hint}")
     fields = defaults[kind]
     extra = [k for k in value if k != "kind" and k not in fields]
     if extra:
         takes = f"takes {sorted(fields)}" if fields else "takes no other fields"
-        raise ValueError(f"invalid {field}.{extra[0]}: not a field of kind {kind!r} ({field} of kind {kind!r} "
-                         f"{takes})")
+        raise ValueError(f"invalid {field}.{extra[0]}: not a field of kind {kind!r} ({field} of kind {kind!r} {takes})")
     return {"kind": kind, **copy.deepcopy(dict(fields)), **{k: v for k, v in value.items() if k != "kind"}}
 
 
@@ -336,7 +345,7 @@ def _trajectory(spec: Any, field: str = "trajectory") -> dict[str, Any]:
                 raise TypeError(f"{field}.family must be a dict, got {type(family).__name__}")
             return {"source": "random", "family": {**default_family(), **dict(family)}}
         if source != "fixed":
-            raise ValueError(f"invalid {field}.source = {source!r}: expected 'fixed' or 'random'")
+            raise ValueError(f"invalid {field}.source = {_brief(source)}: expected 'fixed' or 'random'")
         extra = sorted(set(spec) - {"source", "trajectory"})
         if extra:
             raise ValueError(f"invalid {field}.{extra[0]}: a fixed trajectory takes only 'trajectory'")
@@ -428,7 +437,9 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
             if not isinstance(value, str):
                 raise TypeError(f"observation must be a string ('base' or 'extended'), got {type(value).__name__}")
             if value not in ("base", "extended"):
-                raise ValueError(f"invalid observation = {value!r}: expected 'base' (17 components) or 'extended' (27)")
+                raise ValueError(
+                    f"invalid observation = {_brief(value)}: expected 'base' (17 components) or 'extended' (27)"
+                )
             cfg["observation"] = value
         elif key == "randomization":
             from auv_gym.randomization import resolve
@@ -440,7 +451,7 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
             cfg[key] = {**cfg[key], **dict(value)}
             heading = cfg[key].get("heading", "course") if key == "reward" else "course"
             if isinstance(heading, str) and heading not in ("course", "body"):
-                raise ValueError(f"invalid reward.heading = {heading!r}: expected 'course' or 'body'")
+                raise ValueError(f"invalid reward.heading = {_brief(heading)}: expected 'course' or 'body'")
         elif key in ("tau_u_max_n", "tau_r_max_nm"):
             cfg["limits"][key] = as_real(value, key)
         elif key == "substeps":
@@ -450,7 +461,7 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
         elif key in _SCALARS:
             cfg[key] = as_real(value, key)
         else:
-            raise TypeError(f"unexpected keyword argument {key!r}")
+            raise TypeError(f"unexpected keyword argument {_brief(key)}")
     cfg = plain(cfg, "")  # names every non-finite number too, so the JSON below is valid
     try:
         validated: dict[str, Any] = json.loads(_core.validate_config_json(json.dumps(cfg, allow_nan=False)))

@@ -305,3 +305,16 @@ def test_a_malformed_training_config_names_the_file_and_line(tmp_path: Path) -> 
     bad.write_text('version = 1\nalgo = "ppo\n')
     with pytest.raises(ValueError, match=r"ppo\.toml: invalid TOML: .*line 2"):
         load_config(bad)
+
+
+def test_messages_about_huge_or_deep_values_stay_short() -> None:
+    deep: dict = {}
+    cur = deep
+    for _ in range(100_000):
+        cur["a"] = {}
+        cur = cur["a"]
+    for kwargs, exc in (({"dt_s": deep}, TypeError), ({"trajectory": "x" * 100_000}, ValueError),
+                        ({"disturbance": {"kind": deep}}, TypeError), ({"observation": "y" * 100_000}, ValueError)):
+        with pytest.raises(exc) as e:
+            build_config(**kwargs)
+        assert len(str(e.value)) < 400, str(e.value)[:500]
