@@ -74,7 +74,7 @@ INIT_PRESETS: dict[str, dict[str, Any]] = {
                "u_min_m_s": 0.0, "u_max_m_s": 0.5},
 }
 
-#: Named model parameter sets (SPEC §1).
+#: Named model parameter sets (the paper's and Prestero's REMUS values).
 PARAMS_PRESETS: dict[str, dict[str, float]] = {
     "paper": {"m_kg": 30.48, "iz_kgm2": 3.45, "xu_kg_s": -8.8065, "yv_kg_s": -65.5457, "nr_kgm2_s": -6.7352,
               "xu_dot_kg": -0.93, "yv_dot_kg": -35.5, "nr_dot_kgm2": -35.5},

@@ -1,9 +1,9 @@
 """Baseline policies: the paper's NFTSM controller and its NTSMC baseline, as SB3 predictors.
 
 Both act from the observation the agent sees (``auv_gym.OBS_NAMES``), plus their own memory
-(the surge integral ``u~_e`` of SPEC §4), at the env's control period and within the env's
+(the surge integral ``u~_e`` of the NFTSM surface), at the env's control period and within the env's
 actuator limits; the control law runs in Rust (``auv_core::control``, one call per batch).
-The controller's internal model is always the paper's nominal vehicle (SPEC §1), never the
+The controller's internal model is always the paper's nominal vehicle, never the
 simulated plant, so parameter randomisation is a genuine model error for them.
 
 >>> import gymnasium as gym, auv_gym
@@ -15,7 +15,7 @@ simulated plant, so parameter randomisation is a genuine model error for them.
 >>> action.shape, action.dtype.name
 ((2,), 'float32')
 
-**NTSMC reading** (SPEC §5). The paper's baseline, the NTSMC of its ref. [21], is not printed
+**NTSMC reading.** The paper's baseline, the NTSMC of its ref. [21], is not printed
 in the paper. It is read here as the same surfaces and laws without the fast terms,
 ``alpha1 = alpha2 = 0``; every other parameter is settable, so other readings of [21] can be
 configured through ``gains={...}``.
@@ -24,11 +24,11 @@ configured through ``gains={...}``.
 for the default benchmark setting (``dt_s = 0.05``, 80 N, 50 N m) on training scenarios of
 ``auv_gym/RandomTracking-v0`` (seeds 0-63; evaluation seeds are >= 10000), shipped in
 ``auv_gym/data/tuned_gains.json``. ``"paper_case1"`` (lines, case 3) and ``"paper_case2"``
-(circles) are the paper's sets (SPEC §6, with SPEC's ``k = l = 10``); ``"paper"`` is
+(circles) are the paper's sets (with ``k = l = 10``, which the paper does not give); ``"paper"`` is
 ``"paper_case1"``. For NTSMC the paper sets get ``alpha1 = alpha2 = 0``. A dict overrides
 any :data:`PARAM_FIELDS` of ``"paper_case1"`` (a fixed base, unlike the re-tunable set).
 At the benchmark's 20 Hz control period the paper's gains (boundary layer ``phi = 0.01`` with
-``k = 10``) chatter between the actuator limits; see ``docs/reproduce.md``.
+``k = 10``) chatter between the actuator limits (see the paper-reproduction page of the documentation).
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ __all__ = [
     "tuned_gains",
 ]
 
-#: Fields of the controller parameters (``auv_core::control::ControllerParams``), SPEC §2-4.
+#: Fields of the controller parameters (``auv_core::control::ControllerParams``).
 PARAM_FIELDS: tuple[str, ...] = (
     "g_x", "g_y", "h_x", "h_y", "alpha1", "alpha2", "beta1", "beta2", "gamma1", "gamma2",
     "k1", "k2", "l1", "l2", "phi", "ue_int0", "den_min",
@@ -174,7 +174,7 @@ class SlidingModeController:
         )
         self.dt_s: float = _number("dt_s", cfg["dt_s"] if dt_s is None else dt_s)
         self.gains: str | dict[str, float] = gains if isinstance(gains, str) else dict(gains)
-        #: The full parameter set in use (SPEC §2-4 symbols).
+        #: The full parameter set in use (the symbols of the model page).
         self.params: dict[str, float] = controller_params(self.kind, gains)
         self._ctrl = _core.Controller(
             json.dumps(self.params), None, self.tau_u_max_n, self.tau_r_max_nm, self.dt_s, 1
@@ -183,7 +183,7 @@ class SlidingModeController:
     @classmethod
     def from_config(cls, config: Mapping[str, Any], *, gains: str | Mapping[str, float] = "tuned") -> Self:
         """The controller for an env configuration dict (``env.unwrapped.config`` or
-        :func:`auv_gym.build_config`'s output): its ``limits`` and ``dt_s`` are used."""
+        :func:`auv_gym.config.build_config`'s output): its ``limits`` and ``dt_s`` are used."""
         if not isinstance(config, Mapping) or "limits" not in config or "dt_s" not in config:
             raise TypeError("config must be an auv_gym configuration dict with 'limits' and 'dt_s'")
         lim = config["limits"]
@@ -260,8 +260,8 @@ class SlidingModeController:
     def stats(self) -> dict[str, int]:
         """Counters since construction or :meth:`reset_stats`, summed over rows: ``steps``
         (decisions), ``saturated_u``, ``saturated_r``, ``saturated_any`` (decisions whose raw
-        command was clipped to the limits) and ``guard`` (the ``tau_r`` denominator guard of
-        SPEC §4 engaged)."""
+        command was clipped to the limits) and ``guard`` (the ``tau_r`` denominator guard
+        engaged)."""
         return dict(self._ctrl.stats())
 
     @property
@@ -282,15 +282,15 @@ class SlidingModeController:
 
 
 class NFTSM(SlidingModeController):
-    """The paper's nonsingular fast terminal sliding-mode controller (SPEC §4, Wang & Du 2024,
-    Theorem 3) with the DVTER desired velocities (SPEC §2), as an SB3 predictor. See
+    """The paper's nonsingular fast terminal sliding-mode controller (Wang & Du 2024,
+    Theorem 3) with the DVTER desired velocities (Theorem 2), as an SB3 predictor. See
     :class:`SlidingModeController` for the arguments."""
 
     kind: ClassVar[str] = "nftsm"
 
 
 class NTSMC(SlidingModeController):
-    """The baseline NTSMC (the paper's ref. [21]) under SPEC §5's reading: NFTSM without the
+    """The baseline NTSMC (the paper's ref. [21]) as read here: NFTSM without the
     fast terms, ``alpha1 = alpha2 = 0``. See :class:`SlidingModeController`."""
 
     kind: ClassVar[str] = "ntsmc"
@@ -321,7 +321,7 @@ def simulate(
     limits: tuple[float, float] | None = None,
     record_every: int = 1,
 ) -> dict[str, Any]:
-    """Closed loop with the SPEC §6 protocol: the law is evaluated at every RK4 step of
+    """Closed loop with the paper's simulation protocol: the law is evaluated at every RK4 step of
     ``dt_s`` [s] on the paper's nominal model, driving the paper's plant along
     ``trajectory`` (a name of :data:`auv_gym.config.TRAJECTORY_PRESETS` or a trajectory dict)
     from ``init = [x, y, psi, u, v, r]`` with disturbance accelerations ``(d_u, d_v, d_r)``;
@@ -329,7 +329,7 @@ def simulate(
 
     Returns a dict of float64 arrays ``t, x, y, psi, u, v, r, x_d, y_d, x_e, y_e, u_e, v_e,
     tau_u, tau_r, s1, s2, u_d, v_d, ve_dot, ue_int, den`` (sample ``i`` at ``t[i]``, command
-    applied over the next step) and ``guard_count`` (int, steps with the SPEC §4 guard on).
+    applied over the next step) and ``guard_count`` (int, steps with the denominator guard on).
     """
     params = controller_params(kind, gains)
     if isinstance(trajectory, str):
@@ -356,7 +356,7 @@ def simulate(
 
 
 def convergence_time(t: Any, e: Any, eps: float) -> float | None:
-    """SPEC §6: the first time after which ``|e| < eps`` for the rest of the record
+    """The first time after which ``|e| < eps`` for the rest of the record
     (interpolated between samples), ``None`` if ``e`` has not settled by the last sample."""
     return _core.convergence_time(
         np.ascontiguousarray(t, dtype=np.float64), np.ascontiguousarray(e, dtype=np.float64), float(eps)

@@ -63,7 +63,8 @@ class BenchmarkResult:
     summary: dict[str, dict[str, dict[str, Any]]]
     #: policy -> scenario -> list of per-episode metric dicts
     episodes: dict[str, dict[str, list[dict[str, Any]]]]
-    #: policy -> {"suite_score", "ci_low", "ci_high", "scenarios": {...}}
+    #: For each policy, a dict with ``suite_score``, ``ci_low``, ``ci_high`` and ``scenarios``
+    #: (the score of each scenario).
     scores: dict[str, Any]
     runs: dict[tuple[str, str], ScenarioRun] = field(repr=False, default_factory=dict)
 

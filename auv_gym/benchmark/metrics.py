@@ -29,7 +29,7 @@ __all__ = [
 
 def convergence_time(t: ArrayLike, e: ArrayLike, eps: float) -> float:
     """The first ``t`` after which ``|e|`` stays below ``eps`` for the rest of the run
-    (SPEC §6). ``t[0]`` if it always does, ``inf`` if the last sample is not below ``eps``."""
+    (the paper's definition). ``t[0]`` if it always does, ``inf`` if the last sample is not below ``eps``."""
     t_arr = np.asarray(t, dtype=np.float64)
     bad = np.flatnonzero(~(np.abs(np.asarray(e, dtype=np.float64)) < eps))
     if bad.size == 0:

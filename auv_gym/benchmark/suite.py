@@ -40,7 +40,8 @@ class Scenario:
     settle_s: float = 10.0
     #: error band of the convergence time [m]
     eps_m: float = 0.1
-    #: success: max error after settling at most this [m], full horizon, no divergence
+    #: An episode succeeds when its max error after settling is at most this [m], it runs the
+    #: full horizon and does not diverge.
     success_bound_m: float = 0.5
     description: str = ""
     tags: tuple[str, ...] = field(default_factory=tuple)

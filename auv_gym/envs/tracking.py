@@ -58,7 +58,7 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Description
 
-    A REMUS-class AUV (3-DOF surge/sway/yaw, SPEC §1 of the paper Wang & Du 2024) must follow a
+    A REMUS-class AUV (3-DOF surge/sway/yaw, the model of Wang & Du 2024, eqs. 1-6) must follow a
     moving reference point ``p_d(t)``. It has a surge thruster and a yaw moment but no sway
     actuator. The dynamics, the reference, the reward and the termination run in Rust
     (``auv_gym._core``); the single env is the batch kernel at ``n = 1``.
@@ -161,7 +161,7 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     ## Version History
 
     - v1 (``task_version=1``): ``observation="extended"`` (27 components: 10 appended,
-      :data:`EXT_NAMES`, the reference in the body frame, the course error, along/cross-track
+      :data:`auv_gym.EXT_NAMES`, the reference in the body frame, the course error, along/cross-track
       errors) and ``reward={"heading": "body"}`` (the heading term scores the hull's heading,
       so spinning the vehicle no longer pays). Dynamics, seeds and the first 17 components
       unchanged.
@@ -187,7 +187,7 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.render_mode = render_mode
         w = self.config["reward"]
-        #: Bounds of the per-step reward: ``[-(w_effort + w_smooth), w_track + w_heading]``.
+        #: The per-step reward lies in ``[-(w_effort + w_smooth), w_track + w_heading]``.
         self.reward_bounds: tuple[float, float] = (-(w["w_effort"] + w["w_smooth"]), w["w_track"] + w["w_heading"])
         self._seeded = False
         self._renderer: Any = None

@@ -19,7 +19,7 @@ from auv_gym.envs.tracking import _parse_options
 
 __all__ = ["EVAL_NAMES", "TrackingVectorEnv"]
 
-#: Per-episode statistics of :meth:`TrackingVectorEnv.evaluate_baseline` (see its docstring).
+#: Per-episode statistics of :meth:`~auv_gym.envs.TrackingVectorEnv.evaluate_baseline` (see its docstring).
 EVAL_NAMES: tuple[str, ...] = tuple(_core.EVAL_NAMES)
 _OPTION_KEYS = frozenset({"state", "reset_mask"})
 _FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
@@ -150,7 +150,7 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self.config: dict[str, Any] = self._b.config
         self.dt_s: float = self._b.dt_s
         self.max_episode_steps: int = self._b.max_episode_steps
-        #: Bounds of the per-step reward: ``[-(w_effort + w_smooth), w_track + w_heading]``.
+        #: The per-step reward lies in ``[-(w_effort + w_smooth), w_track + w_heading]``.
         self.reward_bounds: tuple[float, float] = self._b.reward_bounds
         self.single_observation_space = self._b.single_observation_space
         self.single_action_space = self._b.single_action_space
@@ -316,7 +316,7 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         ``i`` is then the ``e``-th episode a single env reset with ``seed + i`` would play.
 
         Returns one ``(num_envs, episodes_per_env)`` float64 array per name of
-        :data:`EVAL_NAMES` (return, length, termination reasons, RMS/max/final error, IAE,
+        :data:`~auv_gym.envs.vector.EVAL_NAMES` (return, length, termination reasons, RMS/max/final error, IAE,
         ITAE, sums of squared inputs, input variation, saturated and guard steps), plus
         ``"trace"`` (``(num_envs, episodes_per_env, max_episode_steps, 4)``: ``x_e, y_e, tau_u,
         tau_r`` per step, NaN after the episode's end) with ``record_trace``.

@@ -3,7 +3,7 @@
 It follows SB3's ``DummyVecEnv`` over :class:`~auv_gym.TrackingEnv` exactly (a test checks
 it bit for bit): autoreset in the same step, the terminal step's info with
 ``terminal_observation`` and ``TimeLimit.truncated`` for the envs that ended, ``reset_infos``,
-float32 rewards, and seeds given by :meth:`~TrackingSB3VecEnv.seed` applied at the next reset
+float32 rewards, and seeds given by ``venv.seed(seed)`` applied at the next reset
 (sub-env ``i`` gets ``seed + i``, as ``TrackingEnv.reset(seed=seed + i)``).
 
 >>> from auv_gym.wrappers.sb3 import make_sb3_vec_env
