@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 export PIP_DISABLE_PIP_VERSION_CHECK=1
 
 echo "== install (maturin build of rust/py + Python deps)"
-python3 -m pip install --quiet -e ".[test]"
+python3 -m pip install --quiet -e ".[test,docs]"
 
 echo "== lint"
 cargo fmt --all -- --check
@@ -15,6 +15,9 @@ cargo clippy --workspace --all-targets -- -D warnings
 python3 -m ruff check .
 python3 -m mypy auv_gym
 python3 -m mypy.stubtest auv_gym._core
+
+echo "== docs (Sphinx, warnings as errors, and the pages' doctests)"
+bash docs/build.sh
 
 echo "== rust tests"
 cargo test --workspace --release

@@ -97,6 +97,21 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     | 14 | error along the body y axis, ``-sin psi x_e + cos psi y_e`` | m | ``2√2 lost_track_m`` |
     | 15, 16 | previous normalised action ``(a_u, a_r)`` | - | 1 |
 
+    The extended observation (``observation="extended"``, the -v1 ids) appends the reference
+    seen from the vehicle, so that a policy need not learn the rotation by ``psi``
+    (:data:`auv_gym.EXT_NAMES`):
+
+    | index | name | unit |
+    |---|---|---|
+    | 17, 18 | reference velocity in the body frame | m/s |
+    | 19, 20 | reference acceleration in the body frame | m/s² |
+    | 21, 22 | reference jerk in the body frame | m/s³ |
+    | 23, 24 | ``cos``, ``sin`` of the course error ``χ_d - psi`` (0 when the reference is at rest) | - |
+    | 25, 26 | position error along and across the reference velocity | m |
+
+    The reference bounds are analytic upper bounds of each trajectory (or of the random family),
+    so every observation lies inside the space.
+
     ## Rewards
 
     ``R = w_track exp(-|e|/track_scale_m) + w_heading (1 + cos Δχ)/2
@@ -104,7 +119,9 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     the angle between the ground velocity and the reference velocity. Defaults
     ``w_track = 1, w_heading = 0.2, w_effort = 0.05, w_smooth = 0.1, track_scale_m = 1``.
     Each step's reward lies in ``[-(w_effort + w_smooth), w_track + w_heading]``; a diverged
-    step gets the lower bound.
+    step gets the lower bound. Task version 0 (``reward={"heading": "course"}``) compares the
+    ground velocity's course with the reference course; version 1 (``"body"``) the hull's
+    heading ``psi``, so that spinning the vehicle no longer pays.
 
     ## Starting State
 
@@ -121,6 +138,9 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
       (default 10 m/s, 10 m/s, 10 rad/s); the state is rolled back to the last valid one and
       ``info["diverged"]`` is set. Never a NaN, never a panic.
     - *truncation*: after ``round(horizon_s / dt_s)`` steps (default 30 s / 0.05 s = 600).
+
+    ``info`` holds ``tau_u``, ``tau_r`` (the applied, saturated inputs in N and N m), ``x_e``,
+    ``y_e``, ``pos_error`` (m), ``t`` (s), ``diverged`` and ``lost_track``.
 
     ## Arguments
 

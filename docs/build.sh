@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Builds the documentation site and runs its code examples.
+#   bash docs/build.sh            HTML into docs/_build/html, then the doctests
+# Warnings are errors (-W --keep-going, nitpicky): a broken reference, a bad docstring or a
+# failing example exits non-zero. Needs the docs extra: pip install -e ".[docs]".
+set -euo pipefail
+cd "$(dirname "$0")"
+python3 -c "import sphinx, furo, myst_parser" 2>/dev/null || {
+    echo "docs/build.sh: the docs extra is missing; install it with: pip install -e \".[docs]\"" >&2; exit 1; }
+# -E: a fresh environment every time (an incremental build would not repeat the warnings of
+# unchanged pages)
+OPTS=(-E -W --keep-going -n -q)
+rc=0
+echo "== docs: html"
+python3 -m sphinx -b html "${OPTS[@]}" -d _build/doctrees/html . _build/html || rc=1
+echo "== docs: doctest"
+python3 -m sphinx -b doctest "${OPTS[@]}" -d _build/doctrees/doctest . _build/doctest || rc=1
+if [ "$rc" -ne 0 ]; then
+    echo "docs/build.sh: failed (warnings are errors; see above)" >&2
+    exit 1
+fi
+echo "docs built: $(pwd)/_build/html/index.html"
