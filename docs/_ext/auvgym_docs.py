@@ -337,7 +337,8 @@ class SuiteTable(_Generated):
 
 def _first_sentence(text: str) -> str:
     text = " ".join(text.split())
-    m = re.match(r"(.+?[.:])(\s|$)", text)
+    # a sentence ends at "." or ":" before a capital (not at "eqs. 1-6" or "e.g. a")
+    m = re.match(r"(.+?[.:])(\s+[A-Z(`]|$)", text)
     return (m.group(1) if m else text).rstrip(":")
 
 
@@ -354,7 +355,9 @@ def _rst_text(markdown: str) -> str:
             after = "\\ " if parts[k + 1][:1].isalnum() else ""
             out.append(f"{before}``{part.strip('`')}``{after}")
         else:
-            out.append(re.sub(r"([*|\\_])", r"\\\1", part))
+            # *emphasis* is the same in both; a lone "*", "|" or "_" is escaped
+            escaped = re.sub(r"([|\\_])", r"\\\1", part)
+            out.append(escaped if escaped.count("*") % 2 == 0 else escaped.replace("*", "\\*"))
     return "".join(out)
 
 
@@ -383,6 +386,8 @@ class ModuleMap(_Generated):
                 doc = inspect.getdoc(mod) or ""
                 # cross-references become literals: the map names modules the API pages leave out
                 text = re.sub(r":[a-z]+:`~?([^`]+)`", r"``\1``", _first_sentence(doc)) if doc else ""
+                if name == "auv_gym._core" and not text:
+                    text = "the compiled Rust extension (PyO3 bindings of ``auv_core``; typed by ``_core.pyi``)"
                 rows.append([f"``{name}``", text])
         else:
             root = Path(self.env.srcdir).parent / what
@@ -391,7 +396,14 @@ class ModuleMap(_Generated):
             rows = [["file", "lines", "what it holds"]]
             for f in sorted(root.rglob("*.rs")):
                 lines = f.read_text(encoding="utf-8").splitlines()
-                doc = " ".join(line[3:].strip() for line in lines if line.startswith("//!"))
+                para: list[str] = []  # the first paragraph of the file's //! docs
+                for line in lines:
+                    if not line.startswith("//!"):
+                        break
+                    if not line[3:].strip() and para:
+                        break
+                    para.append(line[3:].strip())
+                doc = " ".join(para).replace("\\[", "[").replace("\\]", "]")
                 rows.append([f"``{f.relative_to(root).as_posix()}``", str(len(lines)), _rst_text(_first_sentence(doc))])
         return self.render(list_table(rows))
 
