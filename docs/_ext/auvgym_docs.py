@@ -183,7 +183,8 @@ class Docstring(_Generated):
 def _field_rows(fields: list[schema.Field], typed: dict[str, str] | None = None) -> list[list[str]]:
     rows = [["field", "type", "default", "range", "unit"]]
     for f in fields:
-        t = f.type if typed is None or f.name not in typed else f"{f.type} (``{typed[f.name]}``)"
+        py = typed.get(f.name) if typed is not None else None
+        t = f.type if py is None or py == f.type else f"{f.type} (Python: ``{py}``)"
         default = f"``{f.default}``" if f.type == "str" else f.default
         rows.append([f"``{f.name}``", t, default, f.range, f.unit])
     return rows
@@ -288,7 +289,7 @@ class ConfigFields(_Generated):
                     raise self.error(f"{'.'.join(path)} ({kind}): fields {missing} are not in the TypedDict "
                                      f"auv_gym.randomization.{_TYPED[name]}")
             if kind is not None:
-                lines += [f"**kind** ``{kind!r}``" + ("" if fields else ": no fields"), ""]
+                lines += [f"**kind** ``{json.dumps(kind)}``" + ("" if fields else ": no fields"), ""]
             if fields:
                 lines += list_table(_field_rows(fields, typed))
         return self.render(lines)

@@ -273,15 +273,18 @@ def with_at(path: tuple[str, ...], spec: Any, base: dict[str, Any] | None = None
 
 def kinds_of(section: str) -> dict[str, dict[str, Any]]:
     """``{kind: a valid spec}`` of one configuration section with several kinds."""
-    if section == "trajectory":
+    if section in ("trajectory", "disturbance", "init"):
+        # what a partial dict of each kind is filled from: the per-kind defaults where the
+        # configuration module declares them, else the first preset of that kind
+        declared = getattr(cfgmod, f"{section.upper()}_DEFAULTS", None)
+        if declared is not None:
+            return {kind: {"kind": kind, **dict(spec)} for kind, spec in declared.items()}
+        presets = {"trajectory": cfgmod.TRAJECTORY_PRESETS, "disturbance": cfgmod.DISTURBANCE_PRESETS,
+                   "init": cfgmod.INIT_PRESETS}[section]
         kinds: dict[str, dict[str, Any]] = {}
-        for spec in cfgmod.TRAJECTORY_PRESETS.values():
-            kinds.setdefault(spec["kind"], spec)
+        for spec in presets.values():
+            kinds.setdefault(spec["kind"], dict(spec))
         return kinds
-    if section == "disturbance":
-        return {p["kind"]: p for p in cfgmod.DISTURBANCE_PRESETS.values()}
-    if section == "init":
-        return {p["kind"]: p for p in cfgmod.INIT_PRESETS.values()}
     return KIND_EXAMPLES[section]
 
 
