@@ -10,14 +10,14 @@ python3 -c "import sphinx, furo, myst_parser" 2>/dev/null || {
 # the API pages document the SB3 adapter and the examples train with SB3
 python3 -c "import stable_baselines3" 2>/dev/null || {
     echo "docs/build.sh: stable-baselines3 is missing; install it with: pip install -e \".[docs,sb3]\"" >&2; exit 1; }
-# -E: a fresh environment every time (an incremental build would not repeat the warnings of
-# unchanged pages)
-OPTS=(-E -W --keep-going -n -q)
+# The HTML build reads every page afresh (-E: an incremental build would not repeat the warnings
+# of unchanged pages); the doctest build reuses what it read.
+OPTS=(-W --keep-going -n -q)
 rc=0
 echo "== docs: html"
-python3 -m sphinx -b html "${OPTS[@]}" -d _build/doctrees/html . _build/html || rc=1
+python3 -m sphinx -b html -E "${OPTS[@]}" -d _build/doctrees . _build/html || rc=1
 echo "== docs: doctest"
-python3 -m sphinx -b doctest "${OPTS[@]}" -d _build/doctrees/doctest . _build/doctest || rc=1
+python3 -m sphinx -b doctest "${OPTS[@]}" -d _build/doctrees . _build/doctest || rc=1
 if [ "$rc" -ne 0 ]; then
     echo "docs/build.sh: failed (warnings are errors; see above)" >&2
     exit 1

@@ -33,7 +33,7 @@ extensions = [
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
-exclude_patterns = ["_build", "_generated", "reproduce/tables.md", "Thumbs.db", ".DS_Store"]
+exclude_patterns = ["_build", "reproduce/tables.md", "Thumbs.db", ".DS_Store"]
 
 # MyST: $...$ and $$...$$ math, ::: fences, definition lists, heading anchors for links
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
