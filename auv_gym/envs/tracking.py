@@ -58,7 +58,7 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Description
 
-    A REMUS-class AUV (3-DOF surge/sway/yaw, SPEC §1 of the paper Wang & Du 2024) must follow a
+    A REMUS-class AUV (3-DOF surge/sway/yaw, the model of Wang & Du 2024, eqs. 1-6) must follow a
     moving reference point ``p_d(t)``. It has a surge thruster and a yaw moment but no sway
     actuator. The dynamics, the reference, the reward and the termination run in Rust
     (``auv_gym._core``); the single env is the batch kernel at ``n = 1``.
@@ -97,6 +97,21 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     | 14 | error along the body y axis, ``-sin psi x_e + cos psi y_e`` | m | ``2√2 lost_track_m`` |
     | 15, 16 | previous normalised action ``(a_u, a_r)`` | - | 1 |
 
+    The extended observation (``observation="extended"``, the -v1 ids) appends the reference
+    seen from the vehicle, so that a policy need not learn the rotation by ``psi``
+    (:data:`auv_gym.EXT_NAMES`):
+
+    | index | name | unit |
+    |---|---|---|
+    | 17, 18 | reference velocity in the body frame | m/s |
+    | 19, 20 | reference acceleration in the body frame | m/s² |
+    | 21, 22 | reference jerk in the body frame | m/s³ |
+    | 23, 24 | ``cos``, ``sin`` of the course error ``χ_d - psi`` (0 when the reference is at rest) | - |
+    | 25, 26 | position error along and across the reference velocity | m |
+
+    The reference bounds are analytic upper bounds of each trajectory (or of the random family),
+    so every observation lies inside the space.
+
     ## Rewards
 
     ``R = w_track exp(-|e|/track_scale_m) + w_heading (1 + cos Δχ)/2
@@ -104,7 +119,9 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     the angle between the ground velocity and the reference velocity. Defaults
     ``w_track = 1, w_heading = 0.2, w_effort = 0.05, w_smooth = 0.1, track_scale_m = 1``.
     Each step's reward lies in ``[-(w_effort + w_smooth), w_track + w_heading]``; a diverged
-    step gets the lower bound.
+    step gets the lower bound. Task version 0 (``reward={"heading": "course"}``) compares the
+    ground velocity's course with the reference course; version 1 (``"body"``) the hull's
+    heading ``psi``, so that spinning the vehicle no longer pays.
 
     ## Starting State
 
@@ -121,6 +138,9 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
       (default 10 m/s, 10 m/s, 10 rad/s); the state is rolled back to the last valid one and
       ``info["diverged"]`` is set. Never a NaN, never a panic.
     - *truncation*: after ``round(horizon_s / dt_s)`` steps (default 30 s / 0.05 s = 600).
+
+    ``info`` holds ``tau_u``, ``tau_r`` (the applied, saturated inputs in N and N m), ``x_e``,
+    ``y_e``, ``pos_error`` (m), ``t`` (s), ``diverged`` and ``lost_track``.
 
     ## Arguments
 
@@ -161,7 +181,7 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     ## Version History
 
     - v1 (``task_version=1``): ``observation="extended"`` (27 components: 10 appended,
-      :data:`EXT_NAMES`, the reference in the body frame, the course error, along/cross-track
+      :data:`auv_gym.EXT_NAMES`, the reference in the body frame, the course error, along/cross-track
       errors) and ``reward={"heading": "body"}`` (the heading term scores the hull's heading,
       so spinning the vehicle no longer pays). Dynamics, seeds and the first 17 components
       unchanged.
@@ -187,7 +207,7 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.render_mode = render_mode
         w = self.config["reward"]
-        #: Bounds of the per-step reward: ``[-(w_effort + w_smooth), w_track + w_heading]``.
+        #: The per-step reward lies in ``[-(w_effort + w_smooth), w_track + w_heading]``.
         self.reward_bounds: tuple[float, float] = (-(w["w_effort"] + w["w_smooth"]), w["w_track"] + w["w_heading"])
         self._seeded = False
         self._renderer: Any = None
