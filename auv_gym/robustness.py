@@ -141,9 +141,12 @@ def _base_kwargs() -> dict[str, Any]:
 
 
 def sweep(policies: Sequence[str], factors: Sequence[Factor], episodes: int = 8,
-          progress: bool = True, randomization: str | dict[str, Any] | None = None) -> dict[str, Any]:
+          progress: bool = True, randomization: str | dict[str, Any] | None = None,
+          backend: Any = None) -> dict[str, Any]:
     """Scores ``policies`` at every grid point (``randomization``: a base randomisation at
-    every point, see the module docs). Returns plain data (JSON-serialisable)."""
+    every point, see the module docs). ``backend``: ``None`` runs here; a
+    :class:`~auv_gym.distributed.ray_backend.RayBackend` runs the episodes as Ray tasks
+    (bit-identical results). Returns plain data (JSON-serialisable)."""
     from auv_gym.benchmark import load_policy
     from auv_gym.benchmark.metrics import aggregate
     from auv_gym.benchmark.runner import run_scenario
@@ -163,23 +166,31 @@ def sweep(policies: Sequence[str], factors: Sequence[Factor], episodes: int = 8,
     # nominal-condition reference error for the normalised score
     nominal = {f.name: FACTORS[f.name][1] for f in factors}
     jobs = [(pt, s) for pt in [*points, tuple(nominal.values())] for s in [ref, *specs]]
-    it: Any = jobs
-    if progress:
-        from tqdm import tqdm
 
-        it = tqdm(jobs, desc="robustness", unit="run", leave=False)
-    raw: dict[tuple[tuple[float, ...], str], Any] = {}
-    for pt, spec in it:
-        if (pt, spec.name) in raw:
-            continue
+    def scenario_at(pt: tuple[float, ...]) -> Scenario:
         kw = _base_kwargs()
         if base_rz:
             kw["randomization"] = dict(base_rz)
         for f, x in zip(factors, pt, strict=True):
             FACTORS[f.name][0](kw, x)
-        scen = Scenario(name="robustness", split="robustness", env_kwargs=kw, episodes=episodes,
+        return Scenario(name="robustness", split="robustness", env_kwargs=kw, episodes=episodes,
                         seed_base=EVAL_SEED_BASE)
-        raw[(pt, spec.name)] = run_scenario(scen, spec, episodes)
+
+    raw: dict[tuple[tuple[float, ...], str], Any] = {}
+    if backend is not None:
+        unique = {(pt, spec.name): spec for pt, spec in jobs}
+        raw = backend.run_scenarios([(k, scenario_at(k[0]), spec) for k, spec in unique.items()], episodes,
+                                    progress=progress, desc="robustness")
+        jobs = []
+    it: Any = jobs
+    if progress and jobs:
+        from tqdm import tqdm
+
+        it = tqdm(jobs, desc="robustness", unit="run", leave=False)
+    for pt, spec in it:
+        if (pt, spec.name) in raw:
+            continue
+        raw[(pt, spec.name)] = run_scenario(scenario_at(pt), spec, episodes)
     ref_nominal = raw[(tuple(nominal.values()), ref.name)].score_error_m.mean()
     rows = []
     for pt in points:
@@ -302,6 +313,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--randomization", default=None,
                    help="base domain randomisation at every grid point: a preset (dr, none) or a .json/.toml file")
+    from auv_gym.distributed import add_backend_arguments
+
+    add_backend_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -310,8 +324,14 @@ def run(args: argparse.Namespace) -> int:
         factors = [parse_factor(f) for f in args.factor]
         if args.episodes < 1:
             raise ValueError(f"invalid episodes = {args.episodes}: must be >= 1")
-        study = sweep(args.policy or ["nftsm", "ntsmc"], factors, episodes=args.episodes,
-                      progress=not args.no_progress, randomization=args.randomization)
+        from contextlib import nullcontext
+
+        from auv_gym.distributed import backend_from_args
+
+        backend = backend_from_args(args)
+        with backend if backend is not None else nullcontext():
+            study = sweep(args.policy or ["nftsm", "ntsmc"], factors, episodes=args.episodes,
+                          progress=not args.no_progress, randomization=args.randomization, backend=backend)
     except ValueError as e:
         print(f"auv-gym robustness: error: {e}", file=sys.stderr)
         return 2

@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 export PIP_DISABLE_PIP_VERSION_CHECK=1
 
 echo "== install (maturin build of rust/py + Python deps)"
-python3 -m pip install --quiet -e ".[test]"
+python3 -m pip install --quiet -e ".[test,ray]"
 
 echo "== lint"
 cargo fmt --all -- --check

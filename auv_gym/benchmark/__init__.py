@@ -96,9 +96,12 @@ def run_benchmark(
     scenarios: Sequence[str] | None = None,
     episodes: int | None = None,
     progress: bool = True,
+    backend: Any = None,
 ) -> BenchmarkResult:
     """Scores ``policies`` (specs, names accepted by :func:`load_policy`, or Python objects) on
-    a suite. The tuned NFTSM is always run as the score reference.
+    a suite. The tuned NFTSM is always run as the score reference. ``backend``: ``None`` runs
+    here; a :class:`~auv_gym.distributed.ray_backend.RayBackend` runs the episodes as Ray tasks
+    (bit-identical results).
 
     Raises:
         ValueError: unknown suite, scenario or policy name; unreadable model file.
@@ -122,12 +125,16 @@ def run_benchmark(
         raise ValueError(f"policy names must be unique, got {names}")
     scen = get_suite(suite, list(scenarios) if scenarios is not None else None)
     jobs = [(p, s) for p in specs for s in scen]
+    runs: dict[tuple[str, str], ScenarioRun] = {}
+    if backend is not None:
+        runs = backend.run_scenarios([((p.name, s.name), s, p) for p, s in jobs], episodes, progress=progress,
+                                     desc="bench")
+        jobs = []
     it: Any = jobs
-    if progress:
+    if progress and jobs:
         from tqdm import tqdm
 
         it = tqdm(jobs, desc="bench", unit="run", leave=False)
-    runs: dict[tuple[str, str], ScenarioRun] = {}
     for p, s in it:
         if progress:
             it.set_postfix_str(f"{p.name} / {s.name}")

@@ -28,6 +28,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="out/bench", help="output folder (default out/bench)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    from auv_gym.distributed import add_backend_arguments
+
+    add_backend_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -38,8 +41,14 @@ def run(args: argparse.Namespace) -> int:
     scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()] if args.scenarios else None
     t0 = time.perf_counter()
     try:
-        res = run_benchmark(policies, suite=args.suite, scenarios=scenarios, episodes=args.episodes,
-                            progress=not args.no_progress)
+        from contextlib import nullcontext
+
+        from auv_gym.distributed import backend_from_args
+
+        backend = backend_from_args(args)
+        with backend if backend is not None else nullcontext():
+            res = run_benchmark(policies, suite=args.suite, scenarios=scenarios, episodes=args.episodes,
+                                progress=not args.no_progress, backend=backend)
     except (ValueError, FileNotFoundError) as e:
         print(f"auv-gym bench: error: {e}", file=sys.stderr)
         return 2

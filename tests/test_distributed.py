@@ -1,0 +1,192 @@
+"""The Ray backend of bench and robustness: chunks merge back bit for bit, and runs on a real
+two-node Ray cluster (``ray.cluster_utils.Cluster``, head + one worker of 1 CPU each, on
+127.0.0.1) are bit-identical to local runs, use both nodes and survive the loss of the worker."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from auv_gym.benchmark import get_suite, load_policy, run_benchmark
+from auv_gym.benchmark.policies import PolicySpec
+from auv_gym.benchmark.runner import run_scenario
+from auv_gym.cli import main
+from auv_gym.distributed.chunks import chunk_bounds, merge_chunks, run_chunk
+from auv_gym.robustness import parse_factor, sweep
+
+SCENARIOS = ["random_calm", "circle_calm", "lemniscate_disturbed"]
+
+
+def _same_run(a, b) -> bool:
+    return (a.seeds == b.seeds and np.array_equal(a.score_error_m, b.score_error_m)
+            and np.array_equal(a.errors, b.errors, equal_nan=True) and np.array_equal(a.path, b.path)
+            and json.dumps([m.to_dict() for m in a.metrics]) == json.dumps([m.to_dict() for m in b.metrics]))
+
+
+@pytest.mark.parametrize("policy", ["nftsm", "ntsmc-paper", "random", "zero"])
+def test_chunks_of_episodes_merge_into_the_full_run_bit_for_bit(policy) -> None:
+    spec = load_policy(policy)
+    for scen in get_suite("v0", SCENARIOS):
+        full = run_scenario(scen, spec, 5)
+        bounds = chunk_bounds(spec, 5, 2)
+        assert bounds == [(0, 2), (2, 4), (4, 5)]
+        assert _same_run(merge_chunks([run_chunk(scen, spec, 5, a, b) for a, b in bounds]), full)
+
+
+def test_random_policy_chunks_see_the_full_batch_draws() -> None:
+    # without the full-width wrapper a chunk's rows would get the first rows' draws: the
+    # check has teeth only if those differ from the full run
+    spec = load_policy("random")
+    scen = get_suite("v0", ["random_calm"])[0]
+    naive = PolicySpec("random", lambda c, s: spec.build(c, scen.seed_base), "python")
+    from dataclasses import replace
+
+    sub = run_scenario(replace(scen, seed_base=scen.seed_base + 2, episodes=2), naive, 2)
+    full = run_scenario(scen, spec, 4)
+    assert not np.array_equal(sub.score_error_m, full.score_error_m[2:4])
+    assert np.array_equal(run_chunk(scen, spec, 4, 2, 4).score_error_m, full.score_error_m[2:4])
+
+
+def test_other_policies_run_as_one_chunk() -> None:
+    spec = PolicySpec("net", lambda c, s: None, "sb3")  # type: ignore[arg-type,return-value]
+    assert chunk_bounds(spec, 9, 2) == [(0, 9)]
+    with pytest.raises(ValueError, match="episodes_per_task"):
+        chunk_bounds(load_policy("nftsm"), 9, 0)
+    with pytest.raises(ValueError, match="cannot be split"):
+        run_chunk(get_suite("v0", ["random_calm"])[0], spec, 4, 0, 2)
+
+
+def test_backend_ray_without_ray_says_what_to_install(monkeypatch, capsys) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
+    rc = main(["robustness", "--factor", "disturbance=0,1", "--episodes", "1", "--no-plots", "--no-progress",
+               "--backend", "ray", "--out", "unused"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2
+    assert len(err.splitlines()) == 1
+    assert "pip install" in err and "auv-gym[ray]" in err
+
+
+def test_ray_address_without_ray_backend_is_an_error(capsys) -> None:
+    rc = main(["bench", "--policy", "zero", "--scenarios", "paper_line", "--no-plots", "--no-progress",
+               "--ray-address", "127.0.0.1:6379", "--out", "unused"])
+    assert rc == 2
+    assert "--ray-address" in capsys.readouterr().err
+
+
+# --- a real two-node cluster -----------------------------------------------------------------
+
+ray = pytest.importorskip("ray")
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    from ray.cluster_utils import Cluster
+
+    from auv_gym.distributed.ray_backend import pin_loopback
+
+    before = os.environ.get("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER")
+    pin_loopback()  # every node and the driver on 127.0.0.1
+    c = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "node_ip_address": "127.0.0.1",
+                                                      "include_dashboard": False})
+    worker = c.add_node(num_cpus=1, node_ip_address="127.0.0.1")
+    ray.init(address=c.address, log_to_driver=False)
+    try:
+        yield c, worker
+    finally:
+        ray.shutdown()
+        c.shutdown()
+        if before is None:
+            os.environ.pop("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", None)
+
+
+def _backend(per_task: int = 1):
+    from auv_gym.distributed.ray_backend import RayBackend
+
+    return RayBackend(episodes_per_task=per_task)
+
+
+def _node_ids(c) -> set[str]:
+    return {n["NodeID"] for n in ray.nodes() if n["Alive"]}
+
+
+def test_bench_on_two_nodes_is_bit_identical_to_local(cluster) -> None:
+    policies = ["nftsm", "ntsmc", "random", "zero"]
+    local = run_benchmark(policies, scenarios=SCENARIOS, episodes=4, progress=False)
+    with _backend(per_task=1) as b:
+        dist = run_benchmark(policies, scenarios=SCENARIOS, episodes=4, progress=False, backend=b)
+    assert dist.to_json() == local.to_json()
+    assert len(b.tasks) == len(policies) * len(SCENARIOS) * 4
+    assert {t.node_id for t in b.tasks} == _node_ids(cluster[0])
+    assert len(_node_ids(cluster[0])) == 2
+
+
+def test_robustness_on_two_nodes_is_bit_identical_to_local(cluster, tmp_path, capsys) -> None:
+    args = ["robustness", "--factor", "disturbance=0:1.5:3", "--factor", "noise_scale=0,1", "--policy", "ntsmc",
+            "--policy", "random", "--episodes", "3", "--no-plots", "--no-progress"]
+    assert main([*args, "--out", str(tmp_path / "local")]) == 0
+    assert main([*args, "--out", str(tmp_path / "ray"), "--backend", "ray", "--episodes-per-task", "2",
+                 "--ray-address", cluster[0].address]) == 0
+    capsys.readouterr()
+    for f in ("robustness.json", "robustness.csv", "robustness.md"):
+        assert (tmp_path / "ray" / f).read_bytes() == (tmp_path / "local" / f).read_bytes()
+    assert ray.is_initialized()  # the command joined the test's instance and left it running
+
+
+def test_a_policy_that_cannot_load_on_a_worker_is_one_error_line(cluster) -> None:
+    from auv_gym.distributed.ray_backend import DistributedError
+
+    driver = os.getpid()
+
+    def build(config, seed):
+        if os.getpid() != driver:
+            raise FileNotFoundError("agent/model.zip: no such file on this node")
+        return load_policy("zero").build(config, seed)
+
+    spec = PolicySpec("agent", build, "sb3")
+    t0 = time.perf_counter()
+    with pytest.raises(DistributedError) as e, _backend() as b:
+        run_benchmark([spec], scenarios=SCENARIOS, episodes=2, progress=False, backend=b)
+    assert time.perf_counter() - t0 < 60
+    msg = str(e.value)
+    assert "\n" not in msg
+    assert "agent" in msg and "no such file on this node" in msg
+
+
+@pytest.mark.slow
+def test_losing_the_worker_node_mid_run_gives_the_same_results(cluster) -> None:
+    c, worker = cluster
+    factors = [parse_factor("disturbance=0:1.5:4"), parse_factor("noise_scale=0,1")]
+    policies = ["ntsmc", "random"]
+    local = sweep(policies, factors, episodes=4, progress=False)
+    worker_id = worker.node_id
+    b = _backend(per_task=1)
+    out: dict = {}
+
+    def run() -> None:
+        try:
+            out["study"] = sweep(policies, factors, episodes=4, progress=False, backend=b)
+        except BaseException as e:  # pragma: no cover - reported below
+            out["error"] = e
+
+    th = threading.Thread(target=run)
+    th.start()
+    deadline = time.monotonic() + 120
+    while not any(t.node_id == worker_id for t in b.tasks) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    done_before = len(b.tasks)
+    c.remove_node(worker, allow_graceful=False)
+    th.join(timeout=300)
+    assert not th.is_alive()
+    assert "error" not in out, out.get("error")
+    total = 8 * 3 * 4  # 8 grid points (the nominal one among them) x (reference + 2 policies) x 4 episodes
+    assert len(b.tasks) == total > done_before  # the run went on after the node was lost
+    assert any(t.node_id == worker_id for t in b.tasks[:done_before])
+    assert json.dumps(out["study"]) == json.dumps(local)
+    # give the module's cluster its worker back for any later test
+    c.add_node(num_cpus=1, node_ip_address="127.0.0.1")
