@@ -17,6 +17,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "robustness": ("auv_gym.robustness", "sweep disturbance / parameter factors and score policies"),
     "perf": ("auv_gym.perf", "throughput benchmark of the kernel and the bindings"),
     "demo": ("auv_gym.demo", "short demo rollout that writes a trajectory plot"),
+    "sweep": ("auv_gym.distributed.sweep", "training sweeps on Ray Tune: seeds x hyperparameters, resumable"),
 }
 
 

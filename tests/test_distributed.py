@@ -9,6 +9,7 @@ import os
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -156,6 +157,48 @@ def test_a_policy_that_cannot_load_on_a_worker_is_one_error_line(cluster) -> Non
     msg = str(e.value)
     assert "\n" not in msg
     assert "agent" in msg and "no such file on this node" in msg
+
+
+@pytest.mark.slow
+def test_an_interrupted_sweep_resumes_and_bench_scores_its_best_agent(cluster, tmp_path, capsys) -> None:
+    import signal
+    import subprocess
+
+    from auv_gym.distributed.sweep import example_path
+
+    f = tmp_path / "tiny.toml"
+    f.write_text(example_path("tiny").read_text().replace("timesteps = 256", "timesteps = 640"))
+    out = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "auv_gym.cli", "sweep", str(f), "--out", str(out), "--no-plots",
+           "--ray-address", cluster[0].address]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[1]),
+                                                        os.environ.get("PYTHONPATH", "")])}
+    first = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 240
+    while not list(out.glob("tiny/trial_*/checkpoint_*")) and time.monotonic() < deadline and first.poll() is None:
+        time.sleep(0.2)
+    assert first.poll() is None, first.communicate()[0][-2000:]
+    first.send_signal(signal.SIGINT)
+    log1 = first.communicate(timeout=180)[0]
+    assert first.returncode != 0, log1[-2000:]
+    assert "run the same command again to resume" in log1
+    assert not (out / "best").exists()
+    second = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+    assert second.returncode == 0, (second.stdout + second.stderr)[-3000:]
+    summary = json.loads((out / "results.json").read_text())
+    assert summary["resumed"] is True
+    assert len(summary["rows"]) == 2
+    assert all(r["timesteps"] == 640 for r in summary["rows"])
+    assert any(r["resumed"] for r in summary["rows"])  # a trial went on from its checkpoint
+    best = out / "best"
+    assert {p.name for p in best.iterdir()} >= {"model.zip", "vecnormalize.pkl", "run.json", "evaluations.csv"}
+    evals = (best / "evaluations.csv").read_text().splitlines()[1:]
+    assert [int(r.split(",")[0]) for r in evals] == [128, 256, 384, 512, 640]
+    assert main(["bench", "--policy", str(best / "model.zip"), "--scenarios", "circle_calm", "--episodes", "1",
+                 "--no-plots", "--no-progress", "--out", str(tmp_path / "bench")]) == 0
+    capsys.readouterr()
+    res = json.loads((tmp_path / "bench" / "results.json").read_text())
+    assert res["scores"]["best"]["suite_score"] == pytest.approx(float(evals[-1].split(",")[1]), abs=1e-6)
 
 
 @pytest.mark.slow
