@@ -85,6 +85,37 @@ def test_ray_address_without_ray_backend_is_an_error(capsys) -> None:
 ray = pytest.importorskip("ray")
 
 
+@pytest.mark.timeout(180)
+def test_a_stale_ray_record_does_not_hang_the_default_address(tmp_path, capsys) -> None:
+    # a head that died without cleaning up leaves its address in Ray's temp folder; ray.init()
+    # would retry it forever. The default --ray-address checks it and starts a fresh instance.
+    import socket
+
+    from ray._common.utils import reset_ray_address
+    from ray._private.utils import write_ray_address
+
+    from auv_gym.distributed.ray_backend import pin_loopback
+
+    before = os.environ.get("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER")
+    pin_loopback()
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]  # nothing listens there once closed
+    write_ray_address(f"127.0.0.1:{port}")
+    args = ["robustness", "--factor", "disturbance=0,1", "--policy", "random", "--episodes", "2", "--no-plots",
+            "--no-progress"]
+    try:
+        assert main([*args, "--out", str(tmp_path / "ray"), "--backend", "ray"]) == 0
+    finally:
+        reset_ray_address()
+        if before is None:
+            os.environ.pop("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", None)
+    assert not ray.is_initialized()  # the instance the command started is stopped
+    assert main([*args, "--out", str(tmp_path / "local")]) == 0
+    capsys.readouterr()
+    assert (tmp_path / "ray" / "robustness.json").read_bytes() == (tmp_path / "local" / "robustness.json").read_bytes()
+
+
 @pytest.fixture(scope="module")
 def cluster():
     from ray.cluster_utils import Cluster

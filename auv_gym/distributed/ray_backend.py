@@ -76,11 +76,34 @@ def init_ray(address: str | None = None, num_cpus: int | None = None) -> bool:
             raise DistributedError(f"cannot join the Ray cluster at --ray-address {address!r}: "
                                    f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from e
         return True
-    try:
-        ray.init(address="auto", **common)
-    except ConnectionError:
-        ray.init(num_cpus=num_cpus, include_dashboard=False, _node_ip_address=LOCAL_IP, **common)
+    running = _running_local_instance()
+    if running is not None:
+        ray.init(address=running, **common)
+    else:
+        ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, _node_ip_address=LOCAL_IP, **common)
     return True
+
+
+def _running_local_instance() -> str | None:
+    """The address ``ray.init(address="auto")`` would join (``RAY_ADDRESS``, else the instance
+    recorded in Ray's temp folder or a running GCS process here) if something listens there.
+    A stale record (a head that died without cleaning up) would make ``ray.init`` retry forever."""
+    import socket
+
+    from ray._private import services
+
+    try:
+        addr = services.canonicalize_bootstrap_address("auto")
+    except (ConnectionError, ValueError):
+        return None
+    if not addr or ":" not in addr:
+        return None
+    host, _, port = addr.rpartition(":")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=1.0).close()
+    except (OSError, ValueError):
+        return None
+    return str(addr)
 
 
 def _task(scenario: Scenario, spec: PolicySpec, episodes: int | None, start: int, stop: int) -> tuple[
