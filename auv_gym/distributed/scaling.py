@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         out["cpus"] = os.cpu_count()
     finally:
         ray.shutdown()
-        c.shutdown()
+        c.shutdown()  # type: ignore[no-untyped-call]
     print(json.dumps(out, indent=1))
     return 0
 
