@@ -141,9 +141,12 @@ def _base_kwargs() -> dict[str, Any]:
 
 
 def sweep(policies: Sequence[str], factors: Sequence[Factor], episodes: int = 8,
-          progress: bool = True, randomization: str | dict[str, Any] | None = None) -> dict[str, Any]:
+          progress: bool = True, randomization: str | dict[str, Any] | None = None,
+          backend: Any = None) -> dict[str, Any]:
     """Scores ``policies`` at every grid point (``randomization``: a base randomisation at
-    every point, see the module docs). Returns plain data (JSON-serialisable)."""
+    every point, see the module docs). ``backend``: ``None`` runs here; a
+    :class:`~auv_gym.distributed.ray_backend.RayBackend` runs the episodes as Ray tasks
+    (bit-identical results). Returns plain data (JSON-serialisable)."""
     from auv_gym.benchmark import load_policy
     from auv_gym.benchmark.metrics import aggregate
     from auv_gym.benchmark.runner import run_scenario
@@ -163,23 +166,31 @@ def sweep(policies: Sequence[str], factors: Sequence[Factor], episodes: int = 8,
     # nominal-condition reference error for the normalised score
     nominal = {f.name: FACTORS[f.name][1] for f in factors}
     jobs = [(pt, s) for pt in [*points, tuple(nominal.values())] for s in [ref, *specs]]
-    it: Any = jobs
-    if progress:
-        from tqdm import tqdm
 
-        it = tqdm(jobs, desc="robustness", unit="run", leave=False)
-    raw: dict[tuple[tuple[float, ...], str], Any] = {}
-    for pt, spec in it:
-        if (pt, spec.name) in raw:
-            continue
+    def scenario_at(pt: tuple[float, ...]) -> Scenario:
         kw = _base_kwargs()
         if base_rz:
             kw["randomization"] = dict(base_rz)
         for f, x in zip(factors, pt, strict=True):
             FACTORS[f.name][0](kw, x)
-        scen = Scenario(name="robustness", split="robustness", env_kwargs=kw, episodes=episodes,
+        return Scenario(name="robustness", split="robustness", env_kwargs=kw, episodes=episodes,
                         seed_base=EVAL_SEED_BASE)
-        raw[(pt, spec.name)] = run_scenario(scen, spec, episodes)
+
+    raw: dict[tuple[tuple[float, ...], str], Any] = {}
+    if backend is not None:
+        unique = {(pt, spec.name): spec for pt, spec in jobs}
+        raw = backend.run_scenarios([(k, scenario_at(k[0]), spec) for k, spec in unique.items()], episodes,
+                                    progress=progress, desc="robustness")
+        jobs = []
+    it: Any = jobs
+    if progress and jobs:
+        from tqdm import tqdm
+
+        it = tqdm(jobs, desc="robustness", unit="run", leave=False)
+    for pt, spec in it:
+        if (pt, spec.name) in raw:
+            continue
+        raw[(pt, spec.name)] = run_scenario(scenario_at(pt), spec, episodes)
     ref_nominal = raw[(tuple(nominal.values()), ref.name)].score_error_m.mean()
     rows = []
     for pt in points:
@@ -338,6 +349,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--randomization", default=None, metavar="SPEC",
                    help="base domain randomisation at every grid point: a preset (dr, none) or a .json/.toml file")
+    from auv_gym.distributed import add_backend_arguments
+
+    add_backend_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -361,9 +375,18 @@ def run(args: argparse.Namespace) -> int:
     out = check_out_dir(args.out)
     policies = args.policy or ["nftsm", "ntsmc"]
     load_policies("auv-gym robustness", policies)
+    from contextlib import nullcontext
+
+    from auv_gym.distributed import backend_from_args
+
+    try:
+        backend = backend_from_args(args)
+    except ValueError as e:
+        raise UsageError(str(e)) from e
     t0 = time.perf_counter()
-    study = sweep(policies, factors, episodes=args.episodes, progress=not args.no_progress,
-                  randomization=args.randomization)
+    with backend if backend is not None else nullcontext():
+        study = sweep(policies, factors, episodes=args.episodes, progress=not args.no_progress,
+                      randomization=args.randomization, backend=backend)
     files = write(study, out, plots=not args.no_plots)
     print((out / "robustness.md").read_text())
     print(f"{len(study['rows'])} rows in {time.perf_counter() - t0:.1f} s; wrote {', '.join(map(str, files))}")

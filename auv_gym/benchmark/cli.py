@@ -58,6 +58,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="out/bench", metavar="DIR", help="output folder (default: out/bench)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    from auv_gym.distributed import add_backend_arguments
+
+    add_backend_arguments(p)
 
 
 def parse_names(text: str | None, option: str) -> list[str] | None:
@@ -83,9 +86,18 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as e:
         raise UsageError(str(e)) from e
     specs = load_policies("auv-gym bench", policies)
+    from contextlib import nullcontext
+
+    from auv_gym.distributed import backend_from_args
+
+    try:
+        backend = backend_from_args(args)
+    except ValueError as e:
+        raise UsageError(str(e)) from e
     t0 = time.perf_counter()
-    res = run_benchmark(specs, suite=args.suite, scenarios=scenarios, episodes=args.episodes,
-                        progress=not args.no_progress)
+    with backend if backend is not None else nullcontext():
+        res = run_benchmark(specs, suite=args.suite, scenarios=scenarios, episodes=args.episodes,
+                            progress=not args.no_progress, backend=backend)
     files = res.write(out, plots=not args.no_plots)
     print(scoreboard_markdown(res))
     print(f"{len(res.policies)} policies x {len(res.scenarios)} scenarios in {time.perf_counter() - t0:.1f} s; "
