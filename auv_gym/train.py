@@ -1,11 +1,12 @@
 """``auv-gym train``: train PPO or SAC (stable-baselines3) on the native vector env.
 
-Hyperparameters come from a versioned TOML config (``baselines/configs/<algo>.toml`` by
-default). A run folder holds ``model.zip`` and ``vecnormalize.pkl`` (the observation and
-reward normalisation statistics, saved beside every checkpoint), ``checkpoints/``,
-TensorBoard logs under ``tb/``, ``evaluations.csv`` (periodic scores on held-out benchmark
-scenarios) and ``run.json`` (the exact command, config, versions, hardware and wall time).
-``--resume`` continues from the newest checkpoint of the run folder.
+Hyperparameters come from a versioned TOML config: by default the one shipped in the package
+for the algorithm (``auv_gym/configs/<algo>.toml``, :func:`default_config_path`), or ``--config``.
+A run folder holds ``model.zip`` and ``vecnormalize.pkl`` (the observation and reward
+normalisation statistics, saved beside every checkpoint), ``checkpoints/``, TensorBoard logs
+under ``tb/``, ``evaluations.csv`` (periodic scores on held-out benchmark scenarios) and
+``run.json`` (the exact command, config, versions, hardware and wall time). ``--resume``
+continues from the newest checkpoint of the run folder.
 """
 
 from __future__ import annotations
@@ -17,19 +18,28 @@ import platform
 import sys
 import time
 import tomllib
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
-REPO = Path(__file__).resolve().parents[1]
+#: The algorithms with a config shipped in the package (``auv_gym/configs/<algo>.toml``).
+ALGOS: tuple[str, ...] = ("ppo", "sac")
 
 
 def default_config_path(algo: str) -> Path:
-    """``baselines/configs/<algo>.toml`` in the working directory, else in the source tree."""
-    for root in (Path.cwd(), REPO):
-        p = root / "baselines" / "configs" / f"{algo}.toml"
-        if p.is_file():
-            return p
-    raise FileNotFoundError(f"no config baselines/configs/{algo}.toml; pass --config")
+    """The config shipped in the package for ``algo`` (``auv_gym/configs/<algo>.toml``), the one
+    the reference agents were trained with.
+
+    Raises:
+        ValueError: ``algo`` is not one of :data:`ALGOS`.
+        FileNotFoundError: the package lacks the file (a broken install).
+    """
+    if algo not in ALGOS:
+        raise ValueError(f"invalid algo = {algo!r}: expected one of {', '.join(ALGOS)}")
+    p = resources.files("auv_gym").joinpath(f"configs/{algo}.toml")
+    if not isinstance(p, Path) or not p.is_file():
+        raise FileNotFoundError(f"the package's config for {algo} is missing ({p}); reinstall auv-gym or pass --config")
+    return p
 
 
 def load_config(path: Path) -> dict[str, Any]:
@@ -187,6 +197,8 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
     import torch
 
     cfg_path = config or default_config_path(algo)
+    # the packaged config is recorded by its place in the package, not the machine's install path
+    cfg_name = str(cfg_path) if config else f"auv_gym/configs/{algo}.toml"
     cfg = load_config(cfg_path)
     if cfg["algo"] != algo:
         raise ValueError(f"config {cfg_path} is for {cfg['algo']!r}, not {algo!r}")
@@ -223,7 +235,7 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
     record = {
         "command": "auv-gym " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("auv-gym") else None,
         "algo": algo, "env": env_id, "seed": seed, "timesteps": int(model.num_timesteps),
-        "wall_time_s": round(wall, 1), "config_file": str(cfg_path), "config": cfg,
+        "wall_time_s": round(wall, 1), "config_file": cfg_name, "config": cfg,
         "resumed_from": str(ckpt) if ckpt else None,
         "versions": {"python": platform.python_version(), "torch": torch.__version__,
                      "stable_baselines3": stable_baselines3.__version__},
@@ -246,7 +258,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--env", default=None, help="registered id (default: the config's)")
     p.add_argument("--timesteps", type=float, required=True, help="total environment steps")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--config", type=Path, default=None, help="TOML config (default baselines/configs/<algo>.toml)")
+    p.add_argument("--config", type=Path, default=None, help="TOML config (default: the package's config for --algo)")
     p.add_argument("--out", type=Path, default=None, help="run folder (default runs/<algo>_seed<seed>)")
     p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in --out")
     p.add_argument("--no-eval", action="store_true", help="skip the periodic held-out evaluation")

@@ -1,17 +1,17 @@
 #!/usr/bin/env bash
-# The reference runs committed under baselines/agents (issue 6). Each line is one run;
+# The reference runs shipped in the package under auv_gym/agents (issue 6). Each line is one run;
 # `auv-gym train` writes run.json (command, config, wall time, CPU) beside the model.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 for seed in 0 1 2; do
-  auv-gym train --algo ppo --timesteps 2000000 --seed "$seed" --out "baselines/agents/ppo_seed$seed" --no-progress
+  auv-gym train --algo ppo --timesteps 2000000 --seed "$seed" --out "auv_gym/agents/ppo_seed$seed" --no-progress
 done
-auv-gym train --algo sac --timesteps 400000 --seed 0 --out baselines/agents/sac_seed0 --no-progress
+auv-gym train --algo sac --timesteps 400000 --seed 0 --out auv_gym/agents/sac_seed0 --no-progress
 # issue 7: PPO under domain randomisation (auv_gym/RandomTrackingDR-v0)
-auv-gym train --algo ppo --env auv_gym/RandomTrackingDR-v0 --timesteps 2000000 --seed 0 --out baselines/agents/ppo_dr_seed0 --no-progress
+auv-gym train --algo ppo --env auv_gym/RandomTrackingDR-v0 --timesteps 2000000 --seed 0 --out auv_gym/agents/ppo_dr_seed0 --no-progress
 # issue 6, task version 1 (the -v1 ids: extended observation, body heading term)
 for seed in 0 1 2; do
-  auv-gym train --algo ppo --env auv_gym/RandomTracking-v1 --timesteps 2000000 --seed "$seed" --out "baselines/agents/ppo_v1_seed$seed" --no-progress
+  auv-gym train --algo ppo --env auv_gym/RandomTracking-v1 --timesteps 2000000 --seed "$seed" --out "auv_gym/agents/ppo_v1_seed$seed" --no-progress
 done
-auv-gym train --algo sac --env auv_gym/RandomTracking-v1 --timesteps 400000 --seed 0 --out baselines/agents/sac_v1_seed0 --no-progress
-auv-gym train --algo ppo --env auv_gym/RandomTrackingDR-v1 --timesteps 2000000 --seed 0 --out baselines/agents/ppo_dr_v1_seed0 --no-progress
+auv-gym train --algo sac --env auv_gym/RandomTracking-v1 --timesteps 400000 --seed 0 --out auv_gym/agents/sac_v1_seed0 --no-progress
+auv-gym train --algo ppo --env auv_gym/RandomTrackingDR-v1 --timesteps 2000000 --seed 0 --out auv_gym/agents/ppo_dr_v1_seed0 --no-progress

@@ -9,10 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from auv_gym.benchmark import load_policy, run_benchmark
+from auv_gym import agents
+from auv_gym.benchmark import run_benchmark
 from auv_gym.train import train
-
-AGENTS = Path(__file__).resolve().parents[1] / "baselines" / "agents"
 
 
 def _params(path: Path) -> list:
@@ -31,6 +30,8 @@ def test_smoke_train_and_score(algo: str, tmp_path: Path) -> None:
     rec = train(algo, None, 3000, seed=0, out=out, progress=False, tensorboard=False, eval_enabled=False,
                 checkpoint_every=1000)
     assert rec["timesteps"] >= 3000 and (out / "model.zip").is_file() and (out / "vecnormalize.pkl").is_file()
+    # no --config: the package's config, recorded by its place in the package
+    assert rec["config_file"] == f"auv_gym/configs/{algo}.toml"
     assert (out / "checkpoints").is_dir() and any((out / "checkpoints").glob("step_*/vecnormalize.pkl"))
     res = run_benchmark([str(out / "model.zip")], scenarios=["paper_line", "circle_calm"], episodes=2,
                         progress=False)
@@ -59,13 +60,13 @@ def test_resume_continues_from_the_newest_checkpoint(tmp_path: Path) -> None:
 
 
 def test_shipped_agents_load_and_score() -> None:
-    models = sorted(AGENTS.glob("*/model.zip"))
-    assert models, "no shipped agents under baselines/agents"
-    for m in models:
-        spec = load_policy(str(m))
-        res = run_benchmark([spec], scenarios=["paper_line"], progress=False)
-        assert math.isfinite(res.scores[spec.name]["suite_score"])
-        run = json.loads((m.parent / "run.json").read_text())
+    # every agent of the registry, on one scenario (tests/test_package.py checks each one alone)
+    names = agents.names()
+    assert names, "no shipped agents in auv_gym/agents"
+    res = run_benchmark([agents.load(n) for n in names], scenarios=["paper_line"], progress=False)
+    for n in names:
+        assert math.isfinite(res.scores[n]["suite_score"])
+        run = agents.info(n)
         assert run["timesteps"] > 0 and run["hardware"]["cpu"]
 
 

@@ -13,6 +13,7 @@ Policy specs accepted by :func:`load_policy` and ``auv-gym bench --policy``:
 - ``nftsm``, ``ntsmc``: the built-in baselines with the tuned gains; ``nftsm-paper``,
   ``ntsmc-paper``: with the paper's gains;
 - ``zero``: zero action; ``random``: uniform random actions (seeded per scenario);
+- the name of a shipped reference agent (``ppo_v1_seed0``, ...: :func:`auv_gym.agents.names`);
 - a path to a stable-baselines3 ``.zip`` (PPO, SAC, TD3 or A2C), with ``vecnormalize.pkl``
   beside it applied to the observations if present;
 - ``module:attribute``: a Python callable ``f(obs_batch) -> action_batch`` or an object with
@@ -22,6 +23,7 @@ Policy specs accepted by :func:`load_policy` and ``auv-gym bench --policy``:
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import json
 import pickle
 import zipfile
@@ -32,7 +34,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BuiltPolicy", "PolicySpec", "load_policy"]
+__all__ = ["BuiltPolicy", "PolicySpec", "load_policy", "sb3_algorithm", "sb3_policy_builder"]
 
 Obs = NDArray[np.float32]
 Act = NDArray[np.float32]
@@ -133,7 +135,18 @@ def sb3_algorithm(path: Path) -> str:
     raise ValueError(f"{path}: cannot tell which stable-baselines3 algorithm saved this model")
 
 
-def _sb3(path: Path) -> Callable[[dict[str, Any], int], BuiltPolicy]:
+def sb3_policy_builder(path: Path) -> Callable[[dict[str, Any], int], BuiltPolicy]:
+    """The builder of a :class:`PolicySpec` for the stable-baselines3 model archive ``path``:
+    the algorithm is told from the archive now (see :func:`sb3_algorithm`), the weights are
+    loaded per scenario, and ``vecnormalize.pkl`` beside the archive, if present, normalises the
+    observations.
+
+    Raises:
+        ValueError: ``path`` is not a readable SB3 model archive.
+        ImportError: stable-baselines3 is not installed (the message says what to install).
+    """
+    if importlib.util.find_spec("stable_baselines3") is None:
+        raise ImportError(f"scoring the SB3 model {path} needs stable-baselines3: pip install 'auv-gym[sb3]'")
     algo = sb3_algorithm(path)
     norm_path = path.with_name("vecnormalize.pkl")
 
@@ -173,13 +186,17 @@ def load_policy(spec: str) -> PolicySpec:
         return PolicySpec("zero", lambda c, s_: _Zero(), "reference")
     if low == "random":
         return PolicySpec("random", lambda c, s_: _Random(s_), "reference")
+    from auv_gym import agents
+
+    if s in agents.names():
+        return agents.load(s)
     if low.endswith(".zip"):
         path = Path(s)
         if not path.is_file():
             raise ValueError(f"policy file {s!r} does not exist")
         # agents are stored as <name>/model.zip: name them after their folder
         name = path.parent.name if path.stem == "model" and path.parent.name else path.stem
-        return PolicySpec(name, _sb3(path), "sb3")
+        return PolicySpec(name, sb3_policy_builder(path), "sb3")
     if ":" in s:
         mod_name, _, attr = s.partition(":")
         try:
@@ -193,7 +210,7 @@ def load_policy(spec: str) -> PolicySpec:
         raise ValueError(f"{s!r} is neither callable nor has a predict method")
     raise ValueError(
         f"unknown policy {spec!r}: expected nftsm, ntsmc, nftsm-paper, ntsmc-paper, zero, random, "
-        "a path to an SB3 .zip, or module:attribute"
+        f"a shipped agent ({', '.join(agents.names())}), a path to an SB3 .zip, or module:attribute"
     )
 
 
