@@ -21,3 +21,6 @@ cargo test --workspace --release
 
 echo "== python tests"
 python3 -m pytest -q tests
+
+echo "== wheel job (the wheel alone, in a fresh virtual environment outside the checkout)"
+bash tests/wheel_job.sh
