@@ -172,3 +172,22 @@ def test_the_version_lives_in_the_cargo_workspace() -> None:
     assert py["version"] == {"workspace": True}
     project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
     assert "version" not in project and project["dynamic"] == ["version"]
+
+
+def test_without_stable_baselines3_bench_says_what_to_install(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                             capsys: pytest.CaptureFixture[str]) -> None:
+    import importlib.util
+
+    from auv_gym.cli import main
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "stable_baselines3" else real(name, *a))
+    assert main(["bench", "--no-plots", "--no-progress", "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "pip install 'auv-gym[sb3]'" in err and "--policy nftsm" in err
+    with pytest.raises(ImportError, match=r"needs stable-baselines3: pip install 'auv-gym\[sb3\]'"):
+        load_policy("ppo_v1_seed0")
+    # the controllers need no extra
+    assert main(["bench", "--policy", "nftsm", "--scenarios", "paper_line", "--no-plots", "--no-progress",
+                 "--out", str(tmp_path / "c")]) == 0
