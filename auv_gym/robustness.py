@@ -312,7 +312,7 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"invalid episodes = {args.episodes}: must be >= 1")
         study = sweep(args.policy or ["nftsm", "ntsmc"], factors, episodes=args.episodes,
                       progress=not args.no_progress, randomization=args.randomization)
-    except ValueError as e:
+    except (ValueError, ImportError) as e:
         print(f"auv-gym robustness: error: {e}", file=sys.stderr)
         return 2
     files = write(study, Path(args.out), plots=not args.no_plots)

@@ -188,6 +188,10 @@ def test_without_stable_baselines3_bench_says_what_to_install(tmp_path: Path, mo
     assert err.count("\n") == 1 and "pip install 'auv-gym[sb3]'" in err and "--policy nftsm" in err
     with pytest.raises(ImportError, match=r"needs stable-baselines3: pip install 'auv-gym\[sb3\]'"):
         load_policy("ppo_v1_seed0")
+    assert main(["robustness", "--factor", "mass_scale=1.0", "--policy", "ppo_seed1", "--no-plots", "--no-progress",
+                 "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "pip install 'auv-gym[sb3]'" in err
     # the controllers need no extra
     assert main(["bench", "--policy", "nftsm", "--scenarios", "paper_line", "--no-plots", "--no-progress",
                  "--out", str(tmp_path / "c")]) == 0
