@@ -47,12 +47,14 @@ else
   step "sdist and wheel (release, from the sdist)"
   (cd "$ROOT" && "$PY" -m maturin sdist --out "$WORK/sdist" > "$WORK/sdist.log" 2>&1) || { cat "$WORK/sdist.log" >&2; exit 1; }
   SDIST="$(ls "$WORK"/sdist/auv_gym-*.tar.gz)"
-  # unpacked outside the checkout, at a fixed place with its Rust build cache beside it, so that
-  # a rerun on unchanged sources does not recompile
+  # unpacked outside the checkout, at a fixed place with a Rust build cache beside it, so that a
+  # rerun compiles only auv_core and auv_py, not their dependencies. The sdist's files all carry
+  # one fixed mtime, and cargo tells a changed path crate by mtime: unpacked with -m (mtime =
+  # now), they are always rebuilt, never taken stale from the cache.
   CACHE="${TMPDIR:-/tmp}/auv-gym-wheel-job-cache"
   SRC_PARENT="$CACHE/src"
   rm -rf "$SRC_PARENT" && mkdir -p "$SRC_PARENT"
-  tar -xzf "$SDIST" -C "$SRC_PARENT"
+  tar -xzmf "$SDIST" -C "$SRC_PARENT"
   SRC="$(ls -d "$SRC_PARENT"/auv_gym-*)"
   if ! (cd "$SRC" && CARGO_TARGET_DIR="$CACHE/target" "$PY" -m maturin build --release --zig \
         --compatibility manylinux2014 --out "$WORK/dist" > "$WORK/build.log" 2>&1); then
@@ -105,6 +107,7 @@ printf '%s\n' "$BASE_SITE" "$BASE_PLAT" | sort -u > "$VSITE/zz_borrowed_base_pac
 # version, which pip would otherwise take as already installed), then its extras' requirements
 "$VPY" -m pip install --quiet --no-deps --force-reinstall "$WHEEL"
 "$VPY" -m pip install --quiet "$WHEEL[sb3,plot]"
+echo "installed in the venv itself: $(ls "$VSITE" | grep -E '\.dist-info$' | sed 's/\.dist-info$//' | tr '\n' ' ')"
 
 step "no cargo on PATH, working directory $WORK"
 NEWPATH=""
