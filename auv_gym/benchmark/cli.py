@@ -4,8 +4,8 @@ plots (the text of ``auv-gym bench --help`` is :data:`DESCRIPTION` and :data:`EP
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import time
-from pathlib import Path
 
 from auv_gym.cli import TRUST, UsageError, check_out_dir, int_in, load_policies
 
@@ -23,6 +23,8 @@ A policy is one of:
   nftsm, ntsmc             the model-based baselines with the tuned gains
   nftsm-paper, ntsmc-paper the same with the paper's gains
   zero, random             reference policies
+  NAME                     a trained agent shipped with the package
+                           (ppo_v1_seed0, sac_v1_seed0, ...: auv_gym.agents.names())
   PATH.zip                 a stable-baselines3 model (PPO, SAC, TD3, A2C); a
                            vecnormalize.pkl beside it normalises the observations
   MODULE:ATTRIBUTE         a Python callable f(obs_batch) -> action_batch, or an
@@ -42,9 +44,10 @@ plots to --out, and prints the scoreboard."""
 
 
 def shipped_agents() -> list[str]:
-    """Model files of the reference agents committed under baselines/agents (if present)."""
-    root = Path(__file__).resolve().parents[2] / "baselines" / "agents"
-    return sorted(str(p) for p in root.glob("*/model.zip")) if root.is_dir() else []
+    """The names of the reference agents shipped in the package (:func:`auv_gym.agents.names`)."""
+    from auv_gym import agents
+
+    return agents.names()
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -78,6 +81,9 @@ def run(args: argparse.Namespace) -> int:
     from auv_gym.benchmark.report import scoreboard_markdown
 
     # everything that can be checked is checked before the run, which can take minutes
+    if not args.policy and importlib.util.find_spec("stable_baselines3") is None:
+        raise UsageError("scoring the shipped agents needs stable-baselines3: pip install 'auv-gym[sb3]' "
+                         "(or score only the controllers: --policy nftsm --policy ntsmc)")
     policies = args.policy if args.policy else DEFAULT_POLICIES + shipped_agents()
     scenarios = parse_names(args.scenarios, "--scenarios")
     out = check_out_dir(args.out)
