@@ -141,7 +141,7 @@ def test_bench_scores_the_shipped_agents_by_default_and_by_name(tmp_path: Path, 
 
     def spy(policies: list[Any], **kw: Any) -> Any:
         # records what bench asked for, then scores only the first policy of it (for time)
-        seen.append(list(policies))
+        seen.append([getattr(p, "name", p) for p in policies])  # bench resolves names to PolicySpecs first
         return real(policies[:1], **kw)
 
     monkeypatch.setattr(bench, "run_benchmark", spy)
@@ -151,7 +151,8 @@ def test_bench_scores_the_shipped_agents_by_default_and_by_name(tmp_path: Path, 
     assert json.loads((tmp_path / "one" / "results.json").read_text())["policies"] == ["NFTSM", "ppo_v1_seed0"]
     assert main(["bench", *args, "--out", str(tmp_path / "all")]) == 0
     assert seen == [["ppo_v1_seed0"],
-                    ["nftsm", "ntsmc", "nftsm-paper", "ntsmc-paper", "zero", "random", *agents.names()]]
+                    ["NFTSM", "NTSMC", "NFTSM (paper gains)", "NTSMC (paper gains)", "zero", "random",
+                     *agents.names()]]
     capsys.readouterr()
 
 

@@ -352,6 +352,32 @@ def _write(summary: dict[str, Any], out: Path, plots: bool) -> None:
         plt.close(fig)
 
 
+DESCRIPTION = """\
+Run a training sweep on Ray Tune: seeds x hyperparameters x randomisation presets.
+
+Each trial is an 'auv-gym train' run that reports its periodic held-out benchmark
+score (heldout_score) to Tune, with a checkpoint. Running the same command again
+on the same --out resumes an interrupted sweep. Writes results.csv, results.md,
+sweep.png and the best trial's agent as best/ (model.zip, vecnormalize.pkl,
+run.json), which 'auv-gym bench --policy OUT/best/model.zip' scores.
+
+A sweep file is TOML with: name, algo (ppo or sac), env, seeds, timesteps,
+cpus_per_trial, randomization (a list of presets), [grid] (lists of values),
+[distributions] ({uniform|loguniform|randint = [lo, hi]} or {choice = [...]}),
+[hyperparameters], [vec], [eval] and [asha] (optional early stopping).
+
+Needs the ray and sb3 extras: pip install 'auv-gym[ray,sb3]'."""
+
+EPILOG = """\
+examples:
+  auv-gym sweep
+  auv-gym sweep my_sweep.toml --out out/my_sweep
+  auv-gym sweep --ray-address 127.0.0.1:6379 --out out/sweep_cluster
+
+With no file it runs the shipped example (PPO, 3 seeds x 2 learning rates).
+The same command on the same --out again resumes the sweep."""
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", nargs="?", default=None,
                    help=f"TOML sweep file (default: the shipped example, {EXAMPLE}.toml)")
