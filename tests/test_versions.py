@@ -61,7 +61,9 @@ def test_the_body_heading_term_penalises_spinning() -> None:
     # hold a full left yaw moment with thrust: the hull spins while the course still follows
     # the reference roughly; the v1 heading term pays about half on average, the v0 term more
     def heading_reward(env_id: str) -> float:
-        env = gym.make(env_id, reward={"w_track": 0.0, "w_effort": 0.0, "w_smooth": 0.0})
+        # lost_track_m 20: the spin drifts 5 m off the reference at step 195, and a finished
+        # episode cannot be stepped on
+        env = gym.make(env_id, reward={"w_track": 0.0, "w_effort": 0.0, "w_smooth": 0.0}, lost_track_m=20.0)
         env.reset(seed=1)
         total = 0.0
         for _ in range(200):
