@@ -114,6 +114,10 @@ class Kernel:
     def reset_single(
         self, seed: int | None, state: list[float] | None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]: ...
+    @property
+    def episode_ended(self) -> bool | None: ...
+    @episode_ended.setter
+    def episode_ended(self, ended: bool | None) -> None: ...
     def evaluate_baseline(
         self,
         params_json: str,

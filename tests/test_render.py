@@ -38,7 +38,9 @@ def _yellow_centroid(frame: np.ndarray) -> np.ndarray:
 
 
 def test_the_drawn_hull_follows_the_vehicle() -> None:
-    env = auv_gym.TrackingEnv(render_mode="rgb_array", trajectory="paper_line", init="paper")
+    # a wide lost-track distance: the 60 steps stay within one episode (stepping on after the
+    # lost track raises ResetNeeded)
+    env = auv_gym.TrackingEnv(render_mode="rgb_array", trajectory="paper_line", init="paper", lost_track_m=20.0)
     env.reset(seed=0)
     c0 = _yellow_centroid(env.render())
     for _ in range(60):

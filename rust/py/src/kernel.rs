@@ -20,7 +20,7 @@ use auv_core::parallel::ThreadSetting;
 use auv_core::task::{TaskConfig, FLAG_DIM, INFO_DIM};
 use auv_core::AuvError;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
@@ -41,6 +41,41 @@ pub struct Kernel {
     info_template: Py<PyDict>,
     /// Converts an action `step_single` cannot read directly (see `set_action_parser`).
     action_parser: Option<Py<PyAny>>,
+    /// Where the single env's episode stands: `step_single` refuses to step before the first
+    /// `reset_single` and after the episode ended (Gymnasium's `ResetNeeded`).
+    episode: Episode,
+    /// Whether `step_fresh` may recycle an output set: false on a free-threaded interpreter,
+    /// where a reference count read is no proof that no other thread holds the array.
+    recycle: bool,
+}
+
+/// The single env's episode (`step_single`/`reset_single`).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Episode {
+    NotStarted,
+    Running,
+    Ended,
+}
+
+/// `gymnasium.error.ResetNeeded(msg)` (a `RuntimeError` if Gymnasium cannot be imported).
+#[cold]
+fn reset_needed(py: Python<'_>, msg: &str) -> PyErr {
+    match py.import("gymnasium.error").and_then(|m| m.getattr("ResetNeeded")) {
+        Ok(cls) => match cls.call1((msg,)) {
+            Ok(e) => PyErr::from_value(e),
+            Err(e) => e,
+        },
+        Err(_) => PyRuntimeError::new_err(msg.to_owned()),
+    }
+}
+
+/// The error of a call that finds the kernel already in use by another call.
+#[cold]
+fn busy() -> PyErr {
+    PyRuntimeError::new_err(
+        "TrackingEnv is being used from two threads at once (a step or reset entered while another \
+         was running); an env is not thread-safe: give each thread its own env",
+    )
 }
 
 /// How many output sets `step_fresh` keeps for reuse.
@@ -68,13 +103,22 @@ impl FreshSet {
         }
     }
 
-    /// True when the kernel holds the only reference to every array: no caller can observe
-    /// them being overwritten.
+    /// True when the kernel holds the only reference to every array and no weak reference to
+    /// any exists: no caller can observe them being overwritten. Only meaningful with the GIL
+    /// (`Kernel::recycle`): then nothing can take a new reference between this check and the
+    /// write, since the only other way to reach the arrays (a weak reference) is ruled out.
     fn unused(&self, _py: Python<'_>) -> bool {
         fn sole<T>(a: &Py<T>) -> bool {
-            // SAFETY: reading the reference count of a live object (we hold a reference) with
-            // the GIL held (`_py`).
-            unsafe { pyo3::ffi::Py_REFCNT(a.as_ptr()) == 1 }
+            let p = a.as_ptr();
+            // SAFETY: reading the reference count and the weak-reference list of a live array
+            // (we hold a reference) while attached (`_py`); the arrays are NumPy arrays, created
+            // by `FreshSet::new`.
+            unsafe {
+                pyo3::ffi::Py_REFCNT(p) == 1
+                    && (*numpy::npyffi::_PyArray_GET_ITEM_DATA(p.cast::<numpy::npyffi::PyArrayObject>()))
+                        .weakreflist
+                        .is_null()
+            }
         }
         sole(&self.obs) && sole(&self.reward) && self.flags.iter().all(sole) && self.info.iter().all(sole)
     }
@@ -376,7 +420,21 @@ impl Kernel {
             .map_err(PyAuvError)?;
         let one = One::new(env.obs_dim());
         let info_template = info_template(py)?;
-        Ok(Kernel { env, one, fresh: Vec::new(), fresh_next: 0, info_template, action_parser: None })
+        // `sys._is_gil_enabled()` exists from 3.13 on; false on a free-threaded build with the GIL off
+        let recycle = match py.import("sys").and_then(|s| s.getattr("_is_gil_enabled")) {
+            Ok(f) => f.call0().and_then(|v| v.is_truthy()).unwrap_or(false),
+            Err(_) => true,
+        };
+        Ok(Kernel {
+            env,
+            one,
+            fresh: Vec::new(),
+            fresh_next: 0,
+            info_template,
+            action_parser: None,
+            episode: Episode::NotStarted,
+            recycle,
+        })
     }
 
     /// Number of envs in the batch.
@@ -568,7 +626,8 @@ impl Kernel {
         let mut final_bufs = FinalBufs::new(n, self.env.obs_dim(), final_obs, final_flags, final_info)?;
         let mut fin = final_bufs.as_mut().map(FinalBufs::out).transpose()?;
         // recycle a set nobody holds any more (no allocation, no page faults), else a new one
-        let k = match self.fresh.iter().position(|f| f.unused(py)) {
+        let recycle = self.recycle;
+        let k = match self.fresh.iter().position(|f| recycle && f.unused(py)) {
             Some(k) => k,
             None if self.fresh.len() < FRESH_RING => {
                 self.fresh.push(FreshSet::new(py, n, self.env.obs_dim()));
@@ -648,17 +707,37 @@ impl Kernel {
     /// info)` as `TrackingEnv.step` does. A float32/float64 array of shape `(2,)` is read
     /// directly; anything else goes through the action parser (`set_action_parser`) first,
     /// whose errors propagate (`TypeError` without one).
-    fn step_single<'py>(&mut self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
-        self.check_single()?;
+    ///
+    /// Raises `gymnasium.error.ResetNeeded` before the first `reset_single` and after the
+    /// episode ended (terminated or truncated), and `RuntimeError` when another call is using
+    /// the kernel (two threads at once).
+    fn step_single<'py>(slf: &Bound<'py, Self>, action: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let mut this = slf.try_borrow_mut().map_err(|_| busy())?;
+        this.check_single()?;
+        match this.episode {
+            Episode::Running => {}
+            Episode::NotStarted => return Err(reset_needed(py, "Cannot call env.step() before calling env.reset()")),
+            Episode::Ended => {
+                return Err(reset_needed(
+                    py,
+                    "Cannot call env.step() after the episode ended (terminated or truncated): call env.reset()",
+                ))
+            }
+        }
         let a = match action_pair(action) {
             Some(a) => a,
-            None => self.parse_action(py, action)?,
+            None => this.parse_action(py, action)?,
         };
-        self.env.actions_mut().copy_from_slice(&a);
+        this.env.actions_mut().copy_from_slice(&a);
         // One env steps in about 0.2 µs, less than releasing and re-taking the GIL would add
         // (see `auv-gym perf`); the batch methods release it.
-        self.env.step(&mut self.one.out(), None).map_err(PyAuvError)?;
-        self.single_result(py, true)
+        let k = &mut *this;
+        k.env.step(&mut k.one.out(), None).map_err(PyAuvError)?;
+        if k.one.flags[0] || k.one.flags[1] {
+            k.episode = Episode::Ended;
+        }
+        k.single_result(py, true)
     }
 
     /// Sets the callable `step_single` converts other actions with: it takes the action and
@@ -672,15 +751,38 @@ impl Kernel {
     /// `(obs, info)` as `TrackingEnv.reset` does.
     #[pyo3(signature = (seed, state))]
     fn reset_single<'py>(
-        &mut self,
-        py: Python<'py>,
+        slf: &Bound<'py, Self>,
         seed: Option<u64>,
         state: Option<[f64; 6]>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        self.check_single()?;
-        let mut out = self.one.out();
-        self.env.reset_env(0, seed, state.map(State::from_array), &mut out).map_err(PyAuvError)?;
-        self.single_result(py, false)
+        let py = slf.py();
+        let mut this = slf.try_borrow_mut().map_err(|_| busy())?;
+        this.check_single()?;
+        let k = &mut *this;
+        let mut out = k.one.out();
+        k.env.reset_env(0, seed, state.map(State::from_array), &mut out).map_err(PyAuvError)?;
+        k.episode = Episode::Running;
+        k.single_result(py, false)
+    }
+
+    /// Whether the single env's episode has ended (terminated or truncated) and needs a
+    /// reset; settable so that a pickled env keeps it (`None` before the first reset).
+    #[getter]
+    fn episode_ended(&self) -> Option<bool> {
+        match self.episode {
+            Episode::NotStarted => None,
+            Episode::Running => Some(false),
+            Episode::Ended => Some(true),
+        }
+    }
+
+    #[setter]
+    fn set_episode_ended(&mut self, ended: Option<bool>) {
+        self.episode = match ended {
+            None => Episode::NotStarted,
+            Some(false) => Episode::Running,
+            Some(true) => Episode::Ended,
+        };
     }
 
     /// Runs the baseline controller (NFTSM, or NTSMC with `alpha1 = alpha2 = 0`) on every env
@@ -798,7 +900,10 @@ impl Kernel {
     /// Restores a snapshot taken by `snapshot_json` from a kernel of the same size.
     fn restore_json(&mut self, snapshot: &str) -> PyResult<()> {
         let s: Snapshot = serde_json::from_str(snapshot).map_err(parse_err)?;
-        Ok(self.env.restore(s).map_err(PyAuvError)?)
+        self.env.restore(s).map_err(PyAuvError)?;
+        // a restored single env is mid-episode (its owner restores `episode_ended` if it kept it)
+        self.episode = Episode::Running;
+        Ok(())
     }
 
     /// `(config_json, num_envs, autoreset, num_threads)` for pickling.
