@@ -79,3 +79,29 @@ def test_human_mode_draws_without_error() -> None:
     env.reset(seed=0)
     env.step(np.zeros(2, dtype=np.float32))
     env.close()
+
+
+def test_frames_are_writable_arrays() -> None:
+    """A caller may annotate a frame in place (overlays, text): every frame is writable and
+    its own (drawing on it changes neither the env nor the next frame)."""
+    from auv_gym.envs.vector import TrackingVectorEnv
+
+    env = auv_gym.TrackingEnv(render_mode="rgb_array")
+    env.reset(seed=0)
+    f = env.render()
+    assert f is not None and f.flags.writeable
+    before = f.copy()
+    f[:10, :10] = 0
+    assert np.array_equal(env.render(), before)
+    venv = TrackingVectorEnv(2, render_mode="rgb_array")
+    venv.reset(seed=0)
+    frames = venv.render()
+    assert frames is not None and all(x.flags.writeable for x in frames)
+    pytest.importorskip("stable_baselines3")
+    from auv_gym.wrappers.sb3 import TrackingSB3VecEnv
+
+    sb3 = TrackingSB3VecEnv(2, render_mode="rgb_array")
+    sb3.reset()
+    assert all(x is not None and x.flags.writeable for x in sb3.get_images())
+    tiled = sb3.render()
+    assert tiled is not None and tiled.flags.writeable

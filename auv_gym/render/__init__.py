@@ -99,7 +99,8 @@ class Renderer:
         err = math.hypot(x - float(ref[0]), y - float(ref[1]))
         d.text((8, 8), f"t = {t:6.2f} s   |e| = {err:6.3f} m", fill=(255, 255, 255))
         d.text((8, 22), f"u = {s[3]:+.2f} m/s  v = {s[4]:+.2f} m/s  r = {s[5]:+.2f} rad/s", fill=(255, 255, 255))
-        return np.asarray(img, dtype=np.uint8)
+        # a writable copy (np.asarray of a Pillow image is read-only): callers annotate frames
+        return np.array(img, dtype=np.uint8)
 
     def show(self, frame: NDArray[np.uint8]) -> None:
         try:
