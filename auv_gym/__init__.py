@@ -64,7 +64,18 @@ for _id, _kw in list(PRESETS.items()):
 ENV_IDS: tuple[str, ...] = tuple(PRESETS)
 
 
+def _default_steps(kwargs: dict[str, Any]) -> int:
+    """The episode length in steps of a preset: ``round(horizon_s / dt_s)``."""
+    cfg = build_config(**kwargs)
+    return round(float(cfg["horizon_s"]) / float(cfg["dt_s"]))
+
+
 def _register() -> None:
+    # max_episode_steps is the preset's horizon, so that TimeLimit and the wrappers that read
+    # spec.max_episode_steps (TimeAwareObservation) see the episode length. The kwargs carry
+    # max_episode_steps=None so that make_vec does not pass the registered value to the vector
+    # entry point as if the caller had given it: an explicit max_episode_steps sets the
+    # episode length (TrackingEnv._match_time_limit, envs._batch.with_step_limit).
     for env_id, kwargs in PRESETS.items():
         if env_id in gym.registry:
             continue
@@ -72,7 +83,8 @@ def _register() -> None:
             id=env_id,
             entry_point="auv_gym.envs.tracking:TrackingEnv",
             vector_entry_point="auv_gym.envs.vector:TrackingVectorEnv",
-            kwargs=dict(kwargs),
+            max_episode_steps=_default_steps(kwargs),
+            kwargs={**kwargs, "max_episode_steps": None},
             disable_env_checker=False,
         )
 

@@ -55,13 +55,14 @@ def cpu_name() -> str:
 
 def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any], vec: dict[str, Any],
                  norm_path: Path | None = None, training: bool = True, gamma: float = 0.99) -> Any:
-    """The SB3 adapter over one native batch, wrapped in VecNormalize as configured (its
-    reward normalisation discounts with the algorithm's ``gamma``)."""
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+    """The SB3 adapter over one native batch (it reports episodes as SB3's Monitor does: no
+    VecMonitor), wrapped in VecNormalize as configured (its reward normalisation discounts
+    with the algorithm's ``gamma``)."""
+    from stable_baselines3.common.vec_env import VecNormalize
 
     from auv_gym.wrappers.sb3 import make_sb3_vec_env
 
-    venv: Any = VecMonitor(make_sb3_vec_env(env_id, num_envs=n_envs, seed=seed, **env_kwargs))
+    venv: Any = make_sb3_vec_env(env_id, num_envs=n_envs, seed=seed, **env_kwargs)
     if norm_path is not None and norm_path.is_file():
         venv = VecNormalize.load(str(norm_path), venv)
         venv.training = training

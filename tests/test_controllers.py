@@ -260,14 +260,13 @@ def test_evaluate_policy_on_every_id(env_id: str, cls: type[SlidingModeControlle
 def test_evaluate_policy_on_the_native_vector_env(env_id: str) -> None:
     """Through the SB3 adapter of the native batch (auv_gym.wrappers.sb3)."""
     from stable_baselines3.common.evaluation import evaluate_policy
-    from stable_baselines3.common.vec_env import VecMonitor
 
     from auv_gym.wrappers import sb3 as sb3_adapter
 
-    kwargs = {**auv_gym.PRESETS[env_id], "horizon_s": 3.0}
-    venv = VecMonitor(sb3_adapter.make_sb3_vec_env(env_id, num_envs=3, seed=10_000, horizon_s=3.0))
+    # the adapter reports episodes itself (no VecMonitor) and the controller reads its config
+    venv = sb3_adapter.make_sb3_vec_env(env_id, num_envs=3, seed=10_000, horizon_s=3.0)
     for cls in CLASSES:
-        pol = cls.from_config(auv_gym.build_config(**kwargs))
+        pol = cls(venv)
         rewards, lengths = evaluate_policy(pol, venv, n_eval_episodes=6, return_episode_rewards=True)
         assert len(rewards) == 6 and all(n == 60 for n in lengths)
         assert pol.num_envs == 3

@@ -40,6 +40,33 @@ def _check_int(name: str, value: Any, lo: int) -> int:
     return int(value)
 
 
+def busy_error(env: object) -> RuntimeError:
+    """The error of a call that finds ``env`` in use by another thread's call."""
+    return RuntimeError(
+        f"{type(env).__name__} is being used from two threads at once (a call entered while another "
+        "thread's step or reset was running); an env is not thread-safe: give each thread its own env"
+    )
+
+
+def check_max_episode_steps(max_episode_steps: Any) -> int:
+    """An int >= 1 (``TypeError``/``ValueError`` otherwise)."""
+    if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int | np.integer):
+        raise TypeError(f"max_episode_steps must be an int or None, got {type(max_episode_steps).__name__}")
+    if max_episode_steps < 1:
+        raise ValueError(f"invalid max_episode_steps = {max_episode_steps}: must be >= 1")
+    return int(max_episode_steps)
+
+
+def with_step_limit(kwargs: dict[str, Any], max_episode_steps: Any) -> dict[str, Any]:
+    """``kwargs`` with the horizon set to ``max_episode_steps`` control periods: an explicit
+    ``max_episode_steps`` is the episode length (``horizon_s = max_episode_steps * dt_s``),
+    shorter or longer than the horizon it replaces, as ``gymnasium.make(id,
+    max_episode_steps=N)`` gives over the single env."""
+    steps = check_max_episode_steps(max_episode_steps)
+    dt = float(build_config(**kwargs)["dt_s"])
+    return {**kwargs, "horizon_s": steps * dt}
+
+
 def check_num_threads(num_threads: Any) -> int | None:
     """``None`` (automatic) or an int >= 1."""
     if num_threads is None:
@@ -66,8 +93,10 @@ class BatchKernel:
     arguments, with the seeding state of each sub-env."""
 
     def __init__(self, num_envs: Any, autoreset: str, num_threads: Any, kwargs: dict[str, Any],
-                 config: dict[str, Any] | None = None) -> None:
+                 config: dict[str, Any] | None = None, max_episode_steps: Any = None) -> None:
         self.n = _check_int("num_envs", num_envs, 1)
+        if max_episode_steps is not None:
+            kwargs = with_step_limit(kwargs, max_episode_steps)
         self.config: dict[str, Any] = build_config(**kwargs) if config is None else config
         self.kernel = _core.Kernel(json.dumps(self.config), self.n, autoreset, check_num_threads(num_threads))
         self.dt_s: float = float(self.config["dt_s"])

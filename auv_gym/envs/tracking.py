@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from collections.abc import Mapping
 from typing import Any, SupportsFloat
 
@@ -13,6 +14,7 @@ from numpy.typing import NDArray
 
 from auv_gym import _core
 from auv_gym.config import build_config
+from auv_gym.envs._batch import check_max_episode_steps, with_step_limit
 from auv_gym.envs._view import KernelView
 
 __all__ = ["EXT_NAMES", "OBS_NAMES", "TrackingEnv"]
@@ -172,11 +174,14 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     #: this env is env 0 of its own kernel
     index = 0
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"invalid render_mode = {render_mode!r}: expected one of {self.metadata['render_modes']} or None"
             )
+        if max_episode_steps is not None:
+            # the episode length in steps: horizon_s = max_episode_steps * dt_s
+            kwargs = with_step_limit(kwargs, max_episode_steps)
         self.config: dict[str, Any] = build_config(**kwargs)
         self._kernel = _core.Kernel(json.dumps(self.config), 1, "disabled")
         self.dt_s: float = float(self.config["dt_s"])
@@ -190,6 +195,7 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         #: Bounds of the per-step reward: ``[-(w_effort + w_smooth), w_track + w_heading]``.
         self.reward_bounds: tuple[float, float] = (-(w["w_effort"] + w["w_smooth"]), w["w_track"] + w["w_heading"])
         self._seeded = False
+        self._closed = False
         self._renderer: Any = None
         self._bind_step()
 
@@ -198,6 +204,9 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        if self._closed:
+            raise gym.error.ClosedEnvironmentError("Cannot call env.reset() after env.close()")
+        self._match_time_limit(sys._getframe(1))
         super().reset(seed=seed)
         state = _parse_options(options)
         kseed: int | None = None
@@ -221,6 +230,7 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
         # One Rust call validates the action, steps and builds (obs, reward, terminated,
         # truncated, info); anything but a float array of shape (2,) goes through _single_action.
+        # It raises gymnasium.error.ResetNeeded before the first reset and after the episode ended.
         out = self._kernel.step_single(action)
         if self._renderer is not None:
             self._renderer.record(self)
@@ -234,8 +244,55 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         frame of ours (same behaviour as :meth:`step`; a subclass that overrides ``step`` keeps
         its own)."""
         self._kernel.set_action_parser(_single_action)
-        if self.render_mode is None and type(self).step is TrackingEnv.step:
+        if self._closed:
+            self.step = _step_closed  # type: ignore[method-assign]
+        elif self.render_mode is None and type(self).step is TrackingEnv.step:
             self.step = self._kernel.step_single  # type: ignore[method-assign]
+
+    def _match_time_limit(self, caller: Any) -> None:
+        """Makes the episode length agree with a ``gymnasium.wrappers.TimeLimit`` over this env,
+        found among the callers of :meth:`reset` (``caller`` and the frames above it).
+
+        - An explicit limit (``gym.make(id, max_episode_steps=N)``, or ``TimeLimit(env, N)``)
+          sets the horizon to ``N`` steps: TimeLimit truncates at ``N`` and the env's own
+          horizon never cuts earlier.
+        - The registered limit (the preset's horizon) gives way to ``horizon_s``: a shorter
+          horizon ends the episode first anyway; for a longer one the TimeLimit is set to the
+          horizon (and the wrappers' cached specs are dropped). A ``TimeAwareObservation``
+          that already read the registered limit cannot follow: that raises ``ValueError``
+          saying to pass ``max_episode_steps`` as well."""
+        tl, wrappers = _enclosing_time_limit(self, caller)
+        if tl is None:
+            return
+        n = tl._max_episode_steps
+        m = self.max_episode_steps
+        if n == m:
+            return
+        if n != _registered_steps(self.spec):
+            self._set_max_episode_steps(check_max_episode_steps(n))
+            return
+        if m < n:
+            return
+        if any(isinstance(w, gym.wrappers.TimeAwareObservation) for w in wrappers):
+            raise ValueError(
+                f"horizon_s = {self.config['horizon_s']:g} s is {m} steps of dt_s = {self.dt_s:g} s, longer than "
+                f"the time limit registered for {self.spec.id if self.spec else 'this env'} (max_episode_steps = "
+                f"{n}) that TimeAwareObservation read: pass max_episode_steps={m} to gym.make as well"
+            )
+        tl._max_episode_steps = m
+        for w in wrappers:
+            w._cached_spec = None
+
+    def _set_max_episode_steps(self, n: int) -> None:
+        """Rebuilds the kernel with a horizon of ``n`` steps, keeping its random stream."""
+        cfg = {**self.config, "horizon_s": n * self.dt_s}
+        kernel = _core.Kernel(json.dumps(cfg), 1, "disabled")
+        if self._kernel.episode_ended is not None:
+            kernel.restore_json(self._kernel.snapshot_json())
+        self.config = cfg
+        self._kernel = kernel
+        self.max_episode_steps = int(kernel.max_steps)
+        self._bind_step()
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
@@ -255,9 +312,13 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         return frame
 
     def close(self) -> None:
+        """Closes the renderer; after that ``step`` and ``reset`` raise
+        ``gymnasium.error.ClosedEnvironmentError`` (closing twice is allowed)."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        self._closed = True
+        self._bind_step()
 
     # --- helpers -------------------------------------------------------------------------
 
@@ -265,11 +326,59 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         state = self.__dict__.copy()
         state["_renderer"] = None
         state.pop("step", None)
+        state["_episode_ended"] = self._kernel.episode_ended
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        ended = state.pop("_episode_ended", False)
+        state.setdefault("_closed", False)
         self.__dict__.update(state)
+        self._kernel.episode_ended = ended
         self._bind_step()
+
+
+def _step_closed(action: Any) -> Any:
+    raise gym.error.ClosedEnvironmentError("Cannot call env.step() after env.close()")
+
+
+_TIME_LIMIT_RESET = gym.wrappers.TimeLimit.reset.__code__
+
+
+def _enclosing_time_limit(env: TrackingEnv, frame: Any) -> tuple[Any, list[Any]]:
+    """The innermost ``TimeLimit`` over ``env`` whose ``reset`` is among the callers (``frame``
+    and up to 31 frames above it), or ``None``; with a mismatch to resolve, also the wrappers of
+    ``env`` whose methods are on that stack (else an empty list)."""
+    start = frame
+    tl = None
+    for _ in range(32):
+        if frame is None:
+            break
+        if frame.f_code is _TIME_LIMIT_RESET:
+            w = frame.f_locals.get("self")
+            if isinstance(w, gym.wrappers.TimeLimit) and w.unwrapped is env:
+                tl = w
+                break
+        frame = frame.f_back
+    if tl is None or tl._max_episode_steps == env.max_episode_steps:
+        return tl, []
+    wrappers: list[Any] = []
+    frame = start
+    for _ in range(64):
+        if frame is None:
+            break
+        w = frame.f_locals.get("self")
+        if isinstance(w, gym.Wrapper) and w.unwrapped is env and all(w is not x for x in wrappers):
+            wrappers.append(w)
+        frame = frame.f_back
+    return tl, wrappers
+
+
+def _registered_steps(spec: Any) -> int | None:
+    """The registered ``max_episode_steps`` of ``spec``'s id, or ``None``."""
+    if spec is None:
+        return None
+    registered = gym.registry.get(spec.id)
+    return None if registered is None else registered.max_episode_steps
 
 
 def _parse_options(options: Mapping[str, Any] | None) -> list[float] | None:

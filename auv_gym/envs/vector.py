@@ -4,17 +4,18 @@ Rust batch kernel, stepped in one call (no Python per sub-env)."""
 from __future__ import annotations
 
 import json
+import threading
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from gymnasium import error
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from auv_gym import _core
-from auv_gym.config import build_config
-from auv_gym.envs._batch import INFO_KEYS, BatchKernel, SubEnv
+from auv_gym.envs._batch import INFO_KEYS, BatchKernel, SubEnv, busy_error
 from auv_gym.envs.tracking import _parse_options
 
 __all__ = ["EVAL_NAMES", "TrackingVectorEnv"]
@@ -97,7 +98,7 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
     | ``copy`` | bool | True | fresh arrays; ``False``: views that the next call overwrites |
     | ``num_threads`` | int or None | None | threads per step; ``None``: automatic (see below) |
     | ``render_mode`` | str or None | None | ``"rgb_array"``: ``render()`` returns one frame per sub-env |
-    | ``max_episode_steps`` | int or None | None | truncate after this many steps (at most the horizon's) |
+    | ``max_episode_steps`` | int or None | None | episode length in steps (sets ``horizon_s = N dt_s``) |
     | other keywords | | | as for :class:`~auv_gym.TrackingEnv` |
 
     ``num_threads=None`` steps on one thread below ``auv_gym._core.PARALLEL_MIN_ENVS`` sub-envs
@@ -138,9 +139,7 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
             raise ValueError(
                 f"invalid render_mode = {render_mode!r}: expected one of {self.metadata['render_modes']} or None"
             )
-        if max_episode_steps is not None:
-            kwargs = _with_step_limit(kwargs, max_episode_steps)
-        self._b = BatchKernel(num_envs, _MODES[mode], num_threads, kwargs)
+        self._b = BatchKernel(num_envs, _MODES[mode], num_threads, kwargs, max_episode_steps=max_episode_steps)
         self._kernel = self._b.kernel
         n = self._b.n
         self.num_envs = n
@@ -173,12 +172,35 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self._action_shape = (n, 2)
         self._views: list[SubEnv] | None = None
         self._renderers: list[Any] | None = None
+        # lifecycle: a step needs every sub-env reset, not closed, and (DISABLED) no ended
+        # episode left unreset; `_ready` caches that. `_lock` turns a second thread's call
+        # into a clear error instead of a mixed step.
+        self._lock = threading.Lock()
+        self._started = np.zeros(n, dtype=np.bool_)
+        self._ended = np.zeros(n, dtype=np.bool_)
+        self._disabled = mode == AutoresetMode.DISABLED
+        self._closing = False
+        self._ready = False
 
     # --- Gymnasium API -------------------------------------------------------------------
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Resets every sub-env, or those of ``options["reset_mask"]``; raises
+        ``gymnasium.error.ClosedEnvironmentError`` after :meth:`close` and ``RuntimeError``
+        when another thread is using this env."""
+        if not self._lock.acquire(blocking=False):
+            raise busy_error(self)
+        try:
+            if self._closing:
+                raise error.ClosedEnvironmentError("Cannot call reset() after close()")
+            out = self._reset(seed, options)
+        finally:
+            self._lock.release()
+        return out
+
+    def _reset(self, seed: Any, options: dict[str, Any] | None) -> tuple[NDArray[np.float32], dict[str, Any]]:
         seeds = self._b.per_env_seeds(seed)
         state, mask = self._parse_reset_options(options)
         if isinstance(seed, int) and not isinstance(seed, bool):
@@ -200,9 +222,45 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
             infos["context"] = self._ctx.copy() if mask is None else np.where(mask[:, None], self._ctx, 0.0)
             infos["_context"] = self._mask if mask is None else mask.copy()
         self._render_reset(mask)
+        if mask is None:
+            self._started[:] = True
+            self._ended[:] = False
+        else:
+            self._started |= mask
+            self._ended &= ~mask
+        self._ready = bool(self._started.all() and not self._ended.any())
         return (obs.copy() if self.copy else obs), infos
 
     def step(
+        self, actions: Any
+    ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        """Steps every sub-env (see Autoreset). Raises ``gymnasium.error.ResetNeeded`` before
+        every sub-env has been reset and, under ``DISABLED``, while an ended sub-env waits for
+        its reset; ``gymnasium.error.ClosedEnvironmentError`` after :meth:`close`;
+        ``RuntimeError`` when another thread is using this env."""
+        if not self._lock.acquire(blocking=False):
+            raise busy_error(self)
+        try:
+            if not self._ready:
+                self._not_ready()
+            out = self._step(actions)
+        finally:
+            self._lock.release()
+        return out
+
+    def _not_ready(self) -> None:
+        if self._closing:
+            raise error.ClosedEnvironmentError("Cannot call step() after close()")
+        if not self._started.all():
+            idx = np.flatnonzero(~self._started).tolist()
+            raise error.ResetNeeded(f"Cannot call step() before reset(): sub-envs {idx} were never reset")
+        idx = np.flatnonzero(self._ended).tolist()
+        raise error.ResetNeeded(
+            f"sub-envs {idx} ended their episodes (autoreset_mode = DISABLED): reset them with "
+            "reset(options={'reset_mask': mask}) before stepping"
+        )
+
+    def _step(
         self, actions: Any
     ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
         a = actions
@@ -240,6 +298,11 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
             ended = term | trunc
             if ended.any():
                 self._add_final(infos, ended, prev_ctx)
+        elif self._disabled:
+            ended = term | trunc
+            if ended.any():
+                self._ended = ended
+                self._ready = False
         if self._renderers is not None:
             self._render_step()
         return obs, rew, term, trunc, infos
@@ -261,7 +324,11 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         return tuple(r.frame(v) for r, v in zip(self._renderers, self._sub_envs(), strict=True))
 
     def close_extras(self, **kwargs: Any) -> None:
+        """Drops the renderers; ``step`` and ``reset`` raise
+        ``gymnasium.error.ClosedEnvironmentError`` from now on."""
         self._renderers = None
+        self._closing = True
+        self._ready = False
 
     # --- sub-env access (as SyncVectorEnv.call/get_attr/set_attr) ---------------------------
 
@@ -442,17 +509,3 @@ def _threads_setting(kernel: Any) -> int | None:
     """The thread count to give a kernel built like ``kernel``."""
     threads: int | None = kernel.__getnewargs__()[3]
     return threads
-
-
-def _with_step_limit(kwargs: dict[str, Any], max_episode_steps: Any) -> dict[str, Any]:
-    """``kwargs`` with the horizon cut to ``max_episode_steps`` control periods (as Gymnasium's
-    ``TimeLimit`` over the single env: the earlier of the two limits truncates)."""
-    if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int):
-        raise TypeError(f"max_episode_steps must be an int or None, got {type(max_episode_steps).__name__}")
-    if max_episode_steps < 1:
-        raise ValueError(f"invalid max_episode_steps = {max_episode_steps}: must be >= 1")
-    cfg = build_config(**kwargs)
-    dt = float(cfg["dt_s"])
-    steps = min(max_episode_steps, round(float(cfg["horizon_s"]) / dt))
-    return {**kwargs, "horizon_s": steps * dt}
-
