@@ -136,9 +136,20 @@ class SlidingModeController:
     """Shared implementation of :class:`NFTSM` and :class:`NTSMC` (SB3 predictor protocol).
 
     Args:
-        env: an ``auv_gym`` env (or a wrapper of one). Its ``unwrapped.config`` supplies the
-            documented constants ``limits.tau_u_max_n``, ``limits.tau_r_max_nm`` and ``dt_s``;
-            nothing else of the env is read. Without an env, the default benchmark setting.
+        env: an ``auv_gym`` env (or a wrapper of one), a native vector env, the SB3 adapter, or
+            a vector env of ``auv_gym`` envs (gymnasium's ``SyncVectorEnv``, SB3's
+            ``DummyVecEnv``, ``VecNormalize`` over any of them: read through
+            ``get_attr("config")``). Its configuration supplies the documented constants
+            ``limits.tau_u_max_n``, ``limits.tau_r_max_nm`` and ``dt_s``; nothing else of the env
+            is read. Without an env, the default benchmark setting.
+
+    **VecNormalize.** The control law needs raw observations. Built on a ``VecNormalize``
+    with ``norm_obs=True``, the controller accepts that env's observations as
+    ``evaluate_policy(controller, venv)`` passes them: a normalised observation is replaced by
+    the raw one of the same step (``venv.get_original_obs()``, exact, unlike un-normalising),
+    after checking that it is the normalised form of it; an observation that is neither the
+    raw nor the normalised last one raises ``ValueError``. ``evaluate_policy`` reads the returns
+    from ``info["episode"]`` (the adapter's or ``Monitor``'s), i.e. the raw rewards.
         gains: ``"tuned"`` (default), ``"paper"``/``"paper_case1"``, ``"paper_case2"``, or a
             dict overriding fields of ``"paper_case1"`` (:func:`controller_params`).
         tau_u_max_n, tau_r_max_nm, dt_s: explicit values; they take precedence over the env's.
@@ -167,6 +178,9 @@ class SlidingModeController:
         if self.kind not in _KINDS:
             raise TypeError("use NFTSM or NTSMC, not the base class")
         cfg = _env_config(env) if env is not None else default_config()
+        #: the VecNormalize (norm_obs) the controller was built on, whose observations it
+        #: maps back to the raw ones (see the class docstring)
+        self._normalizer: Any = _obs_normalizer(env)
         lim = cfg["limits"]
         self.tau_u_max_n: float = _number("tau_u_max_n", lim["tau_u_max_n"] if tau_u_max_n is None else tau_u_max_n)
         self.tau_r_max_nm: float = _number(
@@ -213,6 +227,8 @@ class SlidingModeController:
         obs = np.asarray(observation)
         if obs.dtype.kind not in "fiu" or obs.dtype.kind == "b":
             raise TypeError(f"observation must hold real numbers, got dtype {obs.dtype}")
+        if self._normalizer is not None:
+            obs = self._raw_observation(obs)
         single = obs.ndim == 1
         if single:
             obs = obs.reshape(1, -1)
@@ -238,6 +254,31 @@ class SlidingModeController:
             start = np.ascontiguousarray(es.reshape(n), dtype=np.bool_)
         actions = self._ctrl.predict(obs32, start)
         return (actions[0] if single else actions), None
+
+    def _raw_observation(self, obs: NDArray[Any]) -> NDArray[Any]:
+        """The raw observation behind ``obs`` when the controller was built on a
+        ``VecNormalize`` with ``norm_obs``: ``obs`` itself if it is the raw one, else the raw
+        observation of the VecNormalize's last reset/step if ``obs`` is its normalised form."""
+        vn = self._normalizer
+        raw = np.asarray(vn.get_original_obs())
+        if obs.shape == raw.shape:
+            if np.array_equal(obs, raw):
+                return obs
+            if np.array_equal(obs, vn.normalize_obs(raw)):
+                out: NDArray[Any] = raw
+                return out
+        elif obs.ndim == 1 and raw.ndim == 2 and raw.shape[0] == 1 and obs.shape == raw.shape[1:]:
+            if np.array_equal(obs, raw[0]):
+                return obs
+            if np.array_equal(obs, vn.normalize_obs(raw)[0]):
+                row: NDArray[Any] = raw[0]
+                return row
+        raise ValueError(
+            f"{type(self).__name__} was built on a VecNormalize with norm_obs=True and got an observation that is "
+            "neither the raw nor the normalised form of that VecNormalize's last observation; the control law "
+            "needs raw observations: pass VecNormalize.get_original_obs(), or build the controller on the "
+            "unnormalised env"
+        )
 
     # --- memory and diagnostics ----------------------------------------------------------
 
@@ -296,14 +337,49 @@ class NTSMC(SlidingModeController):
     kind: ClassVar[str] = "ntsmc"
 
 
+def _is_config(cfg: Any) -> bool:
+    return isinstance(cfg, Mapping) and "limits" in cfg and "dt_s" in cfg
+
+
 def _env_config(env: Any) -> dict[str, Any]:
+    """The auv_gym configuration behind ``env``: an auv_gym env or a wrapper of one, a native
+    vector env or the SB3 adapter, or a vector env of auv_gym envs whose ``get_attr("config")``
+    answers (gymnasium's ``SyncVectorEnv``, SB3's ``DummyVecEnv``/``SubprocVecEnv`` and wrappers
+    such as ``VecNormalize``); every sub-env must have the same limits and ``dt_s``."""
     raw = getattr(env, "unwrapped", env)
     cfg = getattr(raw, "config", None)
-    if not isinstance(cfg, Mapping) or "limits" not in cfg or "dt_s" not in cfg:
+    if isinstance(cfg, Mapping) and _is_config(cfg):
+        return dict(cfg)
+    get_attr = getattr(env, "get_attr", None)
+    cfgs: Any = None
+    if callable(get_attr):
+        try:
+            cfgs = list(get_attr("config"))
+        except (AttributeError, TypeError):  # sub-envs that are not auv_gym envs
+            cfgs = None
+    if not cfgs or not all(_is_config(c) for c in cfgs):
         raise TypeError(
-            f"env must be an auv_gym env (with .unwrapped.config holding 'limits' and 'dt_s'), got {type(env).__name__}"
+            "env must be an auv_gym env (with .unwrapped.config holding 'limits' and 'dt_s') or a vector env of "
+            f"them (get_attr('config')), got {type(env).__name__}"
         )
-    return dict(cfg)
+    first = cfgs[0]
+    for i, c in enumerate(cfgs):
+        for key in ("tau_u_max_n", "tau_r_max_nm"):
+            if c["limits"][key] != first["limits"][key]:
+                raise ValueError(f"the sub-envs differ in limits.{key} (env 0: {first['limits'][key]}, "
+                                 f"env {i}: {c['limits'][key]}): one controller needs one setting")
+        if c["dt_s"] != first["dt_s"]:
+            raise ValueError(f"the sub-envs differ in dt_s (env 0: {first['dt_s']}, env {i}: {c['dt_s']})")
+    return dict(first)
+
+
+def _obs_normalizer(env: Any) -> Any:
+    """The ``VecNormalize`` with ``norm_obs`` in ``env``'s wrapper chain, or ``None``."""
+    while env is not None:
+        if type(env).__name__ == "VecNormalize" and getattr(env, "norm_obs", False):
+            return env
+        env = getattr(env, "venv", None)
+    return None
 
 
 # --- continuous-time closed loop (SPEC §6 protocol) ----------------------------------------

@@ -273,6 +273,58 @@ def test_evaluate_policy_on_the_native_vector_env(env_id: str) -> None:
     venv.close()
 
 
+def test_constructors_accept_sb3_and_gymnasium_vector_envs() -> None:
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from auv_gym.wrappers.sb3 import make_sb3_vec_env
+
+    kw = {"tau_u_max_n": 60.0, "tau_r_max_nm": 40.0, "dt_s": 0.1}
+    single = NFTSM(auv_gym.TrackingEnv(**kw))
+    dummy = DummyVecEnv([lambda: Monitor(gym.make("auv_gym/Tracking-v0", **kw)) for _ in range(2)])
+    sync = gym.make_vec("auv_gym/Tracking-v0", num_envs=2, vectorization_mode="sync", **kw)
+    native = gym.make_vec("auv_gym/Tracking-v0", num_envs=2, vectorization_mode="vector_entry_point", **kw)
+    adapter = make_sb3_vec_env("auv_gym/Tracking-v0", num_envs=2, **kw)
+    for venv in (dummy, VecNormalize(dummy), sync, native, adapter, VecNormalize(adapter)):
+        for cls in CLASSES:
+            pol = cls(venv)
+            got = (pol.tau_u_max_n, pol.tau_r_max_nm, pol.dt_s)
+            assert got == (single.tau_u_max_n, single.tau_r_max_nm, single.dt_s) == (60.0, 40.0, 0.1), type(venv)
+    other = DummyVecEnv([lambda: gym.make("CartPole-v1")])
+    with pytest.raises(TypeError, match="auv_gym env"):
+        NFTSM(other)
+    mixed = DummyVecEnv([lambda: gym.make("auv_gym/Tracking-v0"), lambda: gym.make("auv_gym/Tracking-v0", dt_s=0.1)])
+    with pytest.raises(ValueError, match="dt_s"):
+        NFTSM(mixed)
+
+
+def test_on_vec_normalize_the_controller_acts_on_the_raw_observations() -> None:
+    """evaluate_policy(controller, VecNormalize(...)) scores the same episodes as without the
+    normalisation: the controller maps the normalised observation back to the raw one."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from auv_gym.wrappers.sb3 import make_sb3_vec_env
+
+    def run(normalize: bool) -> tuple[list[float], list[int]]:
+        venv = make_sb3_vec_env("auv_gym/RandomTracking-v0", num_envs=2, seed=10_000, horizon_s=2.0)
+        env = VecNormalize(venv, norm_obs=True, norm_reward=True) if normalize else venv
+        out = evaluate_policy(NFTSM(env), env, n_eval_episodes=4, return_episode_rewards=True)
+        return out  # type: ignore[return-value]
+
+    assert run(True) == run(False)
+    venv = VecNormalize(make_sb3_vec_env("auv_gym/Tracking-v0", num_envs=2, seed=0))
+    pol = NFTSM(venv)
+    obs = venv.reset()
+    raw = venv.get_original_obs()
+    assert not np.array_equal(obs, raw)
+    assert np.array_equal(pol.predict(obs)[0], NFTSM(venv.venv).predict(raw)[0])
+    pol.reset()
+    assert np.array_equal(pol.predict(raw)[0], NFTSM(venv.venv).predict(raw)[0])
+    with pytest.raises(ValueError, match="raw observations"):
+        pol.predict(raw + 1.0)
+
+
 def test_evaluate_policy_resets_memory_between_episodes() -> None:
     """Two consecutive episodes with the same seed give the same return only if the memory is
     reset at the episode start (evaluate_policy passes the done flags as episode_start)."""
