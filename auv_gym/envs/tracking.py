@@ -123,6 +123,9 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
       (default 10 m/s, 10 m/s, 10 rad/s); the state is rolled back to the last valid one and
       ``info["diverged"]`` is set. Never a NaN, never a panic.
     - *truncation*: after ``round(horizon_s / dt_s)`` steps (default 30 s / 0.05 s = 600).
+    - ``step`` before the first ``reset`` or after the episode ended raises
+      ``gymnasium.error.ResetNeeded``; after ``close`` ``step`` and ``reset`` raise
+      ``gymnasium.error.ClosedEnvironmentError``.
 
     ## Arguments
 
@@ -135,6 +138,7 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     | ``dt_s`` | float | 0.05 | control period [s] |
     | ``substeps`` | int | 1 | RK4 steps per control period |
     | ``horizon_s`` | float | 30 | episode length [s] |
+    | ``max_episode_steps`` | int or None | None | episode length in steps (sets ``horizon_s``) |
     | ``lost_track_m`` | float | 5 | termination distance [m] |
     | ``init`` | str or dict | ``"random"`` | initial-state distribution |
     | ``reward`` | dict | see Rewards | reward weights |
@@ -342,22 +346,31 @@ def _step_closed(action: Any) -> Any:
 
 
 _TIME_LIMIT_RESET = gym.wrappers.TimeLimit.reset.__code__
+#: frames between TrackingEnv.reset and the TimeLimit.reset of gym.make's wrapper chain (at most 5 in
+#: Gymnasium 1.4: the env checker's function, PassiveEnvChecker, OrderEnforcing, Wrapper.reset
+#: and TimeLimit.reset itself), with room for a few wrappers a user puts under a TimeLimit
+_TIME_LIMIT_DEPTH = 12
 
 
 def _enclosing_time_limit(env: TrackingEnv, frame: Any) -> tuple[Any, list[Any]]:
-    """The innermost ``TimeLimit`` over ``env`` whose ``reset`` is among the callers (``frame``
-    and up to 31 frames above it), or ``None``; with a mismatch to resolve, also the wrappers of
-    ``env`` whose methods are on that stack (else an empty list)."""
+    """The ``TimeLimit`` over ``env`` whose ``reset`` is among the callers (``frame``, the
+    direct caller of :meth:`TrackingEnv.reset`, and the frames above it), or ``None``; with a
+    mismatch to resolve, also the wrappers of ``env`` whose methods are on that stack (else an
+    empty list). ``gym.make`` puts at most PassiveEnvChecker and OrderEnforcing (each one or
+    two frames) under its TimeLimit, so a reset not called from gymnasium's code returns at
+    once and the walk stops after a few frames."""
+    if frame is None or not str(frame.f_globals.get("__name__", "")).startswith("gymnasium."):
+        return None, []
     start = frame
     tl = None
-    for _ in range(32):
+    for _ in range(_TIME_LIMIT_DEPTH):
         if frame is None:
             break
         if frame.f_code is _TIME_LIMIT_RESET:
             w = frame.f_locals.get("self")
             if isinstance(w, gym.wrappers.TimeLimit) and w.unwrapped is env:
                 tl = w
-                break
+            break
         frame = frame.f_back
     if tl is None or tl._max_episode_steps == env.max_episode_steps:
         return tl, []

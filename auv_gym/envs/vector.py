@@ -243,10 +243,51 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         try:
             if not self._ready:
                 self._not_ready()
-            out = self._step(actions)
+            a = actions
+            if not (type(a) is np.ndarray and a.dtype in _FLOATS and a.shape == self._action_shape):
+                a = self._as_actions(a)
+            k = self._kernel
+            if self.copy:
+                # the kernel creates the output arrays and writes straight into them: no copy
+                if self._same_step:
+                    out = k.step_fresh(a, self._fobs, self._fflags, self._finfo)
+                else:
+                    out = k.step_fresh(a)
+                obs, rew, term, trunc, diverged, lost_track, tau_u, tau_r, x_e, y_e, pos_error, t = out
+            else:
+                obs, rew = self._obs, self._rew
+                if self._same_step:
+                    k.step_cols(a, obs, rew, self._flags, self._info, self._fobs, self._fflags, self._finfo)
+                else:
+                    k.step_cols(a, obs, rew, self._flags, self._info)
+                tau_u, tau_r, x_e, y_e, pos_error, t, term, trunc, diverged, lost_track = self._views_nocopy
+            m = self._mask
+            infos = {
+                "tau_u": tau_u, "_tau_u": m, "tau_r": tau_r, "_tau_r": m, "x_e": x_e, "_x_e": m, "y_e": y_e, "_y_e": m,
+                "pos_error": pos_error, "_pos_error": m, "t": t, "_t": m, "diverged": diverged, "_diverged": m,
+                "lost_track": lost_track, "_lost_track": m,
+            }
+            prev_ctx = None
+            if self._ctx_info:
+                if self._same_step:
+                    prev_ctx = self._ctx.copy()
+                k.contexts_into(self._ctx)
+                infos["context"] = self._ctx.copy() if self.copy else self._ctx
+                infos["_context"] = m
+            if self._same_step:
+                ended = term | trunc
+                if ended.any():
+                    self._add_final(infos, ended, prev_ctx)
+            elif self._disabled:
+                ended = term | trunc
+                if ended.any():
+                    self._ended = ended
+                    self._ready = False
+            if self._renderers is not None:
+                self._render_step()
+            return obs, rew, term, trunc, infos
         finally:
             self._lock.release()
-        return out
 
     def _not_ready(self) -> None:
         if self._closing:
@@ -259,53 +300,6 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
             f"sub-envs {idx} ended their episodes (autoreset_mode = DISABLED): reset them with "
             "reset(options={'reset_mask': mask}) before stepping"
         )
-
-    def _step(
-        self, actions: Any
-    ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
-        a = actions
-        if not (type(a) is np.ndarray and a.dtype in _FLOATS and a.shape == self._action_shape):
-            a = self._as_actions(a)
-        k = self._kernel
-        if self.copy:
-            # the kernel creates the output arrays and writes straight into them: no copy
-            if self._same_step:
-                out = k.step_fresh(a, self._fobs, self._fflags, self._finfo)
-            else:
-                out = k.step_fresh(a)
-            obs, rew, term, trunc, diverged, lost_track, tau_u, tau_r, x_e, y_e, pos_error, t = out
-        else:
-            obs, rew = self._obs, self._rew
-            if self._same_step:
-                k.step_cols(a, obs, rew, self._flags, self._info, self._fobs, self._fflags, self._finfo)
-            else:
-                k.step_cols(a, obs, rew, self._flags, self._info)
-            tau_u, tau_r, x_e, y_e, pos_error, t, term, trunc, diverged, lost_track = self._views_nocopy
-        m = self._mask
-        infos = {
-            "tau_u": tau_u, "_tau_u": m, "tau_r": tau_r, "_tau_r": m, "x_e": x_e, "_x_e": m, "y_e": y_e, "_y_e": m,
-            "pos_error": pos_error, "_pos_error": m, "t": t, "_t": m, "diverged": diverged, "_diverged": m,
-            "lost_track": lost_track, "_lost_track": m,
-        }
-        prev_ctx = None
-        if self._ctx_info:
-            if self._same_step:
-                prev_ctx = self._ctx.copy()
-            k.contexts_into(self._ctx)
-            infos["context"] = self._ctx.copy() if self.copy else self._ctx
-            infos["_context"] = m
-        if self._same_step:
-            ended = term | trunc
-            if ended.any():
-                self._add_final(infos, ended, prev_ctx)
-        elif self._disabled:
-            ended = term | trunc
-            if ended.any():
-                self._ended = ended
-                self._ready = False
-        if self._renderers is not None:
-            self._render_step()
-        return obs, rew, term, trunc, infos
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         """One ``rgb_array`` frame per sub-env (``render_mode="rgb_array"``), else ``None``."""
