@@ -260,18 +260,69 @@ def test_evaluate_policy_on_every_id(env_id: str, cls: type[SlidingModeControlle
 def test_evaluate_policy_on_the_native_vector_env(env_id: str) -> None:
     """Through the SB3 adapter of the native batch (auv_gym.wrappers.sb3)."""
     from stable_baselines3.common.evaluation import evaluate_policy
-    from stable_baselines3.common.vec_env import VecMonitor
 
     from auv_gym.wrappers import sb3 as sb3_adapter
 
-    kwargs = {**auv_gym.PRESETS[env_id], "horizon_s": 3.0}
-    venv = VecMonitor(sb3_adapter.make_sb3_vec_env(env_id, num_envs=3, seed=10_000, horizon_s=3.0))
+    # the adapter reports episodes itself (no VecMonitor) and the controller reads its config
+    venv = sb3_adapter.make_sb3_vec_env(env_id, num_envs=3, seed=10_000, horizon_s=3.0)
     for cls in CLASSES:
-        pol = cls.from_config(auv_gym.build_config(**kwargs))
+        pol = cls(venv)
         rewards, lengths = evaluate_policy(pol, venv, n_eval_episodes=6, return_episode_rewards=True)
         assert len(rewards) == 6 and all(n == 60 for n in lengths)
         assert pol.num_envs == 3
     venv.close()
+
+
+def test_constructors_accept_sb3_and_gymnasium_vector_envs() -> None:
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from auv_gym.wrappers.sb3 import make_sb3_vec_env
+
+    kw = {"tau_u_max_n": 60.0, "tau_r_max_nm": 40.0, "dt_s": 0.1}
+    single = NFTSM(auv_gym.TrackingEnv(**kw))
+    dummy = DummyVecEnv([lambda: Monitor(gym.make("auv_gym/Tracking-v0", **kw)) for _ in range(2)])
+    sync = gym.make_vec("auv_gym/Tracking-v0", num_envs=2, vectorization_mode="sync", **kw)
+    native = gym.make_vec("auv_gym/Tracking-v0", num_envs=2, vectorization_mode="vector_entry_point", **kw)
+    adapter = make_sb3_vec_env("auv_gym/Tracking-v0", num_envs=2, **kw)
+    for venv in (dummy, VecNormalize(dummy), sync, native, adapter, VecNormalize(adapter)):
+        for cls in CLASSES:
+            pol = cls(venv)
+            got = (pol.tau_u_max_n, pol.tau_r_max_nm, pol.dt_s)
+            assert got == (single.tau_u_max_n, single.tau_r_max_nm, single.dt_s) == (60.0, 40.0, 0.1), type(venv)
+    other = DummyVecEnv([lambda: gym.make("CartPole-v1")])
+    with pytest.raises(TypeError, match="auv_gym env"):
+        NFTSM(other)
+    mixed = DummyVecEnv([lambda: gym.make("auv_gym/Tracking-v0"), lambda: gym.make("auv_gym/Tracking-v0", dt_s=0.1)])
+    with pytest.raises(ValueError, match="dt_s"):
+        NFTSM(mixed)
+
+
+def test_on_vec_normalize_the_controller_acts_on_the_raw_observations() -> None:
+    """evaluate_policy(controller, VecNormalize(...)) scores the same episodes as without the
+    normalisation: the controller maps the normalised observation back to the raw one."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from auv_gym.wrappers.sb3 import make_sb3_vec_env
+
+    def run(normalize: bool) -> tuple[list[float], list[int]]:
+        venv = make_sb3_vec_env("auv_gym/RandomTracking-v0", num_envs=2, seed=10_000, horizon_s=2.0)
+        env = VecNormalize(venv, norm_obs=True, norm_reward=True) if normalize else venv
+        out = evaluate_policy(NFTSM(env), env, n_eval_episodes=4, return_episode_rewards=True)
+        return out  # type: ignore[return-value]
+
+    assert run(True) == run(False)
+    venv = VecNormalize(make_sb3_vec_env("auv_gym/Tracking-v0", num_envs=2, seed=0))
+    pol = NFTSM(venv)
+    obs = venv.reset()
+    raw = venv.get_original_obs()
+    assert not np.array_equal(obs, raw)
+    assert np.array_equal(pol.predict(obs)[0], NFTSM(venv.venv).predict(raw)[0])
+    pol.reset()
+    assert np.array_equal(pol.predict(raw)[0], NFTSM(venv.venv).predict(raw)[0])
+    with pytest.raises(ValueError, match="raw observations"):
+        pol.predict(raw + 1.0)
 
 
 def test_evaluate_policy_resets_memory_between_episodes() -> None:
