@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite: builds and installs the package (Rust extension via maturin, Python
-# dependencies from PyPI), then runs every lint gate, the Rust tests and the Python tests.
+# dependencies from PyPI), then runs every lint gate, the docs build with its doctests, the Rust
+# tests, the Python tests and the wheel job.
 # Usage: bash tests/run_all.sh   (from a fresh clone; idempotent)
 set -euo pipefail
 cd "$(dirname "$0")/.."

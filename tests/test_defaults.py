@@ -1,6 +1,6 @@
 """Evidence that the default control period, limits and horizon make the tasks feasible.
 
-The numbers asserted here are quoted in the README ("Defaults and why").
+The numbers asserted here are quoted in docs/model.md ("Defaults and why").
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The README stays true: its observation table follows OBS_NAMES, its examples run."""
+"""The README stays a true landing page: its examples run, its env table lists the registered
+ids, its scoreboard is the committed one, and every link points at a file that exists."""
 
 from __future__ import annotations
 
@@ -7,15 +8,8 @@ from pathlib import Path
 
 import auv_gym
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-
-
-def test_readme_observation_table_lists_obs_names_in_order() -> None:
-    text = README.read_text()
-    rows = re.findall(r"^\| (\d+) \| `([a-z_0-9]+)` \|", text, flags=re.M)
-    names = [name for _, name in rows if name in auv_gym.OBS_NAMES]
-    assert [int(i) for i, n in rows if n in auv_gym.OBS_NAMES] == list(range(len(auv_gym.OBS_NAMES)))
-    assert tuple(names) == auv_gym.OBS_NAMES
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
 
 
 def test_readme_python_examples_run() -> None:
@@ -25,7 +19,28 @@ def test_readme_python_examples_run() -> None:
         exec(compile(code, "README.md", "exec"), {})
 
 
-def test_env_docstring_matches_the_registered_ids() -> None:
+def test_readme_names_every_registered_id() -> None:
     text = README.read_text()
     for env_id in auv_gym.ENV_IDS:
-        assert f"`{env_id}`" in text
+        assert f"`{env_id}`" in text, env_id
+
+
+def test_readme_scoreboard_is_the_committed_one() -> None:
+    committed = (ROOT / "baselines/results/bench/scoreboard.md").read_text().split("\n\n")[1].strip()
+    assert committed.startswith("| policy |")
+    assert committed in README.read_text()
+
+
+def test_readme_links_point_at_files_that_exist() -> None:
+    targets = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", README.read_text())
+    local = [t for t in targets if "://" not in t]
+    assert len(local) >= 15  # the docs pages, the changelog and the figure
+    missing = [t for t in local if not (ROOT / t).exists()]
+    assert not missing, missing
+
+
+def test_readme_is_a_landing_page() -> None:
+    text = README.read_text()
+    assert len(text.splitlines()) <= 150
+    for internal in ("issue-", "SPEC §", "the issue"):
+        assert internal not in text
