@@ -170,6 +170,15 @@ fn worker_loop(slot: &Slot, part: usize) {
     }
 }
 
+/// Starts worker `k` (0-based) running `f`.
+fn spawn_worker(k: usize, f: impl FnOnce() + Send + 'static) -> std::io::Result<JoinHandle<()>> {
+    #[cfg(test)]
+    if tests::FAIL_SPAWN_AT.with(|c| c.get()) == Some(k) {
+        return Err(std::io::Error::other("injected spawn failure"));
+    }
+    std::thread::Builder::new().name(format!("auv-batch-{}", k + 1)).spawn(f)
+}
+
 /// Waits for every posted worker, even while unwinding (the job borrows the caller's stack).
 struct WaitAll<'a> {
     slots: &'a [Arc<Slot>],
@@ -198,8 +207,10 @@ impl Drop for WaitAll<'_> {
 impl Pool {
     fn new(workers: usize) -> Result<Self> {
         let id = NEXT_POOL_ID.fetch_add(1, Ordering::Relaxed);
-        let mut slots = Vec::with_capacity(workers);
-        let mut handles = Vec::with_capacity(workers);
+        // built in place: on an error the pool drops, which stops and joins the workers
+        // already started (none leaks)
+        let mut pool =
+            Pool { id, slots: Vec::with_capacity(workers), handles: Vec::with_capacity(workers), busy: Mutex::new(()) };
         for k in 0..workers {
             let slot = Arc::new(Slot {
                 seq: AtomicU64::new(0),
@@ -213,22 +224,22 @@ impl Pool {
                 pool_id: id,
             });
             let s = Arc::clone(&slot);
-            let h = std::thread::Builder::new()
-                .name(format!("auv-batch-{}", k + 1))
-                .spawn(move || worker_loop(&s, k + 1))
+            let h = spawn_worker(k, move || worker_loop(&s, k + 1))
                 .map_err(|e| AuvError::invalid("num_threads", workers + 1, format!("cannot start the threads: {e}")))?;
+            #[cfg(test)]
+            tests::SPAWNED.with(|v| v.borrow_mut().push(Arc::downgrade(&slot)));
             let t = h.thread().clone();
-            slots.push(slot);
-            handles.push((h, t));
+            pool.slots.push(slot);
+            pool.handles.push((h, t));
         }
         // wait until every worker runs: a thread's start-up (its OS name, its thread-locals)
         // then happens here, not during the first steps
-        for slot in &slots {
+        for slot in &pool.slots {
             while !slot.started.load(Ordering::Acquire) {
                 std::thread::yield_now();
             }
         }
-        Ok(Pool { id, slots, handles, busy: Mutex::new(()) })
+        Ok(pool)
     }
 
     /// Runs `f(0)` on the calling thread and `f(k)` on worker `k` for `k < parts`, and returns
@@ -264,14 +275,17 @@ impl Pool {
         }
         let mine = catch_unwind(AssertUnwindSafe(|| f(0)));
         drop(wait);
-        if let Err(payload) = mine {
-            resume_unwind(payload);
-        }
+        // collect every worker's payload, also when part 0 panicked: one left in its slot
+        // would be resumed by the next, successful run
+        let mut first = mine.err();
         for slot in self.slots.iter().take(workers) {
             let payload = slot.panic.lock().ok().and_then(|mut p| p.take());
-            if let Some(payload) = payload {
-                resume_unwind(payload);
+            if first.is_none() {
+                first = payload;
             }
+        }
+        if let Some(payload) = first {
+            resume_unwind(payload);
         }
     }
 }
@@ -371,7 +385,32 @@ impl<T> PartSlot<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::cell::{Cell, RefCell};
     use std::sync::atomic::AtomicUsize;
+    use std::sync::Weak;
+
+    thread_local! {
+        /// `Pool::new` on this thread fails to start worker `k` (0-based).
+        pub(super) static FAIL_SPAWN_AT: Cell<Option<usize>> = const { Cell::new(None) };
+        /// The slots of the workers `Pool::new` started on this thread.
+        pub(super) static SPAWNED: RefCell<Vec<Weak<Slot>>> = const { RefCell::new(Vec::new()) };
+    }
+
+    #[test]
+    fn a_failed_start_joins_the_workers_already_started() {
+        SPAWNED.with(|v| v.borrow_mut().clear());
+        FAIL_SPAWN_AT.with(|c| c.set(Some(2)));
+        let r = Threads::new(ThreadSetting::Fixed(5), 0);
+        FAIL_SPAWN_AT.with(|c| c.set(None));
+        let e = r.unwrap_err();
+        assert!(e.to_string().contains("injected spawn failure"), "{e}");
+        let spawned = SPAWNED.with(|v| v.borrow().clone());
+        assert_eq!(spawned.len(), 2);
+        // each worker holds its slot until its thread ends; `Pool`'s drop joined them
+        assert!(spawned.iter().all(|w| w.upgrade().is_none()));
+        // without the fault the same setting starts
+        assert_eq!(Threads::new(ThreadSetting::Fixed(5), 0).unwrap().count(), 5);
+    }
 
     #[test]
     fn auto_uses_one_thread_for_small_batches_and_fixed_is_checked() {
@@ -434,6 +473,10 @@ mod tests {
         }));
         assert!(r.is_err());
         assert_eq!(finished.load(Ordering::SeqCst), 1);
+        // both parts panicking: neither payload outlives the run
+        let r = catch_unwind(AssertUnwindSafe(|| t.run(2, &|k| panic!("part {k} fails"))));
+        assert!(r.is_err());
+        assert!(catch_unwind(AssertUnwindSafe(|| t.run(2, &|_| {}))).is_ok());
         // the pool still works
         let n = AtomicUsize::new(0);
         t.run(2, &|_| {
