@@ -18,10 +18,11 @@ from typing import Any
 
 from auv_gym.benchmark.metrics import EpisodeMetrics, aggregate, episode_metrics, iqm
 from auv_gym.benchmark.policies import PolicySpec, from_object, load_policy
-from auv_gym.benchmark.runner import ScenarioRun, run_scenario, score_runs
+from auv_gym.benchmark.runner import MAX_EPISODES, ScenarioRun, check_episodes, run_scenario, score_runs
 from auv_gym.benchmark.suite import SUITES, Scenario, get_suite
 
 __all__ = [
+    "MAX_EPISODES",
     "SUITES",
     "BenchmarkResult",
     "EpisodeMetrics",
@@ -101,10 +102,10 @@ def run_benchmark(
     a suite. The tuned NFTSM is always run as the score reference.
 
     Raises:
-        ValueError: unknown suite, scenario or policy name; unreadable model file.
+        ValueError: unknown suite, scenario or policy name; unreadable model file; ``episodes``
+            outside ``[1, MAX_EPISODES]`` (checked before anything runs).
     """
-    if episodes is not None and (not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1):
-        raise ValueError(f"invalid episodes = {episodes!r}: must be a positive integer")
+    check_episodes(episodes)
     specs: list[PolicySpec] = []
     for p in policies:
         if isinstance(p, PolicySpec):

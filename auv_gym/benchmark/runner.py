@@ -72,12 +72,29 @@ class ScenarioRun:
         return out
 
 
+#: Most episodes per scenario (``episodes`` of :func:`run_scenario`, ``--episodes``): all of
+#: a scenario's episodes run in one batch that records every step (about 25 bytes per episode
+#: and step, 20 MB per 1000 episodes of 800 steps), and every episode's metrics are reported.
+MAX_EPISODES = 10_000
+
+
+def check_episodes(episodes: int | None) -> None:
+    """Raises ``ValueError`` unless ``episodes`` is ``None`` or an int in ``[1, MAX_EPISODES]``."""
+    if episodes is None:
+        return
+    if not isinstance(episodes, int) or isinstance(episodes, bool) or not 1 <= episodes <= MAX_EPISODES:
+        raise ValueError(f"invalid episodes = {episodes!r}: must be an integer in [1, {MAX_EPISODES}] "
+                         "(episodes per scenario; every step of each is recorded)")
+
+
 def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = None) -> ScenarioRun:
     """Runs ``policy`` on every evaluation episode of ``scenario``.
 
     Raises:
-        ValueError: the policy returned actions of the wrong shape or non-finite actions.
+        ValueError: ``episodes`` outside ``[1, MAX_EPISODES]``; the policy returned actions of
+            the wrong shape or non-finite actions.
     """
+    check_episodes(episodes)
     cfg = build_config(**scenario.env_kwargs)
     # the extended observation: its first 17 components are the base one, so policies of
     # either layout read the same kernel (the reward, which differs, is not scored)

@@ -325,8 +325,8 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         nominal_json = None if nominal is None else nominal if isinstance(nominal, str) else json.dumps(dict(nominal))
         if isinstance(episodes_per_env, bool) or not isinstance(episodes_per_env, int):
             raise TypeError(f"episodes_per_env must be an int, got {type(episodes_per_env).__name__}")
-        if episodes_per_env < 1:
-            raise ValueError(f"invalid episodes_per_env = {episodes_per_env}: must be >= 1")
+        if not 1 <= episodes_per_env <= 2**32 - 1:
+            raise ValueError(f"invalid episodes_per_env = {episodes_per_env}: must be in [1, 4294967295]")
         ev = BatchKernel(self.num_envs, "disabled", _threads_setting(self._kernel), {}, config=self.config)
         # a fresh kernel: every env draws a kernel seed (from `seed + i`, or fresh entropy)
         kseeds = [0 if s is None else s for s in ev.kernel_seeds(ev.per_env_seeds(seed))]

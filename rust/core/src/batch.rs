@@ -39,6 +39,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crate::alloc;
 use crate::control::{BaselinePolicy, ControllerMemory};
 use crate::disturbances::{ContextSpec, RandomizationState, Randomizer, CONTEXT_DIM};
 use crate::dynamics::{rk4_step_with, Coeffs, Input, Medium, State};
@@ -290,6 +293,9 @@ struct Params {
     /// The bounds of the whole observation row (`od` values; the context's after the first
     /// [`OBS_DIM`]).
     ob_row: Vec<f64>,
+    /// Tests only: every part of a step panics after stepping its envs.
+    #[cfg(test)]
+    inject_panic: bool,
 }
 
 impl Params {
@@ -344,6 +350,8 @@ impl Params {
             ob_ext: cfg.ext_bounds(),
             ob_row,
             rz,
+            #[cfg(test)]
+            inject_panic: false,
         })
     }
 }
@@ -380,32 +388,53 @@ struct Soa {
 }
 
 impl Soa {
-    fn new(n: usize, traj0: Trajectory, p: &Params) -> Self {
+    /// Bytes per env of the state (with randomisation: `rz`), of the action buffer and of the
+    /// evaluation's per-call buffers, for the budget check of [`BatchEnv::with_threads`].
+    fn bytes_per_env(rz: bool, od: usize) -> usize {
+        use std::mem::size_of;
+        let base = 15 * size_of::<f64>()
+            + size_of::<u32>()
+            + size_of::<bool>()
+            + size_of::<Trajectory>()
+            + size_of::<EnvRng>()
+            + 2 * size_of::<f64>();
+        let randomized = if rz {
+            size_of::<RandomizationState>() + size_of::<Coeffs>() + size_of::<[f64; CONTEXT_DIM]>()
+        } else {
+            0
+        };
+        base + randomized + od * size_of::<f32>()
+    }
+
+    /// The state of `n` envs, allocated fallibly (see [`crate::alloc`]).
+    fn try_new(n: usize, traj0: Trajectory, p: &Params) -> Result<Self> {
         let m = if p.rz.is_some() { n } else { 0 };
-        Soa {
-            x: vec![0.0; n],
-            y: vec![0.0; n],
-            psi: vec![0.0; n],
-            u: vec![0.0; n],
-            v: vec![0.0; n],
-            r: vec![0.0; n],
-            sin_psi: vec![0.0; n],
-            cos_psi: vec![1.0; n],
-            prev_a_u: vec![0.0; n],
-            prev_a_r: vec![0.0; n],
-            steps: vec![0; n],
-            pending: vec![false; n],
-            d_u: vec![0.0; n],
-            d_v: vec![0.0; n],
-            d_r: vec![0.0; n],
-            vc_x: vec![0.0; n],
-            vc_y: vec![0.0; n],
-            traj: vec![traj0; n],
-            rng: (0..n as u64).map(EnvRng::new).collect(),
-            rz: vec![RandomizationState::default(); m],
-            coeffs: vec![p.coeffs; m],
-            ctx: vec![[0.0; CONTEXT_DIM]; m],
-        }
+        let what = format!("the state of num_envs = {n} envs");
+        let f = |v: f64| alloc::try_vec(&what, n, v);
+        Ok(Soa {
+            x: f(0.0)?,
+            y: f(0.0)?,
+            psi: f(0.0)?,
+            u: f(0.0)?,
+            v: f(0.0)?,
+            r: f(0.0)?,
+            sin_psi: f(0.0)?,
+            cos_psi: f(1.0)?,
+            prev_a_u: f(0.0)?,
+            prev_a_r: f(0.0)?,
+            steps: alloc::try_vec(&what, n, 0)?,
+            pending: alloc::try_vec(&what, n, false)?,
+            d_u: f(0.0)?,
+            d_v: f(0.0)?,
+            d_r: f(0.0)?,
+            vc_x: f(0.0)?,
+            vc_y: f(0.0)?,
+            traj: alloc::try_vec(&what, n, traj0)?,
+            rng: alloc::try_from_fn(&what, n, |i| EnvRng::new(i as u64))?,
+            rz: alloc::try_vec(&what, m, RandomizationState::default())?,
+            coeffs: alloc::try_vec(&what, m, p.coeffs)?,
+            ctx: alloc::try_vec(&what, m, [0.0; CONTEXT_DIM])?,
+        })
     }
 }
 
@@ -1090,7 +1119,7 @@ fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
     for k in 0..W {
         let s1 = State { x: x1[k], y: y1[k], psi: psi1[k], u: u1[k], v: v1[k], r: r1[k] };
         let d = !envelope.contains(&s1);
-        let st1 = steps[k].wrapping_add(1);
+        let st1 = steps[k].saturating_add(1);
         div[k] = d;
         steps1[k] = st1;
         t[k] = f64::from(st1) * dt;
@@ -1434,6 +1463,8 @@ simd_dispatch! {
 
 /// Steps every env of `l` on the calling thread with the widest supported instruction set.
 fn run_lanes(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
+    #[cfg(test)]
+    injected_panic(p);
     if l.len() < LANES {
         // no full chunk: the scalar code alone (results are the same)
         run_lanes_scalar(p, cfg, mode, l);
@@ -1442,6 +1473,15 @@ fn run_lanes(p: &Params, cfg: &TaskConfig, mode: Autoreset, l: &mut Lanes<'_>) {
     // `p.simd` is only ever set to a supported level (`Params::new` detects it,
     // `BatchEnv::set_simd_level` checks it)
     run_lanes_simd(p.simd, p, cfg, mode, l);
+}
+
+/// The fault a test injects (`Params::inject_panic`) into every part of a step.
+#[cfg(test)]
+#[allow(clippy::panic)]
+fn injected_panic(p: &Params) {
+    if p.inject_panic {
+        panic!("injected fault");
+    }
 }
 
 /// Granularity of the split across threads (envs).
@@ -1496,6 +1536,9 @@ pub struct BatchEnv {
     st: Soa,
     actions: Vec<f64>,
     threads: Threads,
+    /// Set when a step or an evaluation panicked (see [`AuvError::Poisoned`]): what was
+    /// running.
+    poisoned: Option<String>,
 }
 
 /// The saved dynamic state of one env (for restoring it after a rejected reset).
@@ -1522,13 +1565,19 @@ impl BatchEnv {
         if n == 0 || n > (1 << 24) {
             return Err(AuvError::invalid("num_envs", n, "must be in [1, 16777216]"));
         }
-        let threads = Threads::new(threads, n)?;
         let p = Params::new(&cfg)?;
+        // the state, the actions and the Python side's output arrays (observations): all of
+        // it must fit before anything is allocated
+        let per_env = Soa::bytes_per_env(p.rz.is_some(), p.od) + (FLAG_DIM + INFO_DIM + 1) * 8;
+        alloc::check_budget(&format!("a batch of num_envs = {n} envs"), alloc::bytes_of(n as u128, per_env))?;
         let traj0 = match &cfg.trajectory {
             TrajectorySpec::Fixed { trajectory } => trajectory.clone(),
             spec => spec.sample(&mut EnvRng::new(0)),
         };
-        let mut env = BatchEnv { st: Soa::new(n, traj0, &p), p, autoreset, n, actions: vec![0.0; 2 * n], threads, cfg };
+        let st = Soa::try_new(n, traj0, &p)?;
+        let actions = alloc::try_vec(&format!("the actions of num_envs = {n} envs"), 2 * n, 0.0)?;
+        let threads = Threads::new(threads, n)?;
+        let mut env = BatchEnv { st, p, autoreset, n, actions, threads, cfg, poisoned: None };
         let BatchEnv { cfg, p, st, actions, .. } = &mut env;
         let mut lanes = Lanes::new(st, p.od, actions, ColumnOut::empty(), None);
         for i in 0..n {
@@ -1712,6 +1761,25 @@ impl BatchEnv {
         Ok(&self.st.rng[i])
     }
 
+    /// [`AuvError::Poisoned`] once a step or an evaluation panicked.
+    fn check_usable(&self) -> Result<()> {
+        match &self.poisoned {
+            Some(what) => Err(AuvError::Poisoned(what.clone())),
+            None => Ok(()),
+        }
+    }
+
+    /// Whether a panic left the batch unusable (see [`AuvError::Poisoned`]).
+    pub fn is_poisoned(&self) -> bool {
+        self.poisoned.is_some()
+    }
+
+    /// Tests only: makes every part of the next steps panic (see `Params::inject_panic`).
+    #[cfg(test)]
+    fn inject_panic(&mut self, on: bool) {
+        self.p.inject_panic = on;
+    }
+
     fn check_index(&self, i: usize) -> Result<()> {
         if i < self.n {
             Ok(())
@@ -1761,6 +1829,7 @@ impl BatchEnv {
         pinned: Option<State>,
         out: &mut SoaOut<'_>,
     ) -> Result<()> {
+        self.check_usable()?;
         self.check_index(i)?;
         let out = out.columns(self.n);
         self.check_out(&out)?;
@@ -1858,6 +1927,7 @@ impl BatchEnv {
 
     /// Resets every env `i` into `out`, reseeding it with `seed(i)` if that is given.
     fn reset_every(&mut self, out: &mut SoaOut<'_>, seed: impl Fn(usize) -> Option<u64>) -> Result<()> {
+        self.check_usable()?;
         let out = out.columns(self.n);
         self.check_out(&out)?;
         let BatchEnv { cfg, p, st, actions, .. } = self;
@@ -1903,6 +1973,7 @@ impl BatchEnv {
     /// # Errors
     /// As [`BatchEnv::step`].
     pub fn step_columns(&mut self, out: ColumnOut<'_>, fin: Option<&mut SoaFinalOut<'_>>) -> Result<()> {
+        self.check_usable()?;
         self.check_out(&out)?;
         let n = self.n;
         let fin = match (self.autoreset, fin) {
@@ -1925,7 +1996,12 @@ impl BatchEnv {
         };
         self.check_actions()?;
         let mode = self.autoreset;
-        self.run(mode, out, fin);
+        // a panic (a bug) may have stepped some envs and not others: the batch is unusable
+        // from here on, which the next call reports instead of stepping a torn state
+        if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.run(mode, out, fin))).is_err() {
+            self.poisoned = Some("a step".into());
+            return Err(AuvError::Poisoned("a step".into()));
+        }
         Ok(())
     }
 
@@ -1967,6 +2043,27 @@ impl BatchEnv {
         stats: &mut [f64],
         trace: Option<&mut [f64]>,
     ) -> Result<u64> {
+        self.evaluate_interruptible(policy, episodes_per_env, seeds, stats, trace, None)
+    }
+
+    /// [`BatchEnv::evaluate`] that calls `interrupt` on the calling thread about every
+    /// [`POLL_INTERVAL`] and stops, with [`AuvError::Interrupted`], when it returns true (the
+    /// bindings check for Python signals there). The outputs are then incomplete and the envs
+    /// are left mid-episode (reset them).
+    ///
+    /// # Errors
+    /// As [`BatchEnv::evaluate`]; [`AuvError::Interrupted`]; [`AuvError::OutOfMemory`] when
+    /// the per-call buffers cannot be allocated; [`AuvError::Poisoned`] after a panic.
+    pub fn evaluate_interruptible(
+        &mut self,
+        policy: &BaselinePolicy,
+        episodes_per_env: u32,
+        seeds: Option<&[u64]>,
+        stats: &mut [f64],
+        trace: Option<&mut [f64]>,
+        interrupt: Option<InterruptCheck<'_>>,
+    ) -> Result<u64> {
+        self.check_usable()?;
         let n = self.n;
         let e = episodes_per_env as usize;
         if e == 0 {
@@ -1987,52 +2084,77 @@ impl BatchEnv {
             ));
         }
         let t_max = self.p.max_steps as usize;
-        self.check_lens(&[("stats", stats.len(), EVAL_DIM * n * e)])?;
+        let stats_len = (EVAL_DIM * n).checked_mul(e);
+        self.check_lens(&[("stats", stats.len(), stats_len.unwrap_or(usize::MAX))])?;
         if let Some(tr) = trace.as_deref() {
-            self.check_lens(&[("trace", tr.len(), n * e * t_max * TRACE_DIM)])?;
+            let want = n.checked_mul(e).and_then(|x| x.checked_mul(t_max * TRACE_DIM));
+            self.check_lens(&[("trace", tr.len(), want.unwrap_or(usize::MAX))])?;
         }
         if let Some(s) = seeds {
             self.check_lens(&[("seeds", s.len(), n)])?;
         }
         // evaluation buffers: allocated per call, never per step
         let od = self.p.od;
-        let mut obs = vec![0f32; n * od];
-        let mut reward = vec![0.0; n];
-        let mut flags = vec![false; n * FLAG_DIM];
-        let mut info = vec![0.0; n * INFO_DIM];
-        let mut fobs = vec![0f32; n * od];
-        let mut fflags = vec![false; n * FLAG_DIM];
-        let mut finfo = vec![0.0; n * INFO_DIM];
+        let what = format!("the evaluation buffers of num_envs = {n} envs");
+        let mut obs = alloc::try_vec(&what, n * od, 0f32)?;
+        let mut reward = alloc::try_vec(&what, n, 0.0)?;
+        let mut flags = alloc::try_vec(&what, n * FLAG_DIM, false)?;
+        let mut info = alloc::try_vec(&what, n * INFO_DIM, 0.0)?;
+        let mut fobs = alloc::try_vec(&what, n * od, 0f32)?;
+        let mut fflags = alloc::try_vec(&what, n * FLAG_DIM, false)?;
+        let mut finfo = alloc::try_vec(&what, n * INFO_DIM, 0.0)?;
+        let mut ev = EvalState {
+            mem: alloc::try_vec(&what, n, ControllerMemory::new(&policy.params))?,
+            done: alloc::try_vec(&what, n, 0)?,
+            acc: alloc::try_vec(&what, n, Acc::default())?,
+        };
         let mut out = SoaOut { obs: &mut obs, reward: &mut reward, flags: &mut flags, info: &mut info };
         self.reset_all(seeds, &mut out)?;
         let mut fin = SoaFinalOut { obs: &mut fobs, flags: &mut fflags, info: &mut finfo };
-        let mut ev = EvalState {
-            mem: vec![ControllerMemory::new(&policy.params); n],
-            done: vec![0; n],
-            acc: vec![Acc::default(); n],
-        };
+        let stop = AtomicBool::new(false);
         let BatchEnv { cfg, p, st, actions, threads, .. } = self;
-        let fin = FinLanes::new(&mut fin, n, od);
-        let lanes = Lanes::new(st, od, actions, out.columns(n), Some(fin));
-        let mut trace_empty: [f64; 0] = [];
-        let trace_on = trace.is_some();
-        let tr = trace.unwrap_or(&mut trace_empty);
-        let ctx = EvalCtx { p, cfg, policy, episodes: e, t_max, trace_on };
-        let el = EvalLanes {
-            mem: &mut ev.mem,
-            done: &mut ev.done,
-            acc: &mut ev.acc,
-            stats: columns::<f64, EVAL_DIM>(stats, n * e),
-            trace: tr,
-        };
-        let decisions = if threads.count() > 1 && n > SPLIT {
-            eval_parallel(&ctx, lanes, el, threads)
-        } else {
-            eval_lanes(&ctx, lanes, el)
-        };
-        Ok(decisions)
+        let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let fin = FinLanes::new(&mut fin, n, od);
+            let lanes = Lanes::new(st, od, actions, out.columns(n), Some(fin));
+            let mut trace_empty: [f64; 0] = [];
+            let trace_on = trace.is_some();
+            let tr = trace.unwrap_or(&mut trace_empty);
+            let ctx = EvalCtx { p, cfg, policy, episodes: e, t_max, trace_on, stop: &stop, interrupt };
+            let el = EvalLanes {
+                mem: &mut ev.mem,
+                done: &mut ev.done,
+                acc: &mut ev.acc,
+                stats: columns::<f64, EVAL_DIM>(stats, n * e),
+                trace: tr,
+            };
+            if threads.count() > 1 && n > SPLIT {
+                eval_parallel(&ctx, lanes, el, threads)
+            } else {
+                eval_lanes(&ctx, lanes, el, true)
+            }
+        }));
+        match run {
+            Err(_) => {
+                self.poisoned = Some("an evaluation".into());
+                Err(AuvError::Poisoned("an evaluation".into()))
+            }
+            Ok(_) if stop.load(Ordering::Relaxed) => Err(AuvError::Interrupted),
+            Ok(decisions) => Ok(decisions),
+        }
     }
 }
+
+/// The interrupt check of a long computation: called on the calling thread about every
+/// [`POLL_INTERVAL`]; returning true stops it with [`AuvError::Interrupted`].
+pub type InterruptCheck<'a> = &'a (dyn Fn() -> bool + Sync);
+
+/// How often a long computation calls its [`InterruptCheck`] (at most; the clock is read
+/// every [`POLL_WORK`] env-steps).
+pub const POLL_INTERVAL: std::time::Duration = std::time::Duration::from_millis(20);
+
+/// Env-steps between two readings of the clock by an interruptible computation (about 0.2 ms
+/// of stepping).
+pub const POLL_WORK: usize = 4096;
 
 /// Per-episode accumulators of one env during [`BatchEnv::evaluate`].
 #[derive(Debug, Clone, Copy, Default)]
@@ -2068,6 +2190,9 @@ struct EvalCtx<'a> {
     episodes: usize,
     t_max: usize,
     trace_on: bool,
+    /// Set to stop every part (an interrupt).
+    stop: &'a AtomicBool,
+    interrupt: Option<InterruptCheck<'a>>,
 }
 
 struct EvalLanes<'a> {
@@ -2129,21 +2254,42 @@ fn eval_parallel(ctx: &EvalCtx<'_>, l: Lanes<'_>, el: EvalLanes<'_>, threads: &T
         // SAFETY: part `k` is the only one that touches slots `k`.
         let part = unsafe { (lanes.get(k).and_then(|s| s.take()), evals.get(k).and_then(|s| s.take())) };
         if let (Some(l), Some(e)) = part {
-            decisions.fetch_add(eval_lanes(ctx, l, e), std::sync::atomic::Ordering::Relaxed);
+            decisions.fetch_add(eval_lanes(ctx, l, e, k == 0), std::sync::atomic::Ordering::Relaxed);
         }
     });
     decisions.into_inner()
 }
 
 /// The evaluation loop of one range of envs (see [`BatchEnv::evaluate`]).
-fn eval_lanes(ctx: &EvalCtx<'_>, mut l: Lanes<'_>, el: EvalLanes<'_>) -> u64 {
+/// `polls`: this part calls the interrupt check (the calling thread's part); every part stops
+/// when one did.
+fn eval_lanes(ctx: &EvalCtx<'_>, mut l: Lanes<'_>, el: EvalLanes<'_>, polls: bool) -> u64 {
     let n = l.len();
     let (e, t_max) = (ctx.episodes, ctx.t_max);
     let pol = ctx.policy;
     let dt = ctx.p.dt;
     let EvalLanes { mem, done, acc, mut stats, trace } = el;
     let mut decisions = 0u64;
+    let interrupt = if polls { ctx.interrupt } else { None };
+    let mut work = 0usize;
+    let mut polled = std::time::Instant::now();
     loop {
+        if ctx.stop.load(Ordering::Relaxed) {
+            break;
+        }
+        if let Some(check) = interrupt {
+            work += n.max(1);
+            if work >= POLL_WORK {
+                work = 0;
+                if polled.elapsed() >= POLL_INTERVAL {
+                    polled = std::time::Instant::now();
+                    if check() {
+                        ctx.stop.store(true, Ordering::Relaxed);
+                        break;
+                    }
+                }
+            }
+        }
         if !eval_policy(ctx.p.simd, pol, e, ObsRows { buf: l.obs, od: l.od }, l.actions, mem, done, acc) {
             break;
         }
@@ -2323,6 +2469,14 @@ simd_dispatch! {
     ) -> bool => eval_policy_impl
 }
 
+/// Largest position magnitude [m] a restored snapshot may hold (far beyond any task: the
+/// episode would end by `lost_track` anyway; the bound keeps squared errors finite).
+pub const SNAPSHOT_POSITION_MAX_M: f64 = 1e9;
+
+/// Largest heading magnitude \[rad\] a restored snapshot may hold (the heading is not wrapped;
+/// this is far beyond what `r_max * horizon_s` allows).
+pub const SNAPSHOT_HEADING_MAX_RAD: f64 = 1e12;
+
 /// The complete dynamic state of a batch (for pickling and copying): everything but the
 /// configuration. Restoring it reproduces the next steps bit for bit.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -2367,10 +2521,79 @@ impl BatchEnv {
         }
     }
 
-    /// Restores a [`Snapshot`] taken from a batch of the same size.
+    /// Checks what [`BatchEnv::restore`] would load: a snapshot may come from a file, so every
+    /// value is checked against what a step can produce (the state inside the envelope with
+    /// positions within [`SNAPSHOT_POSITION_MAX_M`], previous actions in `[-1, 1]`, step
+    /// counters at most `max_steps`, the trajectory valid and, for a fixed one, the
+    /// configured one, the medium's accelerations within `10 D_MAX` and currents within
+    /// `10 CURRENT_SPEED_MAX_M_S`, the randomisation states valid). Fields are named
+    /// `snapshot.<field>[<env>]`.
+    fn validate_snapshot(&self, s: &Snapshot) -> Result<()> {
+        let field = |name: &str, i: usize| format!("snapshot.{name}[{i}]");
+        let env = &self.cfg.envelope;
+        let checks: [(&str, &[f64], f64); 8] = [
+            ("x", &s.x, SNAPSHOT_POSITION_MAX_M),
+            ("y", &s.y, SNAPSHOT_POSITION_MAX_M),
+            ("psi", &s.psi, SNAPSHOT_HEADING_MAX_RAD),
+            ("u", &s.u, env.u_max_m_s),
+            ("v", &s.v, env.v_max_m_s),
+            ("r", &s.r, env.r_max_rad_s),
+            ("prev_a_u", &s.prev_a_u, 1.0),
+            ("prev_a_r", &s.prev_a_r, 1.0),
+        ];
+        for (name, vals, bound) in checks {
+            if let Some((i, x)) = vals.iter().enumerate().find(|(_, x)| !(x.is_finite() && x.abs() <= bound)) {
+                return Err(AuvError::invalid(field(name, i), x, format!("must be finite with magnitude <= {bound}")));
+            }
+        }
+        let max_steps = self.p.max_steps;
+        if let Some((i, k)) = s.steps.iter().enumerate().find(|(_, &k)| k > max_steps) {
+            return Err(AuvError::invalid(field("steps", i), k, format!("must be at most max_steps = {max_steps}")));
+        }
+        for (i, t) in s.traj.iter().enumerate() {
+            if let Err(e) = t.validate() {
+                return Err(AuvError::invalid(field("traj", i), "(a trajectory)", e.to_string()));
+            }
+            if let TrajectorySpec::Fixed { trajectory } = &self.cfg.trajectory {
+                if t != trajectory {
+                    return Err(AuvError::invalid(
+                        field("traj", i),
+                        "(a trajectory)",
+                        "must be the configured fixed trajectory",
+                    ));
+                }
+            }
+        }
+        let d_max = 10.0 * crate::disturbances::D_MAX;
+        let v_max = 10.0 * crate::disturbances::CURRENT_SPEED_MAX_M_S;
+        for (i, m) in s.medium.iter().enumerate() {
+            let vals = [("d_u", m.d_u, d_max), ("d_v", m.d_v, d_max), ("d_r", m.d_r, d_max)];
+            for (name, x, bound) in vals.into_iter().chain([("vc_x", m.vc_x, v_max), ("vc_y", m.vc_y, v_max)]) {
+                if !(x.is_finite() && x.abs() <= bound) {
+                    return Err(AuvError::invalid(
+                        format!("snapshot.medium[{i}].{name}"),
+                        x,
+                        format!("must be finite with magnitude <= {bound}"),
+                    ));
+                }
+            }
+        }
+        if let Some(rz) = &self.p.rz {
+            for (i, z) in s.rz.iter().enumerate() {
+                z.validate_at(&format!("snapshot.rz[{i}]"), rz, &self.cfg.limits)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Restores a [`Snapshot`] taken from a batch of the same size. Every value is checked
+    /// first (see `validate_snapshot`); nothing changes when one is invalid. A valid snapshot
+    /// replaces the whole dynamic state, so it also makes a batch poisoned by a panic usable
+    /// again.
     ///
     /// # Errors
-    /// [`AuvError::ShapeMismatch`] if the snapshot holds a different number of envs.
+    /// [`AuvError::ShapeMismatch`] if the snapshot holds a different number of envs;
+    /// [`AuvError::InvalidConfig`] naming the first invalid value (`snapshot.<field>[<env>]`).
     pub fn restore(&mut self, s: Snapshot) -> Result<()> {
         let n = self.n;
         let lens = [
@@ -2402,6 +2625,8 @@ impl BatchEnv {
                 got: s.rz.len().to_string(),
             });
         }
+        self.validate_snapshot(&s)?;
+        self.poisoned = None;
         let st = &mut self.st;
         st.x = s.x;
         st.y = s.y;
@@ -2454,6 +2679,7 @@ mod tests {
     use crate::control::ControllerParams;
     use crate::disturbances::RandomizationConfig;
     use crate::dynamics::ModelParams;
+    use std::sync::atomic::AtomicUsize;
 
     /// Column-layout buffers for `n` envs.
     struct Bufs {
@@ -3072,5 +3298,152 @@ mod tests {
         assert!(matches!(e.evaluate(&p, 1, None, &mut stats[1..], None), Err(AuvError::ShapeMismatch { .. })));
         let other = BaselinePolicy { dt_s: 0.1, ..p };
         assert!(matches!(e.evaluate(&other, 1, None, &mut stats, None), Err(AuvError::InvalidConfig { .. })));
+    }
+
+    /// The error's field for a snapshot of `e` changed by `tamper`, and that nothing changed.
+    fn restore_error(e: &mut BatchEnv, tamper: impl Fn(&mut Snapshot)) -> String {
+        let before = e.snapshot();
+        let mut s = before.clone();
+        tamper(&mut s);
+        let err = e.restore(s).unwrap_err();
+        assert_eq!(e.snapshot(), before, "a rejected restore changed the batch");
+        match err {
+            AuvError::InvalidConfig { field, .. } => field,
+            other => panic!("expected InvalidConfig, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn tampered_snapshots_are_rejected_naming_the_field() {
+        let mut e = BatchEnv::new(TaskConfig::default(), 3, Autoreset::NextStep).unwrap();
+        let _ = rollout(&mut e, &[1, 2, 3], 5);
+        assert_eq!(restore_error(&mut e, |s| s.x[1] = f64::NAN), "snapshot.x[1]");
+        assert_eq!(restore_error(&mut e, |s| s.y[0] = f64::INFINITY), "snapshot.y[0]");
+        assert_eq!(restore_error(&mut e, |s| s.psi[2] = f64::NEG_INFINITY), "snapshot.psi[2]");
+        assert_eq!(restore_error(&mut e, |s| s.u[0] = 1e308), "snapshot.u[0]");
+        assert_eq!(restore_error(&mut e, |s| s.r[0] = -1e3), "snapshot.r[0]");
+        assert_eq!(restore_error(&mut e, |s| s.prev_a_u[2] = 1e308), "snapshot.prev_a_u[2]");
+        assert_eq!(restore_error(&mut e, |s| s.prev_a_r[0] = -1.5), "snapshot.prev_a_r[0]");
+        assert_eq!(restore_error(&mut e, |s| s.steps[1] = u32::MAX), "snapshot.steps[1]");
+        assert_eq!(restore_error(&mut e, |s| s.medium[0].d_u = f64::NAN), "snapshot.medium[0].d_u");
+        assert_eq!(restore_error(&mut e, |s| s.medium[2].vc_y = 1e9), "snapshot.medium[2].vc_y");
+        // a fixed trajectory cannot be swapped for another one
+        assert_eq!(
+            restore_error(&mut e, |s| s.traj[0] =
+                Trajectory::Line(Line { x0_m: 0.0, y0_m: 0.0, speed_m_s: 1.0, direction_rad: 0.0 })),
+            "snapshot.traj[0]"
+        );
+        // a valid snapshot still restores
+        let s = e.snapshot();
+        e.restore(s).unwrap();
+
+        let mut d = BatchEnv::new(dr_cfg(), 2, Autoreset::NextStep).unwrap();
+        let _ = rollout(&mut d, &[4, 5], 5);
+        // the randomisation states' fields are private to their module: tamper through JSON
+        fn via_json(path: &'static [&'static str], v: serde_json::Value) -> impl Fn(&mut Snapshot) {
+            move |s: &mut Snapshot| {
+                let mut j = serde_json::to_value(&*s).unwrap();
+                let mut at = &mut j;
+                for k in path {
+                    at = match k.parse::<usize>() {
+                        Ok(i) => &mut at[i],
+                        Err(_) => &mut at[*k],
+                    };
+                }
+                *at = v.clone();
+                *s = serde_json::from_value(j).unwrap();
+            }
+        }
+        let big = serde_json::json!(1e308);
+        assert_eq!(restore_error(&mut d, via_json(&["rz", "1", "scales", "0"], big.clone())), "snapshot.rz[1].scales");
+        assert_eq!(
+            restore_error(&mut d, via_json(&["rz", "0", "actuator", "lag", "0"], big.clone())),
+            "snapshot.rz[0].actuator.tau_u"
+        );
+        assert_eq!(
+            restore_error(&mut d, via_json(&["rz", "0", "actuator", "head"], serde_json::json!(7))),
+            "snapshot.rz[0].actuator.head"
+        );
+        assert_eq!(
+            restore_error(&mut d, via_json(&["rz", "0", "accel", "value", "2"], big)),
+            "snapshot.rz[0].accel.value"
+        );
+        let s = d.snapshot();
+        d.restore(s).unwrap();
+    }
+
+    #[test]
+    fn the_step_counter_saturates_instead_of_wrapping() {
+        let cfg = TaskConfig::default();
+        let max = cfg.max_steps();
+        let mut e = BatchEnv::new(cfg, 1, Autoreset::Disabled).unwrap();
+        let mut s = e.snapshot();
+        s.steps[0] = max;
+        e.restore(s).unwrap();
+        let mut b = Bufs::new(1);
+        e.step(&mut b.soa(), None).unwrap();
+        // truncated, with the time past the horizon (not back at t = 0)
+        assert!(b.flags[1]);
+        assert!(b.info[5] > 0.0);
+        // and at u32::MAX itself the counter stays there
+        let st = &mut e.st;
+        st.steps[0] = u32::MAX;
+        e.step(&mut b.soa(), None).unwrap();
+        assert_eq!(e.elapsed_steps(0).unwrap(), u32::MAX);
+    }
+
+    #[test]
+    fn a_panic_mid_step_poisons_the_batch_until_a_restore() {
+        let n = 4 * SPLIT;
+        let mut e = BatchEnv::with_threads(random_cfg(), n, Autoreset::NextStep, ThreadSetting::Fixed(2)).unwrap();
+        let seeds: Vec<u64> = (0..n as u64).collect();
+        let _ = rollout(&mut e, &seeds, 2);
+        let saved = e.snapshot();
+        let mut b = Bufs::new(n);
+        e.inject_panic(true);
+        assert_eq!(e.step(&mut b.soa(), None), Err(AuvError::Poisoned("a step".into())));
+        e.inject_panic(false);
+        assert!(e.is_poisoned());
+        // every later use reports it, with the message the bindings show
+        let err = e.step(&mut b.soa(), None).unwrap_err();
+        assert!(err.to_string().contains("unusable"), "{err}");
+        assert!(matches!(e.reset_all(None, &mut b.soa()), Err(AuvError::Poisoned(_))));
+        assert!(matches!(e.reset_env(0, None, None, &mut b.soa()), Err(AuvError::Poisoned(_))));
+        let pol = policy(e.config());
+        let mut stats = vec![0.0; EVAL_DIM * n];
+        assert!(matches!(e.evaluate(&pol, 1, None, &mut stats, None), Err(AuvError::Poisoned(_))));
+        // a restore replaces the torn state; the batch then steps as an untouched copy does
+        e.restore(saved.clone()).unwrap();
+        let mut clean = BatchEnv::with_threads(random_cfg(), n, Autoreset::NextStep, ThreadSetting::Fixed(2)).unwrap();
+        clean.restore(saved).unwrap();
+        let mut c = Bufs::new(n);
+        e.actions_mut().fill(0.2);
+        clean.actions_mut().fill(0.2);
+        e.step(&mut b.soa(), None).unwrap();
+        clean.step(&mut c.soa(), None).unwrap();
+        assert_eq!(b.obs, c.obs);
+    }
+
+    #[test]
+    fn an_interrupt_stops_the_evaluation_and_reports_it() {
+        for threads in [1, 2] {
+            let cfg = TaskConfig::default();
+            let pol = policy(&cfg);
+            let n = 2 * SPLIT;
+            let mut e = BatchEnv::with_threads(cfg, n, Autoreset::Disabled, ThreadSetting::Fixed(threads)).unwrap();
+            let calls = AtomicUsize::new(0);
+            let check = || calls.fetch_add(1, Ordering::SeqCst) >= 1;
+            let episodes = 1000;
+            let mut stats = vec![0.0; EVAL_DIM * n * episodes as usize];
+            let t0 = std::time::Instant::now();
+            let r = e.evaluate_interruptible(&pol, episodes, None, &mut stats, None, Some(&check));
+            assert_eq!(r, Err(AuvError::Interrupted));
+            // stopped at the second check, about 2 POLL_INTERVAL in (the whole run takes minutes)
+            assert_eq!(calls.load(Ordering::SeqCst), 2);
+            assert!(t0.elapsed() < std::time::Duration::from_secs(5), "{:?}", t0.elapsed());
+            // the batch stays usable
+            let mut stats = vec![0.0; EVAL_DIM * n];
+            e.evaluate(&pol, 1, None, &mut stats, None).unwrap();
+        }
     }
 }

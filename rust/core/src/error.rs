@@ -40,6 +40,26 @@ pub enum AuvError {
     /// A serialized configuration could not be parsed (wrong type or unknown field).
     #[error("cannot parse configuration: {0}")]
     Parse(String),
+    /// A buffer whose size the user chose cannot be allocated: more than the machine holds
+    /// (see [`crate::alloc`]) or refused by the allocator. Nothing was computed.
+    #[error("cannot allocate {what}: {bytes} bytes ({reason})")]
+    OutOfMemory {
+        /// What the buffer is and the sizes that set its length, e.g. `stats (num_envs = 4,
+        /// episodes_per_env = 1000000000)`.
+        what: String,
+        /// The bytes requested.
+        bytes: u128,
+        /// Why it was refused.
+        reason: String,
+    },
+    /// A long computation stopped because its interrupt check asked it to (a pending signal
+    /// in the bindings). Its outputs are incomplete.
+    #[error("interrupted")]
+    Interrupted,
+    /// A panic inside a step or an evaluation left the batch half-stepped; it refuses every
+    /// further step, reset and evaluation.
+    #[error("the batch is unusable after an internal error during {0}; create a new one")]
+    Poisoned(String),
 }
 
 impl AuvError {

@@ -11,6 +11,7 @@
 #![deny(missing_docs)]
 #![cfg_attr(not(test), deny(clippy::indexing_slicing))]
 
+pub mod alloc;
 pub mod batch;
 pub mod control;
 pub mod disturbances;

@@ -10,8 +10,8 @@
 use std::collections::BTreeMap;
 
 use auv_core::control::{
-    convergence_time as core_convergence_time, simulate, BaselinePolicy, ControllerMemory, ControllerParams,
-    PolicyBatch, PolicyStats,
+    convergence_time as core_convergence_time, simulate_interruptible, BaselinePolicy, ControllerMemory,
+    ControllerParams, PolicyBatch, PolicyStats, Trace,
 };
 use auv_core::dynamics::{ActuatorLimits, Medium, ModelParams, State};
 use auv_core::task::OBS_DIM;
@@ -22,7 +22,9 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::arrays;
 use crate::error::PyAuvError;
+use crate::signals::SignalCheck;
 
 fn parse_err(e: serde_json::Error) -> PyAuvError {
     PyAuvError(AuvError::Parse(e.to_string()))
@@ -134,7 +136,7 @@ impl Controller {
             Some(e) => Some(contiguous("episode_start", e)?),
             None => None,
         };
-        let out = PyArray2::<f32>::zeros(py, [n, 2], false);
+        let out = arrays::try_new::<f32, numpy::Ix2, 2>(py, [n, 2], true)?;
         {
             let mut rw = out.readwrite();
             let a = rw.as_slice_mut().map_err(|_| PyValueError::new_err("internal: action buffer"))?;
@@ -284,38 +286,80 @@ fn simulate_closed_loop<'py>(
     }
     let lim = limits.map(|(tau_u_max_n, tau_r_max_nm)| ActuatorLimits { tau_u_max_n, tau_r_max_nm });
     let init = State::from_array(init);
-    let tr = py
-        .detach(|| simulate(&plant, &nominal, &p, &traj, &medium, init, dt_s, horizon_s, lim, record_every))
-        .map_err(PyAuvError)?;
+    let signals = SignalCheck::new();
+    let check = || signals.check();
+    let r = py.detach(|| {
+        simulate_interruptible(
+            &plant,
+            &nominal,
+            &p,
+            &traj,
+            &medium,
+            init,
+            dt_s,
+            horizon_s,
+            lim,
+            record_every,
+            Some(&check),
+        )
+    });
+    let tr = signals.result(r)?;
+    let guard_count = tr.guard_count;
+    let Trace {
+        t,
+        x,
+        y,
+        psi,
+        u,
+        v,
+        r,
+        x_d,
+        y_d,
+        x_e,
+        y_e,
+        u_e,
+        v_e,
+        tau_u,
+        tau_r,
+        s1,
+        s2,
+        u_d,
+        v_d,
+        ve_dot,
+        ue_int,
+        den,
+        ..
+    } = tr;
     let d = PyDict::new(py);
-    let fields: [(&str, &Vec<f64>); 22] = [
-        ("t", &tr.t),
-        ("x", &tr.x),
-        ("y", &tr.y),
-        ("psi", &tr.psi),
-        ("u", &tr.u),
-        ("v", &tr.v),
-        ("r", &tr.r),
-        ("x_d", &tr.x_d),
-        ("y_d", &tr.y_d),
-        ("x_e", &tr.x_e),
-        ("y_e", &tr.y_e),
-        ("u_e", &tr.u_e),
-        ("v_e", &tr.v_e),
-        ("tau_u", &tr.tau_u),
-        ("tau_r", &tr.tau_r),
-        ("s1", &tr.s1),
-        ("s2", &tr.s2),
-        ("u_d", &tr.u_d),
-        ("v_d", &tr.v_d),
-        ("ve_dot", &tr.ve_dot),
-        ("ue_int", &tr.ue_int),
-        ("den", &tr.den),
+    let fields: [(&str, Vec<f64>); Trace::FIELDS] = [
+        ("t", t),
+        ("x", x),
+        ("y", y),
+        ("psi", psi),
+        ("u", u),
+        ("v", v),
+        ("r", r),
+        ("x_d", x_d),
+        ("y_d", y_d),
+        ("x_e", x_e),
+        ("y_e", y_e),
+        ("u_e", u_e),
+        ("v_e", v_e),
+        ("tau_u", tau_u),
+        ("tau_r", tau_r),
+        ("s1", s1),
+        ("s2", s2),
+        ("u_d", u_d),
+        ("v_d", v_d),
+        ("ve_dot", ve_dot),
+        ("ue_int", ue_int),
+        ("den", den),
     ];
+    // handed over without a copy (the trace may be large)
     for (k, v) in fields {
-        d.set_item(k, PyArray1::from_slice(py, v))?;
+        d.set_item(k, PyArray1::from_vec(py, v))?;
     }
-    d.set_item("guard_count", tr.guard_count)?;
+    d.set_item("guard_count", guard_count)?;
     Ok(d)
 }
 

@@ -1,7 +1,7 @@
 //! The only conversion from `auv_core`'s error enum to Python exceptions.
 
 use auv_core::AuvError;
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyMemoryError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::PyErr;
 
 /// Wraps [`AuvError`] so it can be converted with `?` in binding code.
@@ -25,6 +25,11 @@ impl From<PyAuvError> for PyErr {
             AuvError::NonFinite { quantity, env_index, value } => PyValueError::new_err(format!(
                 "{quantity} of env {env_index} is {value}; actions must be finite (check the policy output for NaN/inf)"
             )),
+            AuvError::OutOfMemory { .. } => PyMemoryError::new_err(e.0.to_string()),
+            // reached only when the interrupt check asked to stop without a Python error to
+            // raise (the bindings raise the signal handler's exception instead)
+            AuvError::Interrupted => PyKeyboardInterrupt::new_err("interrupted"),
+            AuvError::Poisoned(_) => PyRuntimeError::new_err(e.0.to_string()),
             AuvError::Parse(msg) => {
                 if msg.starts_with("invalid type") {
                     PyTypeError::new_err(format!("configuration: {msg}"))

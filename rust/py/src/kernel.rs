@@ -18,13 +18,15 @@ use auv_core::disturbances::{ContextSpec, CONTEXT_DIM};
 use auv_core::dynamics::{ModelParams, State};
 use auv_core::parallel::ThreadSetting;
 use auv_core::task::{TaskConfig, FLAG_DIM, INFO_DIM};
-use auv_core::AuvError;
+use auv_core::{alloc, AuvError};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
+use crate::arrays;
 use crate::error::PyAuvError;
+use crate::signals::SignalCheck;
 
 /// A batch of tracking envs (see `auv_core::batch::BatchEnv`).
 #[pyclass(module = "auv_gym._core")]
@@ -55,17 +57,18 @@ struct FreshSet {
 }
 
 impl FreshSet {
-    fn new(py: Python<'_>, n: usize, od: usize) -> Self {
-        // SAFETY (float arrays): `new` leaves the elements uninitialised; every use of a set
-        // writes all of its elements (each env's observation row, reward and infos) before the
-        // arrays are returned; on an error they are not returned. The bool arrays are zeroed
-        // (a bool must hold 0 or 1).
-        FreshSet {
-            obs: unsafe { PyArray2::<f32>::new(py, [n, od], false) }.unbind(),
-            reward: unsafe { PyArray1::<f64>::new(py, n, false) }.unbind(),
-            flags: std::array::from_fn(|_| PyArray1::zeros(py, n, false).unbind()),
-            info: std::array::from_fn(|_| unsafe { PyArray1::new(py, n, false) }.unbind()),
-        }
+    fn new(py: Python<'_>, n: usize, od: usize) -> PyResult<Self> {
+        // (float arrays): uninitialised; every use of a set writes all of its elements (each
+        // env's observation row, reward and infos) before the arrays are returned; on an error
+        // they are not returned. The bool arrays are zeroed (a bool must hold 0 or 1).
+        let f64s = || arrays::try_new::<f64, numpy::Ix1, 1>(py, [n], false).map(Bound::unbind);
+        let bools = || arrays::try_new::<bool, numpy::Ix1, 1>(py, [n], true).map(Bound::unbind);
+        Ok(FreshSet {
+            obs: arrays::try_new::<f32, numpy::Ix2, 2>(py, [n, od], false)?.unbind(),
+            reward: f64s()?,
+            flags: [bools()?, bools()?, bools()?, bools()?],
+            info: [f64s()?, f64s()?, f64s()?, f64s()?, f64s()?, f64s()?],
+        })
     }
 
     /// True when the kernel holds the only reference to every array: no caller can observe
@@ -571,14 +574,14 @@ impl Kernel {
         let k = match self.fresh.iter().position(|f| f.unused(py)) {
             Some(k) => k,
             None if self.fresh.len() < FRESH_RING => {
-                self.fresh.push(FreshSet::new(py, n, self.env.obs_dim()));
+                self.fresh.push(FreshSet::new(py, n, self.env.obs_dim())?);
                 self.fresh.len() - 1
             }
             None => {
                 let k = self.fresh_next % FRESH_RING;
                 self.fresh_next = k + 1;
                 if let Some(slot) = self.fresh.get_mut(k) {
-                    *slot = FreshSet::new(py, n, self.env.obs_dim());
+                    *slot = FreshSet::new(py, n, self.env.obs_dim())?;
                 }
                 k
             }
@@ -718,11 +721,12 @@ impl Kernel {
             return Err(PyAuvError(AuvError::invalid("episodes_per_env", 0, "must be >= 1")).into());
         }
         let t_max = self.env.max_steps() as usize;
+        let sizes = format!("num_envs = {n}, episodes_per_env = {e}");
         let total = n.checked_mul(e).and_then(|x| x.checked_mul(EVAL_DIM));
         let trace_len =
             if record_trace { n.checked_mul(e).and_then(|x| x.checked_mul(t_max * TRACE_DIM)) } else { Some(0) };
         let (Some(total), Some(trace_len)) = (total, trace_len) else {
-            return Err(PyValueError::new_err("num_envs * episodes_per_env is too large"));
+            return Err(PyValueError::new_err(format!("{sizes}: the results would not fit in memory")));
         };
         if trace_len > (1 << 31) {
             return Err(PyValueError::new_err(format!(
@@ -730,19 +734,25 @@ impl Kernel {
                  evaluate fewer envs or episodes at a time"
             )));
         }
-        let mut stats = vec![0.0; total];
-        let mut trace = vec![0.0; trace_len];
+        let what = format!("the statistics of evaluate_baseline ({sizes}, {EVAL_DIM} floats each)");
+        let bytes = alloc::bytes_of(total as u128 + trace_len as u128, 8);
+        alloc::check_budget(&what, bytes).map_err(PyAuvError)?;
+        let mut stats = alloc::try_vec(&what, total, 0.0).map_err(PyAuvError)?;
+        let mut trace =
+            alloc::try_vec(&format!("the trace of evaluate_baseline ({sizes})"), trace_len, 0.0).map_err(PyAuvError)?;
         let env = &mut self.env;
-        let decisions = py
-            .detach(|| {
-                let tr = if record_trace { Some(&mut trace[..]) } else { None };
-                env.evaluate(&policy, episodes_per_env, seeds.as_deref(), &mut stats, tr)
-            })
-            .map_err(PyAuvError)?;
+        let signals = SignalCheck::new();
+        let check = || signals.check();
+        let r = py.detach(|| {
+            let tr = if record_trace { Some(&mut trace[..]) } else { None };
+            env.evaluate_interruptible(&policy, episodes_per_env, seeds.as_deref(), &mut stats, tr, Some(&check))
+        });
+        let decisions = signals.result(r)?;
+        // one array (no copy of the results); each statistic is a view of it
+        let all = PyArray1::from_vec(py, stats).reshape([EVAL_DIM, n, e])?;
         let dict = PyDict::new(py);
-        for (name, col) in EVAL_NAMES.iter().zip(stats.chunks_exact(n * e)) {
-            let a = PyArray1::from_slice(py, col).reshape([n, e])?;
-            dict.set_item(*name, a)?;
+        for (k, name) in EVAL_NAMES.iter().enumerate() {
+            dict.set_item(*name, all.get_item(k)?)?;
         }
         let trace =
             if record_trace { Some(PyArray1::from_vec(py, trace).reshape([n, e, t_max, TRACE_DIM])?) } else { None };

@@ -1,9 +1,11 @@
 //! `auv_gym._core`: PyO3 bindings of `auv_core`. Only conversion, validation, error mapping
 //! and GIL handling live here; every equation is in `auv_core`.
 
+mod arrays;
 mod controllers;
 mod error;
 mod kernel;
+mod signals;
 
 use pyo3::prelude::*;
 
@@ -41,8 +43,31 @@ fn eval_trajectory_json(trajectory_json: &str, t: Vec<f64>) -> PyResult<Vec<[f64
         .collect())
 }
 
+/// Loads rust-numpy's two lazily imported capsules (NumPy's array API and the shared borrow
+/// checker) at import. Loaded on first use instead, they would be imported from inside some
+/// later call, and a `KeyboardInterrupt` pending at that moment fails the import, which
+/// rust-numpy turns into a panic (`PanicException: Failed to access NumPy array API
+/// capsule`). Here the imports run fallibly first, so a failure is the import's own error.
+fn init_numpy(py: Python<'_>) -> PyResult<()> {
+    py.import("numpy")?;
+    py.check_signals()?;
+    let loaded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        // the array API (type objects, constructors), then the borrow checker
+        use numpy::PyArrayMethods;
+        let a = numpy::PyArray1::<f64>::zeros(py, 1, false);
+        a.try_readwrite().is_ok()
+    }));
+    match loaded {
+        Ok(true) => Ok(()),
+        _ => Err(pyo3::exceptions::PyImportError::new_err(
+            "auv_gym._core: NumPy's C API could not be loaded (interrupted?); import again",
+        )),
+    }
+}
+
 #[pymodule(gil_used = false)]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    init_numpy(m.py())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("OBS_DIM", auv_core::task::OBS_DIM)?;
     m.add("OBS_NAMES", auv_core::task::OBS_NAMES.to_vec())?;

@@ -1,8 +1,11 @@
 //! Closed-loop simulation for reproducing the paper (SPEC §6 protocol) and the convergence-time
 //! metric of SPEC §6.
 
+use std::time::Instant;
+
 use super::nftsm::{control, ControllerInput, ControllerMemory};
 use super::params::ControllerParams;
+use crate::batch::{InterruptCheck, POLL_INTERVAL, POLL_WORK};
 use crate::dynamics::{rk4_step, ActuatorLimits, Input, Medium, ModelParams, State};
 use crate::error::{check_range_open_lo, AuvError, Result};
 use crate::trajectories::Trajectory;
@@ -64,34 +67,38 @@ pub struct Trace {
 }
 
 impl Trace {
-    fn with_capacity(n: usize) -> Self {
-        let v = || Vec::with_capacity(n);
-        Trace {
-            t: v(),
-            x: v(),
-            y: v(),
-            psi: v(),
-            u: v(),
-            v: v(),
-            r: v(),
-            x_d: v(),
-            y_d: v(),
-            x_e: v(),
-            y_e: v(),
-            u_e: v(),
-            v_e: v(),
-            tau_u: v(),
-            tau_r: v(),
-            s1: v(),
-            s2: v(),
-            u_d: v(),
-            v_d: v(),
-            ve_dot: v(),
-            ue_int: v(),
-            den: v(),
+    /// Room for `n` samples of every field, allocated fallibly; `what` names the sizes.
+    fn try_with_capacity(n: usize, what: &str) -> Result<Self> {
+        let v = || crate::alloc::try_with_capacity(what, n);
+        Ok(Trace {
+            t: v()?,
+            x: v()?,
+            y: v()?,
+            psi: v()?,
+            u: v()?,
+            v: v()?,
+            r: v()?,
+            x_d: v()?,
+            y_d: v()?,
+            x_e: v()?,
+            y_e: v()?,
+            u_e: v()?,
+            v_e: v()?,
+            tau_u: v()?,
+            tau_r: v()?,
+            s1: v()?,
+            s2: v()?,
+            u_d: v()?,
+            v_d: v()?,
+            ve_dot: v()?,
+            ue_int: v()?,
+            den: v()?,
             guard_count: 0,
-        }
+        })
     }
+
+    /// Number of recorded fields (the 22 float series).
+    pub const FIELDS: usize = 22;
 
     /// Number of recorded samples.
     pub fn len(&self) -> usize {
@@ -103,6 +110,10 @@ impl Trace {
         self.t.is_empty()
     }
 }
+
+/// Most samples a [`simulate`] trace holds (22 floats each: 1.6 GiB); more is an error that
+/// asks for a larger `record_every`.
+pub const MAX_TRACE_SAMPLES: usize = 10_000_000;
 
 /// Closed-loop simulation with the SPEC §6 protocol (continuous-time control approximated by a
 /// controller evaluated at every integration step).
@@ -122,8 +133,9 @@ impl Trace {
 /// # Errors
 /// [`AuvError::InvalidConfig`] for invalid parameters (`plant.`/`params.`, `controller.`,
 /// `trajectory.`, `limits.` fields), `dt` outside (0, 1], `horizon_s` outside [0, 1e5],
-/// `record_every == 0`, or more than 1e8 steps; [`AuvError::NonFinite`] (`env_index` 0) when
-/// the state or command becomes non-finite.
+/// `record_every == 0`, more than 1e8 steps or more than [`MAX_TRACE_SAMPLES`] samples; [`AuvError::NonFinite`] (`env_index` 0) when
+/// the state or command becomes non-finite; [`AuvError::OutOfMemory`] when the trace
+/// (`22 × (steps / record_every + 1)` floats) does not fit, before any step.
 #[allow(clippy::too_many_arguments)]
 pub fn simulate(
     plant: &ModelParams,
@@ -136,6 +148,28 @@ pub fn simulate(
     horizon_s: f64,
     limits: Option<ActuatorLimits>,
     record_every: usize,
+) -> Result<Trace> {
+    simulate_interruptible(plant, nominal, p, traj, medium, init, dt, horizon_s, limits, record_every, None)
+}
+
+/// [`simulate`] that calls `interrupt` about every [`crate::batch::POLL_INTERVAL`] and stops
+/// with [`AuvError::Interrupted`] when it returns true.
+///
+/// # Errors
+/// As [`simulate`], and [`AuvError::Interrupted`].
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_interruptible(
+    plant: &ModelParams,
+    nominal: &ModelParams,
+    p: &ControllerParams,
+    traj: &Trajectory,
+    medium: &Medium,
+    init: State,
+    dt: f64,
+    horizon_s: f64,
+    limits: Option<ActuatorLimits>,
+    record_every: usize,
+    interrupt: Option<InterruptCheck<'_>>,
 ) -> Result<Trace> {
     plant.validate()?;
     nominal.validate()?;
@@ -162,9 +196,34 @@ pub fn simulate(
     let c_plant = plant.coeffs();
     let c_nom = nominal.coeffs();
     let mut mem = ControllerMemory::new(p);
-    let mut trace = Trace::with_capacity(n_steps / record_every + 1);
+    let samples = n_steps / record_every + 1;
+    if samples > MAX_TRACE_SAMPLES {
+        return Err(AuvError::invalid(
+            "simulate.record_every",
+            record_every,
+            format!(
+                "the trace would hold {samples} samples of {} floats ({}; horizon_s / dt = {n_steps} steps); \
+                 at most {MAX_TRACE_SAMPLES}: record every {}-th step or fewer",
+                Trace::FIELDS,
+                crate::alloc::human_bytes(crate::alloc::bytes_of(samples as u128, Trace::FIELDS * 8)),
+                n_steps.div_ceil(MAX_TRACE_SAMPLES).max(2)
+            ),
+        ));
+    }
+    let what = format!("the trace of simulate (horizon_s / dt = {n_steps} steps, record_every = {record_every})");
+    crate::alloc::check_budget(&what, crate::alloc::bytes_of(samples as u128, Trace::FIELDS * 8))?;
+    let mut trace = Trace::try_with_capacity(samples, &what)?;
     let mut s = init;
+    let mut polled = Instant::now();
     for n in 0..=n_steps {
+        if let Some(check) = interrupt {
+            if n % POLL_WORK == 0 && polled.elapsed() >= POLL_INTERVAL {
+                polled = Instant::now();
+                if check() {
+                    return Err(AuvError::Interrupted);
+                }
+            }
+        }
         let t = n as f64 * dt;
         let rp = traj.eval(t);
         let inp = ControllerInput::from_state(&s, &rp);

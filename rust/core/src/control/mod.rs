@@ -26,7 +26,7 @@ pub mod policy;
 
 use crate::fastmath;
 
-pub use closed_loop::{convergence_time, simulate, Trace};
+pub use closed_loop::{convergence_time, simulate, simulate_interruptible, Trace};
 pub use dvter::{desired_velocity, second_order_terms, v_d_ddot, DesiredVelocity, DvterGains, SecondOrderTerms};
 pub use nftsm::{control, ControlOutput, ControllerInput, ControllerMemory};
 pub use params::ControllerParams;

@@ -105,6 +105,11 @@ impl ActuatorProcess {
         ActuatorProcess { delay: spec.delay_steps.min(MAX_DELAY_STEPS), lag_on, e, g }
     }
 
+    /// The delay in steps (0: none).
+    pub(crate) fn delay(&self) -> u32 {
+        self.delay
+    }
+
     /// The applied input over this step for the command `cmd`, then the advance of the delay
     /// line and the lag.
     #[inline]

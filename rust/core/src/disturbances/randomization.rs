@@ -185,6 +185,54 @@ impl Default for RandomizationState {
 }
 
 impl RandomizationState {
+    /// Checks a state read from outside (a snapshot): every value finite and in the range the
+    /// randomiser `rz` can produce (loosely where a process is unbounded: accelerations within
+    /// `10 D_MAX`, current speeds within `10 CURRENT_SPEED_MAX_M_S`), the actuator state within
+    /// the limits `limits` and its delay line's head below the delay, and the episode's plant
+    /// parameters valid. Fields are named `<prefix>.<field>`.
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] naming the first invalid field.
+    pub fn validate_at(&self, prefix: &str, rz: &Randomizer, limits: &crate::dynamics::ActuatorLimits) -> Result<()> {
+        let bad = |field: &str, value: String, rule: &str| {
+            Err(AuvError::invalid(format!("{prefix}.{field}"), value, rule.to_string()))
+        };
+        let within = |field: &str, vals: &[f64], bound: f64| -> Result<()> {
+            match vals.iter().find(|x| !(x.is_finite() && x.abs() <= bound)) {
+                Some(x) => bad(field, x.to_string(), &format!("must be finite with magnitude <= {bound}")),
+                None => Ok(()),
+            }
+        };
+        within("scales", &self.scales, super::params::SCALE_MAX)?;
+        if let Err(e) = self.plant_params(rz.nominal()).validate() {
+            return bad("scales", format!("{:?}", self.scales), &format!("give invalid plant parameters: {e}"));
+        }
+        let d_bound = 10.0 * super::D_MAX;
+        let a = &self.accel;
+        within("accel.value", &a.value, d_bound)?;
+        within("accel.mean", &a.mean, d_bound)?;
+        within("accel.amp", &a.amp, d_bound)?;
+        within("accel.omega", &a.omega, 2.0 * std::f64::consts::PI * super::FREQ_MAX_HZ)?;
+        within("accel.phase", &a.phase, 1e6)?;
+        within("accel.gain", &a.gain, 1.0)?;
+        let c = &self.current;
+        let v_bound = 10.0 * super::current::CURRENT_SPEED_MAX_M_S;
+        within("current.mean_speed", &[c.mean_speed, c.vc_mean[0], c.vc_mean[1], c.d_speed], v_bound)?;
+        within("current.mean_dir", &[c.mean_dir, c.d_dir], 1e6)?;
+        let t = &self.actuator;
+        let (lu, lr) = (limits.tau_u_max_n, limits.tau_r_max_nm);
+        let cmds = std::iter::once(&t.lag).chain(t.buf.iter());
+        for cmd in cmds {
+            within("actuator.tau_u", &[cmd[0]], lu)?;
+            within("actuator.tau_r", &[cmd[1]], lr)?;
+        }
+        let delay = rz.actuator.delay();
+        if t.head >= delay.max(1) {
+            return bad("actuator.head", t.head.to_string(), &format!("must be below the delay ({delay} steps)"));
+        }
+        Ok(())
+    }
+
     /// The episode's parameter scale factors, in [`super::PARAM_NAMES`] order (dimensionless).
     pub fn scales(&self) -> [f64; PARAM_DIM] {
         self.scales
