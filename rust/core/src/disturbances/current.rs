@@ -32,8 +32,8 @@ use serde::{Deserialize, Serialize};
 
 use super::check_pair;
 use super::processes::{normals, GaussMarkov};
-use super::TIME_CONSTANT_MAX_S;
-use crate::error::{check_range, check_range_open_lo, Result};
+use super::{TIME_CONSTANT_MAX_S, TIME_CONSTANT_MIN_S};
+use crate::error::{check_range, Result};
 use crate::rng::EnvRng;
 
 /// Largest current speed accepted and produced [m/s] (about 10 knots).
@@ -114,9 +114,9 @@ impl CurrentSpec {
                 check_pair(&f("speed_m_s"), speed_m_s, 0.0, CURRENT_SPEED_MAX_M_S)?;
                 check_pair(&f("direction_rad"), direction_rad, -DIRECTION_MAX_RAD, DIRECTION_MAX_RAD)?;
                 check_range(&f("speed_sigma_m_s"), speed_sigma_m_s, 0.0, CURRENT_SPEED_MAX_M_S)?;
-                check_range_open_lo(&f("speed_tau_s"), speed_tau_s, 0.0, TIME_CONSTANT_MAX_S)?;
+                check_range(&f("speed_tau_s"), speed_tau_s, TIME_CONSTANT_MIN_S, TIME_CONSTANT_MAX_S)?;
                 check_range(&f("direction_sigma_rad"), direction_sigma_rad, 0.0, std::f64::consts::PI)?;
-                check_range_open_lo(&f("direction_tau_s"), direction_tau_s, 0.0, TIME_CONSTANT_MAX_S)
+                check_range(&f("direction_tau_s"), direction_tau_s, TIME_CONSTANT_MIN_S, TIME_CONSTANT_MAX_S)
             }
         }
     }

@@ -54,7 +54,7 @@ pub use randomization::{ContextSpec, RandomizationConfig, RandomizationState, Ra
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::Medium;
-use crate::error::{check_range, check_range_open_lo, AuvError, Result};
+use crate::error::{check_range, AuvError, Result};
 use crate::rng::EnvRng;
 
 /// Largest disturbance acceleration magnitude accepted [m/s² or rad/s²].
@@ -66,6 +66,10 @@ pub const FREQ_MAX_HZ: f64 = 100.0;
 
 /// Largest time constant (correlation time, mean dwell time) accepted \[s\].
 pub const TIME_CONSTANT_MAX_S: f64 = 1e6;
+
+/// Smallest time constant accepted \[s\]: its rate (`1 / (2 π τ)`, `1 / dwell`) is part of the
+/// context vector and must stay finite (a smaller one is white noise at any control period).
+pub const TIME_CONSTANT_MIN_S: f64 = 1e-6;
 
 /// How the disturbance accelerations `d_u` [m/s²], `d_v` [m/s²], `d_r` [rad/s²] of an episode
 /// are produced. They are added to `u', v', r'` (SPEC §1) and held constant over each control
@@ -203,7 +207,7 @@ impl DisturbanceSpec {
     ///
     /// Rules: accelerations, offsets and range ends finite with magnitude `<= D_MAX`; ranges
     /// `lo <= hi`; amplitudes and standard deviations `>= 0`; `freq_hz` in `[0, FREQ_MAX_HZ]`;
-    /// `mean_dwell_s`, `tau_s` in `(0, TIME_CONSTANT_MAX_S]`.
+    /// `mean_dwell_s`, `tau_s` in `[TIME_CONSTANT_MIN_S, TIME_CONSTANT_MAX_S]`.
     ///
     /// # Errors
     /// [`AuvError::InvalidConfig`] naming the first invalid field, its value and the rule.
@@ -225,7 +229,7 @@ impl DisturbanceSpec {
                 check_pair(&f("d_u"), d_u, -D_MAX, D_MAX)?;
                 check_pair(&f("d_v"), d_v, -D_MAX, D_MAX)?;
                 check_pair(&f("d_r"), d_r, -D_MAX, D_MAX)?;
-                check_range_open_lo(&f("mean_dwell_s"), mean_dwell_s, 0.0, TIME_CONSTANT_MAX_S)
+                check_range(&f("mean_dwell_s"), mean_dwell_s, TIME_CONSTANT_MIN_S, TIME_CONSTANT_MAX_S)
             }
             DisturbanceSpec::Sinusoidal { amp_u, amp_v, amp_r, freq_hz, mean_u, mean_v, mean_r } => {
                 check_pair(&f("amp_u"), amp_u, 0.0, D_MAX)?;
@@ -240,7 +244,7 @@ impl DisturbanceSpec {
                 check_range(&f("sigma_u"), sigma_u, 0.0, D_MAX)?;
                 check_range(&f("sigma_v"), sigma_v, 0.0, D_MAX)?;
                 check_range(&f("sigma_r"), sigma_r, 0.0, D_MAX)?;
-                check_range_open_lo(&f("tau_s"), tau_s, 0.0, TIME_CONSTANT_MAX_S)?;
+                check_range(&f("tau_s"), tau_s, TIME_CONSTANT_MIN_S, TIME_CONSTANT_MAX_S)?;
                 check_range(&f("mean_u"), mean_u, -D_MAX, D_MAX)?;
                 check_range(&f("mean_v"), mean_v, -D_MAX, D_MAX)?;
                 check_range(&f("mean_r"), mean_r, -D_MAX, D_MAX)
