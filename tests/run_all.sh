@@ -19,5 +19,8 @@ python3 -m mypy.stubtest auv_gym._core
 echo "== rust tests"
 cargo test --workspace --release
 
+echo "== loom model of the thread pool's hand-off (own target dir: --cfg loom rebuilds everything)"
+RUSTFLAGS="--cfg loom" CARGO_TARGET_DIR=target/loom cargo test --release -p auv_core --lib parallel::loom_model
+
 echo "== python tests"
 python3 -m pytest -q tests

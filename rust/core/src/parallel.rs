@@ -21,12 +21,87 @@
 
 use std::cell::UnsafeCell;
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex};
-use std::thread::{JoinHandle, Thread};
 use std::time::{Duration, Instant};
 
 use crate::error::{AuvError, Result};
+use sync::{thread, Arc, AtomicBool, AtomicU64, JobCell, JoinHandle, Mutex, Ordering, Thread};
+
+/// The primitives of the hand-off: the standard library's, or `loom`'s in the model test
+/// (`RUSTFLAGS="--cfg loom" cargo test --release -p auv_core --lib parallel::loom_model`),
+/// which runs the same protocol under every interleaving loom can reach.
+#[cfg(not(all(loom, test)))]
+mod sync {
+    pub(super) use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+    pub(super) use std::sync::{Arc, Mutex};
+    pub(super) use std::thread::{self, JoinHandle, Thread};
+
+    /// The slot's job cell (see `Slot::job` for the protocol that makes access exclusive).
+    pub(super) struct JobCell<T>(std::cell::UnsafeCell<T>);
+
+    impl<T: Copy> JobCell<T> {
+        pub(super) fn new(v: T) -> Self {
+            JobCell(std::cell::UnsafeCell::new(v))
+        }
+
+        /// # Safety
+        /// No write may happen concurrently.
+        pub(super) unsafe fn get(&self) -> T {
+            // SAFETY: the caller's contract.
+            unsafe { *self.0.get() }
+        }
+
+        /// # Safety
+        /// No other access may happen concurrently.
+        pub(super) unsafe fn set(&self, v: T) {
+            // SAFETY: the caller's contract.
+            unsafe { *self.0.get() = v }
+        }
+    }
+
+    /// Whether the waits use the timed spin-then-park policy (always, outside the model).
+    pub(super) const TIMED: bool = true;
+
+    /// Nothing: a `SeqCst` store followed by a `SeqCst` load already has the order the
+    /// sleep/wake hand-shake needs (see the model's version).
+    #[inline(always)]
+    pub(super) fn store_load_fence() {}
+}
+
+#[cfg(all(loom, test))]
+mod sync {
+    pub(super) use loom::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+    pub(super) use loom::sync::{Arc, Mutex};
+    pub(super) use loom::thread::{self, JoinHandle, Thread};
+
+    /// The slot's job cell; loom checks that accesses never overlap.
+    pub(super) struct JobCell<T>(loom::cell::UnsafeCell<T>);
+
+    impl<T: Copy> JobCell<T> {
+        pub(super) fn new(v: T) -> Self {
+            JobCell(loom::cell::UnsafeCell::new(v))
+        }
+
+        pub(super) unsafe fn get(&self) -> T {
+            self.0.with(|p| unsafe { *p })
+        }
+
+        pub(super) unsafe fn set(&self, v: T) {
+            self.0.with_mut(|p| unsafe { *p = v })
+        }
+    }
+
+    /// The model has no clock: a wait parks at once (the spinning and lingering are timing
+    /// optimisations in front of the same park protocol).
+    pub(super) const TIMED: bool = false;
+
+    /// loom treats `SeqCst` loads and stores as acquire/release (its README), which lets a
+    /// store and a later load of another atomic reorder, a false deadlock in the sleep/wake
+    /// hand-shake. A `SeqCst` fence between them, which loom models, restores what the
+    /// `SeqCst` accesses of the real code guarantee (their single total order).
+    pub(super) fn store_load_fence() {
+        loom::sync::atomic::fence(Ordering::SeqCst);
+    }
+}
 
 /// Smallest batch for which the automatic thread count ([`ThreadSetting::Auto`]) uses more
 /// than one thread. Measured on the reference machine (2-core Xeon, Sapphire Rapids, VM)
@@ -66,8 +141,9 @@ type Job = *const (dyn Fn(usize) + Sync);
 /// The pool that ran a job last. Only its workers linger after a job: the workers of every
 /// other pool (another batch of the same process, idle now) park at once instead of competing
 /// for the cores.
-static ACTIVE_POOL: AtomicU64 = AtomicU64::new(0);
-static NEXT_POOL_ID: AtomicU64 = AtomicU64::new(1);
+/// (Plain std atomics also in the model: they only choose between lingering and parking.)
+static ACTIVE_POOL: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+static NEXT_POOL_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 /// The hand-off cell between the caller and one worker.
 struct Slot {
@@ -82,7 +158,7 @@ struct Slot {
     /// Set by the worker once its thread runs (see [`Pool::new`]).
     started: AtomicBool,
     /// The posted job; written before `seq` is bumped, read after it is observed.
-    job: UnsafeCell<Option<Job>>,
+    job: JobCell<Option<Job>>,
     /// A panic payload of the last job, handed back to the caller.
     panic: Mutex<Option<Box<dyn std::any::Any + Send>>>,
     /// The thread waiting for completion, to unpark it.
@@ -129,28 +205,31 @@ fn worker_loop(slot: &Slot, part: usize) {
             if slot.stop.load(Ordering::Acquire) {
                 return;
             }
-            spins = spins.wrapping_add(1);
-            if !spins.is_multiple_of(64) {
-                std::hint::spin_loop();
-                continue;
-            }
-            let idle = t0.elapsed();
-            let active = ACTIVE_POOL.load(Ordering::Relaxed) == slot.pool_id;
-            if active && idle < SPIN {
-                continue;
-            }
-            if active && idle < LINGER {
-                std::thread::yield_now();
-                continue;
+            if sync::TIMED {
+                spins = spins.wrapping_add(1);
+                if !spins.is_multiple_of(64) {
+                    std::hint::spin_loop();
+                    continue;
+                }
+                let idle = t0.elapsed();
+                let active = ACTIVE_POOL.load(std::sync::atomic::Ordering::Relaxed) == slot.pool_id;
+                if active && idle < SPIN {
+                    continue;
+                }
+                if active && idle < LINGER {
+                    thread::yield_now();
+                    continue;
+                }
             }
             slot.sleeping.store(true, Ordering::SeqCst);
+            sync::store_load_fence();
             if slot.seq.load(Ordering::SeqCst) == seen && !slot.stop.load(Ordering::SeqCst) {
-                std::thread::park();
+                thread::park();
             }
             slot.sleeping.store(false, Ordering::SeqCst);
         };
         // SAFETY: the caller wrote `job` before publishing `seq` (release), we acquired it.
-        let job = unsafe { *slot.job.get() };
+        let job = unsafe { slot.job.get() };
         if let Some(job) = job {
             // SAFETY: the caller keeps the job alive until it has seen `done == seq`.
             let result = catch_unwind(AssertUnwindSafe(|| unsafe { (*job)(part) }));
@@ -172,11 +251,11 @@ fn worker_loop(slot: &Slot, part: usize) {
 
 /// Starts worker `k` (0-based) running `f`.
 fn spawn_worker(k: usize, f: impl FnOnce() + Send + 'static) -> std::io::Result<JoinHandle<()>> {
-    #[cfg(test)]
+    #[cfg(all(test, not(loom)))]
     if tests::FAIL_SPAWN_AT.with(|c| c.get()) == Some(k) {
         return Err(std::io::Error::other("injected spawn failure"));
     }
-    std::thread::Builder::new().name(format!("auv-batch-{}", k + 1)).spawn(f)
+    thread::Builder::new().name(format!("auv-batch-{}", k + 1)).spawn(f)
 }
 
 /// Waits for every posted worker, even while unwinding (the job borrows the caller's stack).
@@ -191,22 +270,26 @@ impl Drop for WaitAll<'_> {
         for (slot, &seq) in self.slots.iter().zip(&self.seqs).take(self.count) {
             let t0 = Instant::now();
             while slot.done.load(Ordering::Acquire) != seq {
-                if t0.elapsed() < SPIN {
+                if !sync::TIMED {
+                    // the model checks that the worker's unpark alone always wakes this wait
+                    thread::park();
+                } else if t0.elapsed() < SPIN {
                     std::hint::spin_loop();
                 } else {
                     // the worker unparks this thread when done; a timeout guards a lost race
-                    std::thread::park_timeout(Duration::from_micros(200));
+                    #[cfg(not(all(loom, test)))]
+                    thread::park_timeout(Duration::from_micros(200));
                 }
             }
             // SAFETY: the worker is done with this job and waits for the next `seq`.
-            unsafe { *slot.job.get() = None };
+            unsafe { slot.job.set(None) };
         }
     }
 }
 
 impl Pool {
     fn new(workers: usize) -> Result<Self> {
-        let id = NEXT_POOL_ID.fetch_add(1, Ordering::Relaxed);
+        let id = NEXT_POOL_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         // built in place: on an error the pool drops, which stops and joins the workers
         // already started (none leaks)
         let mut pool =
@@ -218,7 +301,7 @@ impl Pool {
                 sleeping: AtomicBool::new(false),
                 stop: AtomicBool::new(false),
                 started: AtomicBool::new(false),
-                job: UnsafeCell::new(None),
+                job: JobCell::new(None),
                 panic: Mutex::new(None),
                 waiter: Mutex::new(None),
                 pool_id: id,
@@ -226,7 +309,7 @@ impl Pool {
             let s = Arc::clone(&slot);
             let h = spawn_worker(k, move || worker_loop(&s, k + 1))
                 .map_err(|e| AuvError::invalid("num_threads", workers + 1, format!("cannot start the threads: {e}")))?;
-            #[cfg(test)]
+            #[cfg(all(test, not(loom)))]
             tests::SPAWNED.with(|v| v.borrow_mut().push(Arc::downgrade(&slot)));
             let t = h.thread().clone();
             pool.slots.push(slot);
@@ -236,7 +319,7 @@ impl Pool {
         // then happens here, not during the first steps
         for slot in &pool.slots {
             while !slot.started.load(Ordering::Acquire) {
-                std::thread::yield_now();
+                thread::yield_now();
             }
         }
         Ok(pool)
@@ -247,9 +330,9 @@ impl Pool {
     fn run(&self, parts: usize, f: &(dyn Fn(usize) + Sync)) {
         // a panic of an earlier run leaves the pool consistent (every part was waited for)
         let _busy = self.busy.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        ACTIVE_POOL.store(self.id, Ordering::Relaxed);
+        ACTIVE_POOL.store(self.id, std::sync::atomic::Ordering::Relaxed);
         let workers = parts.saturating_sub(1).min(self.slots.len());
-        let me = std::thread::current();
+        let me = thread::current();
         // SAFETY: only the lifetime is erased. `WaitAll` (also on unwinding) does not return
         // before every worker has finished with `f`, so `f` outlives every use of the pointer.
         let job: Job = unsafe { std::mem::transmute::<&(dyn Fn(usize) + Sync), Job>(f) };
@@ -260,13 +343,14 @@ impl Pool {
             }
             // SAFETY: the worker is idle (its `done` equals its last `seq`, waited for by the
             // previous `WaitAll`), so nothing reads `job` concurrently.
-            unsafe { *slot.job.get() = Some(job) };
+            unsafe { slot.job.set(Some(job)) };
             let seq = slot.seq.load(Ordering::Relaxed) + 1;
             if let Some(s) = wait.seqs.get_mut(k) {
                 *s = seq;
             }
             wait.count = k + 1;
             slot.seq.store(seq, Ordering::SeqCst);
+            sync::store_load_fence();
             if slot.sleeping.load(Ordering::SeqCst) {
                 if let Some((_, t)) = self.handles.get(k) {
                     t.unpark();
@@ -382,7 +466,7 @@ impl<T> PartSlot<T> {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(loom)))]
 mod tests {
     use super::*;
     use std::cell::{Cell, RefCell};
@@ -483,5 +567,66 @@ mod tests {
             n.fetch_add(1, Ordering::SeqCst);
         });
         assert_eq!(n.load(Ordering::SeqCst), 2);
+    }
+}
+
+/// The `loom` model of the hand-off (run with `RUSTFLAGS="--cfg loom" cargo test --release -p
+/// auv_core --lib parallel::loom_model`; `tests/run_all.sh` does). The pool's own code runs,
+/// on loom's atomics, mutexes, park/unpark and cell (which reports overlapping accesses to
+/// the job slot); only the timed spinning in front of the park protocol is left out (loom
+/// has no clock), and `WaitAll` waits on park alone, without the 200 µs timeout, so a lost
+/// wake-up would show up as a deadlock.
+#[cfg(all(test, loom))]
+mod loom_model {
+    use super::*;
+    use loom::sync::atomic::AtomicUsize;
+
+    /// The explorer, bounded to 3 preemptions per execution (loom's advice for CI; bugs
+    /// need few), which keeps each test to seconds in release.
+    fn model() -> loom::model::Builder {
+        let mut b = loom::model::Builder::new();
+        b.preemption_bound = Some(3);
+        b
+    }
+
+    /// One worker, two consecutive jobs: each part runs exactly once per job, the caller
+    /// returns only after the worker finished, and the second post races the worker going to
+    /// park after the first.
+    #[test]
+    fn two_jobs_on_one_worker() {
+        model().check(|| {
+            let pool = Pool::new(1).unwrap();
+            let hits = [AtomicUsize::new(0), AtomicUsize::new(0)];
+            for round in 1..=2 {
+                pool.run(2, &|k| {
+                    hits[k].fetch_add(1, Ordering::Relaxed);
+                });
+                assert_eq!(hits[0].load(Ordering::Relaxed), round);
+                assert_eq!(hits[1].load(Ordering::Relaxed), round);
+            }
+        });
+    }
+
+    /// Two workers, one job each, then the pool is dropped: every part runs once and the drop
+    /// (stop, unpark, join) never hangs, whether a worker is parked or about to park.
+    #[test]
+    fn one_job_on_two_workers_then_shutdown() {
+        model().check(|| {
+            let pool = Pool::new(2).unwrap();
+            let total = AtomicUsize::new(0);
+            pool.run(3, &|_| {
+                total.fetch_add(1, Ordering::Relaxed);
+            });
+            assert_eq!(total.load(Ordering::Relaxed), 3);
+            drop(pool);
+        });
+    }
+
+    /// A pool dropped without any job: the workers, parked or not yet, stop.
+    #[test]
+    fn an_idle_pool_shuts_down() {
+        model().check(|| {
+            drop(Pool::new(2).unwrap());
+        });
     }
 }
