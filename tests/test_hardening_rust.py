@@ -201,6 +201,19 @@ def test_numpy_api_is_loaded_at_import_so_a_pending_interrupt_cannot_panic_later
     assert r.returncode == 0 and "OK" in r.stdout, r.stdout + r.stderr[-3000:]
 
 
+def test_actions_that_alias_an_output_array_are_a_value_error_not_a_panic() -> None:
+    n = 3
+    k = _kernel({}, n)
+    obs = np.zeros((n, int(k.obs_dim)), np.float32)
+    rew, flags, info = np.zeros(n), np.zeros((4, n), bool), np.zeros((6, n))
+    k.reset_all_cols(None, obs, rew, flags, info)
+    # a view of the observation buffer (what `step(obs[:, :2])` on a copy=False env passes)
+    with pytest.raises(ValueError, match="actions share memory with an output array"):
+        k.step_cols(obs[:, :2], obs, rew, flags, info)
+    k.step_cols(np.array(obs[:, :2]), obs, rew, flags, info)
+    assert np.isfinite(obs).all()
+
+
 # --- item 6: tampered snapshots -------------------------------------------------------------
 
 

@@ -138,7 +138,7 @@ impl Controller {
         };
         let out = arrays::try_new::<f32, numpy::Ix2, 2>(py, [n, 2], true)?;
         {
-            let mut rw = out.readwrite();
+            let mut rw = out.try_readwrite().map_err(|e| PyValueError::new_err(format!("internal: {e}")))?;
             let a = rw.as_slice_mut().map_err(|_| PyValueError::new_err("internal: action buffer"))?;
             let batch = &mut self.batch;
             py.detach(|| batch.act(o, es, a)).map_err(PyAuvError)?;

@@ -165,13 +165,22 @@ fn action_pair(action: &Bound<'_, PyAny>) -> Option<[f64; 2]> {
     None
 }
 
+/// `actions` overlaps an output array of the same call (e.g. a view of `obs`): rust-numpy's
+/// borrow checker refuses to read it while the outputs are borrowed for writing (its
+/// `readonly()` would panic).
+fn actions_borrowed(e: numpy::BorrowError) -> PyErr {
+    PyValueError::new_err(format!(
+        "actions share memory with an output array of this step ({e}); pass a copy (np.array(actions))"
+    ))
+}
+
 impl Kernel {
     /// Copies a `(n, 2)` float32/float64 array into the kernel's action buffer.
     fn load_actions(&mut self, actions: &Bound<'_, PyAny>) -> PyResult<()> {
         let n = self.env.len();
         let buf = self.env.actions_mut();
         if let Ok(a) = actions.cast::<PyArray2<f64>>() {
-            let a = a.readonly();
+            let a = a.try_readonly().map_err(actions_borrowed)?;
             if a.shape() != [n, 2] {
                 return Err(shape_err("actions", format!("({n}, 2)"), a.shape()));
             }
@@ -185,7 +194,7 @@ impl Kernel {
             }
             Ok(())
         } else if let Ok(a) = actions.cast::<PyArray2<f32>>() {
-            let a = a.readonly();
+            let a = a.try_readonly().map_err(actions_borrowed)?;
             if a.shape() != [n, 2] {
                 return Err(shape_err("actions", format!("({n}, 2)"), a.shape()));
             }

@@ -338,10 +338,16 @@ impl PolicyBatch {
     /// `n` fresh memories ([`ControllerMemory::new`]) for `policy`.
     ///
     /// # Errors
-    /// [`AuvError::InvalidConfig`] (field `num_envs`) unless `1 <= n <= MAX_POLICY_ROWS`.
+    /// [`AuvError::InvalidConfig`] (field `num_envs`) unless `1 <= n <= MAX_POLICY_ROWS`;
+    /// [`AuvError::OutOfMemory`] when the memories cannot be allocated.
     pub fn new(policy: BaselinePolicy, n: usize) -> Result<Self> {
         check_rows(n)?;
-        Ok(PolicyBatch { policy, mem: vec![ControllerMemory::new(&policy.params); n], stats: PolicyStats::default() })
+        let mem = crate::alloc::try_vec(
+            &format!("the controller memories of num_envs = {n}"),
+            n,
+            ControllerMemory::new(&policy.params),
+        )?;
+        Ok(PolicyBatch { policy, mem, stats: PolicyStats::default() })
     }
 
     /// The policy (parameters, nominal model, limits, period).
@@ -386,7 +392,11 @@ impl PolicyBatch {
     /// As [`PolicyBatch::new`].
     pub fn resize(&mut self, n: usize) -> Result<()> {
         check_rows(n)?;
-        self.mem = vec![ControllerMemory::new(&self.policy.params); n];
+        self.mem = crate::alloc::try_vec(
+            &format!("the controller memories of num_envs = {n}"),
+            n,
+            ControllerMemory::new(&self.policy.params),
+        )?;
         Ok(())
     }
 
