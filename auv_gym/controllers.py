@@ -330,6 +330,11 @@ def simulate(
     Returns a dict of float64 arrays ``t, x, y, psi, u, v, r, x_d, y_d, x_e, y_e, u_e, v_e,
     tau_u, tau_r, s1, s2, u_d, v_d, ve_dot, ue_int, den`` (sample ``i`` at ``t[i]``, command
     applied over the next step) and ``guard_count`` (int, steps with the SPEC §4 guard on).
+
+    Runs in Rust with the GIL released; Ctrl-C stops it within about 20 ms
+    (``KeyboardInterrupt``). At most ``1e8`` steps and ``1e7`` recorded samples
+    (``horizon_s / dt_s / record_every``): more is a ``ValueError`` naming the size, raised
+    before any step, as is a ``MemoryError`` when the trace does not fit in memory.
     """
     params = controller_params(kind, gains)
     if isinstance(trajectory, str):

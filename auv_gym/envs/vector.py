@@ -319,7 +319,11 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         :data:`EVAL_NAMES` (return, length, termination reasons, RMS/max/final error, IAE,
         ITAE, sums of squared inputs, input variation, saturated and guard steps), plus
         ``"trace"`` (``(num_envs, episodes_per_env, max_episode_steps, 4)``: ``x_e, y_e, tau_u,
-        tau_r`` per step, NaN after the episode's end) with ``record_trace``.
+        tau_r`` per step, NaN after the episode's end) with ``record_trace``. The statistics
+        are views of one ``(len(EVAL_NAMES), num_envs, episodes_per_env)`` array.
+
+        Ctrl-C stops the evaluation within about 20 ms (``KeyboardInterrupt``). Results that
+        do not fit in memory raise ``MemoryError`` naming the sizes, before any episode runs.
         """
         params_json = params if isinstance(params, str) else json.dumps(dict(params))
         nominal_json = None if nominal is None else nominal if isinstance(nominal, str) else json.dumps(dict(nominal))
