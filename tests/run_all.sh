@@ -23,6 +23,9 @@ bash docs/build.sh
 echo "== rust tests"
 cargo test --workspace --release
 
+echo "== loom model of the thread pool's hand-off (own target dir: --cfg loom rebuilds everything)"
+RUSTFLAGS="--cfg loom" CARGO_TARGET_DIR=target/loom cargo test --release -p auv_core --lib parallel::loom_model
+
 echo "== python tests"
 python3 -m pytest -q tests
 

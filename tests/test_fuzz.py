@@ -366,8 +366,6 @@ def test_tampered_snapshots_raise_only_value_or_type_errors(snapshot_env: tuple[
     env._kernel.restore_json(snap)  # the original still restores
 
 
-@pytest.mark.xfail(strict=True, reason="issue 14 item 6: restore does not validate a snapshot's trajectory and "
-                                       "values yet (the Rust hardening branch); remove this mark when it lands")
 @fuzz(300)
 @given(data=st.data())
 def test_an_accepted_tampered_snapshot_plays_on_finitely_and_ends(snapshot_env: tuple[auv_gym.TrackingEnv, str],

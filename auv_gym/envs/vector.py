@@ -367,11 +367,15 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         :data:`~auv_gym.envs.vector.EVAL_NAMES` (return, length, termination reasons, RMS/max/final error, IAE,
         ITAE, sums of squared inputs, input variation, saturated and guard steps), plus
         ``"trace"`` (``(num_envs, episodes_per_env, max_episode_steps, 4)``: ``x_e, y_e, tau_u,
-        tau_r`` per step, NaN after the episode's end) with ``record_trace``.
+        tau_r`` per step, NaN after the episode's end) with ``record_trace``. The statistics
+        are views of one ``(len(EVAL_NAMES), num_envs, episodes_per_env)`` array.
+
+        Ctrl-C stops the evaluation within about 20 ms (``KeyboardInterrupt``). Results that
+        do not fit in memory raise ``MemoryError`` naming the sizes, before any episode runs.
         """
         params_json = params if isinstance(params, str) else json.dumps(dict(params))
         nominal_json = None if nominal is None else nominal if isinstance(nominal, str) else json.dumps(dict(nominal))
-        episodes_per_env = as_int(episodes_per_env, "episodes_per_env", 1, 2**63 - 1)
+        episodes_per_env = as_int(episodes_per_env, "episodes_per_env", 1, 2**32 - 1)
         ev = BatchKernel(self.num_envs, "disabled", _threads_setting(self._kernel), {}, config=self.config)
         # a fresh kernel: every env draws a kernel seed (from `seed + i`, or fresh entropy)
         kseeds = [0 if s is None else s for s in ev.kernel_seeds(ev.per_env_seeds(seed))]

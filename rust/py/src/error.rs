@@ -2,7 +2,7 @@
 
 use auv_core::error::readable;
 use auv_core::AuvError;
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyMemoryError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::PyErr;
 
 /// Wraps [`AuvError`] so it can be converted with `?` in binding code.
@@ -35,6 +35,11 @@ impl From<PyAuvError> for PyErr {
                     format!("{quantity} of env {env_index} is {value}: it must be finite")
                 })
             }
+            AuvError::OutOfMemory { .. } => PyMemoryError::new_err(e.0.to_string()),
+            // reached only when the interrupt check asked to stop without a Python error to
+            // raise (the bindings raise the signal handler's exception instead)
+            AuvError::Interrupted => PyKeyboardInterrupt::new_err("interrupted"),
+            AuvError::Poisoned(_) => PyRuntimeError::new_err(e.0.to_string()),
             AuvError::Parse(msg) => {
                 let msg = readable(msg);
                 if msg.starts_with("invalid type") {
