@@ -189,7 +189,8 @@ def load_policies(prog: str, specs: Sequence[Any]) -> list[Any]:
     trust notice of :func:`note_pickled`.
 
     Raises:
-        UsageError: a name, path or ``module:attribute`` that does not resolve.
+        UsageError: a name, path or ``module:attribute`` that does not resolve, or a policy whose
+            optional dependency is not installed.
         ValueError: a model file that exists but does not load (a runtime error).
     """
     from auv_gym.benchmark.policies import PolicySpec, load_policy
@@ -202,6 +203,8 @@ def load_policies(prog: str, specs: Sequence[Any]) -> list[Any]:
             continue
         try:
             out.append(load_policy(p))
+        except ImportError as e:  # a missing extra: the message says what to install
+            raise UsageError(str(e)) from e
         except ValueError as e:
             if p.strip().lower().endswith(".zip") and Path(p.strip()).is_file():
                 raise
