@@ -22,11 +22,12 @@ configured through ``gains={...}``.
 
 **Gains.** ``gains="tuned"`` (default): the sets found by ``baselines/tune_controllers.py``
 for the default benchmark setting (``dt_s = 0.05``, 80 N, 50 N m) on training scenarios of
-``auv_gym/RandomTracking-v0`` (seeds 0-63; evaluation seeds are >= 10000), shipped in
-``auv_gym/data/tuned_gains.json``. ``"paper_case1"`` (lines, case 3) and ``"paper_case2"``
-(circles) are the paper's sets (with ``k = l = 10``, which the paper does not give); ``"paper"`` is
-``"paper_case1"``. For NTSMC the paper sets get ``alpha1 = alpha2 = 0``. A dict overrides
-any :data:`PARAM_FIELDS` of ``"paper_case1"`` (a fixed base, unlike the re-tunable set).
+``auv_gym/RandomTracking-v0`` (training seeds 0-255, validation seeds 5000-5511; evaluation
+seeds are >= 10000), shipped in ``auv_gym/data/tuned_gains.json``. ``"paper_case1"`` (lines,
+case 3) and ``"paper_case2"`` (circles) are the paper's sets (with ``k = l = 10``, which the
+paper does not give); ``"paper"`` is ``"paper_case1"``. For NTSMC the paper sets get
+``alpha1 = alpha2 = 0``. A dict overrides any :data:`PARAM_FIELDS` of ``"paper_case1"`` (a
+fixed base, unlike the re-tunable set).
 At the benchmark's 20 Hz control period the paper's gains (boundary layer ``phi = 0.01`` with
 ``k = 10``) chatter between the actuator limits (see the paper-reproduction page of the documentation).
 """
