@@ -76,7 +76,7 @@ TRAJECTORY_PRESETS: dict[str, dict[str, Any]] = {
                   "first_turn_left": True},
 }
 
-#: The defaults of each trajectory kind: a ``trajectory=`` dict with ``"kind": k`` takes the
+#: The defaults of each trajectory kind. A ``trajectory=`` dict with ``"kind": k`` takes the
 #: fields it leaves out from ``TRAJECTORY_DEFAULTS[k]``; a field not listed there raises
 #: ``ValueError``. ``line``: the paper's line (from (1, 0.5) m at 0.559 m/s, direction
 #: atan2(0.25, 0.5)); ``circle``: centre (0, 0), radius 5 m, 0.15 rad/s, phase 0;

@@ -147,6 +147,12 @@ class SlidingModeController:
             ``get_attr("config")``). Its configuration supplies the documented constants
             ``limits.tau_u_max_n``, ``limits.tau_r_max_nm`` and ``dt_s``; nothing else of the env
             is read. Without an env, the default benchmark setting.
+        gains: ``"tuned"`` (default), ``"paper"``/``"paper_case1"``, ``"paper_case2"``, or a
+            dict overriding fields of ``"paper_case1"`` (:func:`controller_params`).
+        tau_u_max_n, tau_r_max_nm, dt_s: explicit values; they take precedence over the env's.
+
+    The raw command of the control law is saturated to the limits and scaled into the action
+    space ``[-1, 1]^2``; :attr:`saturated_fraction` reports how often it had to be clipped.
 
     **VecNormalize.** The control law needs raw observations. Built on a ``VecNormalize``
     with ``norm_obs=True``, the controller accepts that env's observations as
@@ -155,12 +161,6 @@ class SlidingModeController:
     after checking that it is the normalised form of it; an observation that is neither the
     raw nor the normalised last one raises ``ValueError``. ``evaluate_policy`` reads the returns
     from ``info["episode"]`` (the adapter's or ``Monitor``'s), i.e. the raw rewards.
-        gains: ``"tuned"`` (default), ``"paper"``/``"paper_case1"``, ``"paper_case2"``, or a
-            dict overriding fields of ``"paper_case1"`` (:func:`controller_params`).
-        tau_u_max_n, tau_r_max_nm, dt_s: explicit values; they take precedence over the env's.
-
-    The raw command of the control law is saturated to the limits and scaled into the action
-    space ``[-1, 1]^2``; :attr:`saturated_fraction` reports how often it had to be clipped.
 
     **Memory.** One memory per row of the observation batch; ``episode_start[i]`` true resets
     row ``i`` before acting (as SB3's ``evaluate_policy`` passes it: all true on the first

@@ -56,7 +56,8 @@ napoleon_use_rtype = False
 # intersphinx), so references into other projects' APIs are not checked.
 nitpicky = True
 nitpick_ignore_regex = [
-    (r"py:.*", r"(numpy|np|gymnasium|gym|stable_baselines3|torch|typing|collections|pathlib|NDArray)(\..*)?"),
+    (r"py:.*", r"(numpy|np|gymnasium|gym|stable_baselines3|torch|ray|typing|collections|pathlib|numbers|importlib"
+               r"|NDArray)(\..*)?"),
     (r"py:class", r"(Any|Path|Mapping|Sequence|Callable|Iterable|Iterator|SupportsFloat|TypedDict|Literal|Self)"),
     (r"py:class", r"(int|float|str|bool|bytes|dict|list|tuple|object|None|type|complex)"),
     # private helpers that appear in signatures and bases

@@ -102,7 +102,7 @@ def run_benchmark(
 ) -> BenchmarkResult:
     """Scores ``policies`` (specs, names accepted by :func:`load_policy`, or Python objects) on
     a suite. The tuned NFTSM is always run as the score reference. ``backend``: ``None`` runs
-    here; a :class:`~auv_gym.distributed.ray_backend.RayBackend` runs the episodes as Ray tasks
+    here; a ``auv_gym.distributed.ray_backend.RayBackend`` runs the episodes as Ray tasks
     (bit-identical results).
 
     Raises:

@@ -42,7 +42,7 @@ def add_backend_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def backend_from_args(args: argparse.Namespace) -> Any:
-    """``None`` for ``--backend local``, else a started :class:`~auv_gym.distributed.ray_backend.RayBackend`
+    """``None`` for ``--backend local``, else a started ``auv_gym.distributed.ray_backend.RayBackend``
     (use it as a context manager: it shuts down a Ray instance it started)."""
     if getattr(args, "backend", "local") != "ray":
         if getattr(args, "ray_address", None) is not None:

@@ -13,7 +13,7 @@ per-episode numbers of the same rows of the full batch. What can couple rows is 
   a Python policy may keep state across rows. Such runs still spread over scenarios, grid
   points and policies.
 
-The per-scenario seed that :meth:`PolicySpec.build` receives is the scenario's, in every chunk.
+The per-scenario seed that ``PolicySpec.build`` receives is the scenario's, in every chunk.
 """
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ def run_chunk(scenario: Scenario, spec: PolicySpec, episodes: int | None, start:
 
 
 def merge_chunks(parts: Sequence[ScenarioRun]) -> ScenarioRun:
-    """One :class:`ScenarioRun` from its chunks in episode order (the path is episode 0's)."""
+    """One ``ScenarioRun`` from its chunks in episode order (the path is episode 0's)."""
     if not parts:
         raise ValueError("no chunks to merge")
     if len(parts) == 1:

@@ -175,7 +175,7 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """Resets every sub-env, or those of ``options["reset_mask"]``; raises
-        ``gymnasium.error.ClosedEnvironmentError`` after :meth:`close` and ``RuntimeError``
+        ``gymnasium.error.ClosedEnvironmentError`` after ``close()`` and ``RuntimeError``
         when another thread is using this env."""
         if not self._lock.acquire(blocking=False):
             raise busy_error(self)
@@ -223,7 +223,7 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
     ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
         """Steps every sub-env (see Autoreset). Raises ``gymnasium.error.ResetNeeded`` before
         every sub-env has been reset and, under ``DISABLED``, while an ended sub-env waits for
-        its reset; ``gymnasium.error.ClosedEnvironmentError`` after :meth:`close`;
+        its reset; ``gymnasium.error.ClosedEnvironmentError`` after ``close()``;
         ``RuntimeError`` when another thread is using this env."""
         if not self._lock.acquire(blocking=False):
             raise busy_error(self)
