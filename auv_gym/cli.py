@@ -10,17 +10,19 @@ Ctrl-C; ``--debug`` shows the traceback instead.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import importlib.util
 import math
 import os
 import sys
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-__all__ = ["COMMANDS", "UsageError", "check_out_dir", "check_out_file", "load_policies", "main", "note_pickled"]
+__all__ = ["COMMANDS", "UsageError", "backend_context", "check_out_dir", "check_out_file", "load_policies", "main",
+           "note_pickled"]
 
 #: command -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -210,6 +212,26 @@ def load_policies(prog: str, specs: Sequence[Any]) -> list[Any]:
                 raise
             raise UsageError(str(e)) from e
     return out
+
+
+@contextlib.contextmanager
+def backend_context(args: argparse.Namespace) -> Iterator[Any]:
+    """The backend that ``--backend``/``--ray-address`` ask for, for the duration of a run:
+    ``None`` for the local backend, else a started Ray backend, shut down on exit if it started
+    Ray itself.
+
+    Raises:
+        UsageError: the options do not go together, or Ray is not installed (the message says
+            what to install).
+    """
+    from auv_gym.distributed import backend_from_args
+
+    try:
+        backend = backend_from_args(args)
+    except ValueError as e:
+        raise UsageError(str(e)) from e
+    with backend if backend is not None else contextlib.nullcontext():
+        yield backend
 
 
 def _message(e: BaseException) -> str:

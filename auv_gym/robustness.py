@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_gym.cli import TRUST, UsageError, check_out_dir, int_in, load_policies
+from auv_gym.cli import TRUST, UsageError, backend_context, check_out_dir, int_in, load_policies
 from auv_gym.config import PARAMS_PRESETS
 
 __all__ = ["FACTORS", "Factor", "parse_factor", "sweep"]
@@ -375,16 +375,8 @@ def run(args: argparse.Namespace) -> int:
     out = check_out_dir(args.out)
     policies = args.policy or ["nftsm", "ntsmc"]
     load_policies("auv-gym robustness", policies)
-    from contextlib import nullcontext
-
-    from auv_gym.distributed import backend_from_args
-
-    try:
-        backend = backend_from_args(args)
-    except ValueError as e:
-        raise UsageError(str(e)) from e
     t0 = time.perf_counter()
-    with backend if backend is not None else nullcontext():
+    with backend_context(args) as backend:
         study = sweep(policies, factors, episodes=args.episodes, progress=not args.no_progress,
                       randomization=args.randomization, backend=backend)
     files = write(study, out, plots=not args.no_plots)

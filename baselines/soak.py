@@ -35,6 +35,7 @@ import numpy as np
 
 import auv_gym
 from auv_gym.randomization import PRESETS as RZ_PRESETS
+from auv_gym.train import cpu_name
 
 #: (label, env id, extra kwargs of gym.make_vec)
 CONFIGS: list[tuple[str, str, dict[str, Any]]] = [
@@ -60,16 +61,6 @@ def rss_mb() -> float:
     except OSError:
         pass
     return float("nan")
-
-
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.machine()
 
 
 @dataclass

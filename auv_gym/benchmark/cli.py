@@ -7,7 +7,7 @@ import argparse
 import importlib.util
 import time
 
-from auv_gym.cli import TRUST, UsageError, check_out_dir, int_in, load_policies
+from auv_gym.cli import TRUST, UsageError, backend_context, check_out_dir, int_in, load_policies
 
 DEFAULT_POLICIES = ["nftsm", "ntsmc", "nftsm-paper", "ntsmc-paper", "zero", "random"]
 
@@ -92,16 +92,8 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as e:
         raise UsageError(str(e)) from e
     specs = load_policies("auv-gym bench", policies)
-    from contextlib import nullcontext
-
-    from auv_gym.distributed import backend_from_args
-
-    try:
-        backend = backend_from_args(args)
-    except ValueError as e:
-        raise UsageError(str(e)) from e
     t0 = time.perf_counter()
-    with backend if backend is not None else nullcontext():
+    with backend_context(args) as backend:
         res = run_benchmark(specs, suite=args.suite, scenarios=scenarios, episodes=args.episodes,
                             progress=not args.no_progress, backend=backend)
     files = res.write(out, plots=not args.no_plots)
