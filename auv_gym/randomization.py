@@ -45,7 +45,7 @@ from pathlib import Path
 from typing import Any, Literal, TypedDict
 
 from auv_gym import _core
-from auv_gym.config import plain
+from auv_gym._checks import plain
 
 __all__ = [
     "CONTEXT_NAMES",
