@@ -58,6 +58,7 @@ from numpy.typing import NDArray
 
 import auv_gym
 from auv_gym import _core
+from auv_gym._layout import FLAG_NAMES, INFO_NAMES, OBS_DIM, POS_ERROR, TERMINATED
 from auv_gym.config import build_config
 from auv_gym.controllers import NFTSM, NTSMC, SlidingModeController, controller_params
 
@@ -118,11 +119,11 @@ class Evaluator:
         self.lost_penalty_m = float(self.cfg["lost_track_m"])
         n = len(seeds)
         self.kernel = _core.Kernel(json.dumps(self.cfg), n, "disabled")
-        self.obs = np.zeros((n, int(_core.OBS_DIM)), dtype=np.float32)
+        self.obs = np.zeros((n, OBS_DIM), dtype=np.float32)
         self.rew = np.zeros(n, dtype=np.float64)
-        # flags and infos column by column (the kernel's layout)
-        self.flags = np.zeros((len(_core.FLAG_NAMES), n), dtype=np.bool_)
-        self.info = np.zeros((len(_core.INFO_NAMES), n), dtype=np.float64)
+        # flags and infos column by column (the kernel's layout, its rows by name: auv_gym._layout)
+        self.flags = np.zeros((len(FLAG_NAMES), n), dtype=np.bool_)
+        self.info = np.zeros((len(INFO_NAMES), n), dtype=np.float64)
         self.evaluations = 0
 
     def __call__(self, kind: str, params: dict[str, float]) -> dict[str, Any]:
@@ -152,9 +153,9 @@ class Evaluator:
             steps[live] += 1
             ret[live] += self.rew[live]
             if (step + 1) * dt >= SETTLE_S - 1e-9:
-                sq[live] += self.info[4, live] ** 2
+                sq[live] += self.info[POS_ERROR, live] ** 2
                 cnt[live] += 1
-            term = self.flags[0]
+            term = self.flags[TERMINATED]
             terminated |= live & term
             done |= term
         e = np.where(terminated, self.lost_penalty_m, np.sqrt(sq / np.maximum(cnt, 1)))

@@ -17,6 +17,7 @@ from gymnasium.utils import seeding
 from numpy.typing import NDArray
 
 from auv_gym import _core
+from auv_gym._layout import DIVERGED, FLAG_NAMES, INFO_NAMES, LOST_TRACK, POS_ERROR, TAU_R, TAU_U, TERMINATED, TRUNCATED
 from auv_gym.benchmark.metrics import EpisodeMetrics, aggregate, episode_metrics, iqm
 from auv_gym.benchmark.policies import PolicySpec
 from auv_gym.benchmark.suite import Scenario
@@ -88,14 +89,15 @@ def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = 
     obs = np.zeros((n, int(kernel.obs_dim)), dtype=np.float32)
     rew = np.zeros(n, dtype=np.float64)
     # flags and infos column by column: flags[k] and info[k] hold FLAG_NAMES[k] and INFO_NAMES[k]
-    flags = np.zeros((len(_core.FLAG_NAMES), n), dtype=np.bool_)
-    info = np.zeros((len(_core.INFO_NAMES), n), dtype=np.float64)
+    # (their rows by name: auv_gym._layout)
+    flags = np.zeros((len(FLAG_NAMES), n), dtype=np.bool_)
+    info = np.zeros((len(INFO_NAMES), n), dtype=np.float64)
     kernel.reset_all_cols([kernel_seed(s) for s in seeds], obs, rew, flags, info)
     big_k = int(kernel.max_steps)
     dt = float(cfg["dt_s"])
     lim_u, lim_r = cfg["limits"]["tau_u_max_n"], cfg["limits"]["tau_r_max_nm"]
     err = np.full((n, big_k + 1), np.nan)
-    err[:, 0] = info[4]
+    err[:, 0] = info[POS_ERROR]
     tau_u = np.zeros((n, big_k))
     tau_r = np.zeros((n, big_k))
     sat = np.zeros((n, big_k), dtype=np.bool_)
@@ -126,17 +128,18 @@ def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = 
         kernel.step_cols(np.ascontiguousarray(a, dtype=np.float32), obs, rew, flags, info)
         episode_start[:] = False
         live = alive.copy()
-        err[live, k + 1] = info[4, live]
-        tau_u[live, k] = info[0, live]
-        tau_r[live, k] = info[1, live]
-        sat[live, k] = (np.abs(info[0, live]) >= lim_u * (1 - 1e-12)) | (np.abs(info[1, live]) >= lim_r * (1 - 1e-12))
+        err[live, k + 1] = info[POS_ERROR, live]
+        tau_u[live, k] = info[TAU_U, live]
+        tau_r[live, k] = info[TAU_R, live]
+        sat[live, k] = (np.abs(info[TAU_U, live]) >= lim_u * (1 - 1e-12)) | (
+            np.abs(info[TAU_R, live]) >= lim_r * (1 - 1e-12))
         if alive[0]:
             path.append(path_row(k + 1))
-        ended = live & (flags[0] | flags[1])
+        ended = live & (flags[TERMINATED] | flags[TRUNCATED])
         length[ended] = k + 1
-        term[ended] = flags[0, ended]
-        div[ended] = flags[2, ended]
-        lost[ended] = flags[3, ended]
+        term[ended] = flags[TERMINATED, ended]
+        div[ended] = flags[DIVERGED, ended]
+        lost[ended] = flags[LOST_TRACK, ended]
         alive &= ~ended
         if not alive.any():
             break

@@ -15,14 +15,10 @@ from gymnasium.utils import seeding
 from numpy.typing import NDArray
 
 from auv_gym import _core
+from auv_gym._layout import CONTEXT_DIM, FLAG_NAMES, INFO_NAMES
 from auv_gym.config import build_config
 from auv_gym.envs._view import KernelView
 
-OBS_DIM: int = int(_core.OBS_DIM)
-CONTEXT_DIM: int = int(_core.CONTEXT_DIM)
-INFO_NAMES: tuple[str, ...] = tuple(_core.INFO_NAMES)
-#: The info keys of :class:`~auv_gym.TrackingEnv`, in order: the float values, then the flags.
-INFO_KEYS: tuple[str, ...] = (*INFO_NAMES, "diverged", "lost_track")
 _UINT64_SPAN = 2**64
 
 
@@ -157,10 +153,10 @@ class BatchKernel:
         n, od = self.n, int(self.kernel.obs_dim)
         return ColumnBuffers(
             obs=np.zeros((n, od), dtype=np.float32), reward=np.zeros(n, dtype=np.float64),
-            flags=np.zeros((len(_core.FLAG_NAMES), n), dtype=np.bool_),
+            flags=np.zeros((len(FLAG_NAMES), n), dtype=np.bool_),
             info=np.zeros((len(INFO_NAMES), n), dtype=np.float64),
             final_obs=np.zeros((n, od), dtype=np.float32),
-            final_flags=np.zeros((len(_core.FLAG_NAMES), n), dtype=np.bool_),
+            final_flags=np.zeros((len(FLAG_NAMES), n), dtype=np.bool_),
             final_info=np.zeros((len(INFO_NAMES), n), dtype=np.float64),
             context=np.zeros((n, CONTEXT_DIM), dtype=np.float64),
         )

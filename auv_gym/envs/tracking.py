@@ -13,17 +13,16 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from auv_gym import _core
+from auv_gym._layout import EXT_NAMES as EXT_NAMES
+from auv_gym._layout import INFO_NAMES as INFO_NAMES
+from auv_gym._layout import OBS_DIM as OBS_DIM
+from auv_gym._layout import OBS_NAMES as OBS_NAMES
 from auv_gym.config import build_config, check_seed
 from auv_gym.envs._batch import check_max_episode_steps, with_step_limit
 from auv_gym.envs._view import KernelView
 
 __all__ = ["EXT_NAMES", "OBS_NAMES", "TrackingEnv"]
 
-OBS_NAMES: tuple[str, ...] = tuple(_core.OBS_NAMES)
-#: The 10 components the extended observation (``observation="extended"``, the -v1 ids) appends.
-EXT_NAMES: tuple[str, ...] = tuple(_core.EXT_NAMES)
-INFO_NAMES: tuple[str, ...] = tuple(_core.INFO_NAMES)
-OBS_DIM: int = int(_core.OBS_DIM)
 _UINT64_SPAN = 2**64
 _OPTION_KEYS = frozenset({"state"})
 

@@ -15,8 +15,9 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from auv_gym import _core
+from auv_gym._layout import FLAG_NAMES, INFO_KEYS, TERMINATED, TRUNCATED, info_dict_builder, info_sources
 from auv_gym.config import as_int, parse_autoreset_mode
-from auv_gym.envs._batch import INFO_KEYS, BatchKernel, SubEnv, busy_error
+from auv_gym.envs._batch import BatchKernel, SubEnv, busy_error
 from auv_gym.envs.tracking import _parse_options
 
 __all__ = ["EVAL_NAMES", "TrackingVectorEnv"]
@@ -151,8 +152,16 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         # refreshed after every call (they change only at resets)
         self._ctx_info = self._b.context_in_info
         self._ctx = b.context
-        # views of the buffers for copy=False: info rows, then flag rows
-        self._views_nocopy = (*(self._info[k] for k in range(6)), *(self._flags[k] for k in range(4)))
+        # the info keys (auv_gym._layout.INFO_KEYS) and where each is read from: its row in the
+        # column buffers (copy=False) or its place in step_fresh's (obs, reward, *flags, *info)
+        self._info_src = src = info_sources()
+        self._info_mask_keys = tuple(f"_{k}" for k in INFO_KEYS)
+        self._views_nocopy = tuple(self._flags[row] if is_flag else self._info[row] for _, is_flag, row in src)
+        self._infos_fresh = info_dict_builder([2 + row if is_flag else 2 + len(FLAG_NAMES) + row
+                                               for _, is_flag, row in src])
+        self._infos_views = info_dict_builder(range(len(src)))
+        self._fresh_term, self._fresh_trunc = 2 + TERMINATED, 2 + TRUNCATED
+        self._term_view, self._trunc_view = self._flags[TERMINATED], self._flags[TRUNCATED]
         # every sub-env reports every key: one all-true mask, read-only, shared by the keys
         self._mask = np.ones(n, dtype=np.bool_)
         self._mask.flags.writeable = False
@@ -240,20 +249,17 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
                     out = k.step_fresh(a, self._fobs, self._fflags, self._finfo)
                 else:
                     out = k.step_fresh(a)
-                obs, rew, term, trunc, diverged, lost_track, tau_u, tau_r, x_e, y_e, pos_error, t = out
+                obs, rew, term, trunc = out[0], out[1], out[self._fresh_term], out[self._fresh_trunc]
+                infos = self._infos_fresh(out, self._mask)
             else:
                 obs, rew = self._obs, self._rew
                 if self._same_step:
                     k.step_cols(a, obs, rew, self._flags, self._info, self._fobs, self._fflags, self._finfo)
                 else:
                     k.step_cols(a, obs, rew, self._flags, self._info)
-                tau_u, tau_r, x_e, y_e, pos_error, t, term, trunc, diverged, lost_track = self._views_nocopy
+                term, trunc = self._term_view, self._trunc_view
+                infos = self._infos_views(self._views_nocopy, self._mask)
             m = self._mask
-            infos = {
-                "tau_u": tau_u, "_tau_u": m, "tau_r": tau_r, "_tau_r": m, "x_e": x_e, "_x_e": m, "y_e": y_e, "_y_e": m,
-                "pos_error": pos_error, "_pos_error": m, "t": t, "_t": m, "diverged": diverged, "_diverged": m,
-                "lost_track": lost_track, "_lost_track": m,
-            }
             prev_ctx = None
             if self._ctx_info:
                 if self._same_step:
@@ -395,24 +401,11 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
 
     def _infos(self, info: NDArray[np.float64], flags: NDArray[np.bool_],
                m: NDArray[np.bool_] | list[NDArray[np.bool_]]) -> dict[str, Any]:
-        return {
-            "tau_u": info[0],
-            "_tau_u": m[0],
-            "tau_r": info[1],
-            "_tau_r": m[1],
-            "x_e": info[2],
-            "_x_e": m[2],
-            "y_e": info[3],
-            "_y_e": m[3],
-            "pos_error": info[4],
-            "_pos_error": m[4],
-            "t": info[5],
-            "_t": m[5],
-            "diverged": flags[2],
-            "_diverged": m[6],
-            "lost_track": flags[3],
-            "_lost_track": m[7],
-        }
+        out: dict[str, Any] = {}
+        for (key, is_flag, row), mkey, mk in zip(self._info_src, self._info_mask_keys, m, strict=True):
+            out[key] = flags[row] if is_flag else info[row]
+            out[mkey] = mk
+        return out
 
     def _masked_infos(self, info: NDArray[np.float64], flags: NDArray[np.bool_],
                       mask: NDArray[np.bool_]) -> dict[str, Any]:

@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
+from auv_gym._layout import TERMINATED, TRUNCATED, info_sources
 from auv_gym.config import check_seed
 from auv_gym.envs._batch import BatchKernel, SubEnv, busy_error
 from auv_gym.envs.tracking import _parse_options
@@ -189,7 +190,7 @@ class TrackingSB3VecEnv(VecEnv):
     def _step_wait(self, actions: NDArray[np.floating[Any]]) -> VecEnvStepReturn:
         obs, rew, flags, info = self._obs, self._rew, self._flags, self._info
         self._kernel.step_cols(actions, obs, rew, flags, info, self._fobs, self._fflags, self._finfo)
-        term, trunc = flags[0], flags[1]
+        term, trunc = flags[TERMINATED], flags[TRUNCATED]
         dones = term | trunc
         infos = _info_dicts(info, flags)
         if self._ctx_info:
@@ -291,14 +292,13 @@ class TrackingSB3VecEnv(VecEnv):
 
 def _info_dicts(info: NDArray[np.float64], flags: NDArray[np.bool_]) -> list[dict[str, Any]]:
     """One info dict per env from the column buffers: the single env's keys and types."""
-    vals = info.T.tolist()
-    div = flags[2].tolist()
-    lost = flags[3].tolist()
-    return [
-        {"tau_u": v[0], "tau_r": v[1], "x_e": v[2], "y_e": v[3], "pos_error": v[4], "t": v[5], "diverged": d,
-         "lost_track": lo}
-        for v, d, lo in zip(vals, div, lost, strict=True)
-    ]
+    # the columns of auv_gym._layout.INFO_KEYS as Python lists, then one dict per env
+    cols = [(flags[row] if is_flag else info[row]).tolist() for _, is_flag, row in _INFO_SOURCES]
+    return [dict(zip(_INFO_KEYS, vals, strict=True)) for vals in zip(*cols, strict=True)]
+
+
+_INFO_SOURCES = info_sources()
+_INFO_KEYS = tuple(k for k, _, _ in _INFO_SOURCES)
 
 
 def _is_sb3_monitor(wrapper_class: Any) -> bool:

@@ -17,6 +17,7 @@ import numpy as np
 from score import spec_for
 
 from auv_gym import _core
+from auv_gym._layout import FLAG_NAMES, INFO_NAMES, OBS_DIM, POS_ERROR, TERMINATED, TRUNCATED
 from auv_gym.benchmark import get_suite, load_policy
 from auv_gym.benchmark.runner import kernel_seed
 from auv_gym.config import build_config
@@ -27,10 +28,10 @@ def rollout(scn, spec):
     seeds = scn.seeds()
     n = len(seeds)
     k = _core.Kernel(json.dumps(cfg), n, "disabled")
-    obs = np.zeros((n, 17), np.float32)
+    obs = np.zeros((n, OBS_DIM), np.float32)
     rew = np.zeros(n)
-    flags = np.zeros((4, n), np.bool_)  # column by column, as info
-    info = np.zeros((len(_core.INFO_NAMES), n))
+    flags = np.zeros((len(FLAG_NAMES), n), np.bool_)  # column by column, as info (rows: auv_gym._layout)
+    info = np.zeros((len(INFO_NAMES), n))
     k.reset_all_cols([kernel_seed(s) for s in seeds], obs, rew, flags, info)
     pol = spec.build(cfg, scn.seed_base)
     es = np.ones(n, np.bool_)
@@ -39,11 +40,11 @@ def rollout(scn, spec):
         a = np.clip(np.asarray(pol.act(obs.copy(), es.copy())), -1, 1)
         es[:] = False
         k.step_cols(np.ascontiguousarray(a, np.float32), obs, rew, flags, info)
-        e_hist.append(info[4].copy())
+        e_hist.append(info[POS_ERROR].copy())
         a_hist.append(a.copy())
         o_hist.append(obs.copy())
         r_hist.append(rew.copy())
-        if flags[:2].any():
+        if (flags[TERMINATED] | flags[TRUNCATED]).any():
             break
     return np.array(e_hist), np.array(a_hist), np.array(o_hist), np.array(r_hist), float(cfg["dt_s"])
 
