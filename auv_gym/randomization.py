@@ -44,6 +44,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal, TypedDict
 
+import tomli_w
+
 from auv_gym import _core
 from auv_gym._checks import plain
 
@@ -275,37 +277,23 @@ def dumps_json(cfg: Mapping[str, Any]) -> str:
     return json.dumps(cfg, indent=1, allow_nan=False) + "\n"
 
 
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise ValueError(f"cannot write {v} to TOML")
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, list | tuple):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
 def dumps_toml(cfg: Mapping[str, Any]) -> str:
-    """The configuration as TOML (``tomllib.loads(dumps_toml(c)) == c``)."""
-    lines: list[str] = []
+    """The configuration as TOML (``tomllib.loads(dumps_toml(c)) == c``), written by ``tomli-w``.
 
-    def table(d: Mapping[str, Any], prefix: str) -> None:
-        plain = [(k, v) for k, v in d.items() if not isinstance(v, Mapping)]
-        subs = [(k, v) for k, v in d.items() if isinstance(v, Mapping)]
-        if prefix and (plain or not subs):
-            lines.append(f"[{prefix}]")
-        for k, v in plain:
-            lines.append(f"{k} = {_toml_value(v)}")
-        if plain or (prefix and not subs):
-            lines.append("")
-        for k, v in subs:
-            table(v, f"{prefix}.{k}" if prefix else k)
+    Raises:
+        ValueError: a NaN or infinite number (TOML could write it; the kernel would reject it).
+        TypeError: a value TOML cannot hold (``None``, an object).
+    """
+    _check_finite(cfg, "randomization")
+    return tomli_w.dumps(cfg)
 
-    table(cfg, "")
-    return "\n".join(lines).rstrip("\n") + "\n"
+
+def _check_finite(value: Any, path: str) -> None:
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"cannot write {path} = {value} to TOML: not a finite number")
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            _check_finite(v, f"{path}.{k}")
+    elif isinstance(value, list | tuple):
+        for i, v in enumerate(value):
+            _check_finite(v, f"{path}[{i}]")

@@ -5,6 +5,7 @@ trips, validation errors, determinism, and that the nominal controllers degrade 
 from __future__ import annotations
 
 import json
+import math
 import tomllib
 import warnings
 from pathlib import Path
@@ -165,6 +166,16 @@ def test_json_and_toml_round_trips(tmp_path: Path) -> None:
     assert gym.make("auv_gym/Tracking-v0", randomization=full).unwrapped.config["randomization"] == full
     with pytest.raises(ValueError, match="no such file"):
         load(tmp_path / "missing.toml")
+
+
+def test_toml_writes_the_kernels_complete_form_and_refuses_non_finite_numbers() -> None:
+    full = gym.make(DR).unwrapped.config["randomization"]
+    assert tomllib.loads(dumps_toml(full)) == full
+    assert loads(dumps_toml(full), "toml") == resolve(full)
+    with pytest.raises(ValueError, match=r"randomization\.current\.speed_m_s\[1\] = inf"):
+        dumps_toml({"current": {"kind": "random", "speed_m_s": [0.0, math.inf]}})
+    with pytest.raises(TypeError):
+        dumps_toml({"context": None})
 
 
 def test_the_rust_default_is_all_off() -> None:
