@@ -3,10 +3,12 @@
 Hyperparameters come from a versioned TOML config: by default the one shipped in the package
 for the algorithm (``auv_gym/configs/<algo>.toml``, :func:`default_config_path`), or ``--config``.
 A run folder holds ``model.zip`` and ``vecnormalize.pkl`` (the observation and reward
-normalisation statistics, saved beside every checkpoint), ``checkpoints/``, TensorBoard logs
-under ``tb/``, ``evaluations.csv`` (periodic scores on held-out benchmark scenarios) and
-``run.json`` (the exact command, config, versions, hardware and wall time). ``--resume``
-continues from the newest checkpoint of the run folder.
+normalisation statistics), ``checkpoints/`` (SB3's ``CheckpointCallback``:
+``model_<steps>_steps.zip`` with ``model_vecnormalize_<steps>_steps.pkl`` beside it), TensorBoard
+logs under ``tb/``, ``evaluations.csv`` (periodic scores on held-out benchmark scenarios) and
+``run.json`` (the exact command, the algorithm, config, versions, hardware and wall time; the
+benchmark reads the algorithm of a saved agent from it). ``--resume`` continues from the newest
+checkpoint of the run folder. The progress bar is SB3's (``tqdm`` and ``rich``).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import json
 import math
 import os
 import platform
+import re
 import sys
 import time
 import tomllib
@@ -105,46 +108,36 @@ def build_model(cfg: dict[str, Any], venv: Any, seed: int, tb: str | None) -> An
                policy_kwargs=policy_kwargs, **hp)
 
 
-class _Callbacks:
-    """Progress bar, periodic held-out evaluation and checkpoints (with VecNormalize stats)."""
+#: The file names of a checkpoint, as SB3's ``CheckpointCallback`` writes them under
+#: ``checkpoints/``: ``model_<steps>_steps.zip`` with ``model_vecnormalize_<steps>_steps.pkl``
+#: beside it (when the env is normalised).
+CHECKPOINT_PREFIX = "model"
+_CHECKPOINT = re.compile(rf"{CHECKPOINT_PREFIX}_(\d+)_steps\.zip")
 
-    @staticmethod
-    def make(total: int, out: Path, cfg: dict[str, Any], every_ckpt: int, progress: bool, seed: int) -> Any:
-        from stable_baselines3.common.callbacks import BaseCallback
 
-        class Cb(BaseCallback):
-            def __init__(self) -> None:
-                super().__init__()
-                self.bar: Any = None
-                self.next_eval = int(cfg.get("eval", {}).get("every_steps", 0)) or None
-                self.next_ckpt = every_ckpt
+def make_callbacks(out: Path, cfg: dict[str, Any], every_ckpt: int, n_envs: int) -> Any:
+    """SB3's ``CheckpointCallback`` (with the VecNormalize statistics) every ``every_ckpt``
+    environment steps, rounded down to whole vector steps of ``n_envs`` (at least one), and
+    the periodic held-out evaluation of the config's ``[eval]``."""
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 
-            def _on_training_start(self) -> None:
-                if progress:
-                    from tqdm import tqdm
+    class HeldOutEval(BaseCallback):
+        """Scores the model on the held-out scenarios every ``eval.every_steps`` steps."""
 
-                    self.bar = tqdm(total=total, initial=self.model.num_timesteps, unit="step",
-                                    desc=f"{cfg['algo']} seed {seed}", file=sys.stderr)
+        def __init__(self) -> None:
+            super().__init__()
+            self.next_eval = int(cfg.get("eval", {}).get("every_steps", 0)) or None
 
-            def _on_step(self) -> bool:
-                n = self.model.num_timesteps
-                if self.bar is not None:
-                    self.bar.update(n - self.bar.n)
-                if self.next_eval is not None and n >= self.next_eval:
-                    self.next_eval += int(cfg["eval"]["every_steps"])
-                    evaluate_into(self.model, out, cfg, n, self.logger)
-                if n >= self.next_ckpt:
-                    # the next multiple of every_ckpt after n: one checkpoint per period even
-                    # when a vector step is longer than the period, or after a resume
-                    self.next_ckpt = (n // every_ckpt + 1) * every_ckpt
-                    save_run(self.model, out / "checkpoints" / f"step_{n:09d}")
-                return True
+        def _on_step(self) -> bool:
+            n = self.model.num_timesteps
+            if self.next_eval is not None and n >= self.next_eval:
+                self.next_eval = (n // int(cfg["eval"]["every_steps"]) + 1) * int(cfg["eval"]["every_steps"])
+                evaluate_into(self.model, out, cfg, n, self.logger)
+            return True
 
-            def _on_training_end(self) -> None:
-                if self.bar is not None:
-                    self.bar.close()
-
-        return Cb()
+    ckpt = CheckpointCallback(save_freq=max(every_ckpt // n_envs, 1), save_path=str(out / "checkpoints"),
+                              name_prefix=CHECKPOINT_PREFIX, save_vecnormalize=True)
+    return CallbackList([ckpt, HeldOutEval()])
 
 
 def save_run(model: Any, folder: Path) -> None:
@@ -189,9 +182,25 @@ def evaluate_into(model: Any, out: Path, cfg: dict[str, Any], step: int, logger:
     return score
 
 
-def latest_checkpoint(out: Path) -> Path | None:
-    ck = sorted((out / "checkpoints").glob("step_*/model.zip"))
-    return ck[-1].parent if ck else None
+def latest_checkpoint(out: Path) -> tuple[Path, Path] | None:
+    """The newest checkpoint of the run folder ``out``: ``(model archive, VecNormalize
+    statistics)`` (the statistics' file may be absent for an unnormalised env), by step count;
+    ``None`` when there is none. Reads SB3's ``checkpoints/model_<n>_steps.zip`` and, for runs
+    saved before this version, ``checkpoints/step_<n>/model.zip``."""
+    found: list[tuple[int, Path, Path]] = []
+    folder = out / "checkpoints"
+    for p in folder.glob(f"{CHECKPOINT_PREFIX}_*_steps.zip"):
+        m = _CHECKPOINT.fullmatch(p.name)
+        if m is not None:
+            n = int(m.group(1))
+            found.append((n, p, folder / f"{CHECKPOINT_PREFIX}_vecnormalize_{n}_steps.pkl"))
+    for p in folder.glob("step_*/model.zip"):
+        if p.parent.name[5:].isdigit():
+            found.append((int(p.parent.name[5:]), p, p.parent / "vecnormalize.pkl"))
+    if not found:
+        return None
+    _, model, norm = max(found)
+    return model, norm
 
 
 def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, config: Path | None = None,
@@ -227,33 +236,46 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
     ckpt = latest_checkpoint(out) if resume else None
     vec = cfg["vec"]
     gamma = float(cfg["hyperparameters"].get("gamma", 0.99))
+    if progress:
+        _check_progress_bar()
     if ckpt is not None:
         from stable_baselines3 import PPO, SAC
 
+        ckpt_model, ckpt_norm = ckpt
         venv = make_vec_env(env_id, int(vec["n_envs"]), seed, cfg.get("env_kwargs", {}), vec,
-                            norm_path=ckpt / "vecnormalize.pkl", gamma=gamma)
-        model = (PPO if algo == "ppo" else SAC).load(str(ckpt / "model.zip"), env=venv, device="cpu",
+                            norm_path=ckpt_norm, gamma=gamma)
+        model = (PPO if algo == "ppo" else SAC).load(str(ckpt_model), env=venv, device="cpu",
                                                      tensorboard_log=tb)
     else:
         venv = make_vec_env(env_id, int(vec["n_envs"]), seed, cfg.get("env_kwargs", {}), vec, gamma=gamma)
         model = build_model(cfg, venv, seed, tb)
-    cb = _Callbacks.make(timesteps, out, cfg, checkpoint_every, progress, seed)
+    cb = make_callbacks(out, cfg, checkpoint_every, int(vec["n_envs"]))
     remaining = max(0, timesteps - int(model.num_timesteps))
     model.learn(total_timesteps=remaining, callback=cb, reset_num_timesteps=ckpt is None,
-                tb_log_name=f"{algo}_seed{seed}")
+                tb_log_name=f"{algo}_seed{seed}", progress_bar=progress)
     save_run(model, out)
     wall = time.perf_counter() - t0
     record = {
         "command": "auv-gym " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("auv-gym") else None,
         "algo": algo, "env": env_id, "seed": seed, "timesteps": int(model.num_timesteps),
         "wall_time_s": round(wall, 1), "config_file": cfg_name, "config": cfg,
-        "resumed_from": str(ckpt) if ckpt else None,
+        "resumed_from": str(ckpt[0]) if ckpt else None,
         "versions": {"python": platform.python_version(), "torch": torch.__version__,
                      "stable_baselines3": stable_baselines3.__version__},
         "hardware": {"cpu": cpu_name(), "cores": os.cpu_count(), "torch_threads": torch.get_num_threads()},
     }
     (out / "run.json").write_text(json.dumps(record, indent=1) + "\n")
     return record
+
+
+def _check_progress_bar() -> None:
+    """SB3's progress bar needs tqdm and rich (both in the sb3 extra)."""
+    import importlib.util
+
+    missing = [m for m in ("tqdm", "rich") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise ImportError(f"the progress bar needs {' and '.join(missing)}: pip install 'auv-gym[sb3]' "
+                          "(or pass --no-progress)")
 
 
 def _has_tensorboard() -> bool:
@@ -271,10 +293,11 @@ Train PPO or SAC (stable-baselines3) on the native vector env.
 
 Hyperparameters come from a versioned TOML config (default: the one shipped for
 --algo). The run folder --out holds model.zip and vecnormalize.pkl (the
-observation and reward normalisation statistics, also saved beside every
-checkpoint), checkpoints/, TensorBoard logs under tb/, evaluations.csv
-(periodic scores on held-out benchmark scenarios) and run.json (the exact
-command, config, versions, hardware and wall time).
+observation and reward normalisation statistics), checkpoints/
+(model_<steps>_steps.zip with model_vecnormalize_<steps>_steps.pkl beside
+it), TensorBoard logs under tb/, evaluations.csv (periodic scores on held-out
+benchmark scenarios) and run.json (the exact command, algorithm, config,
+versions, hardware and wall time).
 
 --resume continues from the newest checkpoint in --out. Its model.zip and
 vecnormalize.pkl are pickled and run code when loaded: only resume runs whose
@@ -318,7 +341,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-eval", action="store_true", help="skip the periodic held-out evaluation")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--checkpoint-every", type=int_in(1), default=100_000, metavar="N",
-                   help="save a checkpoint every N environment steps, N >= 1 (default: 100000)")
+                   help="save a checkpoint every N environment steps (rounded down to whole vector steps, "
+                        "at least one), N >= 1 (default: 100000)")
     p.add_argument("--randomization", default=None, metavar="SPEC",
                    help="domain randomisation for training: a preset (dr, none) or a .json/.toml file")
 

@@ -5,15 +5,16 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from pathlib import Path
-from types import SimpleNamespace
 
 import pytest
 
 import auv_gym.train as train_mod
 from auv_gym import agents
-from auv_gym.benchmark import run_benchmark
-from auv_gym.train import train
+from auv_gym.benchmark import load_policy, run_benchmark
+from auv_gym.benchmark.policies import run_record, sb3_algorithm, vecnormalize_path
+from auv_gym.train import latest_checkpoint, train
 
 
 def _params(path: Path) -> list:
@@ -34,7 +35,14 @@ def test_smoke_train_and_score(algo: str, tmp_path: Path) -> None:
     assert rec["timesteps"] >= 3000 and (out / "model.zip").is_file() and (out / "vecnormalize.pkl").is_file()
     # no --config: the package's config, recorded by its place in the package
     assert rec["config_file"] == f"auv_gym/configs/{algo}.toml"
-    assert (out / "checkpoints").is_dir() and any((out / "checkpoints").glob("step_*/vecnormalize.pkl"))
+    # SB3's CheckpointCallback: every 1000 steps in whole vector steps (992 steps for PPO's 16
+    # envs), the VecNormalize statistics beside each model
+    n_envs = int(rec["config"]["vec"]["n_envs"])
+    period = 1000 // n_envs * n_envs
+    zips = sorted((out / "checkpoints").glob("model_*_steps.zip"), key=lambda p: int(p.name.split("_")[1]))
+    assert [p.name for p in zips[:3]] == [f"model_{k * period}_steps.zip" for k in (1, 2, 3)]
+    assert all((out / "checkpoints" / p.name.replace("model_", "model_vecnormalize_").replace(".zip", ".pkl")).is_file()
+               for p in zips)
     res = run_benchmark([str(out / "model.zip")], scenarios=["paper_line", "circle_calm"], episodes=2,
                         progress=False)
     assert math.isfinite(res.scores[algo]["suite_score"])
@@ -56,9 +64,18 @@ def test_resume_continues_from_the_newest_checkpoint(tmp_path: Path) -> None:
     out = tmp_path / "r"
     train("ppo", None, 4096, seed=1, out=out, progress=False, tensorboard=False, eval_enabled=False,
           checkpoint_every=2048)
+    assert latest_checkpoint(out) == (out / "checkpoints" / "model_4096_steps.zip",
+                                      out / "checkpoints" / "model_vecnormalize_4096_steps.pkl")
     rec = train("ppo", None, 8192, seed=1, out=out, resume=True, progress=False, tensorboard=False,
                 eval_enabled=False, checkpoint_every=2048)
-    assert rec["resumed_from"] is not None and rec["timesteps"] >= 8192
+    assert rec["resumed_from"] == str(out / "checkpoints" / "model_4096_steps.zip") and rec["timesteps"] >= 8192
+    # the resumed run checkpoints on from where it was, the SB3 way
+    assert latest_checkpoint(out) == (out / "checkpoints" / "model_8192_steps.zip",
+                                      out / "checkpoints" / "model_vecnormalize_8192_steps.pkl")
+    # a checkpoint scores with its own statistics and the run record's algorithm
+    spec = load_policy(str(out / "checkpoints" / "model_8192_steps.zip"))
+    assert math.isfinite(run_benchmark([spec], scenarios=["paper_line"], episodes=1, progress=False)
+                         .scores[spec.name]["suite_score"])
 
 
 def test_shipped_agents_load_and_score() -> None:
@@ -79,19 +96,62 @@ def test_bad_config(tmp_path: Path) -> None:
         train("ppo", None, 10, seed=0, out=tmp_path / "o", config=bad, progress=False)
 
 
-def test_checkpoints_once_per_period_after_a_resume(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """`--checkpoint-every N` saves one checkpoint per N steps; resumed at 5000 with N = 1000,
-    the old counter (N, 2N, ... behind the step count) saved at five vector steps in a row."""
+def test_checkpoints_come_from_sb3s_callback_once_per_period(tmp_path: Path) -> None:
+    """`--checkpoint-every N` is SB3's CheckpointCallback every N // n_envs vector steps (at
+    least one), saving the VecNormalize statistics too, into checkpoints/."""
     pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.callbacks import CheckpointCallback
 
-    saved: list[str] = []
-    monkeypatch.setattr(train_mod, "save_run", lambda model, folder: saved.append(folder.name))
-    cb = train_mod._Callbacks.make(10_000, tmp_path, {"algo": "ppo"}, 1000, False, 0)
-    cb.model = SimpleNamespace(num_timesteps=5000)  # type: ignore[assignment]
-    for _ in range(15):
-        cb.model.num_timesteps += 100
-        cb._on_step()
-    assert saved == ["step_000005100", "step_000006000"]
+    cbs = train_mod.make_callbacks(tmp_path, {"algo": "ppo"}, 1000, 16).callbacks
+    (ck,) = [c for c in cbs if isinstance(c, CheckpointCallback)]
+    assert (ck.save_freq, ck.save_path, ck.name_prefix, ck.save_vecnormalize) == (
+        62, str(tmp_path / "checkpoints"), "model", True)
+    (ck,) = [c for c in train_mod.make_callbacks(tmp_path, {}, 5, 16).callbacks if isinstance(c, CheckpointCallback)]
+    assert ck.save_freq == 1
+
+
+def test_resume_finds_the_newest_checkpoint_by_step_count(tmp_path: Path) -> None:
+    assert latest_checkpoint(tmp_path) is None
+    ck = tmp_path / "checkpoints"
+    ck.mkdir()
+    for n in (999, 1000, 20):
+        (ck / f"model_{n}_steps.zip").write_bytes(b"")
+    (ck / "model_vecnormalize_1000_steps.pkl").write_bytes(b"")
+    (ck / "model_5000_steps.zip.tmp").write_bytes(b"")  # not a checkpoint
+    assert latest_checkpoint(tmp_path) == (ck / "model_1000_steps.zip", ck / "model_vecnormalize_1000_steps.pkl")
+    # a run folder of an earlier version: checkpoints/step_<n>/model.zip
+    (ck / "step_000002000").mkdir()
+    (ck / "step_000002000" / "model.zip").write_bytes(b"")
+    assert latest_checkpoint(tmp_path) == (ck / "step_000002000" / "model.zip",
+                                           ck / "step_000002000" / "vecnormalize.pkl")
+
+
+def test_the_algorithm_comes_from_the_run_record(tmp_path: Path) -> None:
+    src = agents.path("sac_seed0")
+    assert json.loads((src / "run.json").read_text())["algo"] == "sac"
+    assert sb3_algorithm(src / "model.zip") == "SAC"
+    # a bare .zip, without a run record: told from the archive
+    bare = tmp_path / "bare" / "agent.zip"
+    bare.parent.mkdir()
+    shutil.copy(src / "model.zip", bare)
+    assert run_record(bare) is None and sb3_algorithm(bare) == "SAC"
+    # with a run record, the record decides (it is not a guess from the archive's keys)
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    shutil.copy(src / "model.zip", run / "checkpoints" / "model_10_steps.zip")
+    (run / "run.json").write_text(json.dumps({"algo": "td3"}))
+    assert run_record(run / "checkpoints" / "model_10_steps.zip") == run / "run.json"
+    assert sb3_algorithm(run / "checkpoints" / "model_10_steps.zip") == "TD3"
+    (run / "run.json").write_text(json.dumps({"algo": "dqn"}))
+    with pytest.raises(ValueError, match=r"run\.json: invalid algo = 'dqn'"):
+        sb3_algorithm(run / "checkpoints" / "model_10_steps.zip")
+
+
+def test_a_checkpoint_takes_the_statistics_saved_beside_it(tmp_path: Path) -> None:
+    (tmp_path / "model_vecnormalize_10_steps.pkl").write_bytes(b"")
+    assert vecnormalize_path(tmp_path / "model_10_steps.zip") == tmp_path / "model_vecnormalize_10_steps.pkl"
+    assert vecnormalize_path(tmp_path / "model_11_steps.zip") == tmp_path / "vecnormalize.pkl"
+    assert vecnormalize_path(tmp_path / "model.zip") == tmp_path / "vecnormalize.pkl"
 
 
 def test_train_rejects_bad_counts_as_a_library(tmp_path: Path) -> None:

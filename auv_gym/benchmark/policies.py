@@ -14,9 +14,11 @@ Policy specs accepted by :func:`load_policy` and ``auv-gym bench --policy``:
   ``ntsmc-paper``: with the paper's gains;
 - ``zero``: zero action; ``random``: uniform random actions (seeded per scenario);
 - the name of a shipped reference agent (``ppo_v1_seed0``, ...: :func:`auv_gym.agents.names`);
-- a path to a stable-baselines3 ``.zip`` (PPO, SAC, TD3 or A2C), with ``vecnormalize.pkl``
-  beside it applied to the observations if present. Both files are pickled: loading them runs
-  the code they contain, so only load files you trust;
+- a path to a stable-baselines3 ``.zip`` (PPO, SAC, TD3 or A2C; the algorithm from the run's
+  ``run.json``, see :func:`sb3_algorithm`), with ``vecnormalize.pkl`` beside it (or a
+  checkpoint's own statistics, :func:`vecnormalize_path`) applied to the observations if
+  present. Both files are pickled: loading them runs the code they contain, so only load files
+  you trust;
 - ``module:attribute``: a Python callable ``f(obs_batch) -> action_batch`` or an object with
   SB3's ``predict(observation, state=None, episode_start=None, deterministic=True)``.
 """
@@ -27,6 +29,7 @@ import importlib
 import importlib.util
 import json
 import pickle
+import re
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -35,7 +38,16 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BuiltPolicy", "PolicySpec", "load_policy", "sb3_algorithm", "sb3_policy_builder"]
+__all__ = [
+    "SB3_ALGOS",
+    "BuiltPolicy",
+    "PolicySpec",
+    "load_policy",
+    "run_record",
+    "sb3_algorithm",
+    "sb3_policy_builder",
+    "vecnormalize_path",
+]
 
 Obs = NDArray[np.float32]
 Act = NDArray[np.float32]
@@ -146,10 +158,43 @@ def _baseline(kind: str, gains: str) -> Callable[[dict[str, Any], int], BuiltPol
     return build
 
 
+#: The stable-baselines3 algorithms a model archive may hold (their class names).
+SB3_ALGOS: tuple[str, ...] = ("PPO", "SAC", "TD3", "A2C", "DDPG")
+
+
+def run_record(path: Path) -> Path | None:
+    """The run record (``run.json``) of the model archive ``path``: beside it (a run folder's
+    ``model.zip``), or in the run folder above ``checkpoints/`` for a checkpoint; ``None`` when
+    there is none (a bare ``.zip``)."""
+    for folder in (path.parent, path.parent.parent if path.parent.name == "checkpoints" else None):
+        if folder is not None and (folder / "run.json").is_file():
+            return folder / "run.json"
+    return None
+
+
 def sb3_algorithm(path: Path) -> str:
-    """The SB3 algorithm class name of a model ``.zip``, told from the hyperparameters stored in
-    its ``data`` record (PPO: ``clip_range``; SAC: ``target_entropy``; TD3: ``policy_delay``;
-    A2C: ``n_steps`` without ``clip_range``; DDPG: a replay buffer without those)."""
+    """The SB3 algorithm class name (one of :data:`SB3_ALGOS`) of the model archive ``path``.
+
+    It is read from the run record that ``auv-gym train`` writes (``run.json``'s ``algo``, see
+    :func:`run_record`; every shipped agent has one). Only for a bare ``.zip`` without a run
+    record is it told from the hyperparameters stored in the archive's ``data`` record (PPO:
+    ``clip_range``; SAC: ``target_entropy``; TD3: ``policy_delay``; A2C: ``n_steps`` without
+    ``clip_range``; DDPG: a replay buffer without those), a guess that a future SB3 could break.
+
+    Raises:
+        ValueError: the run record is unreadable or names another algorithm; or, without one,
+            the archive is unreadable or its algorithm cannot be told.
+    """
+    record = run_record(path)
+    if record is not None:
+        try:
+            algo = json.loads(record.read_text(encoding="utf-8")).get("algo")
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError) as e:
+            raise ValueError(f"{record}: not a readable run record ({e})") from e
+        if not isinstance(algo, str) or algo.upper() not in SB3_ALGOS:
+            raise ValueError(f"{record}: invalid algo = {algo!r}: expected one of "
+                             f"{[a.lower() for a in SB3_ALGOS]}")
+        return algo.upper()
     try:
         with zipfile.ZipFile(path) as zf:
             data = json.loads(zf.read("data"))
@@ -166,6 +211,18 @@ def sb3_algorithm(path: Path) -> str:
     if "buffer_size" in data:
         return "DDPG"
     raise ValueError(f"{path}: cannot tell which stable-baselines3 algorithm saved this model")
+
+
+def vecnormalize_path(path: Path) -> Path:
+    """Where the VecNormalize statistics of the model archive ``path`` are: ``vecnormalize.pkl``
+    beside it, or for a checkpoint that SB3's ``CheckpointCallback`` saved
+    (``<prefix>_<n>_steps.zip``) the ``<prefix>_vecnormalize_<n>_steps.pkl`` beside it."""
+    m = re.fullmatch(r"(.+)_(\d+)_steps", path.stem)
+    if m is not None:
+        ckpt = path.with_name(f"{m.group(1)}_vecnormalize_{m.group(2)}_steps.pkl")
+        if ckpt.exists():
+            return ckpt
+    return path.with_name("vecnormalize.pkl")
 
 
 def _load_sb3_model(path: Path, algo: str) -> Any:
@@ -203,11 +260,11 @@ def _load_vecnormalize(path: Path) -> Any:
 
 def sb3_policy_builder(path: Path, name: str | None = None) -> Callable[[dict[str, Any], int], BuiltPolicy]:
     """The builder of a :class:`PolicySpec` for the stable-baselines3 model archive ``path``:
-    the algorithm is told from the archive now (see :func:`sb3_algorithm`), the weights are
-    loaded per scenario, and ``vecnormalize.pkl`` beside the archive, if present, normalises the
-    observations. The model is loaded once now, so that a broken file is an error before any
-    scenario runs. ``name`` (default: the folder of a ``model.zip``, else the file's stem) names
-    the policy in errors.
+    the algorithm is read now from the run record, else told from the archive (see
+    :func:`sb3_algorithm`), the weights are loaded per scenario, and the VecNormalize statistics
+    beside the archive (:func:`vecnormalize_path`), if present, normalise the observations. The
+    model is loaded once now, so that a broken file is an error before any scenario runs. ``name``
+    (default: the folder of a ``model.zip``, else the file's stem) names the policy in errors.
 
     Raises:
         ValueError: ``path`` is not a readable SB3 model archive.
@@ -218,7 +275,7 @@ def sb3_policy_builder(path: Path, name: str | None = None) -> Callable[[dict[st
     if name is None:
         name = path.parent.name if path.stem == "model" and path.parent.name else path.stem
     algo = sb3_algorithm(path)
-    norm_path = path.with_name("vecnormalize.pkl")
+    norm_path = vecnormalize_path(path)
 
     def build(config: dict[str, Any], seed: int) -> BuiltPolicy:
         model = _load_sb3_model(path, algo)
