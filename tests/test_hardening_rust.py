@@ -164,6 +164,23 @@ def test_ctrl_c_interrupts_a_long_evaluate_baseline_promptly() -> None:
 
 
 @pytest.mark.slow
+def test_ctrl_c_interrupts_a_long_evaluate_baseline_on_two_threads_promptly() -> None:
+    # 192 sub-envs on two threads: the calling thread's part (64) ends before the worker's
+    # (128); it checks for signals for the whole call, not only during its own part (the
+    # Rust test `the_calling_thread_keeps_checking_for_an_interrupt_after_its_own_part`
+    # forces that order)
+    dt = interrupted_after("""
+        import gymnasium, auv_gym
+        from auv_gym.controllers import controller_params
+        v = gymnasium.make_vec("auv_gym/Tracking-v0", num_envs=192, vectorization_mode="vector_entry_point",
+                               num_threads=2)
+        assert v.unwrapped.num_threads == 2
+        p = controller_params("nftsm", "paper_case1")
+    """, "v.unwrapped.evaluate_baseline(p, episodes_per_env=2000)")
+    assert dt < 1.0, dt
+
+
+@pytest.mark.slow
 def test_ctrl_c_interrupts_a_long_simulate_promptly() -> None:
     dt = interrupted_after("import auv_gym.controllers as c",
                            "c.simulate(dt_s=1e-4, horizon_s=1e4, record_every=100)")

@@ -39,7 +39,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use crate::alloc;
 use crate::control::{BaselinePolicy, ControllerMemory};
@@ -296,6 +296,10 @@ struct Params {
     /// Tests only: every part of a step panics after stepping its envs.
     #[cfg(test)]
     inject_panic: bool,
+    /// Tests only: the worker parts of an evaluation wait until it is stopped (10 s at most)
+    /// before starting (the calling thread's part then finishes first).
+    #[cfg(test)]
+    stall_workers: bool,
 }
 
 impl Params {
@@ -352,6 +356,8 @@ impl Params {
             rz,
             #[cfg(test)]
             inject_panic: false,
+            #[cfg(test)]
+            stall_workers: false,
         })
     }
 }
@@ -1780,6 +1786,12 @@ impl BatchEnv {
         self.p.inject_panic = on;
     }
 
+    /// Tests only: see `Params::stall_workers`.
+    #[cfg(test)]
+    fn stall_workers(&mut self, on: bool) {
+        self.p.stall_workers = on;
+    }
+
     fn check_index(&self, i: usize) -> Result<()> {
         if i < self.n {
             Ok(())
@@ -2250,15 +2262,70 @@ fn eval_parallel(ctx: &EvalCtx<'_>, l: Lanes<'_>, el: EvalLanes<'_>, threads: &T
         done = cut;
     }
     let decisions = std::sync::atomic::AtomicU64::new(0);
+    // the parts still running; the calling thread, done with its own part, keeps calling the
+    // interrupt check until they are done (only the calling thread may call it)
+    let running = AtomicUsize::new(parts);
+    let concurrent = threads.runs_concurrently(parts);
     threads.run(parts, &|k| {
+        let done = PartDone(&running);
         // SAFETY: part `k` is the only one that touches slots `k`.
         let part = unsafe { (lanes.get(k).and_then(|s| s.take()), evals.get(k).and_then(|s| s.take())) };
         if let (Some(l), Some(e)) = part {
-            decisions.fetch_add(eval_lanes(ctx, l, e, k == 0), std::sync::atomic::Ordering::Relaxed);
+            #[cfg(test)]
+            if k > 0 && ctx.p.stall_workers {
+                let t0 = std::time::Instant::now();
+                while !ctx.stop.load(Ordering::Relaxed) && t0.elapsed() < std::time::Duration::from_secs(10) {
+                    std::thread::sleep(std::time::Duration::from_millis(1));
+                }
+            }
+            decisions.fetch_add(eval_lanes(ctx, l, e, k == 0), Ordering::Relaxed);
+        }
+        if k == 0 && concurrent {
+            drop(done);
+            poll_until_done(ctx, &running);
         }
     });
     decisions.into_inner()
 }
+
+/// Counts a part of [`eval_parallel`] as done when dropped (also when it panics, so that the
+/// calling thread's wait ends).
+struct PartDone<'a>(&'a AtomicUsize);
+
+impl Drop for PartDone<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::Release);
+    }
+}
+
+/// The calling thread's wait for the other parts of [`eval_parallel`]: calls the interrupt
+/// check every [`POLL_INTERVAL`] and sets `stop` when it returns true (the workers stop at
+/// their next step). Without a check, returns at once (the pool's own wait follows).
+fn poll_until_done(ctx: &EvalCtx<'_>, running: &AtomicUsize) {
+    let Some(check) = ctx.interrupt else { return };
+    let mut polled = std::time::Instant::now();
+    while running.load(Ordering::Acquire) > 0 {
+        if ctx.stop.load(Ordering::Relaxed) {
+            return;
+        }
+        let since = polled.elapsed();
+        if since >= POLL_INTERVAL {
+            polled = std::time::Instant::now();
+            if check() {
+                ctx.stop.store(true, Ordering::Relaxed);
+                return;
+            }
+            continue;
+        }
+        // asleep, the core goes to the workers; a worker that finishes its part unparks this
+        // thread (`parallel::Pool::run` registers it as the waiter), so the wait ends at once
+        std::thread::park_timeout((POLL_INTERVAL - since).min(WAIT_SLICE));
+    }
+}
+
+/// The longest sleep of the calling thread between two looks at the other parts while it
+/// waits for them in an interruptible evaluation (a guard: a finishing worker wakes it).
+const WAIT_SLICE: std::time::Duration = std::time::Duration::from_millis(5);
 
 /// The evaluation loop of one range of envs (see [`BatchEnv::evaluate`]).
 /// `polls`: this part calls the interrupt check (the calling thread's part); every part stops
@@ -3445,5 +3512,44 @@ mod tests {
             let mut stats = vec![0.0; EVAL_DIM * n];
             e.evaluate(&pol, 1, None, &mut stats, None).unwrap();
         }
+    }
+
+    #[test]
+    fn the_calling_thread_keeps_checking_for_an_interrupt_after_its_own_part() {
+        // the worker's part waits (10 s without an interrupt), the caller's
+        // part (one episode of its envs) finishes first; the caller must then go on calling the
+        // check while it waits, and stop the worker
+        let cfg = TaskConfig::default();
+        let pol = policy(&cfg);
+        let n = 2 * SPLIT;
+        let mut e = BatchEnv::with_threads(cfg, n, Autoreset::Disabled, ThreadSetting::Fixed(2)).unwrap();
+        e.stall_workers(true);
+        let t0 = std::time::Instant::now();
+        let calls = AtomicUsize::new(0);
+        // false for the first half second (far longer than the caller's part takes), then true
+        let check = || {
+            calls.fetch_add(1, Ordering::SeqCst);
+            t0.elapsed() > std::time::Duration::from_millis(500)
+        };
+        let mut stats = vec![0.0; EVAL_DIM * n];
+        let r = e.evaluate_interruptible(&pol, 1, None, &mut stats, None, Some(&check));
+        let took = t0.elapsed();
+        assert_eq!(r, Err(AuvError::Interrupted));
+        assert!(took < std::time::Duration::from_secs(3), "{took:?}");
+        // about every POLL_INTERVAL during the half second
+        let calls = calls.load(Ordering::SeqCst);
+        assert!((5..=40).contains(&calls), "{calls} checks in {took:?}");
+        // the caller's envs finished their episode; the worker's never started one
+        assert!(stats[n..n + SPLIT].iter().all(|&len| len > 0.0), "lengths {:?}", &stats[n..n + SPLIT]);
+        assert!(stats[n + SPLIT..2 * n].iter().all(|&len| len == 0.0));
+        // without a check, the same split runs to the end and gives the one-thread results
+        e.stall_workers(false);
+        let mut two = vec![0.0; EVAL_DIM * n];
+        e.evaluate_interruptible(&pol, 1, Some(&[7; 2 * SPLIT]), &mut two, None, Some(&|| false)).unwrap();
+        let mut one_env =
+            BatchEnv::with_threads(TaskConfig::default(), n, Autoreset::Disabled, ThreadSetting::Fixed(1)).unwrap();
+        let mut one = vec![0.0; EVAL_DIM * n];
+        one_env.evaluate(&pol, 1, Some(&[7; 2 * SPLIT]), &mut one, None).unwrap();
+        assert_eq!(two, one);
     }
 }

@@ -431,6 +431,13 @@ impl Threads {
         self.count
     }
 
+    /// Whether [`Threads::run`] with `parts` parts runs them all at the same time (part 0 on
+    /// the calling thread, each other part on its own worker), so that part 0 may wait for the
+    /// others; otherwise they run one after the other on the calling thread.
+    pub(crate) fn runs_concurrently(&self, parts: usize) -> bool {
+        self.pool.as_ref().is_some_and(|p| parts > 1 && parts - 1 <= p.slots.len())
+    }
+
     /// Runs `f(k)` for `k < parts` (at most [`Threads::count`]), part 0 on the calling thread.
     pub(crate) fn run(&self, parts: usize, f: &(dyn Fn(usize) + Sync)) {
         match &self.pool {
