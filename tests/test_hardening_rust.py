@@ -187,6 +187,79 @@ def test_ctrl_c_interrupts_a_long_simulate_promptly() -> None:
     assert dt < 1.0, dt
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["next_step", "disabled"])
+def test_ctrl_c_during_a_long_vector_step_is_raised_after_it_and_leaves_the_batch_consistent(mode: str) -> None:
+    # one step of 2**17 sub-envs on one thread takes tens of ms; the signal comes 5 ms into it
+    r = run_child(f"""
+        import os, signal, threading, time
+        import numpy as np, gymnasium, auv_gym
+        from gymnasium import error
+        n = 2**17
+        v = gymnasium.make_vec("auv_gym/Tracking-v1", num_envs=n, vectorization_mode="vector_entry_point",
+                               num_threads=1, autoreset_mode="{mode}")
+        v.reset()
+        a = np.zeros((n, 2), np.float32)
+        v.step(a)
+        t0 = time.perf_counter()
+        t2 = v.step(a)[4]["t"]
+        step_s = time.perf_counter() - t0
+
+        def fire():
+            time.sleep(0.005)
+            os.kill(os.getpid(), signal.SIGINT)
+
+        threading.Thread(target=fire).start()
+        where = "none"
+        t0 = time.perf_counter()
+        try:
+            v.step(a)
+            where = "after the step returned"
+            time.sleep(5)
+        except KeyboardInterrupt:
+            where = "in step" if where == "none" else where
+        dt = time.perf_counter() - t0
+        assert where == "in step", where
+        # raised when the step ended, not later (and not lost)
+        assert dt < step_s + 1.0, (dt, step_s)
+        if "{mode}" == "disabled":
+            # which sub-envs ended in the lost step is unknown: a full reset is needed
+            try:
+                v.step(a)
+                raise AssertionError("stepped after an interrupted DISABLED step")
+            except error.ResetNeeded as e:
+                assert "interrupted" in str(e), e
+            v.reset()
+            t = v.step(a)[4]["t"]
+            assert np.all(t == t[0]) and np.isfinite(t).all(), t
+        else:
+            # every sub-env made the interrupted step: two more steps since t2
+            t4 = v.step(a)[4]["t"]
+            assert np.all(t4 == t4[0]), np.unique(t4)
+            assert np.allclose(t4, 2 * t2), (t4[0], t2[0])
+        print("OK", dt, step_s)
+    """, timeout=300)
+    assert r.returncode == 0, f"exit {r.returncode}\n{r.stdout}\n{r.stderr[-3000:]}"
+    assert "OK" in r.stdout, r.stdout
+
+
+def test_a_refused_disabled_step_needs_no_reset() -> None:
+    # the kernel's refusal of bad actions must not be taken for an interrupted step
+    import gymnasium
+    import numpy as np
+
+    import auv_gym  # noqa: F401
+
+    v = gymnasium.make_vec("auv_gym/Tracking-v1", num_envs=2, vectorization_mode="vector_entry_point",
+                           autoreset_mode="disabled")
+    v.reset(seed=0)
+    with pytest.raises(ValueError):
+        v.step(np.full((2, 2), np.nan, np.float32))
+    obs = v.step(np.zeros((2, 2), np.float32))[0]
+    assert np.isfinite(obs).all()
+    v.close()
+
+
 def test_numpy_api_is_loaded_at_import_so_a_pending_interrupt_cannot_panic_later() -> None:
     # rust-numpy imports NumPy's multiarray module (for its C API capsule) on first use; a
     # KeyboardInterrupt raised during that import made it panic. Make that import fail after

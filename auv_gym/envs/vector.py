@@ -168,6 +168,9 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self._disabled = mode == AutoresetMode.DISABLED
         self._closing = False
         self._ready = False
+        # DISABLED: set while a step has run in the kernel but not yet recorded its ended
+        # sub-envs (a KeyboardInterrupt there leaves it set; only a full reset clears it)
+        self._step_unrecorded = False
 
     # --- Gymnasium API -------------------------------------------------------------------
 
@@ -176,7 +179,8 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """Resets every sub-env, or those of ``options["reset_mask"]``; raises
         ``gymnasium.error.ClosedEnvironmentError`` after :meth:`close` and ``RuntimeError``
-        when another thread is using this env."""
+        when another thread is using this env. Atomic like :meth:`step`: a Ctrl-C raises
+        ``KeyboardInterrupt`` once every sub-env is reset; reset again then."""
         if not self._lock.acquire(blocking=False):
             raise busy_error(self)
         try:
@@ -212,10 +216,11 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         if mask is None:
             self._started[:] = True
             self._ended[:] = False
+            self._step_unrecorded = False
         else:
             self._started |= mask
             self._ended &= ~mask
-        self._ready = bool(self._started.all() and not self._ended.any())
+        self._ready = bool(self._started.all() and not self._ended.any() and not self._step_unrecorded)
         return (obs.copy() if self.copy else obs), infos
 
     def step(
@@ -224,7 +229,14 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         """Steps every sub-env (see Autoreset). Raises ``gymnasium.error.ResetNeeded`` before
         every sub-env has been reset and, under ``DISABLED``, while an ended sub-env waits for
         its reset; ``gymnasium.error.ClosedEnvironmentError`` after :meth:`close`;
-        ``RuntimeError`` when another thread is using this env."""
+        ``RuntimeError`` when another thread is using this env.
+
+        One step is atomic: a Ctrl-C while it runs (a large batch: about 50 ms from 2**19
+        sub-envs on two cores) does not stop it half-way; ``KeyboardInterrupt`` is raised as
+        soon as every sub-env has stepped. That step's outputs are lost; the sub-envs are
+        consistent and go on from the state it reached, except under ``DISABLED``, where the
+        ended sub-envs of the lost step are unknown: the next step raises ``ResetNeeded``
+        until a full :meth:`reset`."""
         if not self._lock.acquire(blocking=False):
             raise busy_error(self)
         try:
@@ -234,20 +246,32 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
             if not (type(a) is np.ndarray and a.dtype in _FLOATS and a.shape == self._action_shape):
                 a = self._as_actions(a)
             k = self._kernel
-            if self.copy:
-                # the kernel creates the output arrays and writes straight into them: no copy
-                if self._same_step:
-                    out = k.step_fresh(a, self._fobs, self._fflags, self._finfo)
+            if self._disabled:
+                # not ready until this step's ended sub-envs are recorded below: Python raises a
+                # KeyboardInterrupt that came during a long kernel call as soon as it returns
+                self._ready = False
+                self._step_unrecorded = True
+            try:
+                if self.copy:
+                    # the kernel creates the output arrays and writes straight into them: no copy
+                    if self._same_step:
+                        out = k.step_fresh(a, self._fobs, self._fflags, self._finfo)
+                    else:
+                        out = k.step_fresh(a)
+                    obs, rew, term, trunc, diverged, lost_track, tau_u, tau_r, x_e, y_e, pos_error, t = out
                 else:
-                    out = k.step_fresh(a)
-                obs, rew, term, trunc, diverged, lost_track, tau_u, tau_r, x_e, y_e, pos_error, t = out
-            else:
-                obs, rew = self._obs, self._rew
-                if self._same_step:
-                    k.step_cols(a, obs, rew, self._flags, self._info, self._fobs, self._fflags, self._finfo)
-                else:
-                    k.step_cols(a, obs, rew, self._flags, self._info)
-                tau_u, tau_r, x_e, y_e, pos_error, t, term, trunc, diverged, lost_track = self._views_nocopy
+                    obs, rew = self._obs, self._rew
+                    if self._same_step:
+                        k.step_cols(a, obs, rew, self._flags, self._info, self._fobs, self._fflags, self._finfo)
+                    else:
+                        k.step_cols(a, obs, rew, self._flags, self._info)
+                    tau_u, tau_r, x_e, y_e, pos_error, t, term, trunc, diverged, lost_track = self._views_nocopy
+            except Exception:
+                # the kernel refused the step (bad actions) before stepping anything
+                if self._disabled:
+                    self._ready = True
+                    self._step_unrecorded = False
+                raise
             m = self._mask
             infos = {
                 "tau_u": tau_u, "_tau_u": m, "tau_r": tau_r, "_tau_r": m, "x_e": x_e, "_x_e": m, "y_e": y_e, "_y_e": m,
@@ -269,7 +293,9 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
                 ended = term | trunc
                 if ended.any():
                     self._ended = ended
-                    self._ready = False
+                else:
+                    self._ready = True
+                self._step_unrecorded = False
             if self._renderers is not None:
                 self._render_step()
             return obs, rew, term, trunc, infos
@@ -282,6 +308,11 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         if not self._started.all():
             idx = np.flatnonzero(~self._started).tolist()
             raise error.ResetNeeded(f"Cannot call step() before reset(): sub-envs {idx} were never reset")
+        if self._step_unrecorded:
+            raise error.ResetNeeded(
+                "the last step() was interrupted before it recorded which sub-envs ended "
+                "(autoreset_mode = DISABLED): reset() every sub-env before stepping"
+            )
         idx = np.flatnonzero(self._ended).tolist()
         raise error.ResetNeeded(
             f"sub-envs {idx} ended their episodes (autoreset_mode = DISABLED): reset them with "
