@@ -14,6 +14,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
+from threads import hammer_two_threads
 
 import auv_gym
 from auv_gym.envs.vector import TrackingVectorEnv
@@ -210,32 +211,7 @@ def test_vector_env_used_from_two_threads_at_once_raises_a_clear_error() -> None
 def test_two_threads_hammering_the_vector_env_never_mix_actions(n: int) -> None:
     v = TrackingVectorEnv(n, horizon_s=1000.0, lost_track_m=1000.0)
     v.reset(seed=0)
-    stop = threading.Event()
-    clashes = [0, 0]
-    bad: list[str] = []
-
-    def worker(k: int, value: float) -> None:
-        a = np.full((n, 2), value, dtype=np.float32)
-        while not stop.is_set():
-            try:
-                obs, *_ = v.step(a)
-            except RuntimeError as e:
-                if "two threads at once" not in str(e):
-                    bad.append(repr(e))
-                clashes[k] += 1
-                continue
-            if not np.all(obs[:, 15:17] == value):
-                bad.append(f"thread {k} saw another thread's action")
-
-    threads = [threading.Thread(target=worker, args=(k, x)) for k, x in enumerate((0.25, -0.75))]
-    for t in threads:
-        t.start()
-    stop.wait(0.5)
-    stop.set()
-    for t in threads:
-        t.join()
-    assert not bad, bad[:3]
-    assert sum(clashes) > 0
+    hammer_two_threads(v.step, n)
 
 
 # --- copy=True: an array handed out is never written again -------------------------------------

@@ -9,6 +9,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from threads import hammer_two_threads
 
 pytest.importorskip("stable_baselines3")
 
@@ -221,29 +222,4 @@ def test_another_threads_step_async_is_refused_not_mixed() -> None:
 def test_two_threads_hammering_step_get_a_clear_error_and_never_mixed_actions() -> None:
     venv = TrackingSB3VecEnv(64, horizon_s=1000.0, lost_track_m=1000.0)
     venv.reset()
-    stop = threading.Event()
-    clashes = [0, 0]
-    bad: list[str] = []
-
-    def worker(k: int, value: float) -> None:
-        a = np.full((64, 2), value, dtype=np.float32)
-        while not stop.is_set():
-            try:
-                obs, *_ = venv.step(a)
-            except RuntimeError as e:
-                if "two threads at once" not in str(e):
-                    bad.append(repr(e))
-                clashes[k] += 1
-                continue
-            if not np.all(obs[:, 15:17] == value):  # the previous action in the observation
-                bad.append(f"thread {k} got another thread's action")
-
-    threads = [threading.Thread(target=worker, args=(k, v)) for k, v in enumerate((0.25, -0.75))]
-    for t in threads:
-        t.start()
-    stop.wait(0.5)
-    stop.set()
-    for t in threads:
-        t.join()
-    assert not bad, bad[:3]
-    assert sum(clashes) > 0  # the threads did collide, and each collision was refused
+    hammer_two_threads(venv.step, 64)
