@@ -4,6 +4,7 @@ like), and the command produces its report. Nothing here is timed."""
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 
@@ -56,3 +57,36 @@ def test_perf_quick_writes_the_report(tmp_path) -> None:
     assert all(r["median"] > 0 for r in report["results"].values())
     text = md.read_text()
     assert "| native vector env, 1 thread |" in text and "| target | measured | required |" in text
+
+
+def test_perf_quick_has_every_realistic_row(tmp_path) -> None:
+    from auv_gym.perf.bench import DR_FIELDS, REALISTIC_SIZES_QUICK, RESET_PATHS, realistic_paths
+    from auv_gym.randomization import PRESETS
+
+    js, md = tmp_path / "perf.json", tmp_path / "perf.md"
+    assert cli_main(["perf", "--quick", "--json", str(js), "--markdown", str(md)]) == 0
+    real = json.loads(js.read_text())["realistic"]
+    paths = realistic_paths()
+    # one row per path and N, with each DR field exactly as in the "dr" preset
+    assert [p[0] for p in paths] == ["paper_circle", "random", *(f"random+{f}" for f, _ in DR_FIELDS), "dr"]
+    assert {f for f, _ in DR_FIELDS} == set(PRESETS["dr"])
+    for field, _ in DR_FIELDS:
+        kw = next(p[2] for p in paths if p[0] == f"random+{field}")
+        assert kw["randomization"] == {field: dict(PRESETS["dr"])[field]}
+    assert real["sizes"] == list(REALISTIC_SIZES_QUICK)
+    assert [(r["path"], r["n"]) for r in real["rows"]] == [(p[0], n) for n in REALISTIC_SIZES_QUICK for p in paths]
+    for r in real["rows"]:
+        for t in ("1", "2"):
+            st = r["ns_per_env_step"][t]
+            assert math.isfinite(st["median"]) and 0 < st["min"] <= st["median"] <= st["max"], r
+            assert math.isfinite(r["vs_paper_circle"][t]) and r["vs_paper_circle"][t] > 0, r
+        assert math.isfinite(r["two_over_one"]) and r["two_over_one"] > 0, r
+        if r["path"] == "paper_circle":
+            assert r["vs_paper_circle"] == {"1": 1.0, "2": 1.0}
+    assert [x["path"] for x in real["resets"]] == [p[0] for p in RESET_PATHS]
+    for x in real["resets"]:
+        st = x["ns_per_reset"]
+        assert math.isfinite(st["median"]) and 0 < st["min"] <= st["median"] <= st["max"], x
+    text = md.read_text()
+    assert "| RandomTrackingDR-v1 (the `dr` preset) | 64 |" in text and "ns per env reset" in text
+    assert text.count("| PaperCircle-v1 (fixed reference) |") == len(REALISTIC_SIZES_QUICK)

@@ -7,9 +7,14 @@ alike): the single env
 wrapper floor), the native vector env at several batch sizes on 1 and 2 threads, the
 independent pure-Python and NumPy implementations of the same env
 (:mod:`auv_gym.perf.numpy_env`), ``SyncVectorEnv`` over the single env, the kernel's call
-overhead and the batched NFTSM evaluation. Prints a Markdown table (the README's) and the
-target ratios, and writes both plus the raw numbers as JSON with ``--json``/``--markdown``.
-Default run: about a minute and a half.
+overhead and the batched NFTSM evaluation; and the paths people train on
+(:func:`auv_gym.perf.bench.realistic_paths`): PaperCircle-v1 (fixed reference),
+RandomTracking-v1, RandomTracking-v1 with each field of the ``"dr"`` randomisation preset alone,
+and RandomTrackingDR-v1, at N = 1024 and 4096 on 1 and 2 threads, in ns per env-step (median
+and min–max over the repeats) and as ratios to PaperCircle-v1 and of 2 threads over 1, plus
+the cost of a reset of a random-reference and of a DR env. Prints Markdown tables (the
+README's) and the target ratios, and writes both plus the raw numbers as JSON with
+``--json``/``--markdown``. Default run: about three minutes.
 """
 
 from __future__ import annotations
@@ -28,13 +33,18 @@ Measures the single env (bare and through gymnasium.make, with a no-op env
 through gymnasium.make as the wrapper floor), the native vector env at several
 batch sizes on 1 and 2 threads, independent pure-Python and NumPy
 implementations of the same env, SyncVectorEnv over the single env, the
-kernel's call overhead and the batched NFTSM evaluation.
+kernel's call overhead and the batched NFTSM evaluation. Then the paths people
+train on, in ns per env-step at N = 1024 and 4096 on 1 and 2 threads:
+PaperCircle-v1 (fixed reference), RandomTracking-v1, RandomTracking-v1 with
+each field of the "dr" randomisation preset alone, and RandomTrackingDR-v1,
+each as a ratio to PaperCircle-v1 and with its 2-thread speed-up; and the cost
+of one reset of a RandomTracking-v1 and of a RandomTrackingDR-v1 env.
 
 Every figure is the median of several repeats on the same machine in the same
 run; the repeats are interleaved across measurements, so that a busy spell of a
 shared machine hits all of them alike. Prints a Markdown table and the target
 ratios; --json and --markdown also write them to files. The default run takes
-about a minute and a half."""
+about three minutes; --sizes does not change the realistic-paths table."""
 
 EPILOG = """\
 examples:

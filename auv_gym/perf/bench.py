@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import os
 import platform
@@ -19,6 +20,7 @@ import auv_gym
 from auv_gym import _core
 from auv_gym.envs.vector import TrackingVectorEnv
 from auv_gym.perf.numpy_env import NumpyTrackingVectorEnv, PyTrackingEnv
+from auv_gym.randomization import PRESETS as RANDOMIZATION_PRESETS
 
 ENV_ID = "auv_gym/Tracking-v0"
 # ControllerParams::PAPER_CASE2 (SPEC §6): the NFTSM gains of the paper's circle case
@@ -154,6 +156,63 @@ def _evaluation(n: int, threads: int) -> Work:
     return work
 
 
+#: The paths people train on, measured against the fixed reference of PaperCircle-v1: the
+#: random reference, each field of the ``"dr"`` randomisation preset alone on top of it, and
+#: the whole preset (key, label, vector-env kwargs).
+PAPER_CIRCLE = "auv_gym/PaperCircle-v1"
+RANDOM_TRACKING = "auv_gym/RandomTracking-v1"
+RANDOM_TRACKING_DR = "auv_gym/RandomTrackingDR-v1"
+DR_FIELDS: tuple[tuple[str, str], ...] = (
+    ("accel", "Gauss-Markov accelerations"),
+    ("current", "random current with slow variation"),
+    ("obs_noise", "observation noise"),
+    ("actuator", "actuator lag and delay"),
+    ("params", "parameter scaling"),
+)
+
+
+def realistic_paths() -> list[tuple[str, str, dict[str, Any]]]:
+    """The rows of the realistic-paths table: ``(key, label, TrackingVectorEnv kwargs)``; the
+    single fields are taken from :data:`auv_gym.randomization.PRESETS` ``["dr"]``."""
+    dr: dict[str, Any] = dict(RANDOMIZATION_PRESETS["dr"])
+    paths = [
+        ("paper_circle", "PaperCircle-v1 (fixed reference)", dict(auv_gym.PRESETS[PAPER_CIRCLE])),
+        ("random", "RandomTracking-v1 (a random reference per episode)", dict(auv_gym.PRESETS[RANDOM_TRACKING])),
+    ]
+    for field, label in DR_FIELDS:
+        kwargs = {**auv_gym.PRESETS[RANDOM_TRACKING], "randomization": {field: copy.deepcopy(dr[field])}}
+        paths.append((f"random+{field}", f"RandomTracking-v1 + {label} (`{field}`)", kwargs))
+    paths.append(("dr", "RandomTrackingDR-v1 (the `dr` preset)", dict(auv_gym.PRESETS[RANDOM_TRACKING_DR])))
+    return paths
+
+
+#: The envs whose reset cost is measured (key, label, registered id).
+RESET_PATHS: tuple[tuple[str, str, str], ...] = (
+    ("random", "RandomTracking-v1", RANDOM_TRACKING),
+    ("dr", "RandomTrackingDR-v1", RANDOM_TRACKING_DR),
+)
+
+
+def _resets(n: int, env_id: str) -> Work:
+    """``Kernel.reset_all_cols`` of ``n`` envs on one thread, with fresh seeds each call: the
+    per-env reset (reference, start and randomisation drawn for a new episode) that an
+    autoreset runs, plus one call; counts ``n`` resets per call."""
+    k = _core.Kernel(json.dumps(auv_gym.build_config(**auv_gym.PRESETS[env_id])), n, "next_step", 1)
+    obs = np.zeros((n, k.obs_dim), np.float32)
+    rew = np.zeros(n)
+    flags = np.zeros((4, n), np.bool_)
+    info = np.zeros((6, n))
+    seeds: list[list[int | None]] = [list(range(j * n, (j + 1) * n)) for j in range(8)]
+
+    def work(m: int) -> int:
+        reset = k.reset_all_cols
+        for j in range(m):
+            reset(seeds[j % 8], obs, rew, flags, info)
+        return m * n
+
+    return work
+
+
 def cpu_name() -> str:
     """The CPU model (``lscpu``'s model name) or the platform's description."""
     try:
@@ -197,9 +256,20 @@ def main(args: argparse.Namespace) -> int:
     eval_n = 64 if args.quick else 1024
     for t in (1, 2):
         m(f"eval/{eval_n}/{t}", _evaluation, eval_n, t)
+    real_sizes = REALISTIC_SIZES_QUICK if args.quick else REALISTIC_SIZES
+    for n in real_sizes:
+        for key, _, kwargs in realistic_paths():
+            for t in (1, 2):
+                m(f"real/{key}/{n}/{t}", _vector_steps_of, n, TrackingVectorEnv, n, num_threads=t, **kwargs)
+    reset_n = real_sizes[0]
+    for key, _, env_id in RESET_PATHS:
+        m(f"reset/{key}/{reset_n}", _resets, reset_n, env_id)
     print(f"{len(works)} measurements, {repeats} interleaved rounds of about {min_time} s each", flush=True)
     res = measure_all(works, repeats, min_time)
     report = build_report(res, sizes, sync_max, eval_n)
+    realistic = build_realistic(res, real_sizes, reset_n)
+    report["realistic"] = realistic
+    report["markdown"] += "\n" + realistic["markdown"]
     print()
     print(report["markdown"])
     for path, text in ((args.json, json.dumps(report, indent=1)), (args.markdown, report["markdown"])):
@@ -207,6 +277,59 @@ def main(args: argparse.Namespace) -> int:
             Path(path).parent.mkdir(parents=True, exist_ok=True)
             Path(path).write_text(text)
     return 0
+
+
+#: Batch sizes of the realistic-paths table (``--quick``: small ones, the same table).
+REALISTIC_SIZES = (1024, 4096)
+REALISTIC_SIZES_QUICK = (64, 256)
+
+
+def _ns_stats(rates: list[float]) -> dict[str, float]:
+    """Nanoseconds per env-step (or per reset) over the interleaved repeats: median, min, max."""
+    ns = [1e9 / r for r in rates]
+    return {"median": statistics.median(ns), "min": min(ns), "max": max(ns)}
+
+
+def _fmt_ns(st: dict[str, float]) -> str:
+    return f"{st['median']:.0f} ({st['min']:.0f}–{st['max']:.0f})"
+
+
+def build_realistic(res: dict[str, Any], sizes: tuple[int, ...], reset_n: int) -> dict[str, Any]:
+    """The realistic-paths section: ns per env-step of every path of :func:`realistic_paths`
+    on 1 and 2 threads, as a ratio to PaperCircle-v1 at the same N and threads, the 2-thread
+    speed-up, and the reset cost."""
+    rows: list[dict[str, Any]] = []
+    repeats = len(next(iter(res.values()))["rates"])
+    lines = [
+        f"Nanoseconds per env-step, median (min–max) of {repeats} interleaved repeats (lower is better); "
+        "× PaperCircle-v1: the median over PaperCircle-v1's at the same N and threads; "
+        "2 threads / 1 thread: the speed-up (higher is better).",
+        "",
+        "| env | N | 1 thread, ns/env-step | × PaperCircle-v1 | 2 threads, ns/env-step | × PaperCircle-v1 "
+        "| 2 threads / 1 thread |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for n in sizes:
+        base = {t: _ns_stats(res[f"real/paper_circle/{n}/{t}"]["rates"])["median"] for t in (1, 2)}
+        for key, label, _ in realistic_paths():
+            ns = {str(t): _ns_stats(res[f"real/{key}/{n}/{t}"]["rates"]) for t in (1, 2)}
+            vs = {str(t): ns[str(t)]["median"] / base[t] for t in (1, 2)}
+            two = ns["1"]["median"] / ns["2"]["median"]
+            rows.append({"path": key, "label": label, "n": n, "ns_per_env_step": ns, "vs_paper_circle": vs,
+                         "two_over_one": two})
+            lines.append(f"| {label} | {n} | {_fmt_ns(ns['1'])} | {vs['1']:.1f}× | {_fmt_ns(ns['2'])} | "
+                         f"{vs['2']:.1f}× | {two:.2f}× |")
+    lines += [
+        "",
+        f"| reset (`Kernel.reset_all_cols` of {reset_n} envs, 1 thread) | ns per env reset |",
+        "|---|---:|",
+    ]
+    resets = []
+    for key, label, _ in RESET_PATHS:
+        st = _ns_stats(res[f"reset/{key}/{reset_n}"]["rates"])
+        resets.append({"path": key, "label": label, "n": reset_n, "ns_per_reset": st})
+        lines.append(f"| {label} | {_fmt_ns(st)} |")
+    return {"sizes": list(sizes), "rows": rows, "resets": resets, "markdown": "\n".join(lines) + "\n"}
 
 
 def _fmt_rate(r: float) -> str:
