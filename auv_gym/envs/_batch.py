@@ -147,23 +147,29 @@ class BatchKernel:
         return bool(self.kernel.context_mode == "info")
 
     def column_buffers(self) -> ColumnBuffers:
-        """Fresh output buffers in the kernel's column layout (``step_cols``/``reset_*_cols``):
-        ``(n, obs_dim)`` observations, ``(n,)`` rewards, ``(4, n)`` flags, ``(6, n)`` infos, the
-        same for the terminal data of ``same_step``, and ``(n, 22)`` contexts."""
-        n, od = self.n, int(self.kernel.obs_dim)
-        return ColumnBuffers(
-            obs=np.zeros((n, od), dtype=np.float32), reward=np.zeros(n, dtype=np.float64),
-            flags=np.zeros((len(FLAG_NAMES), n), dtype=np.bool_),
-            info=np.zeros((len(INFO_NAMES), n), dtype=np.float64),
-            final_obs=np.zeros((n, od), dtype=np.float32),
-            final_flags=np.zeros((len(FLAG_NAMES), n), dtype=np.bool_),
-            final_info=np.zeros((len(INFO_NAMES), n), dtype=np.float64),
-            context=np.zeros((n, CONTEXT_DIM), dtype=np.float64),
-        )
+        """Fresh output buffers for this batch (:func:`column_buffers`)."""
+        return column_buffers(self.kernel, self.n)
 
     def view(self, i: int, render_mode: str | None = None) -> SubEnv:
         """A read-only view of sub-env ``i``."""
         return SubEnv(self, _check_index(i, self.n), render_mode)
+
+
+def column_buffers(kernel: _core.Kernel, n: int) -> ColumnBuffers:
+    """Fresh output buffers in the column layout of ``kernel`` (``step_cols``/``reset_*_cols``)
+    for ``n`` envs: ``(n, obs_dim)`` observations, ``(n,)`` rewards, ``(len(FLAG_NAMES), n)``
+    flags, ``(len(INFO_NAMES), n)`` infos, the same for the terminal data of ``same_step``, and
+    ``(n, CONTEXT_DIM)`` contexts."""
+    od = int(kernel.obs_dim)
+    return ColumnBuffers(
+        obs=np.zeros((n, od), dtype=np.float32), reward=np.zeros(n, dtype=np.float64),
+        flags=np.zeros((len(FLAG_NAMES), n), dtype=np.bool_),
+        info=np.zeros((len(INFO_NAMES), n), dtype=np.float64),
+        final_obs=np.zeros((n, od), dtype=np.float32),
+        final_flags=np.zeros((len(FLAG_NAMES), n), dtype=np.bool_),
+        final_info=np.zeros((len(INFO_NAMES), n), dtype=np.float64),
+        context=np.zeros((n, CONTEXT_DIM), dtype=np.float64),
+    )
 
 
 def _check_index(i: Any, n: int) -> int:

@@ -18,6 +18,7 @@ import numpy as np
 
 import auv_gym
 from auv_gym import _core
+from auv_gym.envs._batch import column_buffers
 from auv_gym.envs.vector import TrackingVectorEnv
 from auv_gym.perf.numpy_env import NumpyTrackingVectorEnv, PyTrackingEnv
 from auv_gym.randomization import PRESETS as RANDOMIZATION_PRESETS
@@ -125,10 +126,8 @@ class _Noop(gym.Env[np.ndarray, np.ndarray]):
 def _kernel_cols(n: int, threads: int) -> Work:
     """``Kernel.step_cols`` into preallocated buffers: the Rust step plus the call."""
     k = _core.Kernel(json.dumps(auv_gym.default_config()), n, "next_step", threads)
-    obs = np.zeros((n, 17), np.float32)
-    rew = np.zeros(n)
-    flags = np.zeros((4, n), np.bool_)
-    info = np.zeros((6, n))
+    b = column_buffers(k, n)
+    obs, rew, flags, info = b.obs, b.reward, b.flags, b.info
     k.reset_all_cols(list(range(n)), obs, rew, flags, info)
     acts = _actions(n, 16)
 
@@ -198,10 +197,8 @@ def _resets(n: int, env_id: str) -> Work:
     per-env reset (reference, start and randomisation drawn for a new episode) that an
     autoreset runs, plus one call; counts ``n`` resets per call."""
     k = _core.Kernel(json.dumps(auv_gym.build_config(**auv_gym.PRESETS[env_id])), n, "next_step", 1)
-    obs = np.zeros((n, k.obs_dim), np.float32)
-    rew = np.zeros(n)
-    flags = np.zeros((4, n), np.bool_)
-    info = np.zeros((6, n))
+    b = column_buffers(k, n)
+    obs, rew, flags, info = b.obs, b.reward, b.flags, b.info
     seeds: list[list[int | None]] = [list(range(j * n, (j + 1) * n)) for j in range(8)]
 
     def work(m: int) -> int:
