@@ -57,16 +57,20 @@ INFO_FLAGS: tuple[str, ...] = tuple(f for f in FLAG_NAMES if f not in STEP_FLAGS
 INFO_KEYS: tuple[str, ...] = (*INFO_NAMES, *INFO_FLAGS)
 
 
+def _row(names: tuple[str, ...], name: str, what: str) -> int:
+    try:
+        return names.index(name)
+    except ValueError:
+        raise KeyError(f"{name!r} is not {what}: expected one of {list(names)}") from None
+
+
 def info_index(name: str) -> int:
     """The row of ``name`` in the info column buffer.
 
     Raises:
         KeyError: not one of :data:`INFO_NAMES`.
     """
-    try:
-        return INFO_NAMES.index(name)
-    except ValueError:
-        raise KeyError(f"{name!r} is not an info column: expected one of {list(INFO_NAMES)}") from None
+    return _row(INFO_NAMES, name, "an info column")
 
 
 def flag_index(name: str) -> int:
@@ -75,10 +79,7 @@ def flag_index(name: str) -> int:
     Raises:
         KeyError: not one of :data:`FLAG_NAMES`.
     """
-    try:
-        return FLAG_NAMES.index(name)
-    except ValueError:
-        raise KeyError(f"{name!r} is not a flag column: expected one of {list(FLAG_NAMES)}") from None
+    return _row(FLAG_NAMES, name, "a flag column")
 
 
 def info_sources() -> tuple[tuple[str, bool, int], ...]:
