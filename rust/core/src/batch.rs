@@ -49,6 +49,8 @@ use crate::error::{AuvError, Result};
 use crate::fastmath;
 use crate::parallel::{PartSlot, ThreadSetting, Threads, MAX_THREADS};
 use crate::rng::EnvRng;
+use crate::simd::simd_dispatch;
+pub use crate::simd::SimdLevel;
 use crate::task::{
     self, Envelope, ObservationSpec, RewardWeights, TaskConfig, EXT_DIM, FLAG_DIM, FLAG_NAMES, INFO_DIM, INFO_NAMES,
     OBS_DIM,
@@ -69,82 +71,6 @@ pub enum Autoreset {
     /// the step's reward, `terminated` and `truncated`.
     SameStep,
 }
-
-/// The instruction set the vectorised passes are compiled for. Results do not depend on it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SimdLevel {
-    /// Baseline of the target (SSE2 on x86-64).
-    Portable,
-    /// AVX2 (4 doubles per instruction).
-    Avx2,
-    /// AVX-512F/DQ (8 doubles per instruction).
-    Avx512,
-}
-
-impl SimdLevel {
-    /// The widest level this CPU supports.
-    pub fn detect() -> SimdLevel {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq") {
-                return SimdLevel::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                return SimdLevel::Avx2;
-            }
-        }
-        SimdLevel::Portable
-    }
-
-    /// True when this CPU can run `self`.
-    pub fn supported(self) -> bool {
-        match self {
-            SimdLevel::Portable => true,
-            SimdLevel::Avx2 => matches!(SimdLevel::detect(), SimdLevel::Avx2 | SimdLevel::Avx512),
-            SimdLevel::Avx512 => SimdLevel::detect() == SimdLevel::Avx512,
-        }
-    }
-}
-
-/// `fn $name(level: SimdLevel, args) -> ret`: calls `$body(args)` compiled for `level`, i.e.
-/// once with AVX-512F/DQ, once with AVX2 and once for the target's baseline (the body is
-/// `#[inline(always)]`, so each build vectorises for its instruction set). `level` must be one
-/// this CPU supports: [`SimdLevel::detect`]'s, or one [`SimdLevel::supported`] confirmed (the
-/// batch's `Params::simd` is only ever set so).
-macro_rules! simd_dispatch {
-    ($(#[$m:meta])* fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $body:ident) => {
-        $(#[$m])*
-        fn $name(level: SimdLevel, $($arg: $ty),*) $(-> $ret)? {
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2")]
-            $(#[$m])*
-            unsafe fn avx2($($arg: $ty),*) $(-> $ret)? {
-                $body($($arg),*)
-            }
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx512f,avx512dq")]
-            $(#[$m])*
-            unsafe fn avx512($($arg: $ty),*) $(-> $ret)? {
-                $body($($arg),*)
-            }
-            #[inline(never)]
-            $(#[$m])*
-            fn portable($($arg: $ty),*) $(-> $ret)? {
-                $body($($arg),*)
-            }
-            match level {
-                // SAFETY: `level` is supported by this CPU (the macro's contract, above).
-                #[cfg(target_arch = "x86_64")]
-                SimdLevel::Avx512 => unsafe { avx512($($arg),*) },
-                // SAFETY: as above.
-                #[cfg(target_arch = "x86_64")]
-                SimdLevel::Avx2 => unsafe { avx2($($arg),*) },
-                _ => portable($($arg),*),
-            }
-        }
-    };
-}
-pub(crate) use simd_dispatch;
 
 /// Output buffers of a step or reset with flags and infos stored column by column, each in
 /// one buffer (the layout Python's dict-of-arrays infos need). A [`ColumnOut`] with contiguous

@@ -6,6 +6,7 @@
 //! - [`control`]: the DVTER desired-velocity law and the NFTSM/NTSMC controllers (SPEC §2-5).
 //! - [`task`]: the tracking task: observation, reward, termination, initial states.
 //! - [`batch`]: struct-of-arrays batched stepping with autoreset; the single env is `n = 1`.
+//! - [`simd`]: the instruction-set levels and the run-time dispatch of vectorised bodies.
 //! - [`fastmath`]: branch-free, vectorisable `sin_cos`, `exp` (step loop), `ln`, `pow`, `tanh`
 //!   and `sech²` (control law).
 #![deny(missing_docs)]
@@ -20,6 +21,7 @@ pub mod error;
 pub mod fastmath;
 pub mod parallel;
 pub mod rng;
+pub mod simd;
 pub mod task;
 pub mod trajectories;
 

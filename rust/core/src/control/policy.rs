@@ -2,9 +2,9 @@
 //! (`crate::task::OBS_NAMES`), at the env's control period, within the env's actuator limits,
 //! on the nominal model. Used by the Python predictors and the batched evaluation.
 
-use crate::batch::{simd_dispatch, SimdLevel};
 use crate::dynamics::{ActuatorLimits, Coeffs, ModelParams};
 use crate::error::{check_range_open_lo, AuvError, Result};
+use crate::simd::{simd_dispatch, SimdLevel};
 use crate::task::{OBS_DIM, OBS_NAMES};
 
 use super::nftsm::control_with;
@@ -528,7 +528,7 @@ fn act_rows_impl(
 }
 
 simd_dispatch! {
-    /// [`act_rows_impl`] compiled for `level` (see `crate::batch::simd_dispatch`).
+    /// [`act_rows_impl`] compiled for `level` (see `crate::simd::simd_dispatch`).
     fn act_rows(
         pol: &BaselinePolicy,
         obs: &[f32],
