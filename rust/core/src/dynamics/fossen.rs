@@ -44,8 +44,8 @@
 //! parameters.
 //!
 //! [`FossenModel::rk4_step`] is the classical RK4 of [`super::rk4_step`] on top of the matrix
-//! derivative, with `sin`, `cos` from `std` (the step loop uses [`crate::fastmath::sin_cos`];
-//! both are within about an ulp of the exact values). `tests/dynamics_fossen.rs` checks the
+//! derivative, with `sin`, `cos` from `std` (the step loop uses [`crate::fastmath`]'s; both
+//! are within about an ulp of the exact values). `tests/dynamics_fossen.rs` checks the
 //! coefficient form of the step loop, scalar and batched, against this model to 1e-12. The
 //! step loop does not use this module: it stays the coefficient form, which is what the SIMD
 //! passes compile to.
