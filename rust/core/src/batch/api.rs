@@ -13,7 +13,6 @@ use crate::alloc;
 use crate::disturbances::{RandomizationState, CONTEXT_DIM};
 use crate::dynamics::{Medium, State};
 use crate::error::{AuvError, Result};
-use crate::fastmath;
 use crate::parallel::{ThreadSetting, Threads};
 use crate::rng::EnvRng;
 use crate::simd::SimdLevel;
@@ -163,8 +162,7 @@ impl BatchEnv {
     /// [`AuvError::InvalidConfig`] if `i >= n`.
     pub fn state(&self, i: usize) -> Result<State> {
         self.check_index(i)?;
-        let st = &self.st;
-        Ok(State { x: st.x[i], y: st.y[i], psi: st.psi[i], u: st.u[i], v: st.v[i], r: st.r[i] })
+        Ok(self.st.state(i))
     }
 
     /// The reference trajectory of env `i`'s current episode.
@@ -182,12 +180,7 @@ impl BatchEnv {
     /// [`AuvError::InvalidConfig`] if `i >= n`.
     pub fn medium(&self, i: usize) -> Result<Medium> {
         self.check_index(i)?;
-        Ok(self.medium_unchecked(i))
-    }
-
-    pub(super) fn medium_unchecked(&self, i: usize) -> Medium {
-        let st = &self.st;
-        Medium { d_u: st.d_u[i], d_v: st.d_v[i], d_r: st.d_r[i], vc_x: st.vc_x[i], vc_y: st.vc_y[i] }
+        Ok(self.st.medium(i))
     }
 
     /// The context of env `i`'s current episode ([`crate::disturbances::CONTEXT_NAMES`]); `None`
@@ -246,7 +239,7 @@ impl BatchEnv {
     /// [`AuvError::InvalidConfig`] if `i >= n`.
     pub fn pending_reset(&self, i: usize) -> Result<bool> {
         self.check_index(i)?;
-        Ok(self.st.pending[i])
+        Ok(self.st.pending_reset[i])
     }
 
     /// The whole random stream of env `i` (for pickling); see [`BatchEnv::restore`].
@@ -316,19 +309,6 @@ impl BatchEnv {
             self.check_lens(&[(name, c.len(), n)])?;
         }
         Ok(())
-    }
-
-    pub(super) fn set_state_unchecked(&mut self, i: usize, s: State) {
-        let st = &mut self.st;
-        st.x[i] = s.x;
-        st.y[i] = s.y;
-        st.psi[i] = s.psi;
-        st.u[i] = s.u;
-        st.v[i] = s.v;
-        st.r[i] = s.r;
-        let (sn, cs) = fastmath::sin_cos(s.psi);
-        st.sin_psi[i] = sn;
-        st.cos_psi[i] = cs;
     }
 
     pub(super) fn check_actions(&self) -> Result<()> {
@@ -413,7 +393,7 @@ impl BatchEnv {
     /// [`AuvError::InvalidConfig`] if `i >= n`.
     pub fn set_state(&mut self, i: usize, s: State) -> Result<()> {
         self.check_index(i)?;
-        self.set_state_unchecked(i, s);
+        self.st.set_state(i, s);
         Ok(())
     }
 }

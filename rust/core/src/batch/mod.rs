@@ -11,18 +11,18 @@
 //! proves that nothing aliases and vectorises each loop over the lanes. Per chunk:
 //!
 //! 1. *vectorised*: actions are clipped and scaled, and RK4 advances the chunk
-//!    ([`rk4_step_with`](crate::dynamics::rk4_step_with)) with the branch-free [`fastmath::sin_cos_fast`](crate::fastmath::sin_cos_fast);
+//!    ([`rk4_step_with`]) with the branch-free [`fastmath::sin_cos_fast`];
 //! 2. *vectorised*: envelope check and time, the reference at that time (fixed circle,
-//!    lemniscate or line: [`Circle::eval_with`](crate::trajectories::Circle::eval_with) etc.; other trajectories env by env), tracking
-//!    errors, reward ([`task::reward_with`](crate::task::reward_with) with [`fastmath::exp_fast`](crate::fastmath::exp_fast)), flags, infos and the
-//!    observation ([`task::observation`](crate::task::observation));
+//!    lemniscate or line: [`Circle::eval_with`] etc.; other trajectories env by env), tracking
+//!    errors, reward ([`task::reward_with`] with [`fastmath::exp_fast`]), flags, infos and the
+//!    observation ([`task::observation`]);
 //! 3. outputs and state written back (observation rows by an 8 × 8 transpose with AVX), then,
 //!    env by env and only where needed, the autoresets.
 //!
 //! Passes 1-2 also record whether an argument fell outside the fast range of `sin_cos` or
 //! `exp` (huge headings or phases, subnormal exponentials); the chunk is then recomputed with
 //! the checked functions before anything is written. Every element therefore equals
-//! [`fastmath::sin_cos`](crate::fastmath::sin_cos) and [`fastmath::exp`](crate::fastmath::exp) exactly, whatever the chunk, the lane, the
+//! [`fastmath::sin_cos`] and [`fastmath::exp`] exactly, whatever the chunk, the lane, the
 //! instruction set (chosen at run time: AVX-512, AVX2 or portable; no FMA contraction, so the
 //! three give the same bits) or the thread it ran on.
 //!
@@ -34,9 +34,19 @@
 //! one slice per flag and info ([`ColumnOut`]).
 //!
 //! **Files.** `buffers.rs`: the output views; `params.rs`: what the step reads and never
-//! writes; `soa.rs`: the per-env state and its lane views; `reset.rs`: the reset path; `step.rs`: the vectorised
+//! writes; `soa.rs`: the per-env state and its lane views (every per-env field is declared
+//! once there, in `per_env_fields!`); `reset.rs`: the reset path; `step.rs`: the vectorised
 //! step of a chunk; `threads.rs`: its drivers and the split across threads; `api.rs`: the
 //! [`BatchEnv`] API; `evaluate.rs`: the controller evaluation; `snapshot.rs`: [`Snapshot`].
+//!
+//! [`rk4_step_with`]: crate::dynamics::rk4_step_with
+//! [`fastmath::sin_cos_fast`]: crate::fastmath::sin_cos_fast
+//! [`Circle::eval_with`]: crate::trajectories::Circle::eval_with
+//! [`task::reward_with`]: crate::task::reward_with
+//! [`fastmath::exp_fast`]: crate::fastmath::exp_fast
+//! [`task::observation`]: crate::task::observation
+//! [`fastmath::sin_cos`]: crate::fastmath::sin_cos
+//! [`fastmath::exp`]: crate::fastmath::exp
 
 mod api;
 mod buffers;

@@ -10,12 +10,12 @@ use super::soa::Lanes;
 use super::step::pos_error;
 use super::BatchEnv;
 use crate::disturbances::{RandomizationState, Randomizer, CONTEXT_DIM};
-use crate::dynamics::{Coeffs, Medium, State};
+use crate::dynamics::State;
 use crate::error::Result;
 use crate::fastmath;
 use crate::rng::EnvRng;
 use crate::task::{self, TaskConfig, EXT_DIM, OBS_DIM};
-use crate::trajectories::{RefPoint, Trajectory};
+use crate::trajectories::RefPoint;
 
 impl Lanes<'_> {
     /// Draws the next episode of env `i` from its stream: trajectory, disturbance, initial
@@ -23,32 +23,28 @@ impl Lanes<'_> {
     /// three do not depend on it).
     /// Returns the episode's reference at `t = 0` (for [`Lanes::write_reset`]).
     pub(super) fn draw_episode(&mut self, p: &Params, cfg: &TaskConfig, i: usize) -> RefPoint {
-        let rng = &mut self.rng[i];
+        let rng = &mut self.st.rng[i];
         // a fixed trajectory is already in place (it consumes no draws): skip the copy, and
         // take its point at t = 0 from `p` (a reset neither reads the env's copy nor evaluates it)
         let r0 = match p.ref0 {
             Some(r0) => r0,
             None => {
-                self.traj[i] = cfg.trajectory.sample(rng);
-                self.traj[i].eval(0.0)
+                self.st.traj[i] = cfg.trajectory.sample(rng);
+                self.st.traj[i].eval(0.0)
             }
         };
         let m = cfg.disturbance.sample(rng);
         let s = cfg.init.sample_at(&r0, rng);
-        self.d_u[i] = m.d_u;
-        self.d_v[i] = m.d_v;
-        self.d_r[i] = m.d_r;
-        self.vc_x[i] = m.vc_x;
-        self.vc_y[i] = m.vc_y;
-        self.set_state(i, s);
-        self.steps[i] = 0;
-        self.pau[i] = 0.0;
-        self.par[i] = 0.0;
-        self.pending[i] = false;
+        self.st.set_medium(i, &m);
+        self.st.set_state(i, s);
+        self.st.steps[i] = 0;
+        self.st.prev_a_u[i] = 0.0;
+        self.st.prev_a_r[i] = 0.0;
+        self.st.pending_reset[i] = false;
         if let Some(rz) = &p.rz {
-            let plant = rz.begin_episode(&mut self.rz[i], &mut self.rng[i]);
-            self.coeffs[i] = plant.coeffs();
-            self.ctx[i] = episode_context(rz, &self.rz[i], [m.d_u, m.d_v, m.d_r]);
+            let plant = rz.begin_episode(&mut self.st.rz[i], &mut self.st.rng[i]);
+            self.st.coeffs[i] = plant.coeffs();
+            self.st.ctx[i] = episode_context(rz, &self.st.rz[i], [m.d_u, m.d_v, m.d_r]);
         }
         r0
     }
@@ -57,15 +53,15 @@ impl Lanes<'_> {
     /// reward 0, flags false, `tau = 0`, the errors and `t = 0`.
     /// `rf`: the episode's reference at `t = 0` ([`Lanes::draw_episode`] returns it).
     pub(super) fn write_reset(&mut self, p: &Params, i: usize, rf: &RefPoint) {
-        let s = self.state(i);
+        let s = self.st.state(i);
         let row = obs_row(self.obs, self.od, i);
         let (so, sn, cs) = match &p.rz {
             Some(rz) if p.noise => {
-                let sm = rz.measure(&mut self.rz[i], &s);
+                let sm = rz.measure(&mut self.st.rz[i], &s);
                 let (sn, cs) = fastmath::sin_cos(sm.psi);
                 (sm, sn, cs)
             }
-            _ => (s, self.sn[i], self.cs[i]),
+            _ => (s, self.st.sin_psi[i], self.st.cos_psi[i]),
         };
         task::observe(&so, sn, cs, rf, [0.0, 0.0], &p.ob, row);
         if p.ext {
@@ -101,18 +97,15 @@ pub(super) fn episode_context(rz: &Randomizer, z: &RandomizationState, d: [f64; 
     c
 }
 
-/// The saved dynamic state of one env (for restoring it after a rejected reset).
-pub(super) type EnvSave =
-    (State, [f64; 2], u32, bool, Trajectory, Medium, EnvRng, Option<(RandomizationState, Coeffs)>);
-
 impl BatchEnv {
     /// Resets env `i` into column `i` of `out`: reseeds its stream if `seed` is given
     /// (otherwise continues it), draws the episode, optionally pins the initial state, and
     /// writes the reset outputs (reward 0, flags false, `tau = 0`).
     ///
     /// # Errors
-    /// [`AuvError::InvalidConfig`](crate::AuvError::InvalidConfig) for a bad index or an invalid pinned state (nothing changes
-    /// then); [`AuvError::ShapeMismatch`](crate::AuvError::ShapeMismatch) for wrongly sized buffers.
+    /// [`AuvError::InvalidConfig`](crate::AuvError::InvalidConfig) for a bad index or an invalid
+    /// pinned state (nothing changes then);
+    /// [`AuvError::ShapeMismatch`](crate::AuvError::ShapeMismatch) for wrongly sized buffers.
     pub fn reset_env(
         &mut self,
         i: usize,
@@ -124,7 +117,7 @@ impl BatchEnv {
         self.check_index(i)?;
         let out = out.columns(self.n);
         self.check_out(&out)?;
-        let saved = if pinned.is_some() { Some(self.save_env(i)) } else { None };
+        let saved = if pinned.is_some() { Some(self.st.save_env(i)) } else { None };
         if let Some(s) = seed {
             self.st.rng[i] = EnvRng::new(s);
         }
@@ -135,51 +128,15 @@ impl BatchEnv {
         if let Some(pin) = pinned {
             if let Err(e) = self.cfg.validate_pinned(&pin, &self.st.traj[i]) {
                 if let Some(saved) = saved {
-                    self.restore_env(i, saved);
+                    self.st.restore_env(i, saved);
                 }
                 return Err(e);
             }
-            self.set_state_unchecked(i, pin);
+            self.st.set_state(i, pin);
         }
         let BatchEnv { p, st, actions, .. } = self;
         Lanes::new(st, p.od, actions, out, None).write_reset(p, i, &r0);
         Ok(())
-    }
-
-    pub(super) fn save_env(&self, i: usize) -> EnvSave {
-        let st = &self.st;
-        (
-            State { x: st.x[i], y: st.y[i], psi: st.psi[i], u: st.u[i], v: st.v[i], r: st.r[i] },
-            [st.prev_a_u[i], st.prev_a_r[i]],
-            st.steps[i],
-            st.pending[i],
-            st.traj[i].clone(),
-            self.medium_unchecked(i),
-            st.rng[i].clone(),
-            st.rz.get(i).map(|z| (z.clone(), st.coeffs[i])),
-        )
-    }
-
-    pub(super) fn restore_env(&mut self, i: usize, saved: EnvSave) {
-        let (s, pa, steps, pending, traj, m, rng, rz) = saved;
-        self.set_state_unchecked(i, s);
-        let st = &mut self.st;
-        st.prev_a_u[i] = pa[0];
-        st.prev_a_r[i] = pa[1];
-        st.steps[i] = steps;
-        st.pending[i] = pending;
-        st.traj[i] = traj;
-        st.d_u[i] = m.d_u;
-        st.d_v[i] = m.d_v;
-        st.d_r[i] = m.d_r;
-        st.vc_x[i] = m.vc_x;
-        st.vc_y[i] = m.vc_y;
-        st.rng[i] = rng;
-        if let (Some((z, c)), Some(r)) = (rz, &self.p.rz) {
-            st.ctx[i] = episode_context(r, &z, [m.d_u, m.d_v, m.d_r]);
-            st.rz[i] = z;
-            st.coeffs[i] = c;
-        }
     }
 
     /// Resets every env into `out` (`seeds[i]` reseeds env `i`; `None` continues each stream).
@@ -212,7 +169,7 @@ impl BatchEnv {
         let mut l = Lanes::new(st, p.od, actions, out, None);
         for i in 0..l.len() {
             if let Some(s) = seed(i) {
-                l.rng[i] = EnvRng::new(s);
+                l.st.rng[i] = EnvRng::new(s);
             }
             let r0 = l.draw_episode(p, cfg, i);
             l.write_reset(p, i, &r0);

@@ -7,13 +7,12 @@
 use serde::{Deserialize, Serialize};
 
 use super::reset::episode_context;
+use super::soa::{per_env_fields, Soa};
 use super::BatchEnv;
-use crate::disturbances::RandomizationState;
 use crate::dynamics::Medium;
 use crate::error::{AuvError, Result};
 use crate::fastmath;
-use crate::rng::EnvRng;
-use crate::trajectories::{Trajectory, TrajectorySpec};
+use crate::trajectories::TrajectorySpec;
 
 /// Largest position magnitude [m] a restored snapshot may hold (far beyond any task: the
 /// episode would end by `lost_track` anyway; the bound keeps squared errors finite).
@@ -23,48 +22,75 @@ pub const SNAPSHOT_POSITION_MAX_M: f64 = 1e9;
 /// this is far beyond what `r_max * horizon_s` allows).
 pub const SNAPSHOT_HEADING_MAX_RAD: f64 = 1e12;
 
-/// The complete dynamic state of a batch (for pickling and copying): everything but the
-/// configuration. Restoring it reproduces the next steps bit for bit.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Snapshot {
-    pub(super) x: Vec<f64>,
-    pub(super) y: Vec<f64>,
-    pub(super) psi: Vec<f64>,
-    pub(super) u: Vec<f64>,
-    pub(super) v: Vec<f64>,
-    pub(super) r: Vec<f64>,
-    pub(super) prev_a_u: Vec<f64>,
-    pub(super) prev_a_r: Vec<f64>,
-    pub(super) steps: Vec<u32>,
-    pub(super) pending_reset: Vec<bool>,
-    pub(super) traj: Vec<Trajectory>,
-    pub(super) medium: Vec<Medium>,
-    pub(super) rng: Vec<EnvRng>,
-    /// Per-env randomisation states (empty when randomisation is off).
-    #[serde(default)]
-    pub(super) rz: Vec<RandomizationState>,
+/// Generates [`Snapshot`] from the list of [`per_env_fields!`]: a field per `saved` and
+/// `randomized` buffer, `medium` for the `medium` group; the `derived` ones are left out.
+macro_rules! snapshot_items {
+    (
+        init($c:ident, $i:ident);
+        saved { $( $(#[$sm:meta])* $s:ident : $st:ty = $sv:expr, )* }
+        medium { $( $(#[$mm:meta])* $m:ident : $mt:ty = $mv:expr, )* }
+        derived { $($derived:tt)* }
+        randomized { $( $(#[$rm:meta])* $r:ident : $rt:ty = $rv:expr, )* }
+        randomized_derived { $($rz_derived:tt)* }
+    ) => {
+        /// The complete dynamic state of a batch (for pickling and copying): everything but the
+        /// configuration. Restoring it reproduces the next steps bit for bit.
+        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+        pub struct Snapshot {
+            $( $(#[$sm])* pub(super) $s: Vec<$st>, )*
+            /// The disturbance medium of each env.
+            pub(super) medium: Vec<Medium>,
+            $( $(#[$rm])* #[serde(default)] pub(super) $r: Vec<$rt>, )*
+        }
+
+        impl Snapshot {
+            /// Copies of the stored buffers of `st` (`n` envs).
+            fn of(st: &Soa, n: usize) -> Self {
+                Snapshot {
+                    $( $s: st.$s.clone(), )*
+                    medium: (0..n).map(|i| st.medium(i)).collect(),
+                    $( $r: st.$r.clone(), )*
+                }
+            }
+
+            /// The first buffer whose length is not `n` (`m` for those of randomisation), as
+            /// an error.
+            fn check_lens(&self, n: usize, m: usize) -> Result<()> {
+                let every = [$( self.$s.len(), )* self.medium.len()];
+                let randomized = [$( self.$r.len(), )*];
+                let bad = |what: &str, want: usize, got: usize| AuvError::ShapeMismatch {
+                    what: what.into(),
+                    expected: want.to_string(),
+                    got: got.to_string(),
+                };
+                if let Some(&got) = every.iter().find(|&&l| l != n) {
+                    return Err(bad("snapshot", n, got));
+                }
+                if let Some(&got) = randomized.iter().find(|&&l| l != m) {
+                    return Err(bad("snapshot randomisation states", m, got));
+                }
+                Ok(())
+            }
+
+            /// Moves the stored buffers into `st` (lengths checked); the derived ones are left
+            /// for the caller to recompute.
+            fn load_into(self, st: &mut Soa) {
+                $( st.$s = self.$s; )*
+                for (i, w) in self.medium.iter().enumerate() {
+                    st.set_medium(i, w);
+                }
+                $( st.$r = self.$r; )*
+            }
+        }
+    };
 }
+
+per_env_fields!(snapshot_items);
 
 impl BatchEnv {
     /// The dynamic state, see [`Snapshot`].
     pub fn snapshot(&self) -> Snapshot {
-        let st = &self.st;
-        Snapshot {
-            x: st.x.clone(),
-            y: st.y.clone(),
-            psi: st.psi.clone(),
-            u: st.u.clone(),
-            v: st.v.clone(),
-            r: st.r.clone(),
-            prev_a_u: st.prev_a_u.clone(),
-            prev_a_r: st.prev_a_r.clone(),
-            steps: st.steps.clone(),
-            pending_reset: st.pending.clone(),
-            traj: st.traj.clone(),
-            medium: (0..self.n).map(|i| self.medium_unchecked(i)).collect(),
-            rng: st.rng.clone(),
-            rz: st.rz.clone(),
-        }
+        Snapshot::of(&self.st, self.n)
     }
 
     /// Checks what [`BatchEnv::restore`] would load: a snapshot may come from a file, so every
@@ -142,64 +168,18 @@ impl BatchEnv {
     /// [`AuvError::InvalidConfig`] naming the first invalid value (`snapshot.<field>[<env>]`).
     pub fn restore(&mut self, s: Snapshot) -> Result<()> {
         let n = self.n;
-        let lens = [
-            s.x.len(),
-            s.y.len(),
-            s.psi.len(),
-            s.u.len(),
-            s.v.len(),
-            s.r.len(),
-            s.prev_a_u.len(),
-            s.prev_a_r.len(),
-            s.steps.len(),
-            s.pending_reset.len(),
-            s.traj.len(),
-            s.medium.len(),
-            s.rng.len(),
-        ];
-        if let Some(bad) = lens.iter().find(|&&l| l != n) {
-            return Err(AuvError::ShapeMismatch {
-                what: "snapshot".into(),
-                expected: n.to_string(),
-                got: bad.to_string(),
-            });
-        }
-        if s.rz.len() != self.st.rz.len() {
-            return Err(AuvError::ShapeMismatch {
-                what: "snapshot randomisation states".into(),
-                expected: self.st.rz.len().to_string(),
-                got: s.rz.len().to_string(),
-            });
-        }
+        s.check_lens(n, self.st.rz.len())?;
         self.validate_snapshot(&s)?;
         self.poisoned = None;
         let st = &mut self.st;
-        st.x = s.x;
-        st.y = s.y;
-        st.psi = s.psi;
-        st.u = s.u;
-        st.v = s.v;
-        st.r = s.r;
-        st.prev_a_u = s.prev_a_u;
-        st.prev_a_r = s.prev_a_r;
-        st.steps = s.steps;
-        st.pending = s.pending_reset;
-        st.traj = s.traj;
-        st.rng = s.rng;
-        for (i, m) in s.medium.iter().enumerate() {
-            st.d_u[i] = m.d_u;
-            st.d_v[i] = m.d_v;
-            st.d_r[i] = m.d_r;
-            st.vc_x[i] = m.vc_x;
-            st.vc_y[i] = m.vc_y;
-        }
+        s.load_into(st);
+        // the derived buffers
         if let Some(rz) = &self.p.rz {
-            for (i, z) in s.rz.iter().enumerate() {
+            for (i, z) in st.rz.iter().enumerate() {
                 st.coeffs[i] = z.plant_params(rz.nominal()).coeffs();
                 st.ctx[i] = episode_context(rz, z, [st.d_u[i], st.d_v[i], st.d_r[i]]);
             }
         }
-        st.rz = s.rz;
         for i in 0..n {
             let (sn, cs) = fastmath::sin_cos(st.psi[i]);
             st.sin_psi[i] = sn;

@@ -1,5 +1,6 @@
 //! The per-env state as a struct of arrays ([`Soa`]) and the mutable views of a contiguous
-//! range of envs that the step and the resets work on ([`Lanes`]).
+//! range of envs that the step and the resets work on ([`Lanes`]). The per-env fields are
+//! declared once, in [`per_env_fields!`].
 
 // Indices below are bounded by `n`, and every buffer's length is checked against `n` at
 // construction or at the entry of the public method that receives it.
@@ -8,120 +9,279 @@
 use super::buffers::{columns, split_cols, ColumnOut, SoaFinalOut};
 use super::params::Params;
 use crate::alloc;
-use crate::disturbances::{RandomizationState, CONTEXT_DIM};
-use crate::dynamics::{Coeffs, State};
+use crate::disturbances::CONTEXT_DIM;
+use crate::dynamics::{Coeffs, Medium, State};
 use crate::error::Result;
 use crate::fastmath;
-use crate::rng::EnvRng;
 use crate::task::{EXT_DIM, FLAG_DIM, INFO_DIM, OBS_DIM};
 use crate::trajectories::Trajectory;
 
-/// The per-env state, struct of arrays.
-#[derive(Debug, Clone)]
-pub(super) struct Soa {
-    pub(super) x: Vec<f64>,
-    pub(super) y: Vec<f64>,
-    pub(super) psi: Vec<f64>,
-    pub(super) u: Vec<f64>,
-    pub(super) v: Vec<f64>,
-    pub(super) r: Vec<f64>,
-    /// `fastmath::sin_cos(psi)`, kept in step with `psi` (the next step's first RK4 stage and
-    /// the observation need it).
-    pub(super) sin_psi: Vec<f64>,
-    pub(super) cos_psi: Vec<f64>,
-    pub(super) prev_a_u: Vec<f64>,
-    pub(super) prev_a_r: Vec<f64>,
-    pub(super) steps: Vec<u32>,
-    pub(super) pending: Vec<bool>,
-    pub(super) d_u: Vec<f64>,
-    pub(super) d_v: Vec<f64>,
-    pub(super) d_r: Vec<f64>,
-    pub(super) vc_x: Vec<f64>,
-    pub(super) vc_y: Vec<f64>,
-    pub(super) traj: Vec<Trajectory>,
-    pub(super) rng: Vec<EnvRng>,
-    /// Per-env randomisation state, the episode's plant coefficients and context (empty when
-    /// randomisation is off).
-    pub(super) rz: Vec<RandomizationState>,
-    pub(super) coeffs: Vec<Coeffs>,
-    pub(super) ctx: Vec<[f64; CONTEXT_DIM]>,
+/// Every per-env field of a batch, declared once: name, type and value at construction
+/// (`c`: the [`SoaInit`] of the batch, `i`: the env's index). The list is handed to the macro
+/// `$gen`, which generates from it: `soa_items!` here (the buffers of [`Soa`], the lane views
+/// [`SoaLanes`], both halves of their split, the per-env save and restore [`EnvRow`], the
+/// [`Medium`] accessors, the byte count) and `snapshot_items!` in `snapshot.rs` (the fields
+/// of [`super::Snapshot`], their copies and their length checks).
+///
+/// **How to add a per-env quantity.** Add one line `name: Type = value,` to the group that
+/// says how it is kept:
+/// - `saved`: one per env, stored in the [`super::Snapshot`] as it is (field `name`);
+/// - `medium`: one per env, a field of [`Medium`] (the group lists exactly `Medium`'s fields,
+///   stored in the snapshot as `medium`);
+/// - `derived`: one per env, not stored: `BatchEnv::restore` recomputes it from the others;
+/// - `randomized`: one per env with randomisation on (empty buffers without), stored in the
+///   snapshot (absent from an older snapshot: empty);
+/// - `randomized_derived`: as `randomized`, not stored but recomputed by `BatchEnv::restore`.
+///
+/// Then write the code that uses it: its value at an episode start (`Lanes::draw_episode`
+/// in `reset.rs`), its loads and stores in the step (`step_chunk`), its check in
+/// `validate_snapshot` (a `saved` or `randomized` one) or its recomputation in
+/// `BatchEnv::restore` (a `derived` one). Lane views reach it as `l.st.name`.
+///
+/// Not in the list: the actions (`n × 2`, row-major, owned by [`BatchEnv`](super::BatchEnv), written
+/// by the caller) and the outputs (the caller's buffers); both are split with the lanes in
+/// [`Lanes::split_at`]. Types and paths are written in full (`$crate::...`) because the list
+/// expands in other modules.
+macro_rules! per_env_fields {
+    ($gen:ident) => {
+        $gen! {
+            init(c, i);
+            saved {
+                x: f64 = 0.0,
+                y: f64 = 0.0,
+                psi: f64 = 0.0,
+                u: f64 = 0.0,
+                v: f64 = 0.0,
+                r: f64 = 0.0,
+                /// The previous normalised action (the observation and the smoothness term).
+                prev_a_u: f64 = 0.0,
+                prev_a_r: f64 = 0.0,
+                /// Steps taken in the current episode.
+                steps: u32 = 0,
+                /// The episode ended and the next step resets the env
+                /// ([`Autoreset::NextStep`](super::Autoreset::NextStep)).
+                pending_reset: bool = false,
+                /// The episode's reference (a fixed trajectory: the configured one in every env).
+                traj: $crate::trajectories::Trajectory = c.traj0.clone(),
+                /// The env's random stream (seeded with `i` until a reset reseeds it).
+                rng: $crate::rng::EnvRng = $crate::rng::EnvRng::new(i as u64),
+            }
+            medium {
+                d_u: f64 = 0.0,
+                d_v: f64 = 0.0,
+                d_r: f64 = 0.0,
+                vc_x: f64 = 0.0,
+                vc_y: f64 = 0.0,
+            }
+            derived {
+                /// `fastmath::sin_cos(psi)`, kept in step with `psi` (the next step's first RK4
+                /// stage and the observation need it).
+                sin_psi: f64 = 0.0,
+                cos_psi: f64 = 1.0,
+            }
+            randomized {
+                /// Per-env randomisation states (empty when randomisation is off).
+                rz: $crate::disturbances::RandomizationState = $crate::disturbances::RandomizationState::default(),
+            }
+            randomized_derived {
+                /// The episode's plant coefficients (from `rz`).
+                coeffs: $crate::dynamics::Coeffs = c.coeffs,
+                /// The episode's context (from `rz` and the medium).
+                ctx: [f64; $crate::disturbances::CONTEXT_DIM] = [0.0; $crate::disturbances::CONTEXT_DIM],
+            }
+        }
+    };
 }
+pub(super) use per_env_fields;
+
+/// What the construction of a [`Soa`] needs to know (see [`per_env_fields!`]).
+pub(super) struct SoaInit<'a> {
+    /// Every env's trajectory until its first reset.
+    pub(super) traj0: &'a Trajectory,
+    /// The nominal plant.
+    pub(super) coeffs: Coeffs,
+}
+
+/// Generates the state's buffers and views from the list of [`per_env_fields!`]: groups
+/// first merged into the buffers of every env and those of randomisation only.
+macro_rules! soa_items {
+    (
+        init($c:ident, $i:ident);
+        saved { $($saved:tt)* }
+        medium { $($medium:tt)* }
+        derived { $($derived:tt)* }
+        randomized { $($rz:tt)* }
+        randomized_derived { $($rz_derived:tt)* }
+    ) => {
+        soa_items! {
+            @emit $c $i;
+            every { $($saved)* $($medium)* $($derived)* }
+            randomized { $($rz)* $($rz_derived)* }
+            medium { $($medium)* }
+        }
+    };
+    (
+        @emit $c:ident $i:ident;
+        every { $( $(#[$fm:meta])* $f:ident : $ft:ty = $fv:expr, )* }
+        randomized { $( $(#[$rm:meta])* $r:ident : $rt:ty = $rv:expr, )* }
+        medium { $( $(#[$mm:meta])* $m:ident : $mt:ty = $mv:expr, )* }
+    ) => {
+        /// The per-env state, struct of arrays: one buffer per field of [`per_env_fields!`],
+        /// `n` long (those of randomisation: empty when it is off).
+        #[derive(Debug, Clone)]
+        pub(super) struct Soa {
+            $( $(#[$fm])* pub(super) $f: Vec<$ft>, )*
+            $( $(#[$rm])* pub(super) $r: Vec<$rt>, )*
+        }
+
+        /// Mutable views of the per-env buffers of a contiguous range of envs.
+        pub(super) struct SoaLanes<'a> {
+            $( $(#[$fm])* pub(super) $f: &'a mut [$ft], )*
+            $( $(#[$rm])* pub(super) $r: &'a mut [$rt], )*
+        }
+
+        /// Every per-env value of one env (for restoring it after a rejected reset); `None`
+        /// for a buffer of randomisation when it is off.
+        pub(super) struct EnvRow {
+            $( $f: $ft, )*
+            $( $r: Option<$rt>, )*
+        }
+
+        impl Soa {
+            /// Bytes per env of the buffers (with randomisation: `rz`).
+            fn bytes_per_env_of_buffers(rz: bool) -> usize {
+                let every = 0 $( + std::mem::size_of::<$ft>() )*;
+                let randomized = 0 $( + std::mem::size_of::<$rt>() )*;
+                every + if rz { randomized } else { 0 }
+            }
+
+            /// The buffers of `n` envs (those of randomisation `m` long), allocated fallibly
+            /// (see [`crate::alloc`]) and filled with the values of [`per_env_fields!`].
+            #[allow(unused_variables)]
+            fn try_alloc($c: &SoaInit<'_>, n: usize, m: usize, what: &str) -> Result<Self> {
+                Ok(Soa {
+                    $( $f: alloc::try_from_fn(what, n, |$i| $fv)?, )*
+                    $( $r: alloc::try_from_fn(what, m, |$i| $rv)?, )*
+                })
+            }
+
+            /// Views of every env's buffers.
+            pub(super) fn lanes(&mut self) -> SoaLanes<'_> {
+                SoaLanes { $( $f: &mut self.$f, )* $( $r: &mut self.$r, )* }
+            }
+
+            /// Every per-env value of env `i < n`.
+            pub(super) fn save_env(&self, i: usize) -> EnvRow {
+                EnvRow { $( $f: self.$f[i].clone(), )* $( $r: self.$r.get(i).cloned(), )* }
+            }
+
+            /// Puts back what [`Soa::save_env`] saved of env `i`.
+            pub(super) fn restore_env(&mut self, i: usize, row: EnvRow) {
+                $( self.$f[i] = row.$f; )*
+                $(
+                    if let (Some(v), Some(dst)) = (row.$r, self.$r.get_mut(i)) {
+                        *dst = v;
+                    }
+                )*
+            }
+
+            /// The disturbance medium of env `i`.
+            #[inline]
+            pub(super) fn medium(&self, i: usize) -> Medium {
+                Medium { $( $m: self.$m[i], )* }
+            }
+
+            /// Sets the disturbance medium of env `i`.
+            #[inline]
+            pub(super) fn set_medium(&mut self, i: usize, w: &Medium) {
+                $( self.$m[i] = w.$m; )*
+            }
+        }
+
+        impl SoaLanes<'_> {
+            /// The envs `[0, mid)` and `[mid, len)`.
+            pub(super) fn split_at(self, mid: usize) -> (Self, Self) {
+                $(
+                    let $f = {
+                        let whole = self.$f;
+                        whole.split_at_mut(mid)
+                    };
+                )*
+                $( let $r = split_maybe(self.$r, mid); )*
+                (
+                    SoaLanes { $( $f: $f.0, )* $( $r: $r.0, )* },
+                    SoaLanes { $( $f: $f.1, )* $( $r: $r.1, )* },
+                )
+            }
+
+            /// Sets the disturbance medium of env `i`.
+            #[inline]
+            pub(super) fn set_medium(&mut self, i: usize, w: &Medium) {
+                $( self.$m[i] = w.$m; )*
+            }
+        }
+    };
+}
+
+per_env_fields!(soa_items);
 
 impl Soa {
     /// Bytes per env of the state (with randomisation: `rz`), of the action buffer and of the
-    /// evaluation's per-call buffers, for the budget check of [`BatchEnv::with_threads`].
+    /// evaluation's per-call buffers, for the budget check of
+    /// [`BatchEnv::with_threads`](super::BatchEnv::with_threads).
     pub(super) fn bytes_per_env(rz: bool, od: usize) -> usize {
-        use std::mem::size_of;
-        let base = 15 * size_of::<f64>()
-            + size_of::<u32>()
-            + size_of::<bool>()
-            + size_of::<Trajectory>()
-            + size_of::<EnvRng>()
-            + 2 * size_of::<f64>();
-        let randomized = if rz {
-            size_of::<RandomizationState>() + size_of::<Coeffs>() + size_of::<[f64; CONTEXT_DIM]>()
-        } else {
-            0
-        };
-        base + randomized + od * size_of::<f32>()
+        Self::bytes_per_env_of_buffers(rz) + 2 * std::mem::size_of::<f64>() + od * std::mem::size_of::<f32>()
     }
 
     /// The state of `n` envs, allocated fallibly (see [`crate::alloc`]).
     pub(super) fn try_new(n: usize, traj0: Trajectory, p: &Params) -> Result<Self> {
         let m = if p.rz.is_some() { n } else { 0 };
         let what = format!("the state of num_envs = {n} envs");
-        let f = |v: f64| alloc::try_vec(&what, n, v);
-        Ok(Soa {
-            x: f(0.0)?,
-            y: f(0.0)?,
-            psi: f(0.0)?,
-            u: f(0.0)?,
-            v: f(0.0)?,
-            r: f(0.0)?,
-            sin_psi: f(0.0)?,
-            cos_psi: f(1.0)?,
-            prev_a_u: f(0.0)?,
-            prev_a_r: f(0.0)?,
-            steps: alloc::try_vec(&what, n, 0)?,
-            pending: alloc::try_vec(&what, n, false)?,
-            d_u: f(0.0)?,
-            d_v: f(0.0)?,
-            d_r: f(0.0)?,
-            vc_x: f(0.0)?,
-            vc_y: f(0.0)?,
-            traj: alloc::try_vec(&what, n, traj0)?,
-            rng: alloc::try_from_fn(&what, n, |i| EnvRng::new(i as u64))?,
-            rz: alloc::try_vec(&what, m, RandomizationState::default())?,
-            coeffs: alloc::try_vec(&what, m, p.coeffs)?,
-            ctx: alloc::try_vec(&what, m, [0.0; CONTEXT_DIM])?,
-        })
+        Self::try_alloc(&SoaInit { traj0: &traj0, coeffs: p.coeffs }, n, m, &what)
+    }
+
+    /// The state of env `i`.
+    pub(super) fn state(&self, i: usize) -> State {
+        State { x: self.x[i], y: self.y[i], psi: self.psi[i], u: self.u[i], v: self.v[i], r: self.r[i] }
+    }
+
+    /// Sets the state of env `i` and its cached `sin_cos(psi)`.
+    pub(super) fn set_state(&mut self, i: usize, s: State) {
+        self.lanes().set_state(i, s);
+    }
+}
+
+impl SoaLanes<'_> {
+    /// Number of envs.
+    #[inline]
+    pub(super) fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    #[inline(always)]
+    pub(super) fn state(&self, i: usize) -> State {
+        State { x: self.x[i], y: self.y[i], psi: self.psi[i], u: self.u[i], v: self.v[i], r: self.r[i] }
+    }
+
+    /// Sets the state of env `i` and its cached `sin_cos(psi)`.
+    #[inline]
+    pub(super) fn set_state(&mut self, i: usize, s: State) {
+        self.x[i] = s.x;
+        self.y[i] = s.y;
+        self.psi[i] = s.psi;
+        self.u[i] = s.u;
+        self.v[i] = s.v;
+        self.r[i] = s.r;
+        let (sn, cs) = fastmath::sin_cos(s.psi);
+        self.sin_psi[i] = sn;
+        self.cos_psi[i] = cs;
     }
 }
 
 /// Mutable views of a contiguous range of envs: state, actions and outputs.
 pub(super) struct Lanes<'a> {
-    pub(super) x: &'a mut [f64],
-    pub(super) y: &'a mut [f64],
-    pub(super) psi: &'a mut [f64],
-    pub(super) u: &'a mut [f64],
-    pub(super) v: &'a mut [f64],
-    pub(super) r: &'a mut [f64],
-    pub(super) sn: &'a mut [f64],
-    pub(super) cs: &'a mut [f64],
-    pub(super) pau: &'a mut [f64],
-    pub(super) par: &'a mut [f64],
-    pub(super) steps: &'a mut [u32],
-    pub(super) pending: &'a mut [bool],
-    pub(super) d_u: &'a mut [f64],
-    pub(super) d_v: &'a mut [f64],
-    pub(super) d_r: &'a mut [f64],
-    pub(super) vc_x: &'a mut [f64],
-    pub(super) vc_y: &'a mut [f64],
-    pub(super) traj: &'a mut [Trajectory],
-    pub(super) rng: &'a mut [EnvRng],
-    pub(super) rz: &'a mut [RandomizationState],
-    pub(super) coeffs: &'a mut [Coeffs],
-    pub(super) ctx: &'a mut [[f64; CONTEXT_DIM]],
+    /// The per-env state.
+    pub(super) st: SoaLanes<'a>,
     pub(super) actions: &'a mut [f64],
     /// Observation rows of `od` values.
     pub(super) obs: &'a mut [f32],
@@ -132,6 +292,7 @@ pub(super) struct Lanes<'a> {
     pub(super) fin: Option<FinLanes<'a>>,
 }
 
+/// Views of the terminal outputs of [`Autoreset::SameStep`](super::Autoreset::SameStep).
 pub(super) struct FinLanes<'a> {
     pub(super) obs: &'a mut [f32],
     pub(super) od: usize,
@@ -167,56 +328,17 @@ impl<'a> Lanes<'a> {
         out: ColumnOut<'a>,
         fin: Option<FinLanes<'a>>,
     ) -> Self {
-        Lanes {
-            x: &mut st.x,
-            y: &mut st.y,
-            psi: &mut st.psi,
-            u: &mut st.u,
-            v: &mut st.v,
-            r: &mut st.r,
-            sn: &mut st.sin_psi,
-            cs: &mut st.cos_psi,
-            pau: &mut st.prev_a_u,
-            par: &mut st.prev_a_r,
-            steps: &mut st.steps,
-            pending: &mut st.pending,
-            d_u: &mut st.d_u,
-            d_v: &mut st.d_v,
-            d_r: &mut st.d_r,
-            vc_x: &mut st.vc_x,
-            vc_y: &mut st.vc_y,
-            traj: &mut st.traj,
-            rng: &mut st.rng,
-            rz: &mut st.rz,
-            coeffs: &mut st.coeffs,
-            ctx: &mut st.ctx,
-            actions,
-            obs: out.obs,
-            od,
-            reward: out.reward,
-            flags: out.flags,
-            info: out.info,
-            fin,
-        }
+        Lanes { st: st.lanes(), actions, obs: out.obs, od, reward: out.reward, flags: out.flags, info: out.info, fin }
     }
 
+    /// Number of envs.
     pub(super) fn len(&self) -> usize {
-        self.x.len()
+        self.st.len()
     }
 
+    /// The envs `[0, mid)` and `[mid, len)`.
     pub(super) fn split_at(self, mid: usize) -> (Self, Self) {
-        macro_rules! sp {
-            ($($f:ident),*) => {{
-                $(let $f = { let whole = self.$f; whole.split_at_mut(mid) };)*
-                (($($f.0,)*), ($($f.1,)*))
-            }};
-        }
-        let (
-            (x, y, psi, u, v, r, sn, cs, pau, par, steps, pending),
-            (x2, y2, psi2, u2, v2, r2, sn2, cs2, pau2, par2, steps2, pending2),
-        ) = sp!(x, y, psi, u, v, r, sn, cs, pau, par, steps, pending);
-        let ((d_u, d_v, d_r, vc_x, vc_y, traj, rng, reward), (d_u2, d_v2, d_r2, vc_x2, vc_y2, traj2, rng2, reward2)) =
-            sp!(d_u, d_v, d_r, vc_x, vc_y, traj, rng, reward);
+        let (st, st2) = self.st.split_at(mid);
         let (actions, actions2) = {
             let whole = self.actions;
             whole.split_at_mut(2 * mid)
@@ -226,9 +348,10 @@ impl<'a> Lanes<'a> {
             let whole = self.obs;
             whole.split_at_mut(mid * od)
         };
-        let (rz, rz2) = split_maybe(self.rz, mid);
-        let (coeffs, coeffs2) = split_maybe(self.coeffs, mid);
-        let (ctx, ctx2) = split_maybe(self.ctx, mid);
+        let (reward, reward2) = {
+            let whole = self.reward;
+            whole.split_at_mut(mid)
+        };
         let (flags, flags2) = split_cols(self.flags, mid);
         let (info, info2) = split_cols(self.info, mid);
         let (fin, fin2) = match self.fin {
@@ -239,92 +362,11 @@ impl<'a> Lanes<'a> {
             None => (None, None),
         };
         (
-            Lanes {
-                x,
-                y,
-                psi,
-                u,
-                v,
-                r,
-                sn,
-                cs,
-                pau,
-                par,
-                steps,
-                pending,
-                d_u,
-                d_v,
-                d_r,
-                vc_x,
-                vc_y,
-                traj,
-                rng,
-                rz,
-                coeffs,
-                ctx,
-                actions,
-                obs,
-                od,
-                reward,
-                flags,
-                info,
-                fin,
-            },
-            Lanes {
-                x: x2,
-                y: y2,
-                psi: psi2,
-                u: u2,
-                v: v2,
-                r: r2,
-                sn: sn2,
-                cs: cs2,
-                pau: pau2,
-                par: par2,
-                steps: steps2,
-                pending: pending2,
-                d_u: d_u2,
-                d_v: d_v2,
-                d_r: d_r2,
-                vc_x: vc_x2,
-                vc_y: vc_y2,
-                traj: traj2,
-                rng: rng2,
-                rz: rz2,
-                coeffs: coeffs2,
-                ctx: ctx2,
-                actions: actions2,
-                obs: obs2,
-                od,
-                reward: reward2,
-                flags: flags2,
-                info: info2,
-                fin: fin2,
-            },
+            Lanes { st, actions, obs, od, reward, flags, info, fin },
+            Lanes { st: st2, actions: actions2, obs: obs2, od, reward: reward2, flags: flags2, info: info2, fin: fin2 },
         )
     }
 
-    #[inline(always)]
-    pub(super) fn state(&self, i: usize) -> State {
-        State { x: self.x[i], y: self.y[i], psi: self.psi[i], u: self.u[i], v: self.v[i], r: self.r[i] }
-    }
-
-    /// Sets the state of env `i` and its cached `sin_cos(psi)`.
-    #[inline]
-    pub(super) fn set_state(&mut self, i: usize, s: State) {
-        self.x[i] = s.x;
-        self.y[i] = s.y;
-        self.psi[i] = s.psi;
-        self.u[i] = s.u;
-        self.v[i] = s.v;
-        self.r[i] = s.r;
-        let (sn, cs) = fastmath::sin_cos(s.psi);
-        self.sn[i] = sn;
-        self.cs[i] = cs;
-    }
-}
-
-impl Lanes<'_> {
     /// Writes env `i`'s context into the last [`CONTEXT_DIM`] values of its observation row
     /// (nothing when the context is not part of the observation).
     #[inline]
@@ -332,7 +374,7 @@ impl Lanes<'_> {
         // rows hold 17 or 27 values without the context, 39 or 49 with it
         if self.od >= OBS_DIM + CONTEXT_DIM {
             let row = &mut self.obs[(i + 1) * self.od - CONTEXT_DIM..(i + 1) * self.od];
-            for (o, c) in row.iter_mut().zip(&self.ctx[i]) {
+            for (o, c) in row.iter_mut().zip(&self.st.ctx[i]) {
                 *o = *c as f32;
             }
         }

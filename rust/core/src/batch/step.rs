@@ -239,13 +239,13 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
         act_u[k] = a[0];
         act_r[k] = a[1];
     }
-    let (x, y, psi) = (load::<_, W>(l.x, o, m), load::<_, W>(l.y, o, m), load::<_, W>(l.psi, o, m));
-    let (u, v, rr) = (load::<_, W>(l.u, o, m), load::<_, W>(l.v, o, m), load::<_, W>(l.r, o, m));
-    let (sn0, cs0) = (load::<_, W>(l.sn, o, m), load::<_, W>(l.cs, o, m));
-    let (du, dv, dr_) = (load::<_, W>(l.d_u, o, m), load::<_, W>(l.d_v, o, m), load::<_, W>(l.d_r, o, m));
-    let (vcx, vcy) = (load::<_, W>(l.vc_x, o, m), load::<_, W>(l.vc_y, o, m));
-    let (pau, par) = (load::<_, W>(l.pau, o, m), load::<_, W>(l.par, o, m));
-    let steps = load::<_, W>(l.steps, o, m);
+    let (x, y, psi) = (load::<_, W>(l.st.x, o, m), load::<_, W>(l.st.y, o, m), load::<_, W>(l.st.psi, o, m));
+    let (u, v, rr) = (load::<_, W>(l.st.u, o, m), load::<_, W>(l.st.v, o, m), load::<_, W>(l.st.r, o, m));
+    let (sn0, cs0) = (load::<_, W>(l.st.sin_psi, o, m), load::<_, W>(l.st.cos_psi, o, m));
+    let (du, dv, dr_) = (load::<_, W>(l.st.d_u, o, m), load::<_, W>(l.st.d_v, o, m), load::<_, W>(l.st.d_r, o, m));
+    let (vcx, vcy) = (load::<_, W>(l.st.vc_x, o, m), load::<_, W>(l.st.vc_y, o, m));
+    let (pau, par) = (load::<_, W>(l.st.prev_a_u, o, m), load::<_, W>(l.st.prev_a_r, o, m));
+    let steps = load::<_, W>(l.st.steps, o, m);
     // pass 1: inputs and RK4
     let mut au = [0.0; W];
     let mut ar = [0.0; W];
@@ -364,7 +364,7 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
                 }
             }
             FastTraj::PerEnv => {
-                for (k, traj) in l.traj[o..o + m].iter().enumerate() {
+                for (k, traj) in l.st.traj[o..o + m].iter().enumerate() {
                     put(k, traj.eval(tobs[k]));
                 }
             }
@@ -444,7 +444,7 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
                     v: pick(v[k], v1[k]),
                     r: pick(rr[k], r1[k]),
                 };
-                let sm = rz.measure(&mut l.rz[o + k], &s);
+                let sm = rz.measure(&mut l.st.rz[o + k], &s);
                 let (sn, cs) = fastmath::sin_cos(sm.psi);
                 let q = RefPoint { p: [px[k], py[k]], v: [rvx[k], rvy[k]], a: [rax[k], ray[k]], j: [rjx[k], rjy[k]] };
                 let ov = task::observation(&sm, sn, cs, &q, [au[k], ar[k]], &ob);
@@ -492,19 +492,19 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
     // state: a diverged step is rolled back; pending envs are committed too, the reset below
     // overwrites them
     let keep = &div;
-    commit(l.x, &x1, keep, o, m);
-    commit(l.y, &y1, keep, o, m);
-    commit(l.psi, &psi1, keep, o, m);
-    commit(l.u, &u1, keep, o, m);
-    commit(l.v, &v1, keep, o, m);
-    commit(l.r, &r1, keep, o, m);
-    commit(l.sn, &sn1, keep, o, m);
-    commit(l.cs, &cs1, keep, o, m);
-    store(l.pau, &au, o, m);
-    store(l.par, &ar, o, m);
-    store(l.steps, &steps1, o, m);
+    commit(l.st.x, &x1, keep, o, m);
+    commit(l.st.y, &y1, keep, o, m);
+    commit(l.st.psi, &psi1, keep, o, m);
+    commit(l.st.u, &u1, keep, o, m);
+    commit(l.st.v, &v1, keep, o, m);
+    commit(l.st.r, &r1, keep, o, m);
+    commit(l.st.sin_psi, &sn1, keep, o, m);
+    commit(l.st.cos_psi, &cs1, keep, o, m);
+    store(l.st.prev_a_u, &au, o, m);
+    store(l.st.prev_a_r, &ar, o, m);
+    store(l.st.steps, &steps1, o, m);
     // autoresets
-    let pending = load::<_, W>(l.pending, o, m);
+    let pending = load::<_, W>(l.st.pending_reset, o, m);
     let mut any = false;
     for k in 0..W {
         any |= pending[k] | term[k] | trunc[k];
@@ -526,13 +526,13 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
         match mode {
             Autoreset::Disabled => {}
             Autoreset::NextStep => {
-                l.pending[i] = true;
+                l.st.pending_reset[i] = true;
                 // the reset at the next step draws from the env's stream (and, for a
                 // per-episode trajectory, replaces its copy): memory no step touches, so
                 // request it now rather than miss on it then
-                prefetch(&l.rng[i]);
+                prefetch(&l.st.rng[i]);
                 if p.ref0.is_none() {
-                    prefetch(&l.traj[i]);
+                    prefetch(&l.st.traj[i]);
                 }
             }
             Autoreset::SameStep => {
@@ -579,13 +579,13 @@ impl<const W: usize> DrChunk<W> {
         let Some(rz) = &p.rz else { return };
         for k in 0..m {
             let i = o + k;
-            let st = &mut l.rz[i];
-            let t = f64::from(l.steps[i]) * p.dt;
+            let st = &mut l.st.rz[i];
+            let t = f64::from(l.st.steps[i]) * p.dt;
             self.medium[k] = rz.medium(st, t);
             let a_u = l.actions[2 * i].clamp(-1.0, 1.0);
             let a_r = l.actions[2 * i + 1].clamp(-1.0, 1.0);
             self.tau[k] = rz.actuate(st, [a_u * p.tau_u_max, a_r * p.tau_r_max]);
-            self.coeffs[k] = l.coeffs[i];
+            self.coeffs[k] = l.st.coeffs[i];
         }
     }
 }

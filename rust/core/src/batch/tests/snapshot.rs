@@ -29,6 +29,42 @@ fn randomized_snapshot_restore_reproduces_the_next_steps() {
 }
 
 #[test]
+fn the_snapshot_format_has_one_key_per_stored_buffer() {
+    // `per_env_fields!` generates the snapshot's fields: the serialised names are a format
+    // (pickles hold them), so they are spelled out here; the derived buffers are not stored
+    for (cfg, rz) in [(random_cfg(), false), (dr_cfg(), true)] {
+        let e = BatchEnv::new(cfg, 2, Autoreset::NextStep).unwrap();
+        let j = serde_json::to_value(e.snapshot()).unwrap();
+        let mut keys: Vec<&str> = j.as_object().unwrap().keys().map(String::as_str).collect();
+        keys.sort_unstable();
+        let want = [
+            "medium",
+            "pending_reset",
+            "prev_a_r",
+            "prev_a_u",
+            "psi",
+            "r",
+            "rng",
+            "rz",
+            "steps",
+            "traj",
+            "u",
+            "v",
+            "x",
+            "y",
+        ];
+        assert_eq!(keys, want);
+        assert_eq!(j["rz"].as_array().unwrap().len(), if rz { 2 } else { 0 });
+        assert_eq!(j["medium"][1].as_object().unwrap().len(), 5);
+        // an older snapshot without randomisation states still loads
+        let mut old = j.clone();
+        old.as_object_mut().unwrap().remove("rz");
+        let s: Snapshot = serde_json::from_value(old).unwrap();
+        assert_eq!(s.rz.len(), 0);
+    }
+}
+
+#[test]
 fn snapshot_restore_reproduces_the_next_steps() {
     let mut e = BatchEnv::new(random_cfg(), 4, Autoreset::NextStep).unwrap();
     let seeds = [1, 2, 3, 4];

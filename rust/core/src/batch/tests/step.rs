@@ -1,4 +1,5 @@
-//! Stepping: batch against single envs, threads and instruction sets, the fast path, rejected inputs, autoresets, divergence, panics.
+//! Stepping: the batch against single envs, threads and instruction sets, the fast path,
+//! rejected inputs, autoresets, divergence, panics.
 
 use super::*;
 
@@ -214,6 +215,34 @@ fn invalid_pinned_state_changes_nothing() {
     let bad = State { x: f64::NAN, ..State::default() };
     assert!(e.reset_env(0, Some(6), Some(bad), &mut b.soa()).is_err());
     assert_eq!((e.state(0).unwrap(), e.rng(0).unwrap().clone()), before);
+}
+
+#[test]
+fn a_rejected_pinned_reset_restores_every_per_env_buffer() {
+    // with randomisation (its buffers and the derived context and plant) and mid-episode: a
+    // copy taken before the rejected reset and the batch step on identically, bit for bit
+    let mut e = BatchEnv::new(v1_dr_cfg(), 3, Autoreset::NextStep).unwrap();
+    let _ = rollout(&mut e, &[7, 8, 9], 4);
+    let mut copy = e.clone();
+    let od = e.obs_dim();
+    let mut b = Bufs::with_obs_dim(3, od);
+    let bad = State { u: f64::INFINITY, ..e.state(1).unwrap() };
+    assert!(e.reset_env(1, Some(60), Some(bad), &mut b.soa()).is_err());
+    assert_eq!(e.snapshot(), copy.snapshot());
+    assert_eq!(e.context(1).unwrap(), copy.context(1).unwrap());
+    let mut c = Bufs::with_obs_dim(3, od);
+    for k in 0..20 {
+        let a: Vec<f64> = (0..6).map(|j| ((k * 6 + j) as f64 * 0.71).sin()).collect();
+        e.actions_mut().copy_from_slice(&a);
+        copy.actions_mut().copy_from_slice(&a);
+        e.step(&mut b.soa(), None).unwrap();
+        copy.step(&mut c.soa(), None).unwrap();
+        assert_eq!(b.obs, c.obs, "step {k}");
+        assert_eq!(
+            b.info.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            c.info.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+        );
+    }
 }
 
 #[test]
