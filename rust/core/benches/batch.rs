@@ -11,9 +11,10 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, SoaOut};
-use auv_core::control::{BaselinePolicy, ControllerParams};
+use auv_core::control::ControllerParams;
 use auv_core::dynamics::ModelParams;
 use auv_core::parallel::ThreadSetting;
+use auv_core::policy::BaselinePolicy;
 use auv_core::task::{TaskConfig, FLAG_DIM, INFO_DIM, OBS_DIM};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
@@ -128,7 +129,7 @@ fn policy(c: &mut Criterion) {
         })
     });
     // the same rows through `PolicyBatch::act` (what the Python predictors call)
-    let mut batch = auv_core::control::PolicyBatch::new(pol, n).expect("valid");
+    let mut batch = auv_core::policy::PolicyBatch::new(pol, n).expect("valid");
     let mut actions = vec![0f32; 2 * n];
     g.bench_function("nftsm_policy_batch", |bench| {
         bench.iter(|| batch.act(black_box(&b.obs), None, &mut actions).expect("valid"))

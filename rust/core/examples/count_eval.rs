@@ -4,9 +4,10 @@
 //! episode of `steps` steps each, with the given SIMD level (0 portable, 1 AVX2, 2 AVX-512;
 //! valgrind runs AVX2 at most). `cargo run --release --example count_eval -- [n] [steps] [simd]`.
 use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, EVAL_DIM};
-use auv_core::control::{BaselinePolicy, ControllerParams};
+use auv_core::control::ControllerParams;
 use auv_core::dynamics::ModelParams;
 use auv_core::parallel::ThreadSetting;
+use auv_core::policy::BaselinePolicy;
 use auv_core::task::TaskConfig;
 
 fn main() {

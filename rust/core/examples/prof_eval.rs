@@ -7,9 +7,10 @@
 use std::time::Instant;
 
 use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, SoaOut, EVAL_DIM, LANES};
-use auv_core::control::{BaselinePolicy, ControllerMemory, ControllerParams};
+use auv_core::control::{ControllerMemory, ControllerParams};
 use auv_core::dynamics::ModelParams;
 use auv_core::parallel::ThreadSetting;
+use auv_core::policy::BaselinePolicy;
 use auv_core::task::{TaskConfig, FLAG_DIM, INFO_DIM, OBS_DIM};
 
 /// One decision per row (chunks of `LANES`), `reps` times; returns a checksum.

@@ -42,12 +42,13 @@ use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use crate::alloc;
-use crate::control::{BaselinePolicy, ControllerMemory};
+use crate::control::ControllerMemory;
 use crate::disturbances::{ContextSpec, RandomizationState, Randomizer, CONTEXT_DIM};
 use crate::dynamics::{rk4_step_with, Coeffs, Input, Medium, State};
 use crate::error::{AuvError, Result};
 use crate::fastmath;
 use crate::parallel::{PartSlot, ThreadSetting, Threads, MAX_THREADS};
+use crate::policy::BaselinePolicy;
 use crate::rng::EnvRng;
 use crate::simd::simd_dispatch;
 pub use crate::simd::SimdLevel;
@@ -2082,17 +2083,7 @@ impl BatchEnv {
     }
 }
 
-/// The interrupt check of a long computation: called on the calling thread about every
-/// [`POLL_INTERVAL`]; returning true stops it with [`AuvError::Interrupted`].
-pub type InterruptCheck<'a> = &'a (dyn Fn() -> bool + Sync);
-
-/// How often a long computation calls its [`InterruptCheck`] (at most; the clock is read
-/// every [`POLL_WORK`] env-steps).
-pub const POLL_INTERVAL: std::time::Duration = std::time::Duration::from_millis(20);
-
-/// Env-steps between two readings of the clock by an interruptible computation (about 0.2 ms
-/// of stepping).
-pub const POLL_WORK: usize = 4096;
+pub use crate::interrupt::{InterruptCheck, POLL_INTERVAL, POLL_WORK};
 
 /// Per-episode accumulators of one env during [`BatchEnv::evaluate`].
 #[derive(Debug, Clone, Copy, Default)]

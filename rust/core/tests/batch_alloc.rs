@@ -12,10 +12,11 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use auv_core::batch::{Autoreset, BatchEnv, SoaFinalOut, SoaOut, EVAL_DIM};
-use auv_core::control::{BaselinePolicy, ControllerParams};
+use auv_core::control::ControllerParams;
 use auv_core::disturbances::{DisturbanceSpec, RandomizationConfig};
 use auv_core::dynamics::ModelParams;
 use auv_core::parallel::ThreadSetting;
+use auv_core::policy::BaselinePolicy;
 use auv_core::rng::EnvRng;
 use auv_core::task::{TaskConfig, FLAG_DIM, INFO_DIM, OBS_DIM};
 use auv_core::trajectories::{RandomSmoothSpec, TrajectorySpec};

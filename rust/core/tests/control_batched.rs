@@ -5,9 +5,10 @@
 #![allow(clippy::unwrap_used)]
 
 use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, EVAL_DIM, TRACE_DIM};
-use auv_core::control::{BaselinePolicy, ControllerParams};
+use auv_core::control::ControllerParams;
 use auv_core::dynamics::ModelParams;
 use auv_core::parallel::ThreadSetting;
+use auv_core::policy::BaselinePolicy;
 use auv_core::task::TaskConfig;
 
 /// Per-env statistics (`EVAL_DIM × E` values) and traces of `evaluate`, as bits, for envs

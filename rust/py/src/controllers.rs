@@ -10,10 +10,10 @@
 use std::collections::BTreeMap;
 
 use auv_core::control::{
-    convergence_time as core_convergence_time, simulate_interruptible, BaselinePolicy, ControllerMemory,
-    ControllerParams, PolicyBatch, PolicyStats, Trace,
+    convergence_time as core_convergence_time, simulate_interruptible, ControllerMemory, ControllerParams, Trace,
 };
 use auv_core::dynamics::{ActuatorLimits, Medium, ModelParams, State};
+use auv_core::policy::{BaselinePolicy, PolicyBatch, PolicyStats};
 use auv_core::task::OBS_DIM;
 use auv_core::trajectories::Trajectory;
 use auv_core::AuvError;
@@ -47,7 +47,7 @@ fn contiguous<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
 }
 
 /// NFTSM or NTSMC (by its parameters) acting on `num_envs` envs from their observations, with
-/// one controller memory per env (see `auv_core::control::PolicyBatch`).
+/// one controller memory per env (see `auv_core::policy::PolicyBatch`).
 #[pyclass(module = "auv_gym._core")]
 pub struct Controller {
     batch: PolicyBatch,

@@ -13,10 +13,11 @@
 use auv_core::batch::{
     Autoreset, BatchEnv, ColumnOut, SimdLevel, Snapshot, SoaFinalOut, SoaOut, EVAL_DIM, EVAL_NAMES, TRACE_DIM,
 };
-use auv_core::control::{BaselinePolicy, ControllerParams};
+use auv_core::control::ControllerParams;
 use auv_core::disturbances::{ContextSpec, CONTEXT_DIM};
 use auv_core::dynamics::{ModelParams, State};
 use auv_core::parallel::ThreadSetting;
+use auv_core::policy::BaselinePolicy;
 use auv_core::task::{TaskConfig, FLAG_DIM, INFO_DIM};
 use auv_core::{alloc, AuvError};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};

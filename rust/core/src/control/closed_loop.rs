@@ -3,11 +3,12 @@
 
 use std::time::Instant;
 
-use super::nftsm::{control, ControllerInput, ControllerMemory};
+use super::input::ControllerInput;
+use super::nftsm::{control, ControllerMemory};
 use super::params::ControllerParams;
-use crate::batch::{InterruptCheck, POLL_INTERVAL, POLL_WORK};
 use crate::dynamics::{rk4_step, ActuatorLimits, Input, Medium, ModelParams, State};
 use crate::error::{check_range_open_lo, AuvError, Result};
+use crate::interrupt::{InterruptCheck, POLL_INTERVAL, POLL_WORK};
 use crate::trajectories::Trajectory;
 
 /// A recorded closed-loop run: one entry per recorded sample, all vectors the same length.
@@ -152,7 +153,7 @@ pub fn simulate(
     simulate_interruptible(plant, nominal, p, traj, medium, init, dt, horizon_s, limits, record_every, None)
 }
 
-/// [`simulate`] that calls `interrupt` about every [`crate::batch::POLL_INTERVAL`] and stops
+/// [`simulate`] that calls `interrupt` about every [`crate::interrupt::POLL_INTERVAL`] and stops
 /// with [`AuvError::Interrupted`] when it returns true.
 ///
 /// # Errors

@@ -6,7 +6,7 @@
 //! derivatives. The vehicle velocity in {I} is the model kinematics `x' = u cos psi - v sin psi`,
 //! `y' = u sin psi + v cos psi` (SPEC §1; an ocean current is not known to the controller).
 
-use super::nftsm::ControllerInput;
+use super::input::ControllerInput;
 use crate::fastmath::tanh_sech2;
 
 /// The DVTER gains of eq. (15): `g_x, g_y` [m/s], `h_x, h_y` [1/s], all > 0.

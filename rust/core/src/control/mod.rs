@@ -2,6 +2,8 @@
 //! law, the nonsingular fast terminal sliding-mode controller (NFTSM) and its baseline NTSMC,
 //! plus a closed-loop simulator for reproducing the paper's cases (SPEC §6).
 //!
+//! - [`input`]: [`ControllerInput`], what every law reads (errors, heading, velocities,
+//!   reference derivatives).
 //! - [`dvter`]: desired velocities `u_d, v_d` (eq. 15) and their derivatives `u_d', v_d'`
 //!   (eq. 26), `v_d'' = T - u_d r'` (eq. 27, SPEC §3).
 //! - [`params`]: [`ControllerParams`] with the paper's cases and validation (SPEC §4, §6).
@@ -9,6 +11,9 @@
 //!   `tau_r` in the nonsingular form of SPEC §4 ([`control`]), with the controller memory
 //!   `u~_e` ([`ControllerMemory`]).
 //! - [`closed_loop`]: [`simulate`] (SPEC §6 protocol) and [`convergence_time`].
+//!
+//! The laws know no observation layout, batch or policy: the adaptor from the observation to
+//! these laws is [`crate::policy`], one layer up.
 //!
 //! **NTSMC reading.** The paper's baseline, the NTSMC of its ref. \[21\] (Elmokadem et al. 2017),
 //! is not printed in the paper. Following SPEC §5 it is defined here as the same surfaces and
@@ -20,17 +25,17 @@
 
 pub mod closed_loop;
 pub mod dvter;
+pub mod input;
 pub mod nftsm;
 pub mod params;
-pub mod policy;
 
 use crate::fastmath;
 
 pub use closed_loop::{convergence_time, simulate, simulate_interruptible, Trace};
 pub use dvter::{desired_velocity, second_order_terms, v_d_ddot, DesiredVelocity, DvterGains, SecondOrderTerms};
-pub use nftsm::{control, ControlOutput, ControllerInput, ControllerMemory};
+pub use input::ControllerInput;
+pub use nftsm::{control, ControlOutput, ControllerMemory};
 pub use params::ControllerParams;
-pub use policy::{input_from_obs, BaselinePolicy, Decision, DecisionLanes, PolicyBatch, PolicyStats, MAX_POLICY_ROWS};
 
 /// `sig^a(x) = |x|^a sign(x)` (SPEC "Notation"; the paper's `x^(p/q)` for odd `p, q`).
 ///

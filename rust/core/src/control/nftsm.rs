@@ -2,58 +2,10 @@
 //! `alpha1 = alpha2 = 0`, the NTSMC baseline (SPEC §5).
 
 use super::dvter::{desired_velocity, second_order_terms};
+use super::input::ControllerInput;
 use super::params::ControllerParams;
 use super::{abs_pow_with, sig_with, CheckedPow, PowMode};
-use crate::dynamics::{Coeffs, State};
-use crate::trajectories::RefPoint;
-
-/// What the control law needs, all of it available in the env's observation: tracking errors,
-/// heading as `(sin psi, cos psi)`, body velocities and the reference derivatives. The
-/// controller never sees the absolute position.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct ControllerInput {
-    /// `x_e = x - x_d` \[m\] (eq. 7).
-    pub x_e: f64,
-    /// `y_e = y - y_d` \[m\] (eq. 8).
-    pub y_e: f64,
-    /// `sin psi` [-].
-    pub sin_psi: f64,
-    /// `cos psi` [-].
-    pub cos_psi: f64,
-    /// Surge `u` [m/s].
-    pub u: f64,
-    /// Sway `v` [m/s].
-    pub v: f64,
-    /// Yaw rate `r` [rad/s].
-    pub r: f64,
-    /// Reference velocity `(x_d', y_d')` [m/s].
-    pub ref_v: [f64; 2],
-    /// Reference acceleration `(x_d'', y_d'')` [m/s²].
-    pub ref_a: [f64; 2],
-    /// Reference jerk `(x_d''', y_d''') = (A, B)` [m/s³].
-    pub ref_j: [f64; 2],
-}
-
-impl ControllerInput {
-    /// Builds the input from a vehicle state and the reference point at the same time
-    /// (`x_e = x - x_d`, `y_e = y - y_d`, eqs. 7-8).
-    #[inline]
-    pub fn from_state(s: &State, r: &RefPoint) -> Self {
-        let (sin_psi, cos_psi) = s.psi.sin_cos();
-        ControllerInput {
-            x_e: s.x - r.p[0],
-            y_e: s.y - r.p[1],
-            sin_psi,
-            cos_psi,
-            u: s.u,
-            v: s.v,
-            r: s.r,
-            ref_v: r.v,
-            ref_a: r.a,
-            ref_j: r.j,
-        }
-    }
-}
+use crate::dynamics::Coeffs;
 
 /// Controller memory, explicit and reset per episode: the integral `u~_e` of SPEC §4
 /// (`u~_e = u~_e(0) + integral_0^t u_e dt`) and diagnostics. Start an episode with
@@ -154,7 +106,7 @@ pub struct ControlOutput {
 /// (within 1.5, 2.5 and 4 ulp); the fast terms share their power with `G1, G2`
 /// (`sig^gamma1(x) = x |x|^(gamma1 - 1)`), and the divisions by constants (`beta gamma2`,
 /// `phi`, `M1`, `g_x`, `g_y`) are products with their reciprocals, so the only division by a
-/// signal is the guarded one. The batched controller ([`super::BaselinePolicy::act_lanes`])
+/// signal is the guarded one. The batched controller ([`crate::policy::BaselinePolicy::act_lanes`])
 /// runs this same law, vectorised, and takes bit-identical decisions.
 #[inline]
 pub fn control(c: &Coeffs, p: &ControllerParams, mem: &ControllerMemory, inp: &ControllerInput) -> ControlOutput {
@@ -228,7 +180,7 @@ pub(crate) fn control_with<P: PowMode>(
 mod tests {
     use super::*;
     use crate::control::{abs_pow, sat, sig};
-    use crate::dynamics::{derivative, Input, Medium, ModelParams};
+    use crate::dynamics::{derivative, Input, Medium, ModelParams, State};
     use crate::trajectories::{Circle, Line};
 
     /// On the nominal model the commanded `u_e'` and `v_e''` are realised exactly: check
