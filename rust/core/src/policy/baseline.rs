@@ -1,6 +1,7 @@
-//! [`BaselinePolicy`]: NFTSM or NTSMC acting from the observation, at the env's control period,
-//! within the env's actuator limits, on the nominal model; one env ([`BaselinePolicy::act`]) or
-//! `W` envs as vectorised lanes ([`BaselinePolicy::act_lanes`]), bit for bit the same.
+//! [`BaselinePolicy`]: the NFTSM or NTSMC law acting from the observation, at the env's control
+//! period, within the env's actuator limits, on the nominal model; one env
+//! ([`BaselinePolicy::act`]) or `W` envs as vectorised lanes ([`BaselinePolicy::act_lanes`]), bit
+//! for bit the same.
 
 use super::decision::{Decision, DecisionLanes};
 use super::observation::input_from_obs;
