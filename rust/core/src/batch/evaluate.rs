@@ -14,9 +14,10 @@ use super::step::LANES;
 use super::threads::{run_lanes, split_parts, split_point, SPLIT};
 use super::{Autoreset, BatchEnv, InterruptCheck, POLL_INTERVAL, POLL_WORK};
 use crate::alloc;
-use crate::control::{BaselinePolicy, ControllerMemory};
+use crate::control::ControllerMemory;
 use crate::error::{AuvError, Result};
 use crate::parallel::{PartSlot, Threads, MAX_THREADS};
+use crate::policy::BaselinePolicy;
 use crate::simd::simd_dispatch;
 use crate::task::{TaskConfig, FLAG_DIM, INFO_DIM, OBS_DIM};
 

@@ -1,12 +1,14 @@
 //! What the step reads but never writes, derived from the configuration once.
 
-use super::reset::CTX_D_MEAN;
 use crate::disturbances::{ContextSpec, Randomizer};
 use crate::dynamics::Coeffs;
 use crate::error::Result;
 use crate::simd::SimdLevel;
 use crate::task::{Envelope, ObservationSpec, RewardWeights, TaskConfig, EXT_DIM, OBS_DIM};
 use crate::trajectories::{Circle, Lemniscate, Line, RefPoint, Trajectory, TrajectorySpec};
+
+/// Index of `d_u_mean` in the context ([`crate::disturbances::CONTEXT_NAMES`]).
+pub(super) const CTX_D_MEAN: usize = 8;
 
 /// The reference evaluated inside the vectorised pass: one fixed analytic trajectory shared
 /// by every env, or each env's own (evaluated env by env).

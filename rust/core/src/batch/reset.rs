@@ -5,7 +5,7 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::buffers::{obs_row, ColumnOut, SoaOut};
-use super::params::Params;
+use super::params::{Params, CTX_D_MEAN};
 use super::soa::Lanes;
 use super::step::pos_error;
 use super::BatchEnv;
@@ -83,9 +83,6 @@ impl Lanes<'_> {
         }
     }
 }
-
-/// Index of `d_u_mean` in the context ([`crate::disturbances::CONTEXT_NAMES`]).
-pub(super) const CTX_D_MEAN: usize = 8;
 
 /// The context of an episode: [`Randomizer::context`] with the task's constant disturbance
 /// `d` added to the mean accelerations (so the context holds the total mean disturbance).
