@@ -22,7 +22,7 @@ from typing import Any
 import gymnasium as gym
 
 from auv_gym import _core
-from auv_gym.config import build_config, default_config
+from auv_gym.config import build_config, check_config, default_config, merge_config
 from auv_gym.controllers import NFTSM, NTSMC
 from auv_gym.envs.tracking import EXT_NAMES, INFO_NAMES, OBS_NAMES, TrackingEnv
 
@@ -65,9 +65,10 @@ ENV_IDS: tuple[str, ...] = tuple(PRESETS)
 
 
 def _default_steps(kwargs: dict[str, Any]) -> int:
-    """The episode length in steps of a preset: ``round(horizon_s / dt_s)``."""
-    cfg = build_config(**kwargs)
-    return round(float(cfg["horizon_s"]) / float(cfg["dt_s"]))
+    """The episode length in steps of a preset: ``round(horizon_s / dt_s)``, as the kernel
+    derives it."""
+    steps: int = check_config(merge_config(**kwargs))[1]["max_steps"]
+    return steps
 
 
 def _register() -> None:

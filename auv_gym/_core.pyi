@@ -1,12 +1,13 @@
 """Type stubs of the compiled extension ``auv_gym._core`` (rust/py)."""
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any, final
 
 import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "CONFIG_MAX_DEPTH",
     "CONTEXT_DIM",
     "CONTEXT_NAMES",
     "EVAL_NAMES",
@@ -19,14 +20,15 @@ __all__ = [
     "Controller",
     "Kernel",
     "__version__",
+    "check_config",
+    "config_fields",
     "controller_preset_json",
     "controller_preset_names",
     "convergence_time",
-    "default_config_json",
-    "default_random_family_json",
+    "default_config",
+    "default_random_family",
     "eval_trajectory_json",
     "simulate_closed_loop",
-    "validate_config_json",
     "validate_controller_json",
 ]
 
@@ -40,17 +42,21 @@ EVAL_NAMES: list[str]
 CONTEXT_DIM: int
 CONTEXT_NAMES: list[str]
 PARALLEL_MIN_ENVS: int
+CONFIG_MAX_DEPTH: int
 
-def default_config_json() -> str: ...
-def default_random_family_json() -> str: ...
-def validate_config_json(config_json: str) -> str: ...
+def check_config(config: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]: ...
+def default_config() -> dict[str, Any]: ...
+def default_random_family() -> dict[str, Any]: ...
+def config_fields() -> dict[str, list[str]]: ...
 def eval_trajectory_json(trajectory_json: str, t: list[float]) -> list[list[float]]: ...
 
 @final
 class Kernel:
     def __new__(
-        cls, config_json: str, num_envs: int, autoreset: str = "disabled", num_threads: int | None = None
+        cls, config: Mapping[str, Any], num_envs: int, autoreset: str = "disabled", num_threads: int | None = None
     ) -> Kernel: ...
+    def config(self) -> dict[str, Any]: ...
+    def derived(self) -> dict[str, Any]: ...
     @property
     def num_envs(self) -> int: ...
     @property
@@ -70,7 +76,6 @@ class Kernel:
     def context_mode(self) -> str: ...
     def context(self, i: int) -> list[float] | None: ...
     def contexts_into(self, out: NDArray[np.float64]) -> bool: ...
-    def config_json(self) -> str: ...
     def reset_env_cols(
         self,
         i: int,
@@ -120,8 +125,8 @@ class Kernel:
     def episode_ended(self, ended: bool | None) -> None: ...
     def evaluate_baseline(
         self,
-        params_json: str,
-        nominal_json: str | None = None,
+        params: Mapping[str, Any],
+        nominal: Mapping[str, Any] | None = None,
         episodes_per_env: int = 1,
         seeds: list[int] | None = None,
         record_trace: bool = False,
@@ -135,7 +140,7 @@ class Kernel:
     def reference(self, i: int, t: float) -> list[float]: ...
     def snapshot_json(self) -> str: ...
     def restore_json(self, snapshot: str) -> None: ...
-    def __getnewargs__(self) -> tuple[str, int, str, int | None]: ...
+    def __getnewargs__(self) -> tuple[dict[str, Any], int, str, int | None]: ...
     def __getstate__(self) -> str: ...
     def __setstate__(self, state: str) -> None: ...
 

@@ -1,11 +1,16 @@
 """Task configuration: named presets and the keyword arguments of the envs.
 
-The Rust kernel owns the defaults (``auv_gym._core.default_config_json()``) and validates
-every range; this module maps keyword arguments onto that configuration, fills the fields a
-partial sub-dict leaves out with the defaults of its ``kind`` (:data:`DISTURBANCE_DEFAULTS`,
-:data:`TRAJECTORY_DEFAULTS`, :data:`INIT_DEFAULTS`), rejects fields the kind does not take with
-``ValueError`` and wrong *types* with ``TypeError`` before anything reaches Rust. Range errors
-come back from Rust as ``ValueError`` naming the field, the value and the allowed range.
+The Rust kernel owns the defaults (``auv_gym._core.default_config()``), the types and every
+range; this module maps keyword arguments onto that configuration (:func:`merge_config`),
+fills the fields a partial sub-dict leaves out with the defaults of its ``kind``
+(:data:`DISTURBANCE_DEFAULTS`, :data:`TRAJECTORY_DEFAULTS`, :data:`INIT_DEFAULTS`) and rejects
+fields the kind does not take with ``ValueError``. The dict then crosses into Rust once, as
+Python objects (no JSON text), and is validated there once (:func:`check_config`): a wrong
+type raises ``TypeError``, a value out of range ``ValueError``, each naming the field's dotted
+path (``trajectory.trajectory.num_legs``), the value and the allowed range; the normalised
+configuration comes back with the values derived from it (episode length, observation and
+reward bounds, render fps). The ``TypedDict`` :class:`TaskConfig` and its parts describe the
+schema; a test compares their fields with the kernel's (:func:`schema_diff`).
 
 Scalars follow one rule everywhere (:func:`as_real`, :func:`as_int`, :func:`check_seed`): a real
 number is any :class:`numbers.Real` (Python or NumPy scalars, ``np.float32`` included), an
@@ -15,11 +20,9 @@ integer any :class:`numbers.Integral` (``np.int64`` included); ``bool`` is neith
 from __future__ import annotations
 
 import copy
-import json
 import math
-import re
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Literal, TypedDict, get_args, get_type_hints, is_typeddict
 
 from gymnasium.vector import AutoresetMode
 
@@ -30,7 +33,7 @@ from auv_gym._checks import _U32_MAX, _brief, as_int, as_real, check_seed, fmt_n
 from auv_gym._checks import MAX_DEPTH as MAX_DEPTH
 from auv_gym._checks import check_types as check_types
 from auv_gym._checks import plain as plain
-from auv_gym.randomization import resolve
+from auv_gym.randomization import DisturbanceSpec, RandomizationConfig, resolve
 
 __all__ = [
     "DISTURBANCE_DEFAULTS",
@@ -41,14 +44,192 @@ __all__ = [
     "TASK_VERSIONS",
     "TRAJECTORY_DEFAULTS",
     "TRAJECTORY_PRESETS",
+    "EnvelopeDict",
+    "InitDict",
+    "LimitsDict",
+    "ModelParamsDict",
+    "RandomFamilyDict",
+    "RewardDict",
+    "TaskConfig",
+    "TrajectoryDict",
+    "TrajectorySourceDict",
     "as_int",
     "as_real",
     "build_config",
+    "check_config",
     "check_seed",
     "default_config",
     "fmt_num",
+    "merge_config",
     "parse_autoreset_mode",
+    "schema_diff",
+    "typed_fields",
 ]
+
+class TrajectoryDict(TypedDict, total=False):
+    """A concrete trajectory: ``{"kind": ...}`` plus the kind's fields (see
+    :data:`TRAJECTORY_DEFAULTS`; ``random_smooth`` is what a random family draws, as
+    ``TrackingEnv.trajectory`` returns it)."""
+
+    kind: Literal["line", "circle", "lemniscate", "lawnmower", "random_smooth"]
+    x0_m: float
+    y0_m: float
+    speed_m_s: float
+    direction_rad: float
+    cx_m: float
+    cy_m: float
+    radius_m: float
+    omega_rad_s: float
+    phase_rad: float
+    half_width_m: float
+    height_m: float
+    leg_length_m: float
+    spacing_m: float
+    num_legs: int
+    turn_duration_s: float
+    first_turn_left: bool
+    num_harmonics: int
+    along_amp_m: list[float]
+    along_omega_rad_s: list[float]
+    along_phase_rad: list[float]
+    lateral_amp_m: list[float]
+    lateral_omega_rad_s: list[float]
+    lateral_phase_rad: list[float]
+
+
+class RandomFamilyDict(TypedDict, total=False):
+    """The family random smooth references are drawn from (:func:`default_family`)."""
+
+    speed_min_m_s: float
+    speed_max_m_s: float
+    accel_max_m_s2: float
+    curvature_max_1_m: float
+    num_harmonics: int
+    period_min_s: float
+    period_max_s: float
+    intensity_min: float
+
+
+class TrajectorySourceDict(TypedDict, total=False):
+    """``{"source": "fixed", "trajectory": ...}`` or ``{"source": "random", "family": ...}``."""
+
+    source: Literal["fixed", "random"]
+    trajectory: TrajectoryDict
+    family: RandomFamilyDict
+
+
+class ModelParamsDict(TypedDict):
+    """The plant's parameters (:data:`PARAMS_PRESETS`)."""
+
+    m_kg: float
+    iz_kgm2: float
+    xu_kg_s: float
+    yv_kg_s: float
+    nr_kgm2_s: float
+    xu_dot_kg: float
+    yv_dot_kg: float
+    nr_dot_kgm2: float
+
+
+class LimitsDict(TypedDict):
+    """Actuator limits [N], [N m]."""
+
+    tau_u_max_n: float
+    tau_r_max_nm: float
+
+
+class EnvelopeDict(TypedDict):
+    """The operating envelope of the body velocities."""
+
+    u_max_m_s: float
+    v_max_m_s: float
+    r_max_rad_s: float
+
+
+class RewardDict(TypedDict, total=False):
+    """The reward's weights and scale, and what its heading term compares."""
+
+    w_track: float
+    w_heading: float
+    w_effort: float
+    w_smooth: float
+    track_scale_m: float
+    heading: Literal["course", "body"]
+
+
+class InitDict(TypedDict, total=False):
+    """The initial-state distribution (:data:`INIT_DEFAULTS`)."""
+
+    kind: Literal["random", "fixed"]
+    pos_offset_max_m: float
+    heading_offset_max_rad: float
+    u_min_m_s: float
+    u_max_m_s: float
+    x_m: float
+    y_m: float
+    psi_rad: float
+    u_m_s: float
+    v_m_s: float
+    r_rad_s: float
+
+
+class TaskConfig(TypedDict, total=False):
+    """The whole task configuration, as :func:`build_config` returns it and the kernel reads
+    it (the Rust schema ``auv_core::task::TaskConfig``; :func:`schema_diff` compares the two)."""
+
+    trajectory: TrajectorySourceDict
+    disturbance: DisturbanceSpec
+    params: ModelParamsDict
+    limits: LimitsDict
+    dt_s: float
+    substeps: int
+    horizon_s: float
+    lost_track_m: float
+    envelope: EnvelopeDict
+    reward: RewardDict
+    init: InitDict
+    randomization: RandomizationConfig
+    observation: Literal["base", "extended"]
+
+
+def _typed_dicts(annotation: Any) -> list[Any]:
+    """The ``TypedDict`` classes an annotation names (itself, or the members of a union)."""
+    if is_typeddict(annotation):
+        return [annotation]
+    return [a for a in get_args(annotation) if is_typeddict(a)]
+
+
+def typed_fields(root: Any = None, path: str = "") -> dict[str, set[str]]:
+    """The fields of the ``TypedDict`` ``root`` (default :class:`TaskConfig`) and of every
+    ``TypedDict`` inside it, by dotted path (``""`` is the top level), as
+    ``_core.config_fields()`` lists the Rust schema's."""
+    root = TaskConfig if root is None else root
+    hints = get_type_hints(root)
+    out: dict[str, set[str]] = {path: set(hints)}
+    for name, annotation in hints.items():
+        for sub in _typed_dicts(annotation):
+            for p, fields in typed_fields(sub, f"{path}.{name}" if path else name).items():
+                out.setdefault(p, set()).update(fields)
+    return out
+
+
+def schema_diff(rust: Mapping[str, Any] | None = None, typed: Mapping[str, set[str]] | None = None) -> list[str]:
+    """Where the Python ``TypedDict`` classes (:func:`typed_fields`) and the Rust schema
+    (``_core.config_fields()``) differ, one line per path; empty when they agree."""
+    rust_fields = {p: set(f) for p, f in (_core.config_fields() if rust is None else rust).items()}
+    typed_map = typed_fields() if typed is None else {p: set(f) for p, f in typed.items()}
+    out = []
+    for p in sorted(set(rust_fields) | set(typed_map)):
+        r, t = rust_fields.get(p), typed_map.get(p)
+        where = p or "(top level)"
+        if r is None:
+            out.append(f"{where}: a TypedDict that the Rust schema does not have")
+        elif t is None:
+            out.append(f"{where}: in the Rust schema ({sorted(r)}) but no TypedDict describes it")
+        elif r != t:
+            out.append(f"{where}: only in Rust {sorted(r - t)}, only in the TypedDict {sorted(t - r)}")
+    return out
+
 
 #: The paper's line (cases 1 and 3): x_d = 0.5 t + 1, y_d = 0.25 t + 0.5.
 PAPER_LINE: dict[str, Any] = {
@@ -138,7 +319,7 @@ _SCALARS = ("tau_u_max_n", "tau_r_max_nm", "dt_s", "horizon_s", "lost_track_m")
 
 def default_config() -> dict[str, Any]:
     """The default configuration (``auv_gym/Tracking-v0``) as a plain dict."""
-    cfg: dict[str, Any] = json.loads(_core.default_config_json())
+    cfg: dict[str, Any] = _core.default_config()
     return cfg
 
 
@@ -218,7 +399,7 @@ def _trajectory(spec: Any, field: str = "trajectory") -> dict[str, Any]:
 
 def default_family() -> dict[str, Any]:
     """The random-trajectory family of ``RandomTracking-v0``."""
-    fam: dict[str, Any] = json.loads(_core.default_random_family_json())
+    fam: dict[str, Any] = _core.default_random_family()
     return fam
 
 
@@ -256,9 +437,10 @@ TASK_VERSIONS: dict[int, dict[str, Any]] = {
 }
 
 
-def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[str, Any]:
-    """The full configuration dict for keyword arguments, merged over ``base`` (default:
-    :func:`default_config`). Validated by the Rust kernel.
+def merge_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[str, Any]:
+    """The configuration dict for keyword arguments, merged over ``base`` (default:
+    :func:`default_config`), not yet validated: :func:`build_config` and the envs' kernels
+    validate it, once, in Rust.
 
     Keyword arguments: ``trajectory`` (preset name or dict), ``disturbance`` (``"none"``,
     ``"paper"``, ``"random"`` or dict), ``params`` (``"paper"``, ``"prestero"`` or a partial
@@ -271,8 +453,9 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
     ``horizon_s``, ``lost_track_m``.
 
     Raises:
-        TypeError: an unknown keyword or a value of the wrong type.
-        ValueError: a value outside its allowed range (the message names the field).
+        TypeError: an unknown keyword, or a keyword of the wrong type (the configuration's own
+            fields are checked by the kernel).
+        ValueError: an unknown preset, kind or field of a kind.
     """
     cfg = copy.deepcopy(dict(base)) if base is not None else default_config()
     version = as_int(kwargs.pop("task_version", 0), "task_version")
@@ -320,49 +503,30 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
             cfg[key] = as_real(value, key)
         else:
             raise TypeError(f"unexpected keyword argument {_brief(key)}")
-    cfg = plain(cfg, "")  # names every non-finite number too, so the JSON below is valid
-    try:
-        validated: dict[str, Any] = json.loads(_core.validate_config_json(json.dumps(cfg, allow_nan=False)))
-    except (TypeError, ValueError) as e:
-        # serde names a position in the JSON, not a field: name the field instead
-        m = re.search(r" at line 1 column (\d+)$", str(e))
-        field = _field_at(cfg, int(m.group(1))) if m else None
-        if m is None or field is None:
-            raise
-        raise type(e)(f"{str(e)[: m.start()]} (in {field})") from None
-    return validated
+    return cfg
 
 
-def _spans(value: Any, path: str, start: int, out: list[tuple[int, int, str]]) -> int:
-    """Appends ``(start, end, dotted path)`` of ``value`` and of everything inside it, as
-    ``json.dumps`` lays it out from offset ``start``; returns the end offset."""
-    if isinstance(value, dict):
-        pos = start + 1
-        for i, (k, v) in enumerate(value.items()):
-            pos += 2 if i else 0
-            key_start = pos
-            pos += len(json.dumps(k)) + 2
-            sub = f"{path}.{k}" if path else str(k)
-            pos = _spans(v, sub, pos, out)
-            out.append((key_start, pos, sub))
-        end = pos + 1
-    elif isinstance(value, list):
-        pos = start + 1
-        for i, v in enumerate(value):
-            pos += 2 if i else 0
-            pos = _spans(v, f"{path}[{i}]", pos, out)
-        end = pos + 1
-    else:
-        end = start + len(json.dumps(value))
-    out.append((start, end, path))
-    return end
+def check_config(config: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``config`` validated by the kernel (one crossing into Rust, typed), returned normalised
+    (every field, defaults filled in) with the values derived from it: ``max_steps``,
+    ``obs_dim``, ``obs_bounds``, ``reward_bounds``, ``render_fps``, ``dt_s``.
+
+    Raises:
+        TypeError: a value of the wrong type, naming its dotted path (``bool`` is no number,
+            ``1.0`` no integer).
+        ValueError: a value outside its allowed range, NaN or infinite, naming the dotted
+            path, the value and the allowed range.
+    """
+    return _core.check_config(config)
 
 
-def _field_at(cfg: Any, column: int) -> str | None:
-    """The dotted path of the innermost value of ``json.dumps(cfg)`` around 1-based ``column``
-    (where serde_json stopped), ``None`` at the top level."""
-    spans: list[tuple[int, int, str]] = []
-    _spans(cfg, "", 0, spans)
-    at = column - 1
-    inside = [(e - s, p) for s, e, p in spans if s <= at < e and p]
-    return min(inside)[1] if inside else None
+def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[str, Any]:
+    """The full, validated configuration dict for keyword arguments (see
+    :func:`merge_config`), merged over ``base`` (default: :func:`default_config`).
+
+    Raises:
+        TypeError: an unknown keyword or a value of the wrong type.
+        ValueError: a value outside its allowed range (the message names the field's dotted
+            path, the value and the allowed range).
+    """
+    return check_config(merge_config(base, **kwargs))[0]

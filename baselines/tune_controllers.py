@@ -118,7 +118,7 @@ class Evaluator:
         self.cfg = build_config(**auv_gym.PRESETS[ENV_ID])
         self.lost_penalty_m = float(self.cfg["lost_track_m"])
         n = len(seeds)
-        self.kernel = _core.Kernel(json.dumps(self.cfg), n, "disabled")
+        self.kernel = _core.Kernel(self.cfg, n, "disabled")
         self.obs = np.zeros((n, OBS_DIM), dtype=np.float32)
         self.rew = np.zeros(n, dtype=np.float64)
         # flags and infos column by column (the kernel's layout, its rows by name: auv_gym._layout)

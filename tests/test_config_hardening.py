@@ -255,9 +255,11 @@ def test_the_validated_config_is_plain_json() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "exc", "where"),
     [
-        ({"envelope": {"u_max_m_s": [1.0, 2.0]}}, TypeError, r"\(in envelope\.u_max_m_s\)"),
+        ({"envelope": {"u_max_m_s": [1.0, 2.0]}}, TypeError,
+         r"^envelope\.u_max_m_s must be a real number, got \[1\.0,2\.0\]"),
         ({"reward": {"w_bogus": 1.0}}, ValueError, r"unknown field `w_bogus`.*\(in reward\.w_bogus\)"),
-        ({"disturbance": {"kind": "constant", "d_u": [0.0, 1.0]}}, TypeError, r"\(in disturbance\)"),
+        ({"disturbance": {"kind": "constant", "d_u": [0.0, 1.0]}}, TypeError,
+         r"^disturbance\.d_u must be a real number"),
         ({"randomization": {"accel": {"kind": "gauss_markov", "sigma_u": 0.1}}}, ValueError,
          r"missing field `sigma_v` \(in randomization\.accel\)"),
         ({"trajectory": {"kind": "lawnmower", "num_legs": 2**40}}, ValueError, r"trajectory\.trajectory\.num_legs"),

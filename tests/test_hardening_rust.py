@@ -78,7 +78,7 @@ def test_kernel_of_2_24_randomised_envs_raises_memory_error_naming_num_envs() ->
         from auv_gym import _core
         import gymnasium, auv_gym
         env = gymnasium.make("auv_gym/RandomTrackingDR-v1")
-        cfg = json.dumps(env.unwrapped.config)
+        cfg = env.unwrapped.config
         _core.Kernel(cfg, 2**24, "disabled", None)
     """, "MemoryError")
     assert "num_envs = 16777216" in msg, msg
@@ -279,7 +279,7 @@ def test_numpy_api_is_loaded_at_import_so_a_pending_interrupt_cannot_panic_later
                 return None
 
         sys.meta_path.insert(0, Interrupting())
-        k = _core.Kernel(json.dumps(build_config()), 2, "disabled", None)
+        k = _core.Kernel(build_config(), 2, "disabled", None)
         obs = np.zeros((2, int(k.obs_dim)), np.float32)
         rew, flags, info = np.zeros(2), np.zeros((4, 2), bool), np.zeros((6, 2))
         k.reset_all_cols(None, obs, rew, flags, info)
@@ -328,7 +328,7 @@ MUTATIONS: list[Any] = [math.nan, math.inf, -math.inf, 1e308, -1e308, -1.0, 1e6,
 
 
 def _kernel(kwargs: dict[str, Any], n: int) -> Any:
-    return _core.Kernel(json.dumps(build_config(**kwargs)), n, "next_step", None)
+    return _core.Kernel(build_config(**kwargs), n, "next_step", None)
 
 
 def _rollout_is_sound(k: Any, n: int, steps: int) -> None:

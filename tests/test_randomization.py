@@ -4,7 +4,6 @@ trips, validation errors, determinism, and that the nominal controllers degrade 
 
 from __future__ import annotations
 
-import json
 import math
 import tomllib
 import warnings
@@ -179,7 +178,7 @@ def test_toml_writes_the_kernels_complete_form_and_refuses_non_finite_numbers() 
 
 
 def test_the_rust_default_is_all_off() -> None:
-    cfg = json.loads(_core.default_config_json())["randomization"]
+    cfg = _core.default_config()["randomization"]
     assert cfg["context"] == "off" and cfg["accel"] == {"kind": "none"} and cfg["current"] == {"kind": "none"}
     assert gym.make("auv_gym/Tracking-v0").observation_space.shape == (17,)
 

@@ -7,7 +7,6 @@ gives after ``reset(seed=seeds[j])``.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -102,7 +101,7 @@ def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = 
     cfg["observation"] = "extended"
     seeds = scenario.seeds(episodes)
     n = len(seeds)
-    kernel = _core.Kernel(json.dumps(cfg), n, "disabled")
+    kernel = _core.Kernel(cfg, n, "disabled")
     obs = np.zeros((n, int(kernel.obs_dim)), dtype=np.float32)
     rew = np.zeros(n, dtype=np.float64)
     # flags and infos column by column: flags[k] and info[k] hold FLAG_NAMES[k] and INFO_NAMES[k]

@@ -4,7 +4,6 @@ env, and per-env read-only views with :class:`~auv_gym.TrackingEnv`'s query meth
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -16,7 +15,7 @@ from numpy.typing import NDArray
 
 from auv_gym import _core
 from auv_gym._layout import CONTEXT_DIM, FLAG_NAMES, INFO_NAMES
-from auv_gym.config import build_config
+from auv_gym.config import merge_config
 from auv_gym.envs._view import KernelView
 
 _UINT64_SPAN = 2**64
@@ -59,7 +58,7 @@ def with_step_limit(kwargs: dict[str, Any], max_episode_steps: Any) -> dict[str,
     shorter or longer than the horizon it replaces, as ``gymnasium.make(id,
     max_episode_steps=N)`` gives over the single env."""
     steps = check_max_episode_steps(max_episode_steps)
-    dt = float(build_config(**kwargs)["dt_s"])
+    dt = float(merge_config(**kwargs)["dt_s"])
     return {**kwargs, "horizon_s": steps * dt}
 
 
@@ -93,15 +92,19 @@ class BatchKernel:
         self.n = _check_int("num_envs", num_envs, 1)
         if max_episode_steps is not None:
             kwargs = with_step_limit(kwargs, max_episode_steps)
-        self.config: dict[str, Any] = build_config(**kwargs) if config is None else config
-        self.kernel = _core.Kernel(json.dumps(self.config), self.n, autoreset, check_num_threads(num_threads))
-        self.dt_s: float = float(self.config["dt_s"])
-        self.max_episode_steps: int = int(self.kernel.max_steps)
-        high = np.asarray(self.kernel.obs_bounds(), dtype=np.float32)
+        # the configuration crosses into the kernel once, is validated there, and comes back
+        # normalised with the values derived from it
+        self.kernel = _core.Kernel(merge_config(**kwargs) if config is None else config, self.n, autoreset,
+                                   check_num_threads(num_threads))
+        self.config: dict[str, Any] = self.kernel.config()
+        derived = self.kernel.derived()
+        self.dt_s: float = derived["dt_s"]
+        self.render_fps: int = derived["render_fps"]
+        self.max_episode_steps: int = derived["max_steps"]
+        high = np.asarray(derived["obs_bounds"], dtype=np.float32)
         self.single_observation_space = spaces.Box(-high, high, dtype=np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        w = self.config["reward"]
-        self.reward_bounds: tuple[float, float] = (-(w["w_effort"] + w["w_smooth"]), w["w_track"] + w["w_heading"])
+        self.reward_bounds: tuple[float, float] = derived["reward_bounds"]
         #: whether sub-env ``i`` has drawn a kernel seed (a single env's first reset draws one)
         self.seeded = np.zeros(self.n, dtype=np.bool_)
 
@@ -198,7 +201,7 @@ class SubEnv(KernelView):
         self.reward_bounds = batch.reward_bounds
         self.observation_space = batch.single_observation_space
         self.action_space = batch.single_action_space
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.dt_s)}
+        self.metadata = {**self.metadata, "render_fps": batch.render_fps}
 
     def __repr__(self) -> str:
         return f"SubEnv(index={self.index}, num_envs={self._batch.n})"

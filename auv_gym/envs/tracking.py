@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from collections.abc import Mapping
 from typing import Any, SupportsFloat
@@ -17,7 +16,7 @@ from auv_gym._layout import EXT_NAMES as EXT_NAMES
 from auv_gym._layout import INFO_NAMES as INFO_NAMES
 from auv_gym._layout import OBS_DIM as OBS_DIM
 from auv_gym._layout import OBS_NAMES as OBS_NAMES
-from auv_gym.config import build_config, check_seed
+from auv_gym.config import check_seed, merge_config
 from auv_gym.envs._batch import check_max_episode_steps, with_step_limit
 from auv_gym.envs._view import KernelView
 
@@ -205,18 +204,20 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
         if max_episode_steps is not None:
             # the episode length in steps: horizon_s = max_episode_steps * dt_s
             kwargs = with_step_limit(kwargs, max_episode_steps)
-        self.config: dict[str, Any] = build_config(**kwargs)
-        self._kernel = _core.Kernel(json.dumps(self.config), 1, "disabled")
-        self.dt_s: float = float(self.config["dt_s"])
-        self.max_episode_steps: int = int(self._kernel.max_steps)
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.dt_s)}
-        high = np.asarray(self._kernel.obs_bounds(), dtype=np.float32)
+        # the configuration crosses into the kernel once, is validated there, and comes back
+        # normalised with the values derived from it
+        self._kernel = _core.Kernel(merge_config(**kwargs), 1, "disabled")
+        self.config: dict[str, Any] = self._kernel.config()
+        derived = self._kernel.derived()
+        self.dt_s: float = derived["dt_s"]
+        self.max_episode_steps: int = derived["max_steps"]
+        self.metadata = {**self.metadata, "render_fps": derived["render_fps"]}
+        high = np.asarray(derived["obs_bounds"], dtype=np.float32)
         self.observation_space = spaces.Box(-high, high, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.render_mode = render_mode
-        w = self.config["reward"]
         #: The per-step reward lies in ``[-(w_effort + w_smooth), w_track + w_heading]``.
-        self.reward_bounds: tuple[float, float] = (-(w["w_effort"] + w["w_smooth"]), w["w_track"] + w["w_heading"])
+        self.reward_bounds: tuple[float, float] = derived["reward_bounds"]
         self._seeded = False
         self._closed = False
         self._renderer: Any = None
@@ -309,7 +310,7 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     def _set_max_episode_steps(self, n: int) -> None:
         """Rebuilds the kernel with a horizon of ``n`` steps, keeping its random stream."""
         cfg = {**self.config, "horizon_s": n * self.dt_s}
-        kernel = _core.Kernel(json.dumps(cfg), 1, "disabled")
+        kernel = _core.Kernel(cfg, 1, "disabled")
         if self._kernel.episode_ended is not None:
             kernel.restore_json(self._kernel.snapshot_json())
         self.config = cfg

@@ -143,7 +143,7 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self.single_action_space = self._b.single_action_space
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.dt_s), "autoreset_mode": mode}
+        self.metadata = {**self.metadata, "render_fps": self._b.render_fps, "autoreset_mode": mode}
         self._same_step = mode == AutoresetMode.SAME_STEP
         b = self._b.column_buffers()
         self._obs, self._rew, self._flags, self._info = b.obs, b.reward, b.flags, b.info
@@ -410,13 +410,14 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         Ctrl-C stops the evaluation within about 20 ms (``KeyboardInterrupt``). Results that
         do not fit in memory raise ``MemoryError`` naming the sizes, before any episode runs.
         """
-        params_json = params if isinstance(params, str) else json.dumps(dict(params))
-        nominal_json = None if nominal is None else nominal if isinstance(nominal, str) else json.dumps(dict(nominal))
+        # the gains and the model cross as dicts (a JSON text is read first)
+        params_d = json.loads(params) if isinstance(params, str) else dict(params)
+        nominal_d = None if nominal is None else json.loads(nominal) if isinstance(nominal, str) else dict(nominal)
         episodes_per_env = as_int(episodes_per_env, "episodes_per_env", 1, 2**32 - 1)
         ev = BatchKernel(self.num_envs, "disabled", _threads_setting(self._kernel), {}, config=self.config)
         # a fresh kernel: every env draws a kernel seed (from `seed + i`, or fresh entropy)
         kseeds = [0 if s is None else s for s in ev.kernel_seeds(ev.per_env_seeds(seed))]
-        stats, trace, _ = ev.kernel.evaluate_baseline(params_json, nominal_json, episodes_per_env, kseeds, record_trace)
+        stats, trace, _ = ev.kernel.evaluate_baseline(params_d, nominal_d, episodes_per_env, kseeds, record_trace)
         out: dict[str, NDArray[np.float64]] = dict(stats)
         if trace is not None:
             out["trace"] = trace

@@ -125,7 +125,7 @@ class _Noop(gym.Env[np.ndarray, np.ndarray]):
 
 def _kernel_cols(n: int, threads: int) -> Work:
     """``Kernel.step_cols`` into preallocated buffers: the Rust step plus the call."""
-    k = _core.Kernel(json.dumps(auv_gym.default_config()), n, "next_step", threads)
+    k = _core.Kernel(auv_gym.default_config(), n, "next_step", threads)
     b = column_buffers(k, n)
     obs, rew, flags, info = b.obs, b.reward, b.flags, b.info
     k.reset_all_cols(list(range(n)), obs, rew, flags, info)
@@ -142,8 +142,8 @@ def _kernel_cols(n: int, threads: int) -> Work:
 
 def _evaluation(n: int, threads: int) -> Work:
     cfg = auv_gym.default_config()
-    k = _core.Kernel(json.dumps(cfg), n, "disabled", threads)
-    params = json.dumps(NFTSM)
+    k = _core.Kernel(cfg, n, "disabled", threads)
+    params = dict(NFTSM)
 
     def work(m: int) -> int:
         done = 0
@@ -196,7 +196,7 @@ def _resets(n: int, env_id: str) -> Work:
     """``Kernel.reset_all_cols`` of ``n`` envs on one thread, with fresh seeds each call: the
     per-env reset (reference, start and randomisation drawn for a new episode) that an
     autoreset runs, plus one call; counts ``n`` resets per call."""
-    k = _core.Kernel(json.dumps(auv_gym.build_config(**auv_gym.PRESETS[env_id])), n, "next_step", 1)
+    k = _core.Kernel(auv_gym.build_config(**auv_gym.PRESETS[env_id]), n, "next_step", 1)
     b = column_buffers(k, n)
     obs, rew, flags, info = b.obs, b.reward, b.flags, b.info
     seeds: list[list[int | None]] = [list(range(j * n, (j + 1) * n)) for j in range(8)]
@@ -343,7 +343,7 @@ def _fmt_time(seconds: float) -> str:
 
 def build_report(res: dict[str, Any], sizes: list[int], sync_max: int, eval_n: int) -> dict[str, Any]:
     med = {k: v["median"] for k, v in res.items()}
-    probe = _core.Kernel(json.dumps(auv_gym.default_config()), 1)
+    probe = _core.Kernel(auv_gym.default_config(), 1)
     machine = {
         "cpu": cpu_name(),
         "cores": os.cpu_count(),

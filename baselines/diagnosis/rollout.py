@@ -6,7 +6,6 @@ usage (from the repository root): python baselines/diagnosis/rollout.py SCENARIO
 """
 from __future__ import annotations
 
-import json
 import sys
 
 import matplotlib
@@ -27,7 +26,7 @@ def rollout(scn, spec):
     cfg = build_config(**scn.env_kwargs)
     seeds = scn.seeds()
     n = len(seeds)
-    k = _core.Kernel(json.dumps(cfg), n, "disabled")
+    k = _core.Kernel(cfg, n, "disabled")
     obs = np.zeros((n, OBS_DIM), np.float32)
     rew = np.zeros(n)
     flags = np.zeros((len(FLAG_NAMES), n), np.bool_)  # column by column, as info (rows: auv_gym._layout)

@@ -109,7 +109,7 @@ def unit_of(name: str) -> str:
 
 
 def _validate(cfg: dict[str, Any]) -> dict[str, Any]:
-    out: dict[str, Any] = json.loads(_core.validate_config_json(json.dumps(cfg, allow_nan=False)))
+    out: dict[str, Any] = _core.check_config(cfg)[0]
     return out
 
 

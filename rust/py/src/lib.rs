@@ -2,32 +2,13 @@
 //! and GIL handling live here; every equation is in `auv_core`.
 
 mod arrays;
+mod config;
 mod controllers;
 mod error;
 mod kernel;
 mod signals;
 
 use pyo3::prelude::*;
-
-/// Serialised default task configuration (`auv_gym/Tracking-v0`), as JSON.
-#[pyfunction]
-fn default_config_json() -> String {
-    auv_core::task::TaskConfig::default().to_json()
-}
-
-/// Serialised default random-trajectory family (`auv_gym/RandomTracking-v0`), as JSON.
-#[pyfunction]
-fn default_random_family_json() -> String {
-    serde_json::to_string(&auv_core::trajectories::RandomSmoothSpec::DEFAULT).unwrap_or_default()
-}
-
-/// Parses and validates a JSON task configuration; returns it normalised, as JSON.
-#[pyfunction]
-fn validate_config_json(config_json: &str) -> PyResult<String> {
-    let cfg = auv_core::task::TaskConfig::from_json(config_json).map_err(error::PyAuvError)?;
-    cfg.validate().map_err(error::PyAuvError)?;
-    Ok(cfg.to_json())
-}
 
 /// The reference point `(p, v, a, j)` of a JSON trajectory at the times `t`.
 #[pyfunction]
@@ -78,9 +59,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CONTEXT_DIM", auv_core::disturbances::CONTEXT_DIM)?;
     m.add("CONTEXT_NAMES", auv_core::disturbances::CONTEXT_NAMES.to_vec())?;
     m.add("PARALLEL_MIN_ENVS", auv_core::parallel::PARALLEL_MIN_ENVS)?;
-    m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
-    m.add_function(wrap_pyfunction!(validate_config_json, m)?)?;
-    m.add_function(wrap_pyfunction!(default_random_family_json, m)?)?;
+    config::register(m)?;
     m.add_function(wrap_pyfunction!(eval_trajectory_json, m)?)?;
     m.add_class::<kernel::Kernel>()?;
     controllers::register(m)?;
