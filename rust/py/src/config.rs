@@ -157,8 +157,7 @@ fn to_value(obj: &Bound<'_, PyAny>, path: &str, depth: usize, abc: &Abc<'_>) -> 
         return int_value(path, i, abc);
     }
     if let Ok(f) = obj.cast::<PyFloat>() {
-        let x = f.value();
-        return float_value(path, x, &|| brief(obj));
+        return float_value(path, f.value(), &|| brief(obj));
     }
     if let Ok(s) = obj.cast::<PyString>() {
         return Ok(Value::String(s.to_cow()?.into_owned()));
@@ -197,7 +196,9 @@ fn to_value(obj: &Bound<'_, PyAny>, path: &str, depth: usize, abc: &Abc<'_>) -> 
     }
     if obj.is_instance(&abc.real)? {
         let x: f64 = obj.call_method0("__float__")?.extract()?;
-        return float_value(path, x, &|| brief(obj));
+        // shown as the float it is (`nan`, not `np.float32(nan)`)
+        let f = pyo3::types::PyFloat::new(obj.py(), x);
+        return float_value(path, x, &|| brief(f.as_any()));
     }
     if let Ok(m) = obj.cast::<PyMapping>() {
         let d = PyDict::new(obj.py());

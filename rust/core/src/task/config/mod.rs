@@ -306,7 +306,22 @@ impl TaskConfig {
     /// # Errors
     /// [`AuvError::InvalidConfig`] naming the first invalid field, its value and the allowed range.
     pub fn validate(&self) -> Result<()> {
-        self.trajectory.validate()?;
+        // a trajectory names its fields `trajectory.<field>` (it is validated on its own too);
+        // here they sit under `trajectory.trajectory` or `trajectory.family`
+        self.trajectory.validate().map_err(|e| match e {
+            AuvError::InvalidConfig { field, value, reason } => {
+                let under = match self.trajectory {
+                    TrajectorySpec::Fixed { .. } => "trajectory.trajectory.",
+                    TrajectorySpec::Random { .. } => "trajectory.family.",
+                };
+                let field = match field.strip_prefix("trajectory.") {
+                    Some(rest) => format!("{under}{rest}"),
+                    None => field,
+                };
+                AuvError::InvalidConfig { field, value, reason }
+            }
+            other => other,
+        })?;
         self.disturbance.validate()?;
         let process = match self.disturbance {
             DisturbanceSpec::PiecewiseConstant { .. } => Some("piecewise_constant"),
@@ -479,6 +494,26 @@ mod tests {
         assert!(matches!(c.validate(), Err(AuvError::InvalidConfig { field, .. }) if field == "dt_s"));
         let c = TaskConfig { substeps: 0, ..TaskConfig::default() };
         assert!(matches!(c.validate(), Err(AuvError::InvalidConfig { field, .. }) if field == "substeps"));
+    }
+
+    #[test]
+    fn trajectory_errors_name_their_full_path() {
+        let mut c = TaskConfig::default();
+        if let TrajectorySpec::Fixed { trajectory: Trajectory::Circle(circle) } = &mut c.trajectory {
+            circle.radius_m = -1.0;
+        }
+        let e = c.validate().unwrap_err();
+        assert!(
+            matches!(&e, AuvError::InvalidConfig { field, .. } if field == "trajectory.trajectory.radius_m"),
+            "{e}"
+        );
+        let family = RandomSmoothSpec { speed_min_m_s: -1.0, ..RandomSmoothSpec::DEFAULT };
+        let c = TaskConfig { trajectory: TrajectorySpec::Random { family }, ..TaskConfig::default() };
+        let e = c.validate().unwrap_err();
+        assert!(
+            matches!(&e, AuvError::InvalidConfig { field, .. } if field == "trajectory.family.speed_min_m_s"),
+            "{e}"
+        );
     }
 
     #[test]
