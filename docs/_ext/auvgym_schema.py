@@ -1,7 +1,7 @@
 """The configuration schema as the kernel sees it, read by asking the kernel.
 
 Nothing here restates a default or a range: the fields and defaults come from the documents the
-Rust kernel returns (``default_config_json``, ``validate_config_json`` of the presets and of the
+Rust kernel returns (``default_config``, ``check_config`` of the presets and of the
 examples below), and each range is the one the kernel's validation enforces, read from the error
 it raises for a value far outside (the message users see). The only hand-written facts are the
 units of field names that carry no unit suffix (:data:`UNITS`) and the example specs of the kinds
