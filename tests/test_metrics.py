@@ -62,12 +62,43 @@ def test_shape_errors() -> None:
 
 
 def test_iqm_hand_computed() -> None:
+    # rliable's IQM: int(n / 4) values cut from each end, the rest averaged
     assert iqm([1, 2, 3, 4]) == pytest.approx(2.5)  # middle two
     assert iqm([1, 2, 3, 4, 5, 6, 7, 8]) == pytest.approx((3 + 4 + 5 + 6) / 4)
-    # n = 5: quartiles at 1.25 and 3.75: weights 0.75, 1, 0.75 on 2, 3, 4
-    assert iqm([5, 1, 4, 2, 3]) == pytest.approx((0.75 * 2 + 3 + 0.75 * 4) / 2.5)
+    # n = 5: one cut from each end (no fractional weights)
+    assert iqm([5, 1, 4, 2, 3]) == pytest.approx(3.0)
+    # n = 13 (the suite's scenarios): 3 cut from each end, 7 averaged
+    assert iqm(list(range(13))) == pytest.approx(6.0)
+    assert iqm([10, 0, 0, 0, 1, 2, 3, 4, 5, 6, 20, 30, 40]) == pytest.approx((1 + 2 + 3 + 4 + 5 + 6 + 10) / 7)
     assert iqm([7.0]) == 7.0
+    assert iqm([1.0, 9.0]) == 5.0  # n < 4: nothing cut
     assert iqm([1, 2, 3, math.inf]) == pytest.approx(2.5)
+    assert math.isnan(iqm([]))
+
+
+def test_iqm_is_rliables_definition_bit_for_bit() -> None:
+    """rliable's ``metrics.aggregate_iqm`` is ``scipy.stats.trim_mean(scores, 0.25, axis=None)``
+    over the flattened scores; auv_gym's IQM equals it exactly, for every size and for
+    matrices (runs x tasks)."""
+    from scipy.stats import trim_mean
+
+    rng = np.random.default_rng(7)
+    for n in [*range(1, 40), 64, 100, 1001]:
+        x = rng.lognormal(0.0, 1.0, n)
+        assert iqm(x) == float(trim_mean(x, 0.25, axis=None)), n
+    m = rng.normal(size=(5, 13))
+    assert iqm(m) == float(trim_mean(m, 0.25, axis=None))
+    # the issue's case: NFTSM with the paper gains on suite v0 before this change, 13 scenario
+    # scores of baselines/results/bench/results.json at the time; rliable gives 0.8987, the old
+    # fractional-weight IQM gave 0.9012
+    scores = [1.0163900668345724, 0.7775579306262398, 0.8747843353049709, 0.9734631864897441,
+              0.953384262259955, 0.9565020710357935, 0.7784523490605684, 0.9526658566223293,
+              0.9422414854797051, 0.95275601392519, 0.8364513391566841, 0.24600304901678605,
+              0.7135436691955626]
+    assert round(iqm(scores), 4) == 0.8987 == round(float(trim_mean(scores, 0.25)), 4)
+    v = np.sort(scores)
+    w = np.array([0, 0, 0, 0.75, 1, 1, 1, 1, 1, 0.75, 0, 0, 0])  # the old weights at n = 13
+    assert round(float(w @ v / w.sum()), 4) == 0.9012
 
 
 def test_bootstrap_ci_is_reproducible_and_brackets_the_mean() -> None:
@@ -84,3 +115,43 @@ def test_aggregate_fields() -> None:
     a = aggregate([1.0, 2.0, 3.0, 4.0])
     assert a.mean == 2.5 and a.median == 2.5 and a.iqm == 2.5 and a.n == 4
     assert a.ci_low <= 2.5 <= a.ci_high
+
+
+def test_the_rust_evaluation_reports_the_benchmark_metrics() -> None:
+    """One definition of the episode metrics: ``auv_gym.benchmark.metrics.episode_metrics``.
+    The Rust evaluation behind ``TrackingVectorEnv.evaluate_baseline`` (kept: it is 2-6x faster
+    than the benchmark runner for the baseline controllers, see docs/benchmark.md) accumulates
+    its statistics per step; computed by ``episode_metrics`` from its own per-step trace, they
+    are the same numbers (sums in another order: 1e-12 relative)."""
+    from auv_gym.controllers import controller_params
+    from auv_gym.envs.vector import TrackingVectorEnv
+
+    venv = TrackingVectorEnv(5, trajectory="random", disturbance="random", horizon_s=6.0, num_threads=1)
+    st = venv.evaluate_baseline(controller_params("nftsm", "paper_case1"), episodes_per_env=2, seed=40,
+                                record_trace=True)
+    cfg = venv.config
+    dt, lim_u, lim_r = cfg["dt_s"], cfg["limits"]["tau_u_max_n"], cfg["limits"]["tau_r_max_nm"]
+    checked = 0
+    for i in range(5):
+        for j in range(2):
+            ln = int(st["length"][i, j])
+            tr = st["trace"][i, j, :ln]
+            e = np.sqrt(tr[:, 0] ** 2 + tr[:, 1] ** 2)
+            sat = (np.abs(tr[:, 2]) >= lim_u * (1 - 1e-12)) | (np.abs(tr[:, 3]) >= lim_r * (1 - 1e-12))
+            # the trace starts after the first step: e_0 = 0 stands in for the reset sample,
+            # which no statistic compared here reads (max_error is over k >= 1 on both sides)
+            m = episode_metrics(np.concatenate([[0.0], e]), tr[:, 2], tr[:, 3], sat, dt, settle_s=2.0, eps_m=0.1,
+                                success_bound_m=0.5, horizon_steps=venv.max_episode_steps,
+                                terminated=bool(st["terminated"][i, j]))
+            pairs = {
+                "rms_error": m.rms_error_m, "max_error": m.max_error_m, "final_error": m.final_error_m,
+                "iae": m.iae_m_s, "itae": m.itae_m_s2, "sum_tau_u2": m.effort_u_n2s / dt,
+                "sum_tau_r2": m.effort_r_n2m2s / dt, "sum_abs_dtau_u": m.chattering_u_n,
+                "sum_abs_dtau_r": m.chattering_r_nm, "saturated_any_steps": m.saturated_fraction * ln,
+            }
+            for name, want in pairs.items():
+                assert st[name][i, j] == pytest.approx(want, rel=1e-12, abs=1e-12), (name, i, j)
+            assert m.length_steps == ln
+            checked += 1
+    # the paper's gains saturate at 20 Hz: the saturation counts are compared on real values
+    assert checked == 10 and np.all(st["saturated_any_steps"] > 0)

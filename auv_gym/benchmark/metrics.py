@@ -134,19 +134,21 @@ def episode_metrics(
 
 
 def iqm(x: ArrayLike) -> float:
-    """Interquartile mean: the mean of the middle 50% of the sorted values (Agarwal et al.,
-    NeurIPS 2021), with fractional weights at the quartile boundaries so that it is defined for
-    any sample size. Infinite values sort to the top and are trimmed when in the upper quarter."""
-    v = np.sort(np.asarray(x, dtype=np.float64).ravel())
+    """Interquartile mean as rliable defines it (Agarwal et al., NeurIPS 2021;
+    ``rliable.metrics.aggregate_iqm``): the 25% trimmed mean of the flattened values,
+    ``scipy.stats.trim_mean(x, 0.25, axis=None)``. ``int(0.25 n)`` values are cut from each end
+    (none for ``n < 4``) and the rest averaged; computed here the way SciPy does (the same
+    partition, then the mean), so the result equals SciPy's bit for bit without depending on it.
+    Infinite values sort to the top and are cut when among the highest quarter; ``nan`` for no
+    values."""
+    v = np.asarray(x, dtype=np.float64).ravel()
     n = v.size
     if n == 0:
         return math.nan
-    lo, hi = 0.25 * n, 0.75 * n
-    # weight of sample i = overlap of [i, i+1) with [lo, hi)
-    idx = np.arange(n)
-    w = np.clip(np.minimum(idx + 1, hi) - np.maximum(idx, lo), 0.0, 1.0)
-    keep = w > 0
-    return float(np.sum(w[keep] * v[keep]) / np.sum(w[keep]))
+    lowercut = int(0.25 * n)
+    uppercut = n - lowercut
+    part = np.partition(v, (lowercut, uppercut - 1))
+    return float(np.mean(part[lowercut:uppercut]))
 
 
 def bootstrap_ci(

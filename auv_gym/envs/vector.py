@@ -407,6 +407,17 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         tau_r`` per step, NaN after the episode's end) with ``record_trace``. The statistics
         are views of one ``(len(EVAL_NAMES), num_envs, episodes_per_env)`` array.
 
+        The statistics are the benchmark's episode metrics
+        (:func:`auv_gym.benchmark.metrics.episode_metrics`, the one definition), accumulated
+        in Rust: ``rms_error``, ``max_error`` (over the steps, without the reset sample),
+        ``final_error``, ``iae``, ``itae`` are ``rms_error_m``, ``max_error_m``,
+        ``final_error_m``, ``iae_m_s``, ``itae_m_s2``; ``sum_tau_u2 * dt_s`` and
+        ``sum_tau_r2 * dt_s`` the efforts; ``sum_abs_dtau_*`` the chattering;
+        ``saturated_any_steps / length`` the saturated fraction (a test checks them against
+        ``episode_metrics`` of the trace). Use the benchmark (:mod:`auv_gym.benchmark`) for
+        other policies and for the settled metrics; this path runs only the two controllers, 2-6x
+        faster.
+
         Ctrl-C stops the evaluation within about 20 ms (``KeyboardInterrupt``). Results that
         do not fit in memory raise ``MemoryError`` naming the sizes, before any episode runs.
         """
