@@ -23,7 +23,7 @@ from auv_gym.benchmark.policies import PolicySpec
 from auv_gym.benchmark.suite import Scenario
 from auv_gym.config import build_config
 
-__all__ = ["ScenarioRun", "kernel_seed", "run_scenario", "score_runs"]
+__all__ = ["Rollout", "ScenarioRun", "kernel_seed", "rollout", "run_scenario", "scenario_config", "score_runs"]
 
 OBS_DIM = int(_core.OBS_DIM)
 #: Metric names aggregated in the results, with their per-episode field.
@@ -88,19 +88,69 @@ def check_episodes(episodes: int | None) -> None:
                          "(episodes per scenario; every step of each is recorded)")
 
 
-def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = None) -> ScenarioRun:
-    """Runs ``policy`` on every evaluation episode of ``scenario``.
+@dataclass
+class Rollout:
+    """The per-step record of a batch of episodes, one row per seed (what
+    :func:`~auv_gym.benchmark.metrics.episode_metrics` reads)."""
+
+    seeds: list[int]
+    dt_s: float
+    #: steps of a full episode (the horizon)
+    horizon_steps: int
+    #: the task's ``lost_track_m`` [m]
+    lost_track_m: float
+    #: position errors ``e_0..e_K``, NaN after the episode ended, shape (episodes, K + 1) [m]
+    errors: NDArray[np.float64] = field(repr=False)
+    #: applied inputs ``tau_1..tau_K`` (zero after the end), shape (episodes, K) [N, N m]
+    tau_u: NDArray[np.float64] = field(repr=False)
+    tau_r: NDArray[np.float64] = field(repr=False)
+    #: per step, whether either input was at its limit, shape (episodes, K)
+    saturated: NDArray[np.bool_] = field(repr=False)
+    #: steps each episode ran, and how it ended
+    length: NDArray[np.int64] = field(repr=False)
+    terminated: NDArray[np.bool_] = field(repr=False)
+    diverged: NDArray[np.bool_] = field(repr=False)
+    lost_track: NDArray[np.bool_] = field(repr=False)
+    #: undiscounted return of each episode (the task's reward)
+    returns: NDArray[np.float64] = field(repr=False)
+    #: path of the first episode: columns x, y, x_d, y_d [m]
+    path: NDArray[np.float64] = field(repr=False)
+
+    def metrics(self, *, settle_s: float, eps_m: float, success_bound_m: float) -> list[EpisodeMetrics]:
+        """:func:`~auv_gym.benchmark.metrics.episode_metrics` of every episode."""
+        out = []
+        for i in range(len(self.seeds)):
+            ln = int(self.length[i])
+            out.append(episode_metrics(
+                self.errors[i, : ln + 1], self.tau_u[i, :ln], self.tau_r[i, :ln], self.saturated[i, :ln], self.dt_s,
+                settle_s=settle_s, eps_m=eps_m, success_bound_m=success_bound_m, horizon_steps=self.horizon_steps,
+                terminated=bool(self.terminated[i]), diverged=bool(self.diverged[i]),
+                lost_track=bool(self.lost_track[i]),
+            ))
+        return out
+
+    def score_error_m(self) -> NDArray[np.float64]:
+        """RMS error over the full horizon, the steps after an early end charged at
+        ``lost_track_m`` (what the normalised score compares) [m]."""
+        big_k = self.horizon_steps
+        out = np.zeros(len(self.seeds))
+        for i in range(len(self.seeds)):
+            ln = int(self.length[i])
+            e2 = np.sum(self.errors[i, 1 : ln + 1] ** 2) + (big_k - ln) * self.lost_track_m**2
+            out[i] = math.sqrt(e2 / big_k)
+        return out
+
+
+def rollout(cfg: dict[str, Any], seeds: list[int], built: Any, name: str, what: str = "") -> Rollout:
+    """Runs the built policy ``built`` (its ``act(obs, episode_start)``) on one episode per seed
+    of the task ``cfg`` (a validated configuration), all in one kernel batch: episode ``j`` is
+    what a single env with ``cfg`` gives after ``reset(seed=seeds[j])``. ``name`` and ``what``
+    (the scenario) name the policy in errors.
 
     Raises:
-        ValueError: ``episodes`` outside ``[1, MAX_EPISODES]``; the policy returned actions of
-            the wrong shape or non-finite actions.
+        ValueError: the policy takes observations of another size, or returned actions of the
+            wrong shape or non-finite actions.
     """
-    check_episodes(episodes)
-    cfg = build_config(**scenario.env_kwargs)
-    # the extended observation: its first 17 components are the base one, so policies of
-    # either layout read the same kernel (the reward, which differs, is not scored)
-    cfg["observation"] = "extended"
-    seeds = scenario.seeds(episodes)
     n = len(seeds)
     kernel = _core.Kernel(json.dumps(cfg), n, "disabled")
     obs = np.zeros((n, int(kernel.obs_dim)), dtype=np.float32)
@@ -118,13 +168,13 @@ def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = 
     tau_u = np.zeros((n, big_k))
     tau_r = np.zeros((n, big_k))
     sat = np.zeros((n, big_k), dtype=np.bool_)
+    ret = np.zeros(n)
     alive = np.ones(n, dtype=np.bool_)
     length = np.full(n, big_k)
     term = np.zeros(n, dtype=np.bool_)
     div = np.zeros(n, dtype=np.bool_)
     lost = np.zeros(n, dtype=np.bool_)
     episode_start = np.ones(n, dtype=np.bool_)
-    built = policy.build(cfg, scenario.seed_base)
 
     def path_row(k: int) -> list[float]:
         s = kernel.state(0)
@@ -133,15 +183,15 @@ def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = 
 
     want = getattr(built, "obs_dim", None) or OBS_DIM
     if want not in (OBS_DIM, obs.shape[1]):
-        raise ValueError(f"policy {policy.name!r} takes {want}-dimensional observations; the benchmark provides "
+        raise ValueError(f"policy {name!r} takes {want}-dimensional observations; the benchmark provides "
                          f"{OBS_DIM} (-v0 layout) or {obs.shape[1]} (-v1 layout)")
     path = [path_row(0)]
     for k in range(big_k):
         a = np.asarray(built.act(obs[:, :want].copy(), episode_start.copy()))
         if a.shape != (n, 2):
-            raise ValueError(f"policy {policy.name!r} returned actions of shape {a.shape}, expected {(n, 2)}")
+            raise ValueError(f"policy {name!r} returned actions of shape {a.shape}, expected {(n, 2)}")
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"policy {policy.name!r} returned non-finite actions on scenario {scenario.name!r}")
+            raise ValueError(f"policy {name!r} returned non-finite actions on scenario {what!r}")
         kernel.step_cols(np.ascontiguousarray(a, dtype=np.float32), obs, rew, flags, info)
         episode_start[:] = False
         live = alive.copy()
@@ -150,6 +200,7 @@ def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = 
         tau_r[live, k] = info[TAU_R, live]
         sat[live, k] = (np.abs(info[TAU_U, live]) >= lim_u * (1 - 1e-12)) | (
             np.abs(info[TAU_R, live]) >= lim_r * (1 - 1e-12))
+        ret[live] += rew[live]
         if alive[0]:
             path.append(path_row(k + 1))
         ended = live & (flags[TERMINATED] | flags[TRUNCATED])
@@ -160,20 +211,35 @@ def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = 
         alive &= ~ended
         if not alive.any():
             break
-    metrics = []
-    score_err = np.zeros(n)
-    lost_m = float(cfg["lost_track_m"])
-    for i in range(n):
-        ln = int(length[i])
-        metrics.append(episode_metrics(
-            err[i, : ln + 1], tau_u[i, :ln], tau_r[i, :ln], sat[i, :ln], dt,
-            settle_s=scenario.settle_s, eps_m=scenario.eps_m, success_bound_m=scenario.success_bound_m,
-            horizon_steps=big_k, terminated=bool(term[i]), diverged=bool(div[i]), lost_track=bool(lost[i]),
-        ))
-        e2 = np.sum(err[i, 1 : ln + 1] ** 2) + (big_k - ln) * lost_m**2
-        score_err[i] = math.sqrt(e2 / big_k)
-    return ScenarioRun(scenario=scenario.name, policy=policy.name, seeds=seeds, dt_s=dt, metrics=metrics,
-                       score_error_m=score_err, errors=err, path=np.array(path))
+    return Rollout(seeds=list(seeds), dt_s=dt, horizon_steps=big_k, lost_track_m=float(cfg["lost_track_m"]),
+                   errors=err, tau_u=tau_u, tau_r=tau_r, saturated=sat, length=length, terminated=term,
+                   diverged=div, lost_track=lost, returns=ret, path=np.array(path))
+
+
+def scenario_config(scenario: Scenario) -> dict[str, Any]:
+    """The task configuration the benchmark runs ``scenario`` on: its keyword arguments with the
+    extended observation, whose first 17 components are the base one, so policies of either
+    layout read the same kernel (the reward, which differs, is not scored)."""
+    cfg = build_config(**scenario.env_kwargs)
+    cfg["observation"] = "extended"
+    return cfg
+
+
+def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = None) -> ScenarioRun:
+    """Runs ``policy`` on every evaluation episode of ``scenario``.
+
+    Raises:
+        ValueError: ``episodes`` outside ``[1, MAX_EPISODES]``; the policy returned actions of
+            the wrong shape or non-finite actions.
+    """
+    check_episodes(episodes)
+    cfg = scenario_config(scenario)
+    seeds = scenario.seeds(episodes)
+    built = policy.build(cfg, scenario.seed_base)
+    ro = rollout(cfg, seeds, built, policy.name, scenario.name)
+    metrics = ro.metrics(settle_s=scenario.settle_s, eps_m=scenario.eps_m, success_bound_m=scenario.success_bound_m)
+    return ScenarioRun(scenario=scenario.name, policy=policy.name, seeds=seeds, dt_s=ro.dt_s, metrics=metrics,
+                       score_error_m=ro.score_error_m(), errors=ro.errors, path=ro.path)
 
 
 def _ratio_scores(ref: NDArray[np.float64], pol: NDArray[np.float64]) -> float:
