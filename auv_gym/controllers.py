@@ -23,7 +23,10 @@ configured through ``gains={...}``.
 **Gains.** ``gains="tuned"`` (default): the sets found by ``baselines/tune_controllers.py``
 for the default benchmark setting (``dt_s = 0.05``, 80 N, 50 N m) on training scenarios of
 ``auv_gym/RandomTracking-v0`` (training seeds 0-255, validation seeds 5000-5511; evaluation
-seeds are >= 10000), shipped in ``auv_gym/data/tuned_gains.json``. ``"paper_case1"`` (lines,
+seeds are >= 10000), shipped in ``auv_gym/data/tuned_gains.json``. The tuned presets are
+versioned (:data:`TUNED_VERSION`): ``"tuned"`` is the newest, ``"tuned_v2"`` names it
+explicitly, and the older versions stay available (``"tuned_v1"``: the sets of auv-gym 0.1.0,
+``auv_gym/data/tuned_gains_v1.json``). ``"paper_case1"`` (lines,
 case 3) and ``"paper_case2"`` (circles) are the paper's sets (with ``k = l = 10``, which the
 paper does not give); ``"paper"`` is ``"paper_case1"``. For NTSMC the paper sets get
 ``alpha1 = alpha2 = 0``. A dict overrides any :data:`PARAM_FIELDS` of ``"paper_case1"`` (a
@@ -62,6 +65,8 @@ __all__ = [
     "NFTSM",
     "NTSMC",
     "PARAM_FIELDS",
+    "TUNED_VERSION",
+    "TUNED_VERSIONS",
     "SlidingModeController",
     "controller_params",
     "convergence_time",
@@ -75,8 +80,16 @@ PARAM_FIELDS: tuple[str, ...] = (
     "k1", "k2", "l1", "l2", "phi", "ue_int0", "den_min",
 )
 
+#: The version of the tuned presets that ``gains="tuned"`` means (a new tuning that moves the
+#: gains is a new version; see the changelog).
+TUNED_VERSION = 2
+
+#: Every version of the tuned presets still shipped (``gains="tuned_v<N>"``).
+TUNED_VERSIONS: tuple[int, ...] = (1, 2)
+
 #: Named gain sets accepted by ``gains=``.
-GAIN_SETS: tuple[str, ...] = ("tuned", "paper", "paper_case1", "paper_case2")
+GAIN_SETS: tuple[str, ...] = ("tuned", *(f"tuned_v{v}" for v in TUNED_VERSIONS), "paper", "paper_case1",
+                              "paper_case2")
 
 _KINDS = ("nftsm", "ntsmc")
 _OBS_DIM = int(_core.OBS_DIM)
@@ -85,15 +98,25 @@ _EXT_DIM = len(_core.EXT_NAMES)
 
 
 @cache
-def _tuned_file() -> str:
-    return resources.files("auv_gym").joinpath("data/tuned_gains.json").read_text(encoding="utf-8")
+def _tuned_file(version: int) -> str:
+    # the newest version is tuned_gains.json; an older one keeps its numbered file
+    name = "tuned_gains.json" if version == TUNED_VERSION else f"tuned_gains_v{version}.json"
+    return resources.files("auv_gym").joinpath("data", name).read_text(encoding="utf-8")
 
 
-def tuned_gains() -> dict[str, Any]:
-    """The shipped tuned gain sets with their provenance (``auv_gym/data/tuned_gains.json``):
-    keys ``nftsm`` and ``ntsmc`` hold the parameters, ``setting``, ``objective`` and
-    ``command`` say how they were found."""
-    data: dict[str, Any] = json.loads(_tuned_file())
+def tuned_gains(version: int | None = None) -> dict[str, Any]:
+    """The shipped tuned gain sets of ``version`` (default :data:`TUNED_VERSION`; one of
+    :data:`TUNED_VERSIONS`) with their provenance (``auv_gym/data/tuned_gains.json``, older
+    versions ``tuned_gains_v<N>.json``): keys ``nftsm`` and ``ntsmc`` hold the parameters,
+    ``setting``, ``objective``, ``search`` and ``command`` say how they were found.
+
+    Raises:
+        ValueError: a version that is not shipped.
+    """
+    v = TUNED_VERSION if version is None else version
+    if isinstance(v, bool) or v not in TUNED_VERSIONS:
+        raise ValueError(f"invalid tuned-preset version = {version!r}: expected one of {TUNED_VERSIONS}")
+    data: dict[str, Any] = json.loads(_tuned_file(v))
     return data
 
 
@@ -110,8 +133,9 @@ def controller_params(kind: str, gains: str | Mapping[str, float] = "tuned") -> 
     if kind not in _KINDS:
         raise ValueError(f"invalid kind = {kind!r}: expected one of {_KINDS}")
     if isinstance(gains, str):
-        if gains == "tuned":
-            params = dict(tuned_gains()[kind]["params"])
+        if gains == "tuned" or (gains.startswith("tuned_v") and gains in GAIN_SETS):
+            version = TUNED_VERSION if gains == "tuned" else int(gains.removeprefix("tuned_v"))
+            params = dict(tuned_gains(version)[kind]["params"])
         elif gains in ("paper", "paper_case1", "paper_case2"):
             name = "paper_case1" if gains == "paper" else gains
             params = json.loads(_core.controller_preset_json(name, kind == "ntsmc"))
@@ -147,7 +171,8 @@ class SlidingModeController:
             ``get_attr("config")``). Its configuration supplies the documented constants
             ``limits.tau_u_max_n``, ``limits.tau_r_max_nm`` and ``dt_s``; nothing else of the env
             is read. Without an env, the default benchmark setting.
-        gains: ``"tuned"`` (default), ``"paper"``/``"paper_case1"``, ``"paper_case2"``, or a
+        gains: ``"tuned"`` (default; the newest tuned presets), ``"tuned_v1"``/``"tuned_v2"``,
+            ``"paper"``/``"paper_case1"``, ``"paper_case2"``, or a
             dict overriding fields of ``"paper_case1"`` (:func:`controller_params`).
         tau_u_max_n, tau_r_max_nm, dt_s: explicit values; they take precedence over the env's.
 

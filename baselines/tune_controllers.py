@@ -9,32 +9,43 @@ Scenarios: TRAINING seeds only. The search scores candidates on ``--train-seeds`
 training side. The paper's cases and the benchmark's evaluation seeds (>= 10000) are never
 used here.
 
-Objective (lower is better), per episode ``i`` and averaged over the episodes:
+Objective (lower is better), from the benchmark's own per-episode metrics
+(:func:`auv_gym.benchmark.metrics.episode_metrics` of the episodes that the benchmark runner's
+:func:`auv_gym.benchmark.runner.rollout` plays, the one definition of the metrics), averaged over
+the episodes:
 
     J = mean_i e_i + W_SMOOTH * mean_i s_i
-    e_i = RMS of the position error |p - p_d| over the steps with t >= SETTLE_S  [m]
+    e_i = rms_error_settled_m with settle_s = SETTLE_S: the RMS of the position error
+          |p - p_d| over the samples with t >= SETTLE_S  [m]
           (LOST_PENALTY_M = lost_track_m = 5 m instead, if the episode terminated: lost
           track or diverged)
-    s_i = mean over the episode's steps of |a_t - a_{t-1}|^2 / 8   (the env's smoothness
-          term, in [0, 1]; 1 = switching between the limits every step)
+    s_i = (chattering_u_n / tau_u_max + chattering_r_nm / tau_r_max) / (4 (L_i - 1)): the
+          mean normalised input variation |a_k - a_(k-1)| / 2 over the episode's L_i - 1
+          step pairs and both inputs, in [0, 1] (1 = switching between the limits every step)
 
 ``W_SMOOTH = 0.1 m``: switching between the limits at every step costs as much as 0.1 m of
 RMS error. Without it the search rewards bang-bang chattering at the 20 Hz control period.
 
-Search (seeded; the same budget of scored candidates for both controllers, up to one CMA
-generation): ``budget / 5`` candidates drawn log-uniformly in the box :data:`SPACE` (NTSMC has
-``alpha1 = alpha2 = 0`` by definition, SPEC §5, so two dimensions fewer), then CMA-ES
-(Hansen's default strategy parameters) in the box's log coordinates scaled to [0, 1], started
-at the best random point with step size 0.2, for the rest of the budget; the best candidate
-scored wins. Every
-candidate is rounded to 3 significant digits before it is scored, so the reported gains are
-exactly the evaluated ones. Exponents ``gamma1 = 7/3``, ``gamma2 = 5/3``, ``u~_e(0) = 0.05``
-and the guard ``den_min = 0.01`` stay at the paper's values; ``g_x = g_y``, ``h_x = h_y``
-(the task is rotation-invariant).
+Search (seeded; the same budget of scored candidates for both controllers): ``budget / 5``
+candidates drawn log-uniformly in the box :data:`SPACE` (NTSMC has ``alpha1 = alpha2 = 0`` by
+definition, SPEC §5, so two dimensions fewer), then CMA-ES (the ``cma`` package, its default
+strategy parameters, the box as its bounds) in the box's log coordinates scaled to [0, 1],
+started at the best random point with step size 0.2, whole generations up to the budget; the
+best candidate scored wins. Every candidate is rounded to 3 significant digits before it is
+scored, so the reported gains are exactly the evaluated ones. Exponents ``gamma1 = 7/3``,
+``gamma2 = 5/3``, ``u~_e(0) = 0.05`` and the guard ``den_min = 0.01`` stay at the paper's
+values; ``g_x = g_y``, ``h_x = h_y`` (the task is rotation-invariant).
 
-Batched: all training episodes run at once, a ``_core.Kernel`` of n envs stepped by one
-NFTSM/NTSMC predictor over the n observation rows (two Rust calls per control step). The two
-controllers are tuned in parallel processes (``--jobs 2``); the result does not depend on it.
+Batched: all training episodes run at once in one kernel batch, stepped by one NFTSM/NTSMC
+predictor over the observation rows (the benchmark's runner). Episode ``s`` is what
+``gym.make(ENV_ID).reset(seed=s)`` plays. The two controllers are tuned in parallel processes
+(``--jobs 2``); the result does not depend on it.
+
+The result is version :data:`PRESET_VERSION` of the tuned presets (``gains="tuned"``, also
+``gains="tuned_v2"``; see :mod:`auv_gym.controllers`). Version 1 (``gains="tuned_v1"``) came from
+the hand-written CMA-ES of this script and an objective computed by the script itself.
+
+Needs the ``tune`` extra (``pip install "auv-gym[tune]"``: the ``cma`` package).
 
 Usage (the committed ``baselines/results/tuned_gains.json`` and its package copy
 ``auv_gym/data/tuned_gains.json`` come from the default command)::
@@ -57,8 +68,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 import auv_gym
-from auv_gym import _core
-from auv_gym._layout import FLAG_NAMES, INFO_NAMES, OBS_DIM, POS_ERROR, TERMINATED
+from auv_gym.benchmark.metrics import EpisodeMetrics
+from auv_gym.benchmark.runner import rollout
 from auv_gym.config import build_config
 from auv_gym.controllers import NFTSM, NTSMC, SlidingModeController, controller_params
 
@@ -83,6 +94,9 @@ SPACE: dict[str, tuple[float, float]] = {
 }
 CLASSES: dict[str, type[SlidingModeController]] = {"nftsm": NFTSM, "ntsmc": NTSMC}
 SIGMA0 = 0.2
+#: The version of the tuned presets this script writes (bump it when the search, the objective
+#: or the setting changes the result; keep the old file as ``auv_gym/data/tuned_gains_v<N>.json``).
+PRESET_VERSION = 2
 
 
 def dims(kind: str) -> list[str]:
@@ -108,6 +122,14 @@ def to_params(kind: str, z: dict[str, float]) -> dict[str, float]:
     return p
 
 
+def episode_objective(m: EpisodeMetrics, lim_u: float, lim_r: float, lost_penalty_m: float) -> tuple[float, float]:
+    """``(e_i, s_i)`` of the objective (module docstring) from one episode's benchmark metrics."""
+    e = lost_penalty_m if m.terminated else m.rms_error_settled_m
+    pairs = max(m.length_steps - 1, 1)
+    s = (m.chattering_u_n / lim_u + m.chattering_r_nm / lim_r) / (4.0 * pairs)
+    return e, s
+
+
 class Evaluator:
     """Scores parameter sets on a fixed list of seeded episodes, all envs in one batch."""
 
@@ -117,57 +139,34 @@ class Evaluator:
         self.seeds = seeds
         self.cfg = build_config(**auv_gym.PRESETS[ENV_ID])
         self.lost_penalty_m = float(self.cfg["lost_track_m"])
-        n = len(seeds)
-        self.kernel = _core.Kernel(json.dumps(self.cfg), n, "disabled")
-        self.obs = np.zeros((n, OBS_DIM), dtype=np.float32)
-        self.rew = np.zeros(n, dtype=np.float64)
-        # flags and infos column by column (the kernel's layout, its rows by name: auv_gym._layout)
-        self.flags = np.zeros((len(FLAG_NAMES), n), dtype=np.bool_)
-        self.info = np.zeros((len(INFO_NAMES), n), dtype=np.float64)
         self.evaluations = 0
 
     def __call__(self, kind: str, params: dict[str, float]) -> dict[str, Any]:
         self.evaluations += 1
         n = len(self.seeds)
         policy = CLASSES[kind].from_config(self.cfg, gains=params)
-        k = self.kernel
-        k.reset_all_cols(self.seeds, self.obs, self.rew, self.flags, self.info)
-        dt = float(self.cfg["dt_s"])
-        done = np.zeros(n, dtype=bool)
-        terminated = np.zeros(n, dtype=bool)
-        sq = np.zeros(n)
-        cnt = np.zeros(n)
-        smooth = np.zeros(n)
-        steps = np.zeros(n)
-        ret = np.zeros(n)
-        prev = np.zeros((n, 2), dtype=np.float64)
-        start = np.ones(n, dtype=bool)
-        for step in range(k.max_steps):
-            a, _ = policy.predict(self.obs, episode_start=start)
-            start[:] = False
-            k.step_cols(a, self.obs, self.rew, self.flags, self.info)
-            live = ~done
-            a64 = a.astype(np.float64)
-            smooth[live] += ((a64 - prev) ** 2).sum(axis=1)[live] / 8.0
-            prev = a64
-            steps[live] += 1
-            ret[live] += self.rew[live]
-            if (step + 1) * dt >= SETTLE_S - 1e-9:
-                sq[live] += self.info[POS_ERROR, live] ** 2
-                cnt[live] += 1
-            term = self.flags[TERMINATED]
-            terminated |= live & term
-            done |= term
-        e = np.where(terminated, self.lost_penalty_m, np.sqrt(sq / np.maximum(cnt, 1)))
-        s = smooth / np.maximum(steps, 1)
+
+        class _Act:
+            @staticmethod
+            def act(obs: NDArray[np.float32], episode_start: NDArray[np.bool_]) -> NDArray[np.float32]:
+                a, _ = policy.predict(obs, episode_start=episode_start)
+                return a
+
+        ro = rollout(self.cfg, self.seeds, _Act(), kind)
+        # the benchmark's metrics; the success bound and convergence band do not enter J
+        ms = ro.metrics(settle_s=SETTLE_S, eps_m=0.1, success_bound_m=0.5)
+        lim = self.cfg["limits"]
+        es = np.array([episode_objective(m, lim["tau_u_max_n"], lim["tau_r_max_nm"], self.lost_penalty_m)
+                       for m in ms])
+        e, s = es[:, 0], es[:, 1]
         st = policy.stats
         return {
             "objective": float(e.mean() + W_SMOOTH * s.mean()),
             "rms_error_m": float(e.mean()),
             "smoothness": float(s.mean()),
-            "terminated": int(terminated.sum()),
-            "mean_return": float(ret.mean()),
-            "saturated_fraction": float(policy.saturated_fraction),
+            "terminated": int(sum(m.terminated for m in ms)),
+            "mean_return": float(ro.returns.mean()),
+            "saturated_fraction": float(np.mean([m.saturated_fraction for m in ms])),
             "saturated_u_fraction": st["saturated_u"] / max(st["steps"], 1),
             "saturated_r_fraction": st["saturated_r"] / max(st["steps"], 1),
             "guard_steps": int(st["guard"]),
@@ -176,11 +175,12 @@ class Evaluator:
 
 
 def search(kind: str, ev: Evaluator, budget: int, seed: int, log: bool) -> dict[str, Any]:
-    """Random phase (``budget // 5`` points log-uniform in the box), then CMA-ES (Hansen's
-    (mu/mu_w, lambda) with rank-one and rank-mu updates) in the box's log coordinates scaled to
-    [0, 1], started at the best random point with step size :data:`SIGMA0`, for the rest of
-    the budget. Points outside the box are scored at their projection onto it, ranked with a
-    small penalty on the distance."""
+    """Random phase (``budget // 5`` points log-uniform in the box), then CMA-ES (``cma``'s
+    default (mu/mu_w, lambda) strategy, bounds [0, 1]) in the box's log coordinates scaled to
+    [0, 1], started at the best random point with step size :data:`SIGMA0`, for the whole
+    generations that fit in the rest of the budget."""
+    import cma  # the tune extra
+
     rng = np.random.default_rng([seed, 0 if kind == "nftsm" else 1])
     names = dims(kind)
     d = len(names)
@@ -196,12 +196,12 @@ def search(kind: str, ev: Evaluator, budget: int, seed: int, log: bool) -> dict[
 
     def score(y: NDArray[np.float64]) -> float:
         nonlocal best
-        z = point(y)
+        z = point(np.asarray(y, dtype=np.float64))
         m = ev(kind, to_params(kind, z))
         history.append(m["objective"])
         if m["objective"] < best[0]:
             best = (m["objective"], z, m)
-        return float(m["objective"] + 1e-2 * np.sum((y - np.clip(y, 0.0, 1.0)) ** 2))
+        return float(m["objective"])
 
     n_random = budget // 5
     ys = rng.uniform(0.0, 1.0, size=(n_random, d))
@@ -209,51 +209,23 @@ def search(kind: str, ev: Evaluator, budget: int, seed: int, log: bool) -> dict[
     mean = ys[int(np.argmin(js))].copy()
     if log:
         print(f"  {kind}: random phase best J = {best[0]:.5f}", file=sys.stderr)
-    # CMA-ES, default strategy parameters (Hansen 2016, "The CMA Evolution Strategy: A Tutorial")
-    lam = 4 + int(3 * math.log(d))
-    mu = lam // 2
-    w = np.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
-    w /= w.sum()
-    mueff = 1.0 / np.sum(w**2)
-    cc = (4 + mueff / d) / (d + 4 + 2 * mueff / d)
-    cs = (mueff + 2) / (d + mueff + 5)
-    c1 = 2 / ((d + 1.3) ** 2 + mueff)
-    cmu = min(1 - c1, 2 * (mueff - 2 + 1 / mueff) / ((d + 2) ** 2 + mueff))
-    damps = 1 + 2 * max(0.0, math.sqrt((mueff - 1) / (d + 1)) - 1) + cs
-    chin = math.sqrt(d) * (1 - 1 / (4 * d) + 1 / (21 * d * d))
-    sigma = SIGMA0
-    pc = np.zeros(d)
-    ps = np.zeros(d)
-    b_mat = np.eye(d)
-    diag = np.ones(d)
-    cov = np.eye(d)
+    # cma draws from its own seeded generator (cma seeds numpy's global one with it)
+    es = cma.CMAEvolutionStrategy(mean.tolist(), SIGMA0, {
+        "bounds": [0.0, 1.0], "seed": int(rng.integers(1, 2**31 - 1)), "verbose": -9, "verb_log": 0,
+        "verb_disp": 0, "tolfun": 0.0, "tolflatfitness": 10**9, "tolfunhist": 0.0, "tolx": 0.0,
+        "tolstagnation": 10**9,
+    })
     gen = 0
-    while len(history) + lam <= budget:
+    while len(history) + es.popsize <= budget:
         gen += 1
-        zs = rng.standard_normal((lam, d))
-        steps = zs @ (b_mat * diag).T
-        cand = mean + sigma * steps
-        fit = np.array([score(y) for y in cand])
-        order = np.argsort(fit, kind="stable")[:mu]
-        old = mean
-        mean = w @ cand[order]
-        inv_sqrt = b_mat @ np.diag(1 / diag) @ b_mat.T
-        ps = (1 - cs) * ps + math.sqrt(cs * (2 - cs) * mueff) * inv_sqrt @ (mean - old) / sigma
-        hsig = float(np.linalg.norm(ps) / math.sqrt(1 - (1 - cs) ** (2 * gen)) / chin < 1.4 + 2 / (d + 1))
-        pc = (1 - cc) * pc + hsig * math.sqrt(cc * (2 - cc) * mueff) * (mean - old) / sigma
-        art = (cand[order] - old) / sigma
-        cov = ((1 - c1 - cmu) * cov + c1 * (np.outer(pc, pc) + (1 - hsig) * cc * (2 - cc) * cov)
-               + cmu * (art.T * w) @ art)
-        sigma *= math.exp((cs / damps) * (np.linalg.norm(ps) / chin - 1))
-        sigma = min(sigma, 1.0)
-        cov = np.triu(cov) + np.triu(cov, 1).T
-        ev_vals, b_mat = np.linalg.eigh(cov)
-        diag = np.sqrt(np.maximum(ev_vals, 1e-20))
+        cand = es.ask()
+        es.tell(cand, [score(y) for y in cand])
     if log:
-        print(f"  {kind}: CMA-ES {gen} generations of {lam}, best J = {best[0]:.5f}, sigma {sigma:.4f}",
-              file=sys.stderr)
+        print(f"  {kind}: CMA-ES {gen} generations of {es.popsize}, best J = {best[0]:.5f}, "
+              f"sigma {es.sigma:.4f}", file=sys.stderr)
     trace = np.minimum.accumulate(history)
     return {"point": best[1], "params": to_params(kind, best[1]), "train": best[2], "evaluations": len(history),
+            "cma_generations": gen, "cma_popsize": int(es.popsize),
             "history_best": [float(x) for x in trace[:: max(1, len(trace) // 20)]]}
 
 
@@ -267,6 +239,8 @@ def tune_one(kind: str, budget: int, seed: int, train: list[int], val: list[int]
         "params": found["params"],
         "search_point": found["point"],
         "candidates_scored": found["evaluations"],
+        "cma_generations": found["cma_generations"],
+        "cma_popsize": found["cma_popsize"],
         "train": found["train"],
         "validation": ev_val(kind, found["params"]),
         "search_best_objective_trace": found["history_best"],
@@ -300,20 +274,30 @@ def main(argv: list[str] | None = None) -> int:
         raise ValueError("training and validation seeds overlap")
     probe = Evaluator(train[:1])
     cfg = probe.cfg
+    try:
+        import cma
+    except ImportError:
+        print('the tuner needs the cma package: pip install "auv-gym[tune]"', file=sys.stderr)
+        return 2
     result: dict[str, Any] = {
+        "version": PRESET_VERSION,
         "command": " ".join(["python baselines/tune_controllers.py", *(sys.argv[1:] if argv is None else argv)]),
         "setting": {"env_id": ENV_ID, "dt_s": cfg["dt_s"], "limits": cfg["limits"],
                     "horizon_s": cfg["horizon_s"], "lost_track_m": cfg["lost_track_m"]},
         "objective": {
-            "definition": "J = mean_i e_i + w_smooth * mean_i s_i; e_i = RMS |p - p_d| over t >= settle_s "
-                          "(lost_penalty_m if the episode terminated); s_i = mean |a_t - a_(t-1)|^2 / 8",
+            "definition": "J = mean_i e_i + w_smooth * mean_i s_i, from the benchmark's episode metrics "
+                          "(auv_gym.benchmark.metrics.episode_metrics): e_i = rms_error_settled_m at settle_s "
+                          "(lost_penalty_m if the episode terminated); s_i = (chattering_u_n / tau_u_max + "
+                          "chattering_r_nm / tau_r_max) / (4 (length_steps - 1)), the mean |a_k - a_(k-1)| / 2",
             "settle_s": SETTLE_S, "w_smooth_m": W_SMOOTH, "lost_penalty_m": probe.lost_penalty_m,
         },
         "train_seeds": [train[0], train[-1] + 1],
         "validation_seeds": [val[0], val[-1] + 1],
         "evaluation_seeds_reserved": f">= {EVAL_SEED_MIN} (never used for tuning)",
-        "search": {"method": "budget/5 log-uniform random samples, then CMA-ES in normalised log "
-                             "coordinates from the best of them (sigma0 0.2) for the rest of the budget",
+        "search": {"method": "budget/5 log-uniform random samples, then CMA-ES (the cma package, bounds [0, 1]) "
+                             "in normalised log coordinates from the best of them (sigma0 0.2), whole "
+                             "generations up to the budget",
+                   "cma_version": cma.__version__,
                    "seed": args.seed, "budget_per_controller": args.budget, "space": SPACE,
                    "rounding": "3 significant digits",
                    "fixed": {"gamma1": 7 / 3, "gamma2": 5 / 3, "ue_int0": 0.05, "den_min": 0.01}},

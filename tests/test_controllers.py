@@ -190,9 +190,25 @@ def test_gain_sets() -> None:
     assert controller_params("ntsmc")["alpha1"] == 0.0 == controller_params("ntsmc")["alpha2"]
     shipped = controllers.tuned_gains()
     full = json.loads((ROOT / "baselines" / "results" / "tuned_gains.json").read_text())
+    assert shipped["version"] == full["version"] == controllers.TUNED_VERSION == max(controllers.TUNED_VERSIONS)
     for kind in ("nftsm", "ntsmc"):
         assert shipped[kind]["params"] == full[kind]["params"] == controller_params(kind, "tuned")
+        assert controller_params(kind, f"tuned_v{controllers.TUNED_VERSION}") == controller_params(kind, "tuned")
         assert shipped[kind]["validation"] == full[kind]["validation"]
+    # every older version stays available under its name, equal to its own tuning output
+    for v in controllers.TUNED_VERSIONS[:-1]:
+        old = controllers.tuned_gains(v)
+        old_full = json.loads((ROOT / "baselines" / "results" / f"tuned_gains_v{v}.json").read_text())
+        for kind in ("nftsm", "ntsmc"):
+            assert old[kind]["params"] == old_full[kind]["params"] == controller_params(kind, f"tuned_v{v}")
+            assert controller_params(kind, f"tuned_v{v}") != controller_params(kind, "tuned")
+    # version 1 is what auv-gym 0.1.0 shipped as "tuned"
+    v1 = controller_params("nftsm", "tuned_v1")
+    assert (v1["k2"], v1["phi"]) == (100.0, 3.0)
+    with pytest.raises(ValueError, match="tuned_v9"):
+        controller_params("nftsm", "tuned_v9")
+    with pytest.raises(ValueError, match="version = 9"):
+        controllers.tuned_gains(9)
     assert shipped["setting"]["dt_s"] == auv_gym.default_config()["dt_s"]
     assert shipped["setting"]["limits"] == auv_gym.default_config()["limits"]
     assert shipped["train_seeds"][1] <= 10_000 and shipped["validation_seeds"][1] <= 10_000
@@ -370,9 +386,10 @@ def _run_default_task(cls: type[SlidingModeController], gains: str) -> tuple[np.
 
 @pytest.mark.parametrize("cls", CLASSES, ids=IDS)
 def test_tuned_gains_track_the_default_task(cls: type[SlidingModeController]) -> None:
-    """Measured on these 8 episodes: final error 5e-7 m (NFTSM) and 1.1e-3 m (NTSMC), largest
-    error from 10 s on 1.3e-4 m and 3.0e-3 m, saturated fraction 10.4 % and 10.5 % (the initial
-    approach). Thresholds: 0.01 m final, 0.02 m from 10 s on, 25 % saturated."""
+    """Measured on these 8 episodes with the tuned presets v2: final error 1.4e-6 m (NFTSM) and
+    5.1e-4 m (NTSMC), largest error from 10 s on 7.2e-5 m and 1.1e-3 m, saturated fraction 9.3 %
+    and 10.7 % (the initial approach). Thresholds: 0.01 m final, 0.02 m from 10 s on, 25 %
+    saturated."""
     err, pol = _run_default_task(cls, "tuned")
     assert err[-1].max() < 0.01, err[-1]
     assert err[200:].max() < 0.02

@@ -82,7 +82,7 @@ for a in agents:
     for f in ("model.zip", "vecnormalize.pkl", "run.json", "evaluations.csv"):
         assert f"auv_gym/agents/{a}/{f}" in names, f"{a}/{f} missing from the wheel"
 for f in ("auv_gym/agents/__init__.py", "auv_gym/configs/ppo.toml", "auv_gym/configs/sac.toml",
-          "auv_gym/data/tuned_gains.json", "auv_gym/py.typed", "auv_gym/_core.pyi", "auv_gym/_core.abi3.so"):
+          "auv_gym/data/tuned_gains.json", "auv_gym/data/tuned_gains_v1.json", "auv_gym/py.typed", "auv_gym/_core.pyi", "auv_gym/_core.abi3.so"):
     assert f in names, f"{f} missing from the wheel"
 bad = [n for n in names if "/checkpoints/" in n or "/tb/" in n or "__pycache__" in n or n.endswith(".pyc")]
 assert not bad, f"the wheel carries build or training leftovers: {bad[:5]}"

@@ -20,6 +20,7 @@ from auv_gym.benchmark.metrics import EpisodeMetrics, aggregate, episode_metrics
 from auv_gym.benchmark.policies import PolicySpec, from_object, load_policy
 from auv_gym.benchmark.runner import MAX_EPISODES, ScenarioRun, check_episodes, run_scenario, score_runs
 from auv_gym.benchmark.suite import SUITES, Scenario, get_suite
+from auv_gym.controllers import TUNED_VERSION
 
 __all__ = [
     "MAX_EPISODES",
@@ -38,7 +39,8 @@ __all__ = [
     "run_scenario",
 ]
 
-#: The score reference: the tuned NFTSM (its score is 1.0 by definition).
+#: The score reference: the tuned NFTSM, the newest tuned presets
+#: (:data:`auv_gym.controllers.TUNED_VERSION`; its score is 1.0 by definition).
 REFERENCE = "nftsm"
 
 
@@ -72,7 +74,7 @@ class BenchmarkResult:
     def to_dict(self) -> dict[str, Any]:
         d = {
             "suite": self.suite,
-            "reference": "NFTSM (tuned gains)",
+            "reference": f"NFTSM (tuned gains, version {TUNED_VERSION})",
             "policies": self.policies,
             "scenarios": self.scenarios,
             "scores": self.scores,
