@@ -408,7 +408,7 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         are views of one ``(len(EVAL_NAMES), num_envs, episodes_per_env)`` array.
 
         The statistics are the benchmark's episode metrics
-        (:func:`auv_gym.benchmark.metrics.episode_metrics`, the one definition), accumulated
+        (:func:`auv_gym.benchmark.episode_metrics`, the one definition), accumulated
         in Rust: ``rms_error``, ``max_error`` (over the steps, without the reset sample),
         ``final_error``, ``iae``, ``itae`` are ``rms_error_m``, ``max_error_m``,
         ``final_error_m``, ``iae_m_s``, ``itae_m_s2``; ``sum_tau_u2 * dt_s`` and
