@@ -98,7 +98,7 @@ class TrajectoryDict(TypedDict, total=False):
 
 
 class RandomFamilyDict(TypedDict, total=False):
-    """The family random smooth references are drawn from (:func:`default_family`)."""
+    """The family random smooth references are drawn from (``auv_gym.config.default_family()``)."""
 
     speed_min_m_s: float
     speed_max_m_s: float
