@@ -52,10 +52,12 @@ use crate::rng::EnvRng;
 use crate::simd::simd_dispatch;
 pub use crate::simd::SimdLevel;
 use crate::task::{
-    self, Envelope, ObservationSpec, RewardWeights, TaskConfig, EXT_DIM, FLAG_DIM, FLAG_NAMES, INFO_DIM, INFO_NAMES,
-    OBS_DIM,
+    self, Envelope, Numerics, ObservationSpec, RewardWeights, TaskConfig, EXT_DIM, FLAG_DIM, FLAG_NAMES, INFO_DIM,
+    INFO_NAMES, OBS_DIM,
 };
-use crate::trajectories::{Circle, Lemniscate, Line, RefPoint, Trajectory, TrajectorySpec};
+use crate::trajectories::{
+    Circle, Lemniscate, Line, RandomBank, RandomBankLanes, RefPoint, Trajectory, TrajectorySpec,
+};
 
 /// What happens to an env whose episode ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -184,6 +186,9 @@ enum FastTraj {
     Circle(Circle),
     Lemniscate(Lemniscate),
     Line(Line),
+    /// Each env's random smooth reference from the batch's [`RandomBank`], vectorised
+    /// ([`Numerics::Portable`]).
+    Bank,
     PerEnv,
 }
 
@@ -234,6 +239,7 @@ impl Params {
             TrajectorySpec::Fixed { trajectory: Trajectory::Circle(c) } => FastTraj::Circle(*c),
             TrajectorySpec::Fixed { trajectory: Trajectory::Lemniscate(l) } => FastTraj::Lemniscate(*l),
             TrajectorySpec::Fixed { trajectory: Trajectory::Line(l) } => FastTraj::Line(*l),
+            TrajectorySpec::Random { .. } if cfg.numerics == Numerics::Portable => FastTraj::Bank,
             _ => FastTraj::PerEnv,
         };
         let rz = if cfg.randomization.is_off() && cfg.randomization.context == ContextSpec::Off {
@@ -311,6 +317,9 @@ struct Soa {
     vc_x: Vec<f64>,
     vc_y: Vec<f64>,
     traj: Vec<Trajectory>,
+    /// The random smooth references laid out for the vectorised step (holds nothing unless
+    /// [`FastTraj::Bank`]); kept equal to `traj` wherever that is written.
+    bank: RandomBank,
     rng: Vec<EnvRng>,
     /// Per-env randomisation state, the episode's plant coefficients and context (empty when
     /// randomisation is off).
@@ -339,7 +348,7 @@ impl Soa {
     }
 
     /// The state of `n` envs, allocated fallibly (see [`crate::alloc`]).
-    fn try_new(n: usize, traj0: Trajectory, p: &Params) -> Result<Self> {
+    fn try_new(n: usize, traj0: Trajectory, cfg_traj: &TrajectorySpec, p: &Params) -> Result<Self> {
         let m = if p.rz.is_some() { n } else { 0 };
         let what = format!("the state of num_envs = {n} envs");
         let f = |v: f64| alloc::try_vec(&what, n, v);
@@ -362,6 +371,10 @@ impl Soa {
             vc_x: f(0.0)?,
             vc_y: f(0.0)?,
             traj: alloc::try_vec(&what, n, traj0)?,
+            bank: match (&p.fast, &cfg_traj) {
+                (FastTraj::Bank, TrajectorySpec::Random { family }) => RandomBank::try_new(n, family)?,
+                _ => RandomBank::off(),
+            },
             rng: alloc::try_from_fn(&what, n, |i| EnvRng::new(i as u64))?,
             rz: alloc::try_vec(&what, m, RandomizationState::default())?,
             coeffs: alloc::try_vec(&what, m, p.coeffs)?,
@@ -435,6 +448,7 @@ struct Lanes<'a> {
     vc_x: &'a mut [f64],
     vc_y: &'a mut [f64],
     traj: &'a mut [Trajectory],
+    bank: RandomBankLanes<'a>,
     rng: &'a mut [EnvRng],
     rz: &'a mut [RandomizationState],
     coeffs: &'a mut [Coeffs],
@@ -497,6 +511,7 @@ impl<'a> Lanes<'a> {
             vc_x: &mut st.vc_x,
             vc_y: &mut st.vc_y,
             traj: &mut st.traj,
+            bank: st.bank.lanes(),
             rng: &mut st.rng,
             rz: &mut st.rz,
             coeffs: &mut st.coeffs,
@@ -537,6 +552,7 @@ impl<'a> Lanes<'a> {
             let whole = self.obs;
             whole.split_at_mut(mid * od)
         };
+        let (bank, bank2) = self.bank.split_at(mid);
         let (rz, rz2) = split_maybe(self.rz, mid);
         let (coeffs, coeffs2) = split_maybe(self.coeffs, mid);
         let (ctx, ctx2) = split_maybe(self.ctx, mid);
@@ -569,6 +585,7 @@ impl<'a> Lanes<'a> {
                 vc_x,
                 vc_y,
                 traj,
+                bank,
                 rng,
                 rz,
                 coeffs,
@@ -600,6 +617,7 @@ impl<'a> Lanes<'a> {
                 vc_x: vc_x2,
                 vc_y: vc_y2,
                 traj: traj2,
+                bank: bank2,
                 rng: rng2,
                 rz: rz2,
                 coeffs: coeffs2,
@@ -642,15 +660,20 @@ impl<'a> Lanes<'a> {
         let rng = &mut self.rng[i];
         // a fixed trajectory is already in place (it consumes no draws): skip the copy, and
         // take its point at t = 0 from `p` (a reset neither reads the env's copy nor evaluates it)
-        let r0 = match p.ref0 {
-            Some(r0) => r0,
-            None => {
+        let r0 = match (p.ref0, self.bank.draw(i, rng)) {
+            (Some(r0), _) => r0,
+            // the portable numerics: drawn into the bank in place (no allocation, no `std`)
+            (None, Some((r, r0))) => {
+                self.traj[i] = Trajectory::RandomSmooth(r);
+                r0
+            }
+            (None, None) => {
                 self.traj[i] = cfg.trajectory.sample(rng);
                 self.traj[i].eval(0.0)
             }
         };
         let m = cfg.disturbance.sample(rng);
-        let s = cfg.init.sample_at(&r0, rng);
+        let s = cfg.init.sample_with(cfg.numerics, &r0, rng);
         self.d_u[i] = m.d_u;
         self.d_v[i] = m.d_v;
         self.d_r[i] = m.d_r;
@@ -1088,6 +1111,7 @@ fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
                     put(k, li.eval_with(tk, |a| M::sin_cos(a, &mut bad)));
                 }
             }
+            FastTraj::Bank => l.bank.eval_chunk(o, m, &tobs, |a| M::sin_cos(a, &mut bad), &mut rf),
             FastTraj::PerEnv => {
                 for (k, traj) in l.traj[o..o + m].iter().enumerate() {
                     put(k, traj.eval(tobs[k]));
@@ -1500,13 +1524,14 @@ impl BatchEnv {
         let p = Params::new(&cfg)?;
         // the state, the actions and the Python side's output arrays (observations): all of
         // it must fit before anything is allocated
-        let per_env = Soa::bytes_per_env(p.rz.is_some(), p.od) + (FLAG_DIM + INFO_DIM + 1) * 8;
+        let bank = if p.fast == FastTraj::Bank { RandomBank::BYTES_PER_ENV } else { 0 };
+        let per_env = Soa::bytes_per_env(p.rz.is_some(), p.od) + bank + (FLAG_DIM + INFO_DIM + 1) * 8;
         alloc::check_budget(&format!("a batch of num_envs = {n} envs"), alloc::bytes_of(n as u128, per_env))?;
         let traj0 = match &cfg.trajectory {
             TrajectorySpec::Fixed { trajectory } => trajectory.clone(),
             spec => spec.sample(&mut EnvRng::new(0)),
         };
-        let st = Soa::try_new(n, traj0, &p)?;
+        let st = Soa::try_new(n, traj0, &cfg.trajectory, &p)?;
         let actions = alloc::try_vec(&format!("the actions of num_envs = {n} envs"), 2 * n, 0.0)?;
         let threads = Threads::new(threads, n)?;
         let mut env = BatchEnv { st, p, autoreset, n, actions, threads, cfg, poisoned: None };
@@ -1609,6 +1634,18 @@ impl BatchEnv {
     pub fn trajectory(&self, i: usize) -> Result<&Trajectory> {
         self.check_index(i)?;
         Ok(&self.st.traj[i])
+    }
+
+    /// The reference of env `i`'s current episode at `t` [s], as the step computes it: with
+    /// the portable numerics ([`Numerics::Portable`]) from the batch's bank
+    /// ([`crate::trajectories::RandomSmooth::eval_portable`], bit for bit), otherwise
+    /// [`Trajectory::eval`].
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] for a bad index.
+    pub fn reference(&self, i: usize, t: f64) -> Result<RefPoint> {
+        self.check_index(i)?;
+        Ok(self.st.bank.eval(i, t).unwrap_or_else(|| self.st.traj[i].eval(t)))
     }
 
     /// The disturbance medium of env `i`'s current episode.
@@ -1815,6 +1852,10 @@ impl BatchEnv {
         st.prev_a_r[i] = pa[1];
         st.steps[i] = steps;
         st.pending[i] = pending;
+        if let Trajectory::RandomSmooth(r) = &traj {
+            // the saved member came from the bank: it fits (no-op when the bank is off)
+            let _ = st.bank.set(i, r);
+        }
         st.traj[i] = traj;
         st.d_u[i] = m.d_u;
         st.d_v[i] = m.d_v;
@@ -2547,6 +2588,16 @@ impl BatchEnv {
             if let Err(e) = t.validate() {
                 return Err(AuvError::invalid(field("traj", i), "(a trajectory)", e.to_string()));
             }
+            if self.p.fast == FastTraj::Bank {
+                let fits = matches!(t, Trajectory::RandomSmooth(r) if self.st.bank.fits(r));
+                if !fits {
+                    return Err(AuvError::invalid(
+                        field("traj", i),
+                        "(a trajectory)",
+                        "must be a random_smooth trajectory with the family's num_harmonics (numerics 'portable')",
+                    ));
+                }
+            }
             if let TrajectorySpec::Fixed { trajectory } = &self.cfg.trajectory {
                 if t != trajectory {
                     return Err(AuvError::invalid(
@@ -2632,6 +2683,12 @@ impl BatchEnv {
         st.steps = s.steps;
         st.pending = s.pending_reset;
         st.traj = s.traj;
+        for (i, t) in st.traj.iter().enumerate() {
+            if let Trajectory::RandomSmooth(r) = t {
+                // validate_snapshot checked that it fits (no-op when the bank is off)
+                let _ = st.bank.set(i, r);
+            }
+        }
         st.rng = s.rng;
         for (i, m) in s.medium.iter().enumerate() {
             st.d_u[i] = m.d_u;
