@@ -5,7 +5,7 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::buffers::{ColumnOut, SoaFinalOut, SoaOut};
-use super::params::Params;
+use super::params::{FastTraj, Params};
 use super::soa::{FinLanes, Lanes, Soa};
 use super::threads::{run_lanes, run_parallel, SPLIT};
 use super::Autoreset;
@@ -17,7 +17,7 @@ use crate::parallel::{ThreadSetting, Threads};
 use crate::rng::EnvRng;
 use crate::simd::SimdLevel;
 use crate::task::{TaskConfig, FLAG_DIM, FLAG_NAMES, INFO_DIM, INFO_NAMES};
-use crate::trajectories::{Trajectory, TrajectorySpec};
+use crate::trajectories::{RefPoint, Trajectory, TrajectorySpec};
 
 #[cold]
 #[inline(never)]
@@ -64,13 +64,14 @@ impl BatchEnv {
         let p = Params::new(&cfg)?;
         // the state, the actions and the Python side's output arrays (observations): all of
         // it must fit before anything is allocated
-        let per_env = Soa::bytes_per_env(p.rz.is_some(), p.od) + (FLAG_DIM + INFO_DIM + 1) * 8;
+        let per_env =
+            Soa::bytes_per_env(p.rz.is_some(), p.fast == FastTraj::Bank, p.od) + (FLAG_DIM + INFO_DIM + 1) * 8;
         alloc::check_budget(&format!("a batch of num_envs = {n} envs"), alloc::bytes_of(n as u128, per_env))?;
         let traj0 = match &cfg.trajectory {
             TrajectorySpec::Fixed { trajectory } => trajectory.clone(),
             spec => spec.sample(&mut EnvRng::new(0)),
         };
-        let st = Soa::try_new(n, traj0, &p)?;
+        let st = Soa::try_new(n, traj0, &cfg.trajectory, &p)?;
         let actions = alloc::try_vec(&format!("the actions of num_envs = {n} envs"), 2 * n, 0.0)?;
         let threads = Threads::new(threads, n)?;
         let mut env = BatchEnv { st, p, autoreset, n, actions, threads, cfg, poisoned: None };
@@ -172,6 +173,18 @@ impl BatchEnv {
     pub fn trajectory(&self, i: usize) -> Result<&Trajectory> {
         self.check_index(i)?;
         Ok(&self.st.traj[i])
+    }
+
+    /// The reference of env `i`'s current episode at `t` [s], as the step computes it: with
+    /// the portable numerics ([`crate::task::Numerics::Portable`]) from the batch's bank
+    /// ([`crate::trajectories::RandomSmooth::eval_portable`], bit for bit), otherwise
+    /// [`Trajectory::eval`].
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] if `i >= n`.
+    pub fn reference(&self, i: usize, t: f64) -> Result<RefPoint> {
+        self.check_index(i)?;
+        Ok(self.st.bank.eval(i, t).unwrap_or_else(|| self.st.traj[i].eval(t)))
     }
 
     /// The disturbance medium of env `i`'s current episode.

@@ -4,7 +4,7 @@ use crate::disturbances::{ContextSpec, Randomizer};
 use crate::dynamics::Coeffs;
 use crate::error::Result;
 use crate::simd::SimdLevel;
-use crate::task::{Envelope, ObservationSpec, RewardWeights, TaskConfig, EXT_DIM, OBS_DIM};
+use crate::task::{Envelope, Numerics, ObservationSpec, RewardWeights, TaskConfig, EXT_DIM, OBS_DIM};
 use crate::trajectories::{Circle, Lemniscate, Line, RefPoint, Trajectory, TrajectorySpec};
 
 /// Index of `d_u_mean` in the context ([`crate::disturbances::CONTEXT_NAMES`]).
@@ -17,6 +17,9 @@ pub(super) enum FastTraj {
     Circle(Circle),
     Lemniscate(Lemniscate),
     Line(Line),
+    /// Each env's random smooth reference from the batch's [`RandomBank`](crate::trajectories::RandomBank),
+    /// vectorised ([`Numerics::Portable`]).
+    Bank,
     PerEnv,
 }
 
@@ -67,6 +70,7 @@ impl Params {
             TrajectorySpec::Fixed { trajectory: Trajectory::Circle(c) } => FastTraj::Circle(*c),
             TrajectorySpec::Fixed { trajectory: Trajectory::Lemniscate(l) } => FastTraj::Lemniscate(*l),
             TrajectorySpec::Fixed { trajectory: Trajectory::Line(l) } => FastTraj::Line(*l),
+            TrajectorySpec::Random { .. } if cfg.numerics == Numerics::Portable => FastTraj::Bank,
             _ => FastTraj::PerEnv,
         };
         let rz = if cfg.randomization.is_off() && cfg.randomization.context == ContextSpec::Off {

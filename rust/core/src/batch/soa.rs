@@ -7,14 +7,14 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::buffers::{columns, split_cols, ColumnOut, SoaFinalOut};
-use super::params::Params;
+use super::params::{FastTraj, Params};
 use crate::alloc;
 use crate::disturbances::CONTEXT_DIM;
 use crate::dynamics::{Coeffs, Medium, State};
 use crate::error::Result;
 use crate::fastmath;
 use crate::task::{EXT_DIM, FLAG_DIM, INFO_DIM, OBS_DIM};
-use crate::trajectories::Trajectory;
+use crate::trajectories::{RandomBank, RandomBankLanes, Trajectory, TrajectorySpec};
 
 /// Every per-env field of a batch, declared once: name, type and value at construction
 /// (`c`: the [`SoaInit`] of the batch, `i`: the env's index). The list is handed to the macro
@@ -132,12 +132,19 @@ macro_rules! soa_items {
         pub(super) struct Soa {
             $( $(#[$fm])* pub(super) $f: Vec<$ft>, )*
             $( $(#[$rm])* pub(super) $r: Vec<$rt>, )*
+            /// The random smooth references laid out for the vectorised step (holds nothing
+            /// unless [`FastTraj::Bank`](super::params::FastTraj::Bank)); kept equal to `traj`
+            /// wherever that is written. Not one of [`per_env_fields!`]: blocks of lanes, not
+            /// one value per env.
+            pub(super) bank: RandomBank,
         }
 
         /// Mutable views of the per-env buffers of a contiguous range of envs.
         pub(super) struct SoaLanes<'a> {
             $( $(#[$fm])* pub(super) $f: &'a mut [$ft], )*
             $( $(#[$rm])* pub(super) $r: &'a mut [$rt], )*
+            /// The lanes of [`Soa::bank`].
+            pub(super) bank: RandomBankLanes<'a>,
         }
 
         /// Every per-env value of one env (for restoring it after a rejected reset); `None`
@@ -162,12 +169,13 @@ macro_rules! soa_items {
                 Ok(Soa {
                     $( $f: alloc::try_from_fn(what, n, |$i| $fv)?, )*
                     $( $r: alloc::try_from_fn(what, m, |$i| $rv)?, )*
+                    bank: RandomBank::off(),
                 })
             }
 
             /// Views of every env's buffers.
             pub(super) fn lanes(&mut self) -> SoaLanes<'_> {
-                SoaLanes { $( $f: &mut self.$f, )* $( $r: &mut self.$r, )* }
+                SoaLanes { $( $f: &mut self.$f, )* $( $r: &mut self.$r, )* bank: self.bank.lanes() }
             }
 
             /// Every per-env value of env `i < n`.
@@ -175,9 +183,14 @@ macro_rules! soa_items {
                 EnvRow { $( $f: self.$f[i].clone(), )* $( $r: self.$r.get(i).cloned(), )* }
             }
 
-            /// Puts back what [`Soa::save_env`] saved of env `i`.
+            /// Puts back what [`Soa::save_env`] saved of env `i` (and its lane of the bank,
+            /// from `traj`).
             pub(super) fn restore_env(&mut self, i: usize, row: EnvRow) {
                 $( self.$f[i] = row.$f; )*
+                if let $crate::trajectories::Trajectory::RandomSmooth(r) = &self.traj[i] {
+                    // it came from the bank: it fits (no-op when the bank is off)
+                    let _ = self.bank.set(i, r);
+                }
                 $(
                     if let (Some(v), Some(dst)) = (row.$r, self.$r.get_mut(i)) {
                         *dst = v;
@@ -208,9 +221,10 @@ macro_rules! soa_items {
                     };
                 )*
                 $( let $r = split_maybe(self.$r, mid); )*
+                let bank = self.bank.split_at(mid);
                 (
-                    SoaLanes { $( $f: $f.0, )* $( $r: $r.0, )* },
-                    SoaLanes { $( $f: $f.1, )* $( $r: $r.1, )* },
+                    SoaLanes { $( $f: $f.0, )* $( $r: $r.0, )* bank: bank.0 },
+                    SoaLanes { $( $f: $f.1, )* $( $r: $r.1, )* bank: bank.1 },
                 )
             }
 
@@ -226,18 +240,26 @@ macro_rules! soa_items {
 per_env_fields!(soa_items);
 
 impl Soa {
-    /// Bytes per env of the state (with randomisation: `rz`), of the action buffer and of the
-    /// evaluation's per-call buffers, for the budget check of
-    /// [`BatchEnv::with_threads`](super::BatchEnv::with_threads).
-    pub(super) fn bytes_per_env(rz: bool, od: usize) -> usize {
-        Self::bytes_per_env_of_buffers(rz) + 2 * std::mem::size_of::<f64>() + od * std::mem::size_of::<f32>()
+    /// Bytes per env of the state (with randomisation: `rz`; with the bank of random
+    /// references: `bank`), of the action buffer and of the evaluation's per-call buffers, for
+    /// the budget check of [`BatchEnv::with_threads`](super::BatchEnv::with_threads).
+    pub(super) fn bytes_per_env(rz: bool, bank: bool, od: usize) -> usize {
+        Self::bytes_per_env_of_buffers(rz)
+            + if bank { RandomBank::BYTES_PER_ENV } else { 0 }
+            + 2 * std::mem::size_of::<f64>()
+            + od * std::mem::size_of::<f32>()
     }
 
-    /// The state of `n` envs, allocated fallibly (see [`crate::alloc`]).
-    pub(super) fn try_new(n: usize, traj0: Trajectory, p: &Params) -> Result<Self> {
+    /// The state of `n` envs, allocated fallibly (see [`crate::alloc`]); the bank of random
+    /// references for the family of `cfg_traj` with [`FastTraj::Bank`].
+    pub(super) fn try_new(n: usize, traj0: Trajectory, cfg_traj: &TrajectorySpec, p: &Params) -> Result<Self> {
         let m = if p.rz.is_some() { n } else { 0 };
         let what = format!("the state of num_envs = {n} envs");
-        Self::try_alloc(&SoaInit { traj0: &traj0, coeffs: p.coeffs }, n, m, &what)
+        let mut st = Self::try_alloc(&SoaInit { traj0: &traj0, coeffs: p.coeffs }, n, m, &what)?;
+        if let (FastTraj::Bank, TrajectorySpec::Random { family }) = (&p.fast, cfg_traj) {
+            st.bank = RandomBank::try_new(n, family)?;
+        }
+        Ok(st)
     }
 
     /// The state of env `i`.
