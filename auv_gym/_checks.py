@@ -109,7 +109,7 @@ _NAME_FIELDS: dict[str, tuple[str, ...] | None] = {
     "context": ("off", "info", "observation"),
 }
 #: Fields whose values are integers >= 0 (the rest are real numbers).
-_INT_FIELDS = ("substeps", "delay_steps", "num_legs", "num_harmonics")
+_INT_FIELDS = ("substeps", "delay_steps", "num_legs", "num_harmonics", "task_version")
 _U32_MAX = 2**32 - 1  # the kernel holds them as u32 (their own ranges are the kernel's)
 
 

@@ -249,10 +249,13 @@ def _params(value: Any, base: Mapping[str, Any]) -> dict[str, Any]:
 #: ``-v1`` ids): the extended observation (27 components: the reference in the body frame,
 #: the course error, along/cross-track errors) and the reward's heading term on the hull's
 #: heading rather than the course; with them PPO stops spinning the vehicle and tracks like
-#: an underactuated vehicle (baselines/README.md, "Why v1").
+#: an underactuated vehicle (baselines/README.md, "Why v1"). Version 2 (the kernel's
+#: ``task_version``): version 1 with the randomisation on ``fastmath`` in blocks over lanes and
+#: velocities below 2^-100 flushed to 0 (results move in the last bits; rust/core/src/disturbances/lanes.rs).
 TASK_VERSIONS: dict[int, dict[str, Any]] = {
     0: {},
     1: {"observation": "extended", "reward": {"heading": "body"}},
+    2: {"observation": "extended", "reward": {"heading": "body"}, "task_version": 2},
 }
 
 

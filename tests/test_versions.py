@@ -74,11 +74,46 @@ def test_the_body_heading_term_penalises_spinning() -> None:
     assert heading_reward("auv_gym/Tracking-v1") < 0.6
 
 
-@pytest.mark.parametrize(("value", "exc"), [(2, ValueError), ("1", TypeError), (True, TypeError)])
+@pytest.mark.parametrize(("value", "exc"), [(3, ValueError), ("1", TypeError), (True, TypeError)])
 def test_invalid_task_version(value: object, exc: type) -> None:
     with pytest.raises(exc, match="task_version"):
         build_config(task_version=value)
-    assert sorted(TASK_VERSIONS) == [0, 1]
+    assert sorted(TASK_VERSIONS) == [0, 1, 2]
+
+
+def test_task_version_2_reaches_the_kernel_and_1_does_not_name_it() -> None:
+    # version 2 is version 1's task with the kernel's arithmetic of version 2 (the block
+    # randomisation, the flush of tiny velocities); versions 0 and 1 serialise as before
+    v1, v2 = build_config(task_version=1), build_config(task_version=2)
+    assert "task_version" not in v1 and "task_version" not in build_config()
+    assert v2.pop("task_version") == 2
+    assert v2 == v1
+
+
+def _dr_rollout(n: int, threads: int, version: int) -> list[np.ndarray]:
+    from auv_gym.envs.vector import TrackingVectorEnv
+
+    kw = {**auv_gym.PRESETS["auv_gym/RandomTrackingDR-v1"], "task_version": version, "horizon_s": 1.0}
+    env = TrackingVectorEnv(n, num_threads=threads, **kw)
+    obs, _ = env.reset(seed=[100 + i for i in range(n)])
+    rng = np.random.default_rng(5)
+    acts = rng.uniform(-1.2, 1.2, (30, 7, 2)).astype(np.float32)
+    out = [obs[:1].copy()]
+    for k in range(30):
+        obs, rew, term, trunc, _ = env.step(acts[k, :n])
+        out += [obs[:1].copy(), rew[:1].copy(), term[:1].copy(), trunc[:1].copy()]
+    env.close()
+    return out
+
+
+def test_v2_dr_rollouts_do_not_depend_on_the_batch_size_or_threads() -> None:
+    want = _dr_rollout(1, 1, 2)
+    for n, threads in [(7, 1), (7, 2)]:
+        got = _dr_rollout(n, threads, 2)
+        assert all(np.array_equal(a, b) for a, b in zip(want, got, strict=True)), (n, threads)
+    # and v1's DR path is a different one (std's functions): it agrees to float32 rounding
+    v1 = _dr_rollout(1, 1, 1)
+    assert np.allclose(v1[0], want[0], atol=1e-5)
 
 
 def test_invalid_observation_and_heading_are_rejected() -> None:

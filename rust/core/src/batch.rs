@@ -211,6 +211,9 @@ struct Params {
     rz: Option<Randomizer>,
     /// Observation noise is on (the observation is rebuilt from the measured state).
     noise: bool,
+    /// Task version 2: the randomisation in blocks over lanes, velocities flushed below
+    /// [`fastmath::FLUSH_TINY`] ([`TaskConfig::task_version`]).
+    v2: bool,
     /// Length of an observation row ([`TaskConfig::obs_dim`]).
     od: usize,
     /// The extended observation is on; its bounds.
@@ -239,7 +242,7 @@ impl Params {
         let rz = if cfg.randomization.is_off() && cfg.randomization.context == ContextSpec::Off {
             None
         } else {
-            Some(Randomizer::new(&cfg.randomization, cfg.dt_s, cfg.params)?)
+            Some(Randomizer::new(&cfg.randomization, cfg.dt_s, cfg.params)?.with_task_version(cfg.task_version))
         };
         let mut ob_row = cfg.obs_bounds().to_vec();
         let ext = cfg.observation == ObservationSpec::Extended;
@@ -275,6 +278,7 @@ impl Params {
             },
             simd: SimdLevel::detect(),
             noise: cfg.randomization.obs_noise.is_on(),
+            v2: cfg.task_version >= 2,
             od: cfg.obs_dim(),
             ext,
             ob_ext: cfg.ext_bounds(),
@@ -1043,6 +1047,15 @@ fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
             cs1[k] = co;
         }
     }
+    if p.v2 {
+        // a vehicle coming to rest would otherwise decay into subnormal velocities (slow
+        // arithmetic for as long as it stays there)
+        for k in 0..W {
+            u1[k] = fastmath::flush_tiny(u1[k]);
+            v1[k] = fastmath::flush_tiny(v1[k]);
+            r1[k] = fastmath::flush_tiny(r1[k]);
+        }
+    }
     // pass 2a: envelope and time
     let mut div = [false; W];
     let mut steps1 = [0u32; W];
@@ -1105,6 +1118,30 @@ fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
     let mut lost = [false; W];
     let mut obs = [[0f32; W]; OBS_DIM];
     let [px, py, rvx, rvy, rax, ray, rjx, rjy] = rf;
+    // task version 2 with observation noise: the observation is that of the measured state,
+    // built here in the vectorised passes from the normals the pre-pass drew
+    let nz = DR && p.noise && p.v2;
+    let mut ms = [[0.0; W]; 7];
+    if nz {
+        if let Some(rz) = &p.rz {
+            let ns = &rz.config().obs_noise;
+            let [mx, my, mu, mv, mr, msn, mcs] = &mut ms;
+            for k in 0..W {
+                let pick = |old: f64, new: f64| blend(div[k], old, new);
+                let s = State {
+                    x: pick(x[k], x1[k]),
+                    y: pick(y[k], y1[k]),
+                    psi: pick(psi[k], psi1[k]),
+                    u: pick(u[k], u1[k]),
+                    v: pick(v[k], v1[k]),
+                    r: pick(rr[k], r1[k]),
+                };
+                let sm = ns.measure_with(&s, &dr.noise[k]);
+                let (sn, cs) = M::sin_cos(sm.psi, &mut bad);
+                (mx[k], my[k], mu[k], mv[k], mr[k], msn[k], mcs[k]) = (sm.x, sm.y, sm.u, sm.v, sm.r, sn, cs);
+            }
+        }
+    }
     for k in 0..W {
         let d = div[k];
         // a diverged step keeps the previous state
@@ -1135,7 +1172,13 @@ fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
         x_e[k] = xe;
         y_e[k] = ye;
         pe[k] = e;
-        let ov = task::observation(&s, sn, cs, &q, a, &ob);
+        let ov = if nz {
+            let [mx, my, mu, mv, mr, msn, mcs] = &ms;
+            let sm = State { x: mx[k], y: my[k], psi: 0.0, u: mu[k], v: mv[k], r: mr[k] };
+            task::observation(&sm, msn[k], mcs[k], &q, a, &ob)
+        } else {
+            task::observation(&s, sn, cs, &q, a, &ob)
+        };
         for (col, val) in obs.iter_mut().zip(ov) {
             col[k] = val;
         }
@@ -1149,13 +1192,18 @@ fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
         for k in 0..W {
             let (sn, cs) = (blend(div[k], sn0[k], sn1[k]), blend(div[k], cs0[k], cs1[k]));
             let q = RefPoint { p: [px[k], py[k]], v: [rvx[k], rvy[k]], a: [rax[k], ray[k]], j: [rjx[k], rjy[k]] };
-            let ev = task::observation_ext(x_e[k], y_e[k], sn, cs, &q, &p.ob_ext);
+            let ev = if nz {
+                let [mx, my, _, _, _, msn, mcs] = &ms;
+                task::observation_ext(mx[k] - q.p[0], my[k] - q.p[1], msn[k], mcs[k], &q, &p.ob_ext)
+            } else {
+                task::observation_ext(x_e[k], y_e[k], sn, cs, &q, &p.ob_ext)
+            };
             for (col, val) in ext.iter_mut().zip(ev) {
                 col[k] = val;
             }
         }
     }
-    if DR && p.noise {
+    if DR && p.noise && !p.v2 {
         // the observation of the measured state (after the fast/checked decision: the noise
         // stream advances exactly once per step)
         if let Some(rz) = &p.rz {
@@ -1363,18 +1411,36 @@ struct DrChunk<const W: usize> {
     medium: [Medium; W],
     tau: [[f64; 2]; W],
     coeffs: [Coeffs; W],
+    /// Task version 2: the normals of the step's observation noise (drawn here, in blocks).
+    noise: [[f64; 6]; W],
 }
 
 impl<const W: usize> DrChunk<W> {
     fn nominal(p: &Params) -> Self {
-        DrChunk { medium: [Medium::default(); W], tau: [[0.0; 2]; W], coeffs: [p.coeffs; W] }
+        DrChunk { medium: [Medium::default(); W], tau: [[0.0; 2]; W], coeffs: [p.coeffs; W], noise: [[0.0; 6]; W] }
     }
 
     /// Advances the processes and the actuator of envs `o..o + m` for the step that starts
-    /// at their current time, with their (finite, checked) actions.
-    #[inline]
+    /// at their current time, with their (finite, checked) actions. Inlined into the step
+    /// loop, so that it is compiled for the instruction set of [`run_lanes_simd`] (the block
+    /// normals of task version 2 vectorise there).
+    #[inline(always)]
     fn fill(&mut self, p: &Params, l: &mut Lanes<'_>, o: usize, m: usize) {
         let Some(rz) = &p.rz else { return };
+        if p.v2 {
+            let mut t = [0.0; W];
+            let mut cmd = [[0.0; 2]; W];
+            for k in 0..m {
+                let i = o + k;
+                t[k] = f64::from(l.steps[i]) * p.dt;
+                let a_u = l.actions[2 * i].clamp(-1.0, 1.0);
+                let a_r = l.actions[2 * i + 1].clamp(-1.0, 1.0);
+                cmd[k] = [a_u * p.tau_u_max, a_r * p.tau_r_max];
+                self.coeffs[k] = l.coeffs[i];
+            }
+            rz.step_lanes(&mut l.rz[o..o + m], &t, &cmd, &mut self.medium, &mut self.tau, &mut self.noise);
+            return;
+        }
         for k in 0..m {
             let i = o + k;
             let st = &mut l.rz[i];

@@ -480,6 +480,74 @@ pub fn sech2(z: f64) -> f64 {
     tanh_sech2(z).1
 }
 
+// ---------------------------------------------------------------------------------------------
+// Normals in blocks (the randomisation processes of task version 2, `crate::disturbances`)
+// ---------------------------------------------------------------------------------------------
+
+/// One Box-Muller pair from two uniforms: `(ρ cos θ, ρ sin θ)` with `ρ = sqrt(-2 ln u1)`,
+/// `θ = 2π u2` (Box & Muller, Ann. Math. Stat. 29, 1958), on [`ln_fast`] and
+/// [`sin_cos_fast`]. Branch-free; vectorises; IEEE operations only, so every lane of every
+/// instruction set gives the same bits.
+///
+/// Total for the uniforms of [`crate::rng::EnvRng::unit_pair`] (`u1 = 1 - k 2^-53` in
+/// `[2^-53, 1]`, `u2 = j 2^-53` in `[0, 1)`): `u1` is positive and normal, so [`ln_in_range`]
+/// holds, and `|θ| < 2π <= SIN_COS_FAST_MAX`, so [`sin_cos_in_range`] holds. No fallback is
+/// needed on those inputs (the function is the checked one there); `|z| <= sqrt(2 · 53 ln 2)
+/// ≈ 8.57`. Other inputs must satisfy both range checks.
+///
+/// ```
+/// use approx::assert_relative_eq;
+/// let (z0, z1) = auv_core::fastmath::box_muller(0.3, 0.8);
+/// let rho = (-2.0 * 0.3f64.ln()).sqrt();
+/// let th = std::f64::consts::TAU * 0.8;
+/// assert_relative_eq!(z0, rho * th.cos(), max_relative = 1e-15);
+/// assert_relative_eq!(z1, rho * th.sin(), max_relative = 1e-15);
+/// ```
+#[inline(always)]
+pub fn box_muller(u1: f64, u2: f64) -> (f64, f64) {
+    let rho = (-2.0 * ln_fast(u1)).sqrt();
+    let (s, c) = sin_cos_fast(std::f64::consts::TAU * u2);
+    (rho * c, rho * s)
+}
+
+/// [`box_muller`] over `W` lanes: `z0[k], z1[k]` from `u1[k], u2[k]`. The loop has no
+/// branches and no lane depends on another, so it vectorises at any `W` and each lane equals
+/// the scalar [`box_muller`] bit for bit (the block changes the speed, never the values).
+#[inline(always)]
+pub fn box_muller_block<const W: usize>(u1: &[f64; W], u2: &[f64; W], z0: &mut [f64; W], z1: &mut [f64; W]) {
+    for k in 0..W {
+        let (a, b) = box_muller(u1[k], u2[k]);
+        z0[k] = a;
+        z1[k] = b;
+    }
+}
+
+/// Magnitude below which [`flush_tiny`] returns 0: `2^-450 ≈ 3.5e-136`. Chosen so that the
+/// product of two values at or above it, times factors (model coefficients, step sizes) down
+/// to `2^-120`, is still a normal number (`2^-1020 > f64::MIN_POSITIVE = 2^-1022`): a state
+/// whose components are all 0 or `>= FLUSH_TINY` in magnitude produces no subnormal in the
+/// quadratic model of `crate::dynamics`. Physically nothing: `3.5e-136` m/s, rad/s or N.
+pub const FLUSH_TINY: f64 = f64::from_bits((1023 - 450) << 52);
+
+/// `x` with magnitudes below [`FLUSH_TINY`] replaced by `+0` (NaN and everything else
+/// unchanged). A select, branch-free; vectorises.
+///
+/// ```
+/// use auv_core::fastmath::{flush_tiny, FLUSH_TINY};
+/// assert_eq!(flush_tiny(1e-300), 0.0);
+/// assert_eq!(flush_tiny(-FLUSH_TINY), -FLUSH_TINY);
+/// assert_eq!(flush_tiny(0.25), 0.25);
+/// assert!(flush_tiny(f64::NAN).is_nan());
+/// ```
+#[inline(always)]
+pub fn flush_tiny(x: f64) -> f64 {
+    if x.abs() < FLUSH_TINY {
+        0.0
+    } else {
+        x
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -50,6 +50,23 @@ impl EnvRng {
         (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
     }
 
+    /// The two uniforms of one Box-Muller pair, from two words: `(1 - unit, unit)`, the first
+    /// in `(0, 1]` (exactly `1 - k 2^-53`, never 0), the second in `[0, 1)`. [`EnvRng::normal`]
+    /// and [`crate::fastmath::box_muller`] take them in this order.
+    #[inline]
+    pub fn unit_pair(&mut self) -> (f64, f64) {
+        let u1 = 1.0 - self.unit();
+        (u1, self.unit())
+    }
+
+    /// Standard normal by [`crate::fastmath::box_muller`] (the first of the pair, two words):
+    /// the same words as [`EnvRng::normal`], on `fastmath` instead of `std` (task version 2).
+    #[inline]
+    pub fn normal_fast(&mut self) -> f64 {
+        let (u1, u2) = self.unit_pair();
+        crate::fastmath::box_muller(u1, u2).0
+    }
+
     /// A uniformly random point in the disc of radius `radius` centred at the origin.
     #[inline]
     pub fn in_disc(&mut self, radius: f64) -> (f64, f64) {

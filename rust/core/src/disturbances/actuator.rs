@@ -96,13 +96,16 @@ pub(crate) struct ActuatorProcess {
     lag_on: bool,
     e: f64,
     g: f64,
+    /// Task version 2: the lag state is flushed to 0 below [`crate::fastmath::FLUSH_TINY`]
+    /// (with zero commands it decays geometrically and would become subnormal).
+    pub(crate) flush: bool,
 }
 
 impl ActuatorProcess {
     pub(crate) fn new(spec: ActuatorSpec, dt_s: f64) -> Self {
         let lag_on = spec.lag_tau_s > 0.0;
         let (e, g) = if lag_on { lag_coefficients(spec.lag_tau_s, dt_s) } else { (0.0, 0.0) };
-        ActuatorProcess { delay: spec.delay_steps.min(MAX_DELAY_STEPS), lag_on, e, g }
+        ActuatorProcess { delay: spec.delay_steps.min(MAX_DELAY_STEPS), lag_on, e, g, flush: false }
     }
 
     /// The delay in steps (0: none).
@@ -136,6 +139,9 @@ impl ActuatorProcess {
         for ((a, x), d) in applied.iter_mut().zip(st.lag.iter_mut()).zip(delayed) {
             *a = d + (*x - d) * self.g;
             *x = d + (*x - d) * self.e;
+            if self.flush {
+                *x = crate::fastmath::flush_tiny(*x);
+            }
         }
         applied
     }

@@ -31,7 +31,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::check_pair;
-use super::processes::{normals, GaussMarkov};
+use super::processes::{normals, normals_fast, GaussMarkov};
 use super::{TIME_CONSTANT_MAX_S, TIME_CONSTANT_MIN_S};
 use crate::error::{check_range, Result};
 use crate::rng::EnvRng;
@@ -149,11 +149,13 @@ pub(crate) struct CurrentState {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct CurrentProcess {
     pub(crate) spec: CurrentSpec,
-    gm_speed: GaussMarkov,
-    gm_dir: GaussMarkov,
-    sigma_speed: f64,
-    sigma_dir: f64,
-    time_varying: bool,
+    pub(crate) gm_speed: GaussMarkov,
+    pub(crate) gm_dir: GaussMarkov,
+    pub(crate) sigma_speed: f64,
+    pub(crate) sigma_dir: f64,
+    pub(crate) time_varying: bool,
+    /// Task version 2: transcendentals on `fastmath`.
+    pub(crate) fast: bool,
 }
 
 impl CurrentProcess {
@@ -168,6 +170,7 @@ impl CurrentProcess {
                     sigma_speed: speed_sigma_m_s,
                     sigma_dir: direction_sigma_rad,
                     time_varying: spec.is_time_varying(),
+                    fast: false,
                 }
             }
             _ => CurrentProcess {
@@ -177,6 +180,7 @@ impl CurrentProcess {
                 sigma_speed: 0.0,
                 sigma_dir: 0.0,
                 time_varying: false,
+                fast: false,
             },
         }
     }
@@ -195,7 +199,7 @@ impl CurrentProcess {
                 st.mean_dir = rng.uniform(direction_rad[0], direction_rad[1]);
             }
         }
-        let (s, c) = st.mean_dir.sin_cos();
+        let (s, c) = if self.fast { crate::fastmath::sin_cos(st.mean_dir) } else { st.mean_dir.sin_cos() };
         st.vc_mean = [st.mean_speed * c, st.mean_speed * s];
     }
 
@@ -203,7 +207,7 @@ impl CurrentProcess {
     /// `δβ`) when the current is time-varying.
     pub(crate) fn begin_process(&self, st: &mut CurrentState, rng: &mut EnvRng) {
         if self.time_varying {
-            let [n_v, n_b] = normals(rng);
+            let [n_v, n_b] = if self.fast { normals_fast(rng) } else { normals(rng) };
             st.d_speed = self.sigma_speed * n_v;
             st.d_dir = self.sigma_dir * n_b;
         }

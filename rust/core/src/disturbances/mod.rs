@@ -39,6 +39,7 @@
 
 pub mod actuator;
 pub mod current;
+pub mod lanes;
 pub mod noise;
 pub mod params;
 pub mod processes;

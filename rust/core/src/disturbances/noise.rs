@@ -11,7 +11,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::processes::normals;
+use super::processes::{normals, normals_fast};
 use crate::dynamics::State;
 use crate::error::{check_range, Result};
 use crate::rng::EnvRng;
@@ -82,7 +82,24 @@ impl NoiseSpec {
         if !self.is_on() {
             return *s;
         }
-        let [n_x, n_y, n_psi, n_u, n_v, n_r] = normals(rng);
+        self.measure_with(s, &normals(rng))
+    }
+
+    /// [`NoiseSpec::measure`] with the normals on `fastmath` ([`normals_fast`], the same
+    /// words; task version 2).
+    #[inline]
+    pub fn measure_fast(&self, s: &State, rng: &mut EnvRng) -> State {
+        if !self.is_on() {
+            return *s;
+        }
+        self.measure_with(s, &normals_fast(rng))
+    }
+
+    /// The measured state for the standard normals `n` (order `x, y, ψ, u, v, r`), whether
+    /// or not the noise is on (all stds 0 give `*s`). No draws.
+    #[inline]
+    pub fn measure_with(&self, s: &State, n: &[f64; 6]) -> State {
+        let [n_x, n_y, n_psi, n_u, n_v, n_r] = *n;
         State {
             x: s.x + self.pos_std_m * n_x,
             y: s.y + self.pos_std_m * n_y,

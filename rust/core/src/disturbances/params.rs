@@ -116,6 +116,16 @@ impl ScaleDist {
             ScaleDist::Normal { std, clip } => (1.0 + std * rng.normal()).clamp(1.0 - clip, 1.0 + clip),
         }
     }
+
+    /// [`ScaleDist::sample`], with the normal on `fastmath` when `fast` ([`EnvRng::normal_fast`],
+    /// the same words; task version 2).
+    #[inline]
+    pub fn sample_with(&self, rng: &mut EnvRng, fast: bool) -> f64 {
+        match *self {
+            ScaleDist::Normal { std, clip } if fast => (1.0 + std * rng.normal_fast()).clamp(1.0 - clip, 1.0 + clip),
+            _ => self.sample(rng),
+        }
+    }
 }
 
 /// Scale distributions of the eight model parameters. Every field defaults to
@@ -209,6 +219,12 @@ impl ParamRandomization {
     #[inline]
     pub fn sample(&self, rng: &mut EnvRng) -> [f64; PARAM_DIM] {
         self.dists().map(|d| d.sample(rng))
+    }
+
+    /// [`ParamRandomization::sample`] with [`ScaleDist::sample_with`].
+    #[inline]
+    pub fn sample_with(&self, rng: &mut EnvRng, fast: bool) -> [f64; PARAM_DIM] {
+        self.dists().map(|d| d.sample_with(rng, fast))
     }
 }
 

@@ -126,6 +126,46 @@ pub fn normals<const N: usize>(rng: &mut EnvRng) -> [f64; N] {
     out
 }
 
+/// [`normals`] on `fastmath` ([`crate::fastmath::box_muller`] instead of `std` `ln` and
+/// `sin_cos`): the same words in the same order, values within a few ulp of [`normals`], and the
+/// same bits on every machine and instruction set (task version 2).
+///
+/// ```
+/// use approx::assert_relative_eq;
+/// use auv_core::disturbances::processes::{normals, normals_fast};
+/// use auv_core::rng::EnvRng;
+/// let (a, b): ([f64; 3], [f64; 3]) = (normals_fast(&mut EnvRng::new(4)), normals(&mut EnvRng::new(4)));
+/// for (x, y) in a.iter().zip(b) {
+///     assert_relative_eq!(*x, y, max_relative = 1e-14);
+/// }
+/// ```
+#[inline]
+pub fn normals_fast<const N: usize>(rng: &mut EnvRng) -> [f64; N] {
+    let mut out = [0.0; N];
+    for pair in out.chunks_mut(2) {
+        let (u1, u2) = rng.unit_pair();
+        let (a, b) = crate::fastmath::box_muller(u1, u2);
+        if let Some(x) = pair.first_mut() {
+            *x = a;
+        }
+        if let Some(x) = pair.get_mut(1) {
+            *x = b;
+        }
+    }
+    out
+}
+
+/// [`step_average_gain`] on `fastmath` (task version 2).
+#[inline]
+pub fn step_average_gain_fast(omega_rad_s: f64, dt_s: f64) -> f64 {
+    let x = 0.5 * omega_rad_s * dt_s;
+    if x.abs() < 1e-4 {
+        1.0 - x * x / 6.0
+    } else {
+        crate::fastmath::sin_cos(x).0 / x
+    }
+}
+
 /// Per-env state of the acceleration process (part of
 /// [`RandomizationState`](super::RandomizationState)). Channels are ordered `u, v, r`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -153,6 +193,8 @@ pub(crate) struct AccelProcess {
     pub(crate) gm: GaussMarkov,
     /// Per-step switching probability (piecewise kind only).
     pub(crate) p_switch: f64,
+    /// Task version 2: transcendentals on `fastmath` (see [`normals_fast`]).
+    pub(crate) fast: bool,
 }
 
 fn mid(r: [f64; 2]) -> f64 {
@@ -172,7 +214,7 @@ impl AccelProcess {
             }
             _ => (GaussMarkov { a: 1.0, b: 0.0 }, 0.0),
         };
-        AccelProcess { spec, dt_s, gm, p_switch }
+        AccelProcess { spec, dt_s, gm, p_switch, fast: false }
     }
 
     /// Whether the process consumes the process stream.
@@ -204,7 +246,11 @@ impl AccelProcess {
                     *a = rng.uniform(range[0], range[1]);
                     *w = std::f64::consts::TAU * rng.uniform(freq_hz[0], freq_hz[1]);
                     *ph = rng.uniform(0.0, std::f64::consts::TAU);
-                    *g = step_average_gain(*w, self.dt_s);
+                    *g = if self.fast {
+                        step_average_gain_fast(*w, self.dt_s)
+                    } else {
+                        step_average_gain(*w, self.dt_s)
+                    };
                 }
             }
             DisturbanceSpec::GaussMarkov { sigma_u, sigma_v, sigma_r, mean_u, mean_v, mean_r, .. } => {
@@ -221,7 +267,7 @@ impl AccelProcess {
                 st.value = [rng.uniform(d_u[0], d_u[1]), rng.uniform(d_v[0], d_v[1]), rng.uniform(d_r[0], d_r[1])];
             }
             DisturbanceSpec::GaussMarkov { .. } => {
-                let n: [f64; 3] = normals(rng);
+                let n: [f64; 3] = if self.fast { normals_fast(rng) } else { normals(rng) };
                 for (((x, m), s), n) in st.value.iter_mut().zip(st.mean).zip(st.amp).zip(n) {
                     *x = m + s * n;
                 }

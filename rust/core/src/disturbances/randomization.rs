@@ -161,14 +161,14 @@ pub const CONTEXT_NAMES: [&str; CONTEXT_DIM] = [
 /// (with the env's episode stream) reproduces the following steps bit for bit.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RandomizationState {
-    scales: [f64; PARAM_DIM],
-    accel: AccelState,
-    current: CurrentState,
-    actuator: ActuatorState,
+    pub(super) scales: [f64; PARAM_DIM],
+    pub(super) accel: AccelState,
+    pub(super) current: CurrentState,
+    pub(super) actuator: ActuatorState,
     /// Stream of within-episode process draws (switching, Gauss-Markov innovations).
-    proc_rng: EnvRng,
+    pub(super) proc_rng: EnvRng,
     /// Stream of observation-noise draws.
-    noise_rng: EnvRng,
+    pub(super) noise_rng: EnvRng,
 }
 
 impl Default for RandomizationState {
@@ -277,14 +277,16 @@ impl RandomizationState {
 /// holds no per-env state, so `&self` methods can run for every env in any order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Randomizer {
-    cfg: RandomizationConfig,
+    pub(super) cfg: RandomizationConfig,
     dt_s: f64,
     nominal: ModelParams,
-    accel: AccelProcess,
-    current: CurrentProcess,
-    actuator: ActuatorProcess,
+    pub(super) accel: AccelProcess,
+    pub(super) current: CurrentProcess,
+    pub(super) actuator: ActuatorProcess,
     uses_proc_rng: bool,
     uses_noise_rng: bool,
+    /// Task version 2 ([`Randomizer::with_task_version`]).
+    pub(super) fast: bool,
 }
 
 impl Randomizer {
@@ -322,7 +324,36 @@ impl Randomizer {
             actuator: ActuatorProcess::new(cfg.actuator, dt_s),
             uses_proc_rng: accel.uses_process_stream() || cfg.current.is_time_varying(),
             uses_noise_rng: cfg.obs_noise.is_on(),
+            fast: false,
         })
+    }
+
+    /// This randomiser for the task version `version` (0 and 1: as built by
+    /// [`Randomizer::new`]). From version 2 every transcendental function of the processes,
+    /// of the normals and of the episode settings is `fastmath`'s (Box-Muller by
+    /// [`crate::fastmath::box_muller`], the same words in the same order as before, so values
+    /// move in the last bits only), the batch draws them in blocks over lanes
+    /// ([`Randomizer::step_lanes`]), and the actuator's lag state is flushed to 0 below
+    /// [`crate::fastmath::FLUSH_TINY`]. Results then no longer depend on the platform's `libm`
+    /// for anything drawn per step or per episode; what is still `std` is computed once per
+    /// configuration (`exp`, `exp_m1` of the Gauss-Markov, switching and lag constants).
+    pub fn with_task_version(mut self, version: u32) -> Self {
+        let fast = version >= 2;
+        self.fast = fast;
+        self.accel.fast = fast;
+        self.current.fast = fast;
+        self.actuator.flush = fast;
+        self
+    }
+
+    /// True when observation noise is on (the noise stream is drawn from).
+    pub(super) fn uses_noise_rng(&self) -> bool {
+        self.uses_noise_rng
+    }
+
+    /// True from task version 2 (see [`Randomizer::with_task_version`]).
+    pub fn is_fast(&self) -> bool {
+        self.fast
     }
 
     /// The configuration.
@@ -361,7 +392,7 @@ impl Randomizer {
     /// stationary initial `δV`, `δβ` (one Box-Muller pair, 2 words). With only constant kinds (`none`, `constant`,
     /// `uniform_constant`) this consumes exactly what [`DisturbanceSpec::sample`] does.
     pub fn begin_episode(&self, st: &mut RandomizationState, rng: &mut EnvRng) -> ModelParams {
-        st.scales = self.cfg.params.sample(rng);
+        st.scales = self.cfg.params.sample_with(rng, self.fast);
         self.accel.begin_settings(&mut st.accel, rng);
         self.current.begin_settings(&mut st.current, rng);
         if self.uses_proc_rng {
@@ -384,6 +415,11 @@ impl Randomizer {
     /// (2 words) for a time-varying current; nothing else. `d_u, d_v` in [m/s²], `d_r` in [rad/s²], `vc_x, vc_y` in {I} [m/s].
     #[inline]
     pub fn medium(&self, st: &mut RandomizationState, t_s: f64) -> Medium {
+        if self.fast {
+            let mut m = [Medium::default()];
+            self.medium_lanes::<1>(std::slice::from_mut(st), &[t_s], &mut m);
+            return m[0];
+        }
         let [d_u, d_v, d_r] = self.accel.step(&mut st.accel, t_s, &mut st.proc_rng);
         let [vc_x, vc_y] = self.current.step(&mut st.current, &mut st.proc_rng);
         Medium { d_u, d_v, d_r, vc_x, vc_y }
@@ -404,7 +440,11 @@ impl Randomizer {
     /// otherwise.
     #[inline]
     pub fn measure(&self, st: &mut RandomizationState, s: &State) -> State {
-        self.cfg.obs_noise.measure(s, &mut st.noise_rng)
+        if self.fast {
+            self.cfg.obs_noise.measure_fast(s, &mut st.noise_rng)
+        } else {
+            self.cfg.obs_noise.measure(s, &mut st.noise_rng)
+        }
     }
 
     /// Bounds `b` of the context, `|context_i| <= b_i` for every episode this configuration can
@@ -450,7 +490,8 @@ impl Randomizer {
         let s = st.scales;
         let a = &st.accel;
         let f = self.accel.context_freq(a);
-        let (sn, cs) = st.current.mean_dir.sin_cos();
+        let (sn, cs) =
+            if self.fast { crate::fastmath::sin_cos(st.current.mean_dir) } else { st.current.mean_dir.sin_cos() };
         let (speed, cs, sn) = if matches!(self.cfg.current, CurrentSpec::None) {
             (0.0, 1.0, 0.0)
         } else {

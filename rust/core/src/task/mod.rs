@@ -300,6 +300,22 @@ pub struct TaskConfig {
     /// Which observation the task produces.
     #[serde(default)]
     pub observation: ObservationSpec,
+    /// The task version's effect on the kernel's arithmetic (0 when absent; not written when
+    /// 0, so the configuration of versions 0 and 1 serialises as before). From 2: the
+    /// randomisation runs on `fastmath` in blocks over lanes
+    /// ([`crate::disturbances::Randomizer::with_task_version`]) and body velocities below
+    /// [`crate::fastmath::FLUSH_TINY`] are flushed to 0 after each step. Versions 0 and 1 keep
+    /// their results bit for bit. (The Python layer's `TASK_VERSIONS` sets the rest of what a
+    /// version changes: observation, reward.)
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub task_version: u32,
+}
+
+/// The highest task version the kernel knows ([`TaskConfig::task_version`]).
+pub const TASK_VERSION_MAX: u32 = 2;
+
+fn is_zero(v: &u32) -> bool {
+    *v == 0
 }
 
 impl Default for TaskConfig {
@@ -326,6 +342,7 @@ impl Default for TaskConfig {
             init: InitSpec::DEFAULT,
             randomization: RandomizationConfig::default(),
             observation: ObservationSpec::Base,
+            task_version: 0,
         }
     }
 }
@@ -399,6 +416,13 @@ impl TaskConfig {
         check_range_open_lo("envelope.r_max_rad_s", self.envelope.r_max_rad_s, 0.0, 100.0)?;
         self.reward.validate()?;
         self.init.validate()?;
+        if self.task_version > TASK_VERSION_MAX {
+            return Err(AuvError::invalid(
+                "task_version",
+                self.task_version,
+                format!("must be an integer in [0, {TASK_VERSION_MAX}]"),
+            ));
+        }
         self.randomization.validate_for(self.dt_s, &self.params)
     }
 
