@@ -251,7 +251,7 @@ def _params(value: Any, base: Mapping[str, Any]) -> dict[str, Any]:
 #: heading rather than the course; with them PPO stops spinning the vehicle and tracks like
 #: an underactuated vehicle (baselines/README.md, "Why v1"). Version 2 (the kernel's
 #: ``task_version``): version 1 with the randomisation on ``fastmath`` in blocks over lanes and
-#: velocities below 2^-100 flushed to 0 (results move in the last bits; rust/core/src/disturbances/lanes.rs).
+#: velocities below 2^-450 flushed to 0 (results move in the last bits; rust/core/src/disturbances/lanes.rs).
 TASK_VERSIONS: dict[int, dict[str, Any]] = {
     0: {},
     1: {"observation": "extended", "reward": {"heading": "body"}},

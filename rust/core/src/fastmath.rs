@@ -515,10 +515,8 @@ pub fn box_muller(u1: f64, u2: f64) -> (f64, f64) {
 /// the scalar [`box_muller`] bit for bit (the block changes the speed, never the values).
 #[inline(always)]
 pub fn box_muller_block<const W: usize>(u1: &[f64; W], u2: &[f64; W], z0: &mut [f64; W], z1: &mut [f64; W]) {
-    for k in 0..W {
-        let (a, b) = box_muller(u1[k], u2[k]);
-        z0[k] = a;
-        z1[k] = b;
+    for (((a, b), x), y) in z0.iter_mut().zip(z1.iter_mut()).zip(u1).zip(u2) {
+        (*a, *b) = box_muller(*x, *y);
     }
 }
 

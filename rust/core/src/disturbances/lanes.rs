@@ -19,6 +19,10 @@
 //! [`fastmath::sin_cos_in_range`], and a block with one out of range is recomputed lane by
 //! lane with the checked [`fastmath::sin_cos`] (which equals the fast kernel in range).
 
+// Lane indices are below `W` (fixed-size arrays) and env indices below `st.len().min(W)`; the
+// channel loops index three arrays at once.
+#![allow(clippy::indexing_slicing, clippy::needless_range_loop)]
+
 use super::current::CURRENT_SPEED_MAX_M_S;
 use super::randomization::{RandomizationState, Randomizer};
 use super::DisturbanceSpec;
