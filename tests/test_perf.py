@@ -68,7 +68,9 @@ def test_perf_quick_has_every_realistic_row(tmp_path) -> None:
     real = json.loads(js.read_text())["realistic"]
     paths = realistic_paths()
     # one row per path and N, with each DR field exactly as in the "dr" preset
-    assert [p[0] for p in paths] == ["paper_circle", "random", *(f"random+{f}" for f, _ in DR_FIELDS), "dr"]
+    assert [p[0] for p in paths] == ["paper_circle", "random", *(f"random+{f}" for f, _ in DR_FIELDS), "dr", "dr_v2"]
+    dr_v2 = next(p[2] for p in paths if p[0] == "dr_v2")
+    assert dr_v2 == {**next(p[2] for p in paths if p[0] == "dr"), "task_version": 2}
     assert {f for f, _ in DR_FIELDS} == set(PRESETS["dr"])
     for field, _ in DR_FIELDS:
         kw = next(p[2] for p in paths if p[0] == f"random+{field}")

@@ -182,6 +182,9 @@ def realistic_paths() -> list[tuple[str, str, dict[str, Any]]]:
         kwargs = {**auv_gym.PRESETS[RANDOM_TRACKING], "randomization": {field: copy.deepcopy(dr[field])}}
         paths.append((f"random+{field}", f"RandomTracking-v1 + {label} (`{field}`)", kwargs))
     paths.append(("dr", "RandomTrackingDR-v1 (the `dr` preset)", dict(auv_gym.PRESETS[RANDOM_TRACKING_DR])))
+    # task version 2: the same task with the randomisation pre-pass in blocks (drpass)
+    paths.append(("dr_v2", "RandomTrackingDR-v1 at `task_version=2` (block randomisation)",
+                  {**auv_gym.PRESETS[RANDOM_TRACKING_DR], "task_version": 2}))
     return paths
 
 
