@@ -436,8 +436,9 @@ def _params(value: Any, base: Mapping[str, Any]) -> dict[str, Any]:
 #: the random reference, the random start and the randomisation: every transcendental that
 #: affects a result comes from the kernel's own ``fastmath`` (or the ``libm`` crate) instead
 #: of the platform's, and the random smooth reference is evaluated in vectorised chunks. The
-#: same task as version 1; its rollouts differ in the last bits, and are the same bits on
-#: every platform.
+#: randomisation is drawn in blocks over lanes on ``fastmath`` (rust/core/src/disturbances/lanes.rs)
+#: and body velocities below 2^-450 are flushed to 0 after each step. The same task as
+#: version 1; its rollouts differ in the last bits, and are the same bits on every platform.
 TASK_VERSIONS: dict[int, dict[str, Any]] = {
     0: {},
     1: {"observation": "extended", "reward": {"heading": "body"}},

@@ -149,6 +149,32 @@ def test_v2_reference_accessor_is_the_step_reference() -> None:
         assert info["x_e"] == s[0] - ref[0] and info["y_e"] == s[1] - ref[1]
 
 
+def _dr_rollout(n: int, threads: int, version: int) -> list[np.ndarray]:
+    from auv_gym.envs.vector import TrackingVectorEnv
+
+    kw = {**auv_gym.PRESETS["auv_gym/RandomTrackingDR-v1"], "task_version": version, "horizon_s": 1.0}
+    env = TrackingVectorEnv(n, num_threads=threads, **kw)
+    obs, _ = env.reset(seed=[100 + i for i in range(n)])
+    rng = np.random.default_rng(5)
+    acts = rng.uniform(-1.2, 1.2, (30, 7, 2)).astype(np.float32)
+    out = [obs[:1].copy()]
+    for k in range(30):
+        obs, rew, term, trunc, _ = env.step(acts[k, :n])
+        out += [obs[:1].copy(), rew[:1].copy(), term[:1].copy(), trunc[:1].copy()]
+    env.close()
+    return out
+
+
+def test_v2_dr_rollouts_do_not_depend_on_the_batch_size_or_threads() -> None:
+    want = _dr_rollout(1, 1, 2)
+    for n, threads in [(7, 1), (7, 2)]:
+        got = _dr_rollout(n, threads, 2)
+        assert all(np.array_equal(a, b) for a, b in zip(want, got, strict=True)), (n, threads)
+    # and v1's DR path is a different one (std's functions): it agrees to float32 rounding
+    v1 = _dr_rollout(1, 1, 1)
+    assert np.allclose(v1[0], want[0], atol=1e-5)
+
+
 def test_invalid_observation_and_heading_are_rejected() -> None:
     with pytest.raises(ValueError, match="observation"):
         build_config(observation="wide")

@@ -47,6 +47,9 @@ pub(super) struct Params {
     pub(super) rz: Option<Randomizer>,
     /// Observation noise is on (the observation is rebuilt from the measured state).
     pub(super) noise: bool,
+    /// Task version 2 ([`Numerics::Portable`]): the randomisation in blocks over lanes,
+    /// velocities flushed below [`crate::fastmath::FLUSH_TINY`].
+    pub(super) v2: bool,
     /// Length of an observation row ([`TaskConfig::obs_dim`]).
     pub(super) od: usize,
     /// The extended observation is on; its bounds.
@@ -73,10 +76,11 @@ impl Params {
             TrajectorySpec::Random { .. } if cfg.numerics == Numerics::Portable => FastTraj::Bank,
             _ => FastTraj::PerEnv,
         };
+        let portable = cfg.numerics == Numerics::Portable;
         let rz = if cfg.randomization.is_off() && cfg.randomization.context == ContextSpec::Off {
             None
         } else {
-            Some(Randomizer::new(&cfg.randomization, cfg.dt_s, cfg.params)?)
+            Some(Randomizer::new(&cfg.randomization, cfg.dt_s, cfg.params)?.with_portable(portable))
         };
         let mut ob_row = cfg.obs_bounds().to_vec();
         let ext = cfg.observation == ObservationSpec::Extended;
@@ -112,6 +116,7 @@ impl Params {
             },
             simd: SimdLevel::detect(),
             noise: cfg.randomization.obs_noise.is_on(),
+            v2: portable,
             od: cfg.obs_dim(),
             ext,
             ob_ext: cfg.ext_bounds(),
