@@ -57,6 +57,16 @@ impl EnvRng {
         let th = std::f64::consts::TAU * self.unit();
         (rho * th.cos(), rho * th.sin())
     }
+
+    /// [`EnvRng::in_disc`] with the angle's cosine and sine from [`crate::fastmath::sin_cos`]
+    /// (the same draws; the same bits on every platform).
+    #[inline]
+    pub fn in_disc_portable(&mut self, radius: f64) -> (f64, f64) {
+        let rho = radius * self.unit().sqrt();
+        let th = std::f64::consts::TAU * self.unit();
+        let (s, c) = crate::fastmath::sin_cos(th);
+        (rho * c, rho * s)
+    }
 }
 
 #[cfg(test)]

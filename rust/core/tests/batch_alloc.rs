@@ -17,7 +17,7 @@ use auv_core::disturbances::{DisturbanceSpec, RandomizationConfig};
 use auv_core::dynamics::ModelParams;
 use auv_core::parallel::ThreadSetting;
 use auv_core::rng::EnvRng;
-use auv_core::task::{TaskConfig, FLAG_DIM, INFO_DIM, OBS_DIM};
+use auv_core::task::{Numerics, TaskConfig, FLAG_DIM, INFO_DIM, OBS_DIM};
 use auv_core::trajectories::{RandomSmoothSpec, TrajectorySpec};
 
 struct Counting;
@@ -120,6 +120,8 @@ fn busy_dr_cfg() -> TaskConfig {
 fn main() {
     stepping_resetting_and_autoresetting_allocate_nothing(busy_cfg());
     stepping_resetting_and_autoresetting_allocate_nothing(busy_dr_cfg());
+    // task version 2: the random references drawn into the bank in place
+    stepping_resetting_and_autoresetting_allocate_nothing(TaskConfig { numerics: Numerics::Portable, ..busy_cfg() });
     evaluation_allocates_per_call_not_per_step();
     parallel_steps_allocate_nothing();
     println!("no_allocation_per_step: ok");

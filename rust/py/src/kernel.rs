@@ -907,7 +907,7 @@ impl Kernel {
 
     /// The reference `[x_d, y_d, x_d', y_d', x_d'', y_d'', x_d''', y_d''']` of env `i` at `t`.
     fn reference(&self, i: usize, t: f64) -> PyResult<[f64; 8]> {
-        let r = self.env.trajectory(i).map_err(PyAuvError)?.eval(t);
+        let r = self.env.reference(i, t).map_err(PyAuvError)?;
         Ok([r.p[0], r.p[1], r.v[0], r.v[1], r.a[0], r.a[1], r.j[0], r.j[1]])
     }
 

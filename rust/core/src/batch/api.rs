@@ -5,7 +5,7 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::buffers::{ColumnOut, SoaFinalOut, SoaOut};
-use super::params::Params;
+use super::params::{FastTraj, Params};
 use super::soa::{FinLanes, Lanes, Soa};
 use super::threads::{run_lanes, run_parallel, SPLIT};
 use super::Autoreset;
@@ -17,7 +17,7 @@ use crate::parallel::{ThreadSetting, Threads};
 use crate::rng::EnvRng;
 use crate::simd::SimdLevel;
 use crate::task::{TaskConfig, FLAG_DIM, FLAG_NAMES, INFO_DIM, INFO_NAMES};
-use crate::trajectories::{Trajectory, TrajectorySpec};
+use crate::trajectories::{RandomBank, RefPoint, Trajectory, TrajectorySpec};
 
 #[cold]
 #[inline(never)]
@@ -33,6 +33,9 @@ pub struct BatchEnv {
     pub(super) autoreset: Autoreset,
     pub(super) n: usize,
     pub(super) st: Soa,
+    /// The random smooth references laid out for the vectorised step (holds nothing unless
+    /// [`FastTraj::Bank`](super::params::FastTraj::Bank)); kept equal to `st.traj` wherever that is written.
+    pub(super) bank: RandomBank,
     pub(super) actions: Vec<f64>,
     pub(super) threads: Threads,
     /// Set when a step or an evaluation panicked (see [`AuvError::Poisoned`]): what was
@@ -64,7 +67,8 @@ impl BatchEnv {
         let p = Params::new(&cfg)?;
         // the state, the actions and the Python side's output arrays (observations): all of
         // it must fit before anything is allocated
-        let per_env = Soa::bytes_per_env(p.rz.is_some(), p.od) + (FLAG_DIM + INFO_DIM + 1) * 8;
+        let bank = if p.fast == FastTraj::Bank { RandomBank::BYTES_PER_ENV } else { 0 };
+        let per_env = Soa::bytes_per_env(p.rz.is_some(), p.od) + bank + (FLAG_DIM + INFO_DIM + 1) * 8;
         alloc::check_budget(&format!("a batch of num_envs = {n} envs"), alloc::bytes_of(n as u128, per_env))?;
         let traj0 = match &cfg.trajectory {
             TrajectorySpec::Fixed { trajectory } => trajectory.clone(),
@@ -73,9 +77,13 @@ impl BatchEnv {
         let st = Soa::try_new(n, traj0, &p)?;
         let actions = alloc::try_vec(&format!("the actions of num_envs = {n} envs"), 2 * n, 0.0)?;
         let threads = Threads::new(threads, n)?;
-        let mut env = BatchEnv { st, p, autoreset, n, actions, threads, cfg, poisoned: None };
-        let BatchEnv { cfg, p, st, actions, .. } = &mut env;
-        let mut lanes = Lanes::new(st, p.od, actions, ColumnOut::empty(), None);
+        let bank = match (&p.fast, &cfg.trajectory) {
+            (FastTraj::Bank, TrajectorySpec::Random { family }) => RandomBank::try_new(n, family)?,
+            _ => RandomBank::off(),
+        };
+        let mut env = BatchEnv { st, bank, p, autoreset, n, actions, threads, cfg, poisoned: None };
+        let BatchEnv { cfg, p, st, bank, actions, .. } = &mut env;
+        let mut lanes = Lanes::new(st, bank, p.od, actions, ColumnOut::empty(), None);
         for i in 0..n {
             let _ = lanes.draw_episode(p, cfg, i);
         }
@@ -172,6 +180,18 @@ impl BatchEnv {
     pub fn trajectory(&self, i: usize) -> Result<&Trajectory> {
         self.check_index(i)?;
         Ok(&self.st.traj[i])
+    }
+
+    /// The reference of env `i`'s current episode at `t` [s], as the step computes it: with
+    /// the portable numerics ([`crate::task::Numerics::Portable`]) from the batch's bank
+    /// ([`crate::trajectories::RandomSmooth::eval_portable`], bit for bit), otherwise
+    /// [`Trajectory::eval`].
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] for a bad index.
+    pub fn reference(&self, i: usize, t: f64) -> Result<RefPoint> {
+        self.check_index(i)?;
+        Ok(self.bank.eval(i, t).unwrap_or_else(|| self.st.traj[i].eval(t)))
     }
 
     /// The disturbance medium of env `i`'s current episode.
@@ -377,9 +397,9 @@ impl BatchEnv {
     /// Runs one step of every env on the configured threads (inputs already validated).
     pub(super) fn run(&mut self, mode: Autoreset, out: ColumnOut<'_>, fin: Option<&mut SoaFinalOut<'_>>) {
         let n = self.n;
-        let BatchEnv { cfg, p, st, actions, threads, .. } = self;
+        let BatchEnv { cfg, p, st, bank, actions, threads, .. } = self;
         let fin = fin.map(|f| FinLanes::new(f, n, p.od));
-        let mut lanes = Lanes::new(st, p.od, actions, out, fin);
+        let mut lanes = Lanes::new(st, bank, p.od, actions, out, fin);
         if threads.count() > 1 && n > SPLIT {
             run_parallel(p, cfg, mode, lanes, threads);
         } else {

@@ -156,10 +156,10 @@ impl BatchEnv {
         self.reset_all(seeds, &mut out)?;
         let mut fin = SoaFinalOut { obs: &mut fobs, flags: &mut fflags, info: &mut finfo };
         let stop = AtomicBool::new(false);
-        let BatchEnv { cfg, p, st, actions, threads, .. } = self;
+        let BatchEnv { cfg, p, st, bank, actions, threads, .. } = self;
         let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             let fin = FinLanes::new(&mut fin, n, od);
-            let lanes = Lanes::new(st, od, actions, out.columns(n), Some(fin));
+            let lanes = Lanes::new(st, bank, od, actions, out.columns(n), Some(fin));
             let mut trace_empty: [f64; 0] = [];
             let trace_on = trace.is_some();
             let tr = trace.unwrap_or(&mut trace_empty);

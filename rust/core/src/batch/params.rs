@@ -15,6 +15,9 @@ pub(super) enum FastTraj {
     Circle(Circle),
     Lemniscate(Lemniscate),
     Line(Line),
+    /// Each env's random smooth reference from the batch's [`RandomBank`](crate::trajectories::RandomBank),
+    /// vectorised ([`Numerics::Portable`](crate::task::Numerics::Portable)).
+    Bank,
     PerEnv,
 }
 
@@ -65,6 +68,7 @@ impl Params {
             TrajectorySpec::Fixed { trajectory: Trajectory::Circle(c) } => FastTraj::Circle(*c),
             TrajectorySpec::Fixed { trajectory: Trajectory::Lemniscate(l) } => FastTraj::Lemniscate(*l),
             TrajectorySpec::Fixed { trajectory: Trajectory::Line(l) } => FastTraj::Line(*l),
+            TrajectorySpec::Random { .. } if cfg.numerics == crate::task::Numerics::Portable => FastTraj::Bank,
             _ => FastTraj::PerEnv,
         };
         let rz = if cfg.randomization.is_off() && cfg.randomization.context == ContextSpec::Off {

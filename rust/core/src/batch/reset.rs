@@ -15,7 +15,7 @@ use crate::error::Result;
 use crate::fastmath;
 use crate::rng::EnvRng;
 use crate::task::{self, TaskConfig, EXT_DIM, OBS_DIM};
-use crate::trajectories::RefPoint;
+use crate::trajectories::{RefPoint, Trajectory};
 
 impl Lanes<'_> {
     /// Draws the next episode of env `i` from its stream: trajectory, disturbance, initial
@@ -26,15 +26,20 @@ impl Lanes<'_> {
         let rng = &mut self.st.rng[i];
         // a fixed trajectory is already in place (it consumes no draws): skip the copy, and
         // take its point at t = 0 from `p` (a reset neither reads the env's copy nor evaluates it)
-        let r0 = match p.ref0 {
-            Some(r0) => r0,
-            None => {
+        let r0 = match (p.ref0, self.bank.draw(i, rng)) {
+            (Some(r0), _) => r0,
+            // the portable numerics: drawn into the bank in place (no allocation, no `std`)
+            (None, Some((r, r0))) => {
+                self.st.traj[i] = Trajectory::RandomSmooth(r);
+                r0
+            }
+            (None, None) => {
                 self.st.traj[i] = cfg.trajectory.sample(rng);
                 self.st.traj[i].eval(0.0)
             }
         };
         let m = cfg.disturbance.sample(rng);
-        let s = cfg.init.sample_at(&r0, rng);
+        let s = cfg.init.sample_with(cfg.numerics, &r0, rng);
         self.st.set_medium(i, &m);
         self.st.set_state(i, s);
         self.st.steps[i] = 0;
@@ -122,20 +127,24 @@ impl BatchEnv {
             self.st.rng[i] = EnvRng::new(s);
         }
         let r0 = {
-            let BatchEnv { cfg, p, st, actions, .. } = self;
-            Lanes::new(st, p.od, actions, ColumnOut::empty(), None).draw_episode(p, cfg, i)
+            let BatchEnv { cfg, p, st, bank, actions, .. } = self;
+            Lanes::new(st, bank, p.od, actions, ColumnOut::empty(), None).draw_episode(p, cfg, i)
         };
         if let Some(pin) = pinned {
             if let Err(e) = self.cfg.validate_pinned(&pin, &self.st.traj[i]) {
                 if let Some(saved) = saved {
                     self.st.restore_env(i, saved);
+                    if let Trajectory::RandomSmooth(r) = &self.st.traj[i] {
+                        // the saved member came from the bank: it fits (no-op when the bank is off)
+                        let _ = self.bank.set(i, r);
+                    }
                 }
                 return Err(e);
             }
             self.st.set_state(i, pin);
         }
-        let BatchEnv { p, st, actions, .. } = self;
-        Lanes::new(st, p.od, actions, out, None).write_reset(p, i, &r0);
+        let BatchEnv { p, st, bank, actions, .. } = self;
+        Lanes::new(st, bank, p.od, actions, out, None).write_reset(p, i, &r0);
         Ok(())
     }
 
@@ -165,8 +174,8 @@ impl BatchEnv {
         self.check_usable()?;
         let out = out.columns(self.n);
         self.check_out(&out)?;
-        let BatchEnv { cfg, p, st, actions, .. } = self;
-        let mut l = Lanes::new(st, p.od, actions, out, None);
+        let BatchEnv { cfg, p, st, bank, actions, .. } = self;
+        let mut l = Lanes::new(st, bank, p.od, actions, out, None);
         for i in 0..l.len() {
             if let Some(s) = seed(i) {
                 l.st.rng[i] = EnvRng::new(s);

@@ -6,13 +6,14 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::params::FastTraj;
 use super::reset::episode_context;
 use super::soa::{per_env_fields, Soa};
 use super::BatchEnv;
 use crate::dynamics::Medium;
 use crate::error::{AuvError, Result};
 use crate::fastmath;
-use crate::trajectories::TrajectorySpec;
+use crate::trajectories::{Trajectory, TrajectorySpec};
 
 /// Largest position magnitude [m] a restored snapshot may hold (far beyond any task: the
 /// episode would end by `lost_track` anyway; the bound keeps squared errors finite).
@@ -126,6 +127,16 @@ impl BatchEnv {
             if let Err(e) = t.validate() {
                 return Err(AuvError::invalid(field("traj", i), "(a trajectory)", e.to_string()));
             }
+            if self.p.fast == FastTraj::Bank {
+                let fits = matches!(t, Trajectory::RandomSmooth(r) if self.bank.fits(r));
+                if !fits {
+                    return Err(AuvError::invalid(
+                        field("traj", i),
+                        "(a trajectory)",
+                        "must be a random_smooth trajectory with the family's num_harmonics (numerics 'portable')",
+                    ));
+                }
+            }
             if let TrajectorySpec::Fixed { trajectory } = &self.cfg.trajectory {
                 if t != trajectory {
                     return Err(AuvError::invalid(
@@ -184,6 +195,12 @@ impl BatchEnv {
             let (sn, cs) = fastmath::sin_cos(st.psi[i]);
             st.sin_psi[i] = sn;
             st.cos_psi[i] = cs;
+        }
+        for (i, t) in st.traj.iter().enumerate() {
+            if let Trajectory::RandomSmooth(r) = t {
+                // validate_snapshot checked that it fits (no-op when the bank is off)
+                let _ = self.bank.set(i, r);
+            }
         }
         Ok(())
     }

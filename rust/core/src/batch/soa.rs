@@ -14,7 +14,7 @@ use crate::dynamics::{Coeffs, Medium, State};
 use crate::error::Result;
 use crate::fastmath;
 use crate::task::{EXT_DIM, FLAG_DIM, INFO_DIM, OBS_DIM};
-use crate::trajectories::Trajectory;
+use crate::trajectories::{RandomBank, RandomBankLanes, Trajectory};
 
 /// Every per-env field of a batch, declared once: name, type and value at construction
 /// (`c`: the [`SoaInit`] of the batch, `i`: the env's index). The list is handed to the macro
@@ -282,6 +282,8 @@ impl SoaLanes<'_> {
 pub(super) struct Lanes<'a> {
     /// The per-env state.
     pub(super) st: SoaLanes<'a>,
+    /// The random smooth references of the same envs ([`RandomBank`]).
+    pub(super) bank: RandomBankLanes<'a>,
     pub(super) actions: &'a mut [f64],
     /// Observation rows of `od` values.
     pub(super) obs: &'a mut [f32],
@@ -323,12 +325,23 @@ impl<'a> Lanes<'a> {
     /// episodes).
     pub(super) fn new(
         st: &'a mut Soa,
+        bank: &'a mut RandomBank,
         od: usize,
         actions: &'a mut [f64],
         out: ColumnOut<'a>,
         fin: Option<FinLanes<'a>>,
     ) -> Self {
-        Lanes { st: st.lanes(), actions, obs: out.obs, od, reward: out.reward, flags: out.flags, info: out.info, fin }
+        Lanes {
+            st: st.lanes(),
+            bank: bank.lanes(),
+            actions,
+            obs: out.obs,
+            od,
+            reward: out.reward,
+            flags: out.flags,
+            info: out.info,
+            fin,
+        }
     }
 
     /// Number of envs.
@@ -339,6 +352,7 @@ impl<'a> Lanes<'a> {
     /// The envs `[0, mid)` and `[mid, len)`.
     pub(super) fn split_at(self, mid: usize) -> (Self, Self) {
         let (st, st2) = self.st.split_at(mid);
+        let (bank, bank2) = self.bank.split_at(mid);
         let (actions, actions2) = {
             let whole = self.actions;
             whole.split_at_mut(2 * mid)
@@ -362,8 +376,18 @@ impl<'a> Lanes<'a> {
             None => (None, None),
         };
         (
-            Lanes { st, actions, obs, od, reward, flags, info, fin },
-            Lanes { st: st2, actions: actions2, obs: obs2, od, reward: reward2, flags: flags2, info: info2, fin: fin2 },
+            Lanes { st, bank, actions, obs, od, reward, flags, info, fin },
+            Lanes {
+                st: st2,
+                bank: bank2,
+                actions: actions2,
+                obs: obs2,
+                od,
+                reward: reward2,
+                flags: flags2,
+                info: info2,
+                fin: fin2,
+            },
         )
     }
 

@@ -363,6 +363,7 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
                     put(k, li.eval_with(tk, |a| M::sin_cos(a, &mut bad)));
                 }
             }
+            FastTraj::Bank => l.bank.eval_chunk(o, m, &tobs, |a| M::sin_cos(a, &mut bad), &mut rf),
             FastTraj::PerEnv => {
                 for (k, traj) in l.st.traj[o..o + m].iter().enumerate() {
                     put(k, traj.eval(tobs[k]));

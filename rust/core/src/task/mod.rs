@@ -68,6 +68,31 @@ pub enum ObservationSpec {
     Extended,
 }
 
+/// How the results that depend on transcendental functions at reset and in the reference are
+/// computed. JSON: `"legacy"` (the default; task versions 0 and 1, the `-v0` and `-v1` ids,
+/// whose results stay as they were) or `"portable"` (task version 2, the `-v2` ids).
+///
+/// - `Legacy`: a random smooth reference is evaluated env by env with its base direction's
+///   sine and cosine from the platform's `std` ([`crate::trajectories::RandomSmooth::eval`]),
+///   drawn with `std` `ln`/`exp`; the random start's disc and course use `std` `sin`, `cos`
+///   and `atan2`. Bit-identical only where the platform's `libm` gives the same bits.
+/// - `Portable`: every such value comes from [`crate::fastmath`] (and `atan2` from the `libm`
+///   crate, a pure-Rust port of musl): the random smooth reference from a struct-of-arrays
+///   bank evaluated in vectorised chunks ([`crate::trajectories::RandomBank`]), its draw
+///   with `fastmath` `ln`/`exp`/`sin_cos` ([`crate::trajectories::RandomSmoothSpec::sample_portable`]),
+///   the random start with [`InitSpec::sample_at_portable`]. The same bits on every platform,
+///   batch size, thread count and SIMD level. The randomisation's processes gate their
+///   vectorised pre-pass on this setting too.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Numerics {
+    /// Task versions 0 and 1.
+    #[default]
+    Legacy,
+    /// Task version 2: platform-independent, vectorised.
+    Portable,
+}
+
 /// What the heading term of the reward compares with the reference course. JSON: `"course"`
 /// (the default, `-v0`) or `"body"` (`-v1`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -237,6 +262,32 @@ impl InitSpec {
             }
         }
     }
+
+    /// [`InitSpec::sample_at`] with the portable numerics ([`Numerics::Portable`]): the same
+    /// draws, the disc's sine and cosine from [`crate::fastmath::sin_cos`]
+    /// ([`EnvRng::in_disc_portable`]) and the reference course from `libm::atan2`, so the
+    /// start is the same bits on every platform.
+    pub fn sample_at_portable(&self, r0: &RefPoint, rng: &mut EnvRng) -> State {
+        match *self {
+            InitSpec::Random { pos_offset_max_m, heading_offset_max_rad, u_min_m_s, u_max_m_s } => {
+                let (dx, dy) = rng.in_disc_portable(pos_offset_max_m);
+                let course = libm::atan2(r0.v[1], r0.v[0]);
+                let psi = course + rng.uniform(-heading_offset_max_rad, heading_offset_max_rad);
+                let u = rng.uniform(u_min_m_s, u_max_m_s);
+                State { x: r0.p[0] + dx, y: r0.p[1] + dy, psi, u, v: 0.0, r: 0.0 }
+            }
+            InitSpec::Fixed { .. } => self.sample_at(r0, rng),
+        }
+    }
+
+    /// [`InitSpec::sample_at`] or [`InitSpec::sample_at_portable`], as `numerics` says.
+    #[inline]
+    pub fn sample_with(&self, numerics: Numerics, r0: &RefPoint, rng: &mut EnvRng) -> State {
+        match numerics {
+            Numerics::Legacy => self.sample_at(r0, rng),
+            Numerics::Portable => self.sample_at_portable(r0, rng),
+        }
+    }
 }
 
 /// The operating envelope of the body velocities. Leaving it ends the episode as a blow-up
@@ -300,6 +351,10 @@ pub struct TaskConfig {
     /// Which observation the task produces.
     #[serde(default)]
     pub observation: ObservationSpec,
+    /// The numerics of the reference and the random start ([`Numerics`]; `"portable"` from
+    /// task version 2).
+    #[serde(default)]
+    pub numerics: Numerics,
 }
 
 impl Default for TaskConfig {
@@ -326,6 +381,7 @@ impl Default for TaskConfig {
             init: InitSpec::DEFAULT,
             randomization: RandomizationConfig::default(),
             observation: ObservationSpec::Base,
+            numerics: Numerics::Legacy,
         }
     }
 }

@@ -6,12 +6,14 @@ mod circle;
 mod lawnmower;
 mod lemniscate;
 mod line;
+mod random_bank;
 mod random_smooth;
 
 pub use circle::Circle;
 pub use lawnmower::Lawnmower;
 pub use lemniscate::Lemniscate;
 pub use line::Line;
+pub use random_bank::{RandomBank, RandomBankLanes, BLOCK as RANDOM_BANK_BLOCK};
 pub use random_smooth::{RandomSmooth, RandomSmoothSpec};
 
 use serde::{Deserialize, Serialize};

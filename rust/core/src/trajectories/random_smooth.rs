@@ -81,6 +81,24 @@ fn harmonics(
     [p, v, a, j]
 }
 
+/// The reference point from the harmonic sums `hx` (along-track) and `hy` (lateral) at `t`,
+/// the offset `(x0, y0)`, the speed `v` and the base direction's `(sn, cs)`. The one
+/// definition of this arithmetic: [`RandomSmooth::eval`] and [`super::RandomBank`] both call
+/// it, so that their results are the same bits.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn combine(x0: f64, y0: f64, v: f64, sn: f64, cs: f64, t: f64, hx: [f64; 4], hy: [f64; 4]) -> RefPoint {
+    let [x0h, x1, x2, x3] = hx;
+    let [y0h, y1, y2, y3] = hy;
+    let (s0, s1) = (v * t + x0h, v + x1);
+    RefPoint {
+        p: [x0 + s0 * cs - y0h * sn, y0 + s0 * sn + y0h * cs],
+        v: [s1 * cs - y1 * sn, s1 * sn + y1 * cs],
+        a: [x2 * cs - y2 * sn, x2 * sn + y2 * cs],
+        j: [x3 * cs - y3 * sn, x3 * sn + y3 * cs],
+    }
+}
+
 /// `(S1, S2, S3)` with `S_m = Σ |a_k| |ω_k|^m` over the first `n` harmonics.
 fn abs_sums(amp: &[f64; MAX_HARMONICS], omega: &[f64; MAX_HARMONICS], n: usize) -> [f64; 3] {
     let mut s = [0.0; 3];
@@ -111,21 +129,38 @@ impl RandomSmooth {
         )
     }
 
-    /// The reference point at `t` [s].
+    /// The reference point at `t` [s] (the numerics of task versions 0 and 1: the base
+    /// direction's sine and cosine from the platform's `std`, the harmonics from
+    /// [`crate::fastmath::sin_cos`]).
     #[inline]
     pub fn eval(&self, t: f64) -> RefPoint {
+        self.eval_dir(t, self.direction_rad.sin_cos())
+    }
+
+    /// The reference point at `t` [s] with every sine and cosine from
+    /// [`crate::fastmath::sin_cos`] (task version 2, [`crate::task::Numerics::Portable`]):
+    /// the same bits on every platform. This is the scalar definition that the vectorised
+    /// [`super::RandomBank`] equals exactly.
+    #[inline]
+    pub fn eval_portable(&self, t: f64) -> RefPoint {
+        self.eval_dir(t, crate::fastmath::sin_cos(self.direction_rad))
+    }
+
+    /// The harmonic sums along-track and lateral at `t`.
+    #[inline(always)]
+    fn sums_at(&self, t: f64) -> ([f64; 4], [f64; 4]) {
         let n = self.count();
-        let [x0, x1, x2, x3] = harmonics(&self.along_amp_m, &self.along_omega_rad_s, &self.along_phase_rad, n, t);
-        let [y0, y1, y2, y3] = harmonics(&self.lateral_amp_m, &self.lateral_omega_rad_s, &self.lateral_phase_rad, n, t);
-        let v = self.speed_m_s;
-        let (s0, s1) = (v * t + x0, v + x1);
-        let (sn, cs) = self.direction_rad.sin_cos();
-        RefPoint {
-            p: [self.x0_m + s0 * cs - y0 * sn, self.y0_m + s0 * sn + y0 * cs],
-            v: [s1 * cs - y1 * sn, s1 * sn + y1 * cs],
-            a: [x2 * cs - y2 * sn, x2 * sn + y2 * cs],
-            j: [x3 * cs - y3 * sn, x3 * sn + y3 * cs],
-        }
+        (
+            harmonics(&self.along_amp_m, &self.along_omega_rad_s, &self.along_phase_rad, n, t),
+            harmonics(&self.lateral_amp_m, &self.lateral_omega_rad_s, &self.lateral_phase_rad, n, t),
+        )
+    }
+
+    /// [`RandomSmooth::eval`] with `(sin θ, cos θ)` given.
+    #[inline(always)]
+    fn eval_dir(&self, t: f64, (sn, cs): (f64, f64)) -> RefPoint {
+        let (hx, hy) = self.sums_at(t);
+        combine(self.x0_m, self.y0_m, self.speed_m_s, sn, cs, t, hx, hy)
     }
 
     /// The same trajectory translated so that `p(0) = (x_m, y_m)` [m].
@@ -133,6 +168,17 @@ impl RandomSmooth {
         let p = RandomSmooth { x0_m: 0.0, y0_m: 0.0, ..self }.eval(0.0).p;
         let [px, py] = p;
         RandomSmooth { x0_m: x_m - px, y0_m: y_m - py, ..self }
+    }
+
+    /// [`RandomSmooth::with_start`]`(0, 0)` with the portable numerics, and the reference at
+    /// `t = 0` of the result: bit for bit `(r, r.eval_portable(0.0))`, with the harmonics
+    /// evaluated once instead of twice (a reset needs both).
+    pub fn portable_start(self) -> (RandomSmooth, RefPoint) {
+        let (sn, cs) = crate::fastmath::sin_cos(self.direction_rad);
+        let (hx, hy) = self.sums_at(0.0);
+        let [px, py] = combine(0.0, 0.0, self.speed_m_s, sn, cs, 0.0, hx, hy).p;
+        let r = RandomSmooth { x0_m: 0.0 - px, y0_m: 0.0 - py, ..self };
+        (r, combine(r.x0_m, r.y0_m, r.speed_m_s, sn, cs, 0.0, hx, hy))
     }
 
     /// Guaranteed speed range `(V - S1x, √((V + S1x)² + S1y²))` [m/s], with
@@ -286,17 +332,40 @@ impl RandomSmoothSpec {
     /// `p(0) = (0, 0)`. Assumes a validated spec; it never panics, but an invalid one gives
     /// meaningless (possibly NaN) members.
     pub fn sample(&self, rng: &mut EnvRng) -> RandomSmooth {
+        self.draw(rng, [self.period_min_s.ln(), self.period_max_s.ln()], f64::exp).with_start(0.0, 0.0)
+    }
+
+    /// `ln` of the shortest and the longest period, with [`crate::fastmath::ln`] (what
+    /// [`RandomSmoothSpec::sample_portable`] takes; computed once per batch).
+    pub fn ln_periods_portable(&self) -> [f64; 2] {
+        [crate::fastmath::ln(self.period_min_s), crate::fastmath::ln(self.period_max_s)]
+    }
+
+    /// [`RandomSmoothSpec::sample`] with the portable numerics of task version 2: the same
+    /// draws from the stream, every transcendental from [`crate::fastmath`] (`exp` of the log
+    /// periods here, `ln_periods` from [`RandomSmoothSpec::ln_periods_portable`], and the
+    /// sines and cosines of [`RandomSmooth::portable_start`]), so the member is the same bits
+    /// on every platform. Returns the member and its reference at `t = 0`, which equals
+    /// `member.eval_portable(0.0)` bit for bit.
+    pub fn sample_portable(&self, rng: &mut EnvRng, ln_periods: [f64; 2]) -> (RandomSmooth, RefPoint) {
+        self.draw(rng, ln_periods, crate::fastmath::exp).portable_start()
+    }
+
+    /// The draws and amplitude scales of a member, before it is translated to start at the
+    /// origin; `exp` and the log periods are the caller's.
+    #[inline]
+    fn draw(&self, rng: &mut EnvRng, ln_periods: [f64; 2], exp: impl Fn(f64) -> f64) -> RandomSmooth {
         let (v_lo, v_hi) = (self.speed_min_m_s, self.speed_max_m_s);
         let v = rng.uniform(v_lo, v_hi);
         let theta = rng.uniform(-PI, PI);
         let lambda_x = rng.uniform(self.intensity_min, 1.0);
         let lambda_y = rng.uniform(self.intensity_min, 1.0);
         let n = (self.num_harmonics as usize).min(MAX_HARMONICS);
-        let (ln_lo, ln_hi) = (self.period_min_s.ln(), self.period_max_s.ln());
+        let [ln_lo, ln_hi] = ln_periods;
         let mut draw = |omega: &mut [f64; MAX_HARMONICS], phase: &mut [f64; MAX_HARMONICS]| {
             let mut weight = [0.0; MAX_HARMONICS];
             for ((w, p), b) in omega.iter_mut().zip(phase.iter_mut()).zip(weight.iter_mut()).take(n) {
-                *w = TAU / rng.uniform(ln_lo, ln_hi).exp();
+                *w = TAU / exp(rng.uniform(ln_lo, ln_hi));
                 *p = rng.uniform(0.0, TAU);
                 *b = rng.unit();
             }
@@ -341,7 +410,7 @@ impl RandomSmoothSpec {
         for ((a, &bk), &wk) in r.lateral_amp_m.iter_mut().zip(&beta_y).zip(&r.lateral_omega_rad_s).take(n) {
             *a = sy * bk / wk;
         }
-        r.with_start(0.0, 0.0)
+        r
     }
 
     /// Bounds valid for every member: `|x_d'|, |y_d'| <= speed_max`,
