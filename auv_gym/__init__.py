@@ -12,7 +12,11 @@
   noise, actuator lag and delay, plant-parameter mismatch);
 - ``-v1`` of each: the same task with the extended observation (27 components: the reference in
   the body frame) and the reward's heading term on the hull's heading instead of the course
-  (learned agents no longer spin; see baselines/README.md).
+  (learned agents no longer spin; see baselines/README.md);
+- ``-v2`` of each: the ``-v1`` task with platform-independent, vectorised numerics for the
+  random reference, the random start and the randomisation (``numerics="portable"``: the same
+  bits on every platform; faster random references). The benchmark suite and the shipped
+  agents stay on their versions.
 """
 
 from __future__ import annotations
@@ -58,8 +62,10 @@ PRESETS: dict[str, dict[str, Any]] = {
 
 # The -v1 ids: the same tasks at task version 1 (auv_gym.config.TASK_VERSIONS: the extended
 # observation and the reward's heading term on the hull's heading).
+# The -v2 ids: task version 2 (version 1 with the portable, vectorised numerics).
 for _id, _kw in list(PRESETS.items()):
     PRESETS[_id.replace("-v0", "-v1")] = {**_kw, "task_version": 1}
+    PRESETS[_id.replace("-v0", "-v2")] = {**_kw, "task_version": 2}
 
 ENV_IDS: tuple[str, ...] = tuple(PRESETS)
 

@@ -249,10 +249,17 @@ def _params(value: Any, base: Mapping[str, Any]) -> dict[str, Any]:
 #: ``-v1`` ids): the extended observation (27 components: the reference in the body frame,
 #: the course error, along/cross-track errors) and the reward's heading term on the hull's
 #: heading rather than the course; with them PPO stops spinning the vehicle and tracks like
-#: an underactuated vehicle (baselines/README.md, "Why v1").
+#: an underactuated vehicle (baselines/README.md, "Why v1"). Version 2 (the ``-v2`` ids):
+#: version 1 with platform-independent, vectorised numerics (``numerics = "portable"``) for
+#: the random reference, the random start and the randomisation: every transcendental that
+#: affects a result comes from the kernel's own ``fastmath`` (or the ``libm`` crate) instead
+#: of the platform's, and the random smooth reference is evaluated in vectorised chunks. The
+#: same task as version 1; its rollouts differ in the last bits, and are the same bits on
+#: every platform.
 TASK_VERSIONS: dict[int, dict[str, Any]] = {
     0: {},
     1: {"observation": "extended", "reward": {"heading": "body"}},
+    2: {"observation": "extended", "reward": {"heading": "body"}, "numerics": "portable"},
 }
 
 
@@ -266,7 +273,7 @@ def build_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
     dicts), ``randomization`` (a preset name of :data:`auv_gym.randomization.PRESETS`, a
     ``.json``/``.toml`` path, or a dict whose fields replace the base's; see
     :mod:`auv_gym.randomization`), ``observation`` (``"base"``: 17 components, or
-    ``"extended"``: 27), ``task_version`` (0 or 1, applied first: :data:`TASK_VERSIONS`), and
+    ``"extended"``: 27), ``task_version`` (0, 1 or 2, applied first: :data:`TASK_VERSIONS`), and
     the scalars ``tau_u_max_n``, ``tau_r_max_nm``, ``dt_s``, ``substeps``,
     ``horizon_s``, ``lost_track_m``.
 

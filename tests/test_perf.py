@@ -68,7 +68,9 @@ def test_perf_quick_has_every_realistic_row(tmp_path) -> None:
     real = json.loads(js.read_text())["realistic"]
     paths = realistic_paths()
     # one row per path and N, with each DR field exactly as in the "dr" preset
-    assert [p[0] for p in paths] == ["paper_circle", "random", *(f"random+{f}" for f, _ in DR_FIELDS), "dr"]
+    assert [p[0] for p in paths] == ["paper_circle", "random", "random_v2", *(f"random+{f}" for f, _ in DR_FIELDS),
+                                     "dr", "dr_v2"]
+    assert next(p[2] for p in paths if p[0] == "random_v2")["task_version"] == 2
     assert {f for f, _ in DR_FIELDS} == set(PRESETS["dr"])
     for field, _ in DR_FIELDS:
         kw = next(p[2] for p in paths if p[0] == f"random+{field}")
@@ -90,3 +92,14 @@ def test_perf_quick_has_every_realistic_row(tmp_path) -> None:
     text = md.read_text()
     assert "| RandomTrackingDR-v1 (the `dr` preset) | 64 |" in text and "ns per env reset" in text
     assert text.count("| PaperCircle-v1 (fixed reference) |") == len(REALISTIC_SIZES_QUICK)
+    assert "| RandomTracking-v2 (the same, vectorised portable numerics) | 64 |" in text
+    assert "| RandomTracking-v2 |" in text
+
+
+def test_perf_realistic_only_measures_that_table_alone(tmp_path) -> None:
+    js = tmp_path / "perf.json"
+    assert cli_main(["perf", "--quick", "--realistic-only", "--json", str(js)]) == 0
+    report = json.loads(js.read_text())
+    assert set(report) == {"markdown", "realistic"}
+    assert report["markdown"] == report["realistic"]["markdown"]
+    assert "| RandomTracking-v2 (the same, vectorised portable numerics) | 64 |" in report["markdown"]

@@ -74,11 +74,79 @@ def test_the_body_heading_term_penalises_spinning() -> None:
     assert heading_reward("auv_gym/Tracking-v1") < 0.6
 
 
-@pytest.mark.parametrize(("value", "exc"), [(2, ValueError), ("1", TypeError), (True, TypeError)])
+@pytest.mark.parametrize(("value", "exc"), [(3, ValueError), (-1, ValueError), ("1", TypeError), (True, TypeError)])
 def test_invalid_task_version(value: object, exc: type) -> None:
     with pytest.raises(exc, match="task_version"):
         build_config(task_version=value)
-    assert sorted(TASK_VERSIONS) == [0, 1]
+    assert sorted(TASK_VERSIONS) == [0, 1, 2]
+
+
+V2_IDS = [i for i in auv_gym.ENV_IDS if i.endswith("-v2")]
+
+
+def test_every_v0_id_has_a_v2_id() -> None:
+    assert sorted(V2_IDS) == sorted(i.replace("-v0", "-v2") for i in auv_gym.ENV_IDS if i.endswith("-v0"))
+    assert len(V2_IDS) == 6
+
+
+@pytest.mark.parametrize("env_id", V2_IDS)
+def test_v2_ids_are_the_v1_tasks_with_portable_numerics(env_id: str) -> None:
+    v1 = gym.make(env_id.replace("-v2", "-v1")).unwrapped
+    v2 = gym.make(env_id).unwrapped
+    assert v2.config["numerics"] == "portable" and v1.config["numerics"] == "legacy"
+    assert {**v2.config, "numerics": "legacy"} == v1.config
+    assert v2.observation_space == v1.observation_space and v2.action_space == v1.action_space
+    assert gym.spec(env_id).max_episode_steps == gym.spec(env_id.replace("-v2", "-v1")).max_episode_steps
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(v2)
+    # the same task: the same seed gives the same episode to rounding (the numerics change
+    # the last bits of the random reference and start only)
+    a, _ = v1.reset(seed=5)
+    b, _ = v2.reset(seed=5)
+    assert np.allclose(a, b, rtol=1e-5, atol=1e-5)
+    for _ in range(40):
+        act = np.array([0.4, -0.3], np.float32)
+        a, ra, *_ = v1.step(act)
+        b, rb, *_ = v2.step(act)
+        assert np.allclose(a, b, rtol=1e-4, atol=1e-4) and abs(ra - rb) < 1e-6
+
+
+def test_v2_vector_env_is_deterministic_and_matches_single_envs() -> None:
+    n = 11
+    venv = gym.make_vec("auv_gym/RandomTracking-v2", num_envs=n, vectorization_mode="vector_entry_point")
+    again = gym.make_vec("auv_gym/RandomTracking-v2", num_envs=n, vectorization_mode="vector_entry_point",
+                         num_threads=2)
+    singles = [gym.make("auv_gym/RandomTracking-v2") for _ in range(n)]
+    obs, _ = venv.reset(seed=list(range(n)))
+    obs2, _ = again.reset(seed=list(range(n)))
+    assert np.array_equal(obs, obs2)
+    for i, s in enumerate(singles):
+        o, _ = s.reset(seed=i)
+        assert np.array_equal(o, obs[i])
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        act = rng.uniform(-1, 1, size=(n, 2)).astype(np.float32)
+        o1, r1, t1, u1, _ = venv.step(act)
+        o2, r2, t2, u2, _ = again.step(act)
+        assert np.array_equal(o1, o2) and np.array_equal(r1, r2) and np.array_equal(t1, t2)
+        for i, s in enumerate(singles):
+            if not (t1[i] or u1[i]):
+                o, r, *_ = s.step(act[i])
+                assert np.array_equal(o, o1[i]) and r == r1[i]
+    venv.close()
+    again.close()
+
+
+def test_v2_reference_accessor_is_the_step_reference() -> None:
+    # the reference the env reports (the kernel's) is the one the step tracks, to the bit:
+    # the info's tracking errors are p - p_d with p_d from it
+    env = gym.make("auv_gym/RandomTracking-v2").unwrapped
+    env.reset(seed=3)
+    for _ in range(10):
+        _, _, _, _, info = env.step(np.array([0.2, 0.1], np.float32))
+        ref, s = env.reference(), env.state
+        assert info["x_e"] == s[0] - ref[0] and info["y_e"] == s[1] - ref[1]
 
 
 def test_invalid_observation_and_heading_are_rejected() -> None:

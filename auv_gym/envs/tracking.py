@@ -165,7 +165,7 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     | ``envelope`` | dict | 10, 10, 10 | velocity envelope |
     | ``observation`` | str | ``"base"`` | ``base`` (17 components) or ``extended`` (27, the -v1 ids) |
     | ``randomization`` | str or dict | off | domain randomisation (:mod:`auv_gym.randomization`) |
-    | ``task_version`` | int | 0 | 0 or 1, applied before the other keywords (:data:`auv_gym.config.TASK_VERSIONS`) |
+    | ``task_version`` | int | 0 | 0, 1 or 2, applied before the other keywords (:data:`auv_gym.config.TASK_VERSIONS`) |
 
     Trajectory presets: ``paper_line``, ``paper_circle``, ``line``, ``circle`` (R 5 m,
     0.15 rad/s), ``lemniscate``, ``lawnmower``, ``random`` (:data:`auv_gym.config.TRAJECTORY_PRESETS`).
@@ -185,6 +185,12 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Version History
 
+    - v2 (``task_version=2``): v1 with ``numerics="portable"``: every transcendental that
+      affects the random reference, the random start and the randomisation comes from the
+      kernel's ``fastmath`` (or the ``libm`` crate) rather than the platform's, and the random
+      reference is evaluated in vectorised chunks. The same task as v1 (observation, reward,
+      distributions, seeds' draws); results differ from v1's in the last bits and are the same
+      bits on every platform.
     - v1 (``task_version=1``): ``observation="extended"`` (27 components: 10 appended,
       :data:`auv_gym.EXT_NAMES`, the reference in the body frame, the course error, along/cross-track
       errors) and ``reward={"heading": "body"}`` (the heading term scores the hull's heading,

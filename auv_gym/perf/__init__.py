@@ -35,10 +35,12 @@ batch sizes on 1 and 2 threads, independent pure-Python and NumPy
 implementations of the same env, SyncVectorEnv over the single env, the
 kernel's call overhead and the batched NFTSM evaluation. Then the paths people
 train on, in ns per env-step at N = 1024 and 4096 on 1 and 2 threads:
-PaperCircle-v1 (fixed reference), RandomTracking-v1, RandomTracking-v1 with
-each field of the "dr" randomisation preset alone, and RandomTrackingDR-v1,
+PaperCircle-v1 (fixed reference), RandomTracking-v1 and -v2, RandomTracking-v1
+with each field of the "dr" randomisation preset alone, and RandomTrackingDR-v1
+and -v2,
 each as a ratio to PaperCircle-v1 and with its 2-thread speed-up; and the cost
-of one reset of a RandomTracking-v1 and of a RandomTrackingDR-v1 env.
+of one reset of a RandomTracking-v1/-v2 and of a RandomTrackingDR-v1/-v2 env
+(--realistic-only: that table alone).
 
 Every figure is the median of several repeats on the same machine in the same
 run; the repeats are interleaved across measurements, so that a busy spell of a
@@ -50,6 +52,7 @@ EPILOG = """\
 examples:
   auv-gym perf --quick
   auv-gym perf --sizes 1 64 1024 --repeats 3
+  auv-gym perf --realistic-only --repeats 5
   auv-gym perf --json out/perf.json --markdown out/perf.md"""
 
 
@@ -69,6 +72,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", default=None, metavar="FILE", help="write the raw results to this JSON file")
     parser.add_argument("--markdown", default=None, metavar="FILE", help="write the Markdown tables to this file")
     parser.add_argument("--quick", action="store_true", help="tiny sizes and one short repeat (smoke test)")
+    parser.add_argument("--realistic-only", action="store_true",
+                        help="measure only the realistic-paths table (the paths people train on and the reset "
+                             "cost); --sizes and --sync-max do not apply")
 
 
 def run(args: argparse.Namespace) -> int:

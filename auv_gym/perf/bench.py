@@ -161,6 +161,9 @@ def _evaluation(n: int, threads: int) -> Work:
 PAPER_CIRCLE = "auv_gym/PaperCircle-v1"
 RANDOM_TRACKING = "auv_gym/RandomTracking-v1"
 RANDOM_TRACKING_DR = "auv_gym/RandomTrackingDR-v1"
+#: Task version 2 of the same two: the random reference vectorised, the portable numerics.
+RANDOM_TRACKING_V2 = "auv_gym/RandomTracking-v2"
+RANDOM_TRACKING_DR_V2 = "auv_gym/RandomTrackingDR-v2"
 DR_FIELDS: tuple[tuple[str, str], ...] = (
     ("accel", "Gauss-Markov accelerations"),
     ("current", "random current with slow variation"),
@@ -177,18 +180,24 @@ def realistic_paths() -> list[tuple[str, str, dict[str, Any]]]:
     paths = [
         ("paper_circle", "PaperCircle-v1 (fixed reference)", dict(auv_gym.PRESETS[PAPER_CIRCLE])),
         ("random", "RandomTracking-v1 (a random reference per episode)", dict(auv_gym.PRESETS[RANDOM_TRACKING])),
+        ("random_v2", "RandomTracking-v2 (the same, vectorised portable numerics)",
+         dict(auv_gym.PRESETS[RANDOM_TRACKING_V2])),
     ]
     for field, label in DR_FIELDS:
         kwargs = {**auv_gym.PRESETS[RANDOM_TRACKING], "randomization": {field: copy.deepcopy(dr[field])}}
         paths.append((f"random+{field}", f"RandomTracking-v1 + {label} (`{field}`)", kwargs))
     paths.append(("dr", "RandomTrackingDR-v1 (the `dr` preset)", dict(auv_gym.PRESETS[RANDOM_TRACKING_DR])))
+    paths.append(("dr_v2", "RandomTrackingDR-v2 (the `dr` preset, task version 2)",
+                  dict(auv_gym.PRESETS[RANDOM_TRACKING_DR_V2])))
     return paths
 
 
 #: The envs whose reset cost is measured (key, label, registered id).
 RESET_PATHS: tuple[tuple[str, str, str], ...] = (
     ("random", "RandomTracking-v1", RANDOM_TRACKING),
+    ("random_v2", "RandomTracking-v2", RANDOM_TRACKING_V2),
     ("dr", "RandomTrackingDR-v1", RANDOM_TRACKING_DR),
+    ("dr_v2", "RandomTrackingDR-v2", RANDOM_TRACKING_DR_V2),
 )
 
 
@@ -228,8 +237,11 @@ def main(args: argparse.Namespace) -> int:
     min_time = 0.02 if args.quick else args.min_time
     sync_max = 64 if args.quick else args.sync_max
     works: dict[str, Work] = {}
+    realistic_only = bool(getattr(args, "realistic_only", False))
 
     def m(key: str, make: Callable[..., Work], *args: Any, **kwargs: Any) -> None:
+        if realistic_only and not key.startswith(("real/", "reset/")):
+            return
         works[key] = make(*args, **kwargs)
 
     if "auv_gym_perf/Noop-v0" not in gym.registry:
@@ -263,10 +275,10 @@ def main(args: argparse.Namespace) -> int:
         m(f"reset/{key}/{reset_n}", _resets, reset_n, env_id)
     print(f"{len(works)} measurements, {repeats} interleaved rounds of about {min_time} s each", flush=True)
     res = measure_all(works, repeats, min_time)
-    report = build_report(res, sizes, sync_max, eval_n)
     realistic = build_realistic(res, real_sizes, reset_n)
+    report: dict[str, Any] = {"markdown": ""} if realistic_only else build_report(res, sizes, sync_max, eval_n)
     report["realistic"] = realistic
-    report["markdown"] += "\n" + realistic["markdown"]
+    report["markdown"] += ("" if realistic_only else "\n") + realistic["markdown"]
     print()
     print(report["markdown"])
     for path, text in ((args.json, json.dumps(report, indent=1)), (args.markdown, report["markdown"])):

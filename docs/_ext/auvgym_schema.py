@@ -95,7 +95,7 @@ KEYWORDS: dict[str, tuple[str, str]] = {
     "substeps": ("substeps", "RK4 steps per control period"),
     "horizon_s": ("horizon_s", "episode length: truncation after round(horizon_s / dt_s) steps"),
     "lost_track_m": ("lost_track_m", "termination distance from the reference"),
-    "task_version": ("", "0 or 1, applied before the other keywords (TASK_VERSIONS)"),
+    "task_version": ("", "0, 1 or 2, applied before the other keywords (TASK_VERSIONS)"),
 }
 
 
