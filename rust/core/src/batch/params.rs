@@ -4,7 +4,7 @@ use crate::disturbances::{ContextSpec, Randomizer};
 use crate::dynamics::Coeffs;
 use crate::error::Result;
 use crate::simd::SimdLevel;
-use crate::task::{Envelope, ObservationSpec, RewardWeights, TaskConfig, EXT_DIM, OBS_DIM};
+use crate::task::{Envelope, Numerics, ObservationSpec, RewardWeights, TaskConfig, EXT_DIM, OBS_DIM};
 use crate::trajectories::{Circle, Lemniscate, Line, RefPoint, Trajectory, TrajectorySpec};
 
 /// Index of `d_u_mean` in the context ([`crate::disturbances::CONTEXT_NAMES`]).
@@ -17,6 +17,9 @@ pub(super) enum FastTraj {
     Circle(Circle),
     Lemniscate(Lemniscate),
     Line(Line),
+    /// Each env's random smooth reference from the batch's [`RandomBank`](crate::trajectories::RandomBank),
+    /// vectorised ([`Numerics::Portable`]).
+    Bank,
     PerEnv,
 }
 
@@ -44,6 +47,9 @@ pub(super) struct Params {
     pub(super) rz: Option<Randomizer>,
     /// Observation noise is on (the observation is rebuilt from the measured state).
     pub(super) noise: bool,
+    /// Task version 2 ([`Numerics::Portable`]): the randomisation in blocks over lanes,
+    /// velocities flushed below [`crate::fastmath::FLUSH_TINY`].
+    pub(super) v2: bool,
     /// Length of an observation row ([`TaskConfig::obs_dim`]).
     pub(super) od: usize,
     /// The extended observation is on; its bounds.
@@ -67,12 +73,14 @@ impl Params {
             TrajectorySpec::Fixed { trajectory: Trajectory::Circle(c) } => FastTraj::Circle(*c),
             TrajectorySpec::Fixed { trajectory: Trajectory::Lemniscate(l) } => FastTraj::Lemniscate(*l),
             TrajectorySpec::Fixed { trajectory: Trajectory::Line(l) } => FastTraj::Line(*l),
+            TrajectorySpec::Random { .. } if cfg.numerics == Numerics::Portable => FastTraj::Bank,
             _ => FastTraj::PerEnv,
         };
+        let portable = cfg.numerics == Numerics::Portable;
         let rz = if cfg.randomization.is_off() && cfg.randomization.context == ContextSpec::Off {
             None
         } else {
-            Some(Randomizer::new(&cfg.randomization, cfg.dt_s, cfg.params)?)
+            Some(Randomizer::new(&cfg.randomization, cfg.dt_s, cfg.params)?.with_portable(portable))
         };
         let mut ob_row = cfg.obs_bounds().to_vec();
         let ext = cfg.observation == ObservationSpec::Extended;
@@ -108,6 +116,7 @@ impl Params {
             },
             simd: SimdLevel::detect(),
             noise: cfg.randomization.obs_noise.is_on(),
+            v2: portable,
             od: cfg.obs_dim(),
             ext,
             ob_ext: cfg.ext_bounds(),

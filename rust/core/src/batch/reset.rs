@@ -15,7 +15,7 @@ use crate::error::Result;
 use crate::fastmath;
 use crate::rng::EnvRng;
 use crate::task::{self, TaskConfig, EXT_DIM, OBS_DIM};
-use crate::trajectories::RefPoint;
+use crate::trajectories::{RefPoint, Trajectory};
 
 impl Lanes<'_> {
     /// Draws the next episode of env `i` from its stream: trajectory, disturbance, initial
@@ -26,15 +26,20 @@ impl Lanes<'_> {
         let rng = &mut self.st.rng[i];
         // a fixed trajectory is already in place (it consumes no draws): skip the copy, and
         // take its point at t = 0 from `p` (a reset neither reads the env's copy nor evaluates it)
-        let r0 = match p.ref0 {
-            Some(r0) => r0,
-            None => {
+        let r0 = match (p.ref0, self.st.bank.draw(i, rng)) {
+            (Some(r0), _) => r0,
+            // the portable numerics: drawn into the bank in place (no allocation, no `std`)
+            (None, Some((r, r0))) => {
+                self.st.traj[i] = Trajectory::RandomSmooth(r);
+                r0
+            }
+            (None, None) => {
                 self.st.traj[i] = cfg.trajectory.sample(rng);
                 self.st.traj[i].eval(0.0)
             }
         };
         let m = cfg.disturbance.sample(rng);
-        let s = cfg.init.sample_at(&r0, rng);
+        let s = cfg.init.sample_with(cfg.numerics, &r0, rng);
         self.st.set_medium(i, &m);
         self.st.set_state(i, s);
         self.st.steps[i] = 0;

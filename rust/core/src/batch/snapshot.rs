@@ -6,13 +6,14 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::params::FastTraj;
 use super::reset::episode_context;
 use super::soa::{per_env_fields, Soa};
 use super::BatchEnv;
 use crate::dynamics::Medium;
 use crate::error::{AuvError, Result};
 use crate::fastmath;
-use crate::trajectories::TrajectorySpec;
+use crate::trajectories::{Trajectory, TrajectorySpec};
 
 /// Largest position magnitude [m] a restored snapshot may hold (far beyond any task: the
 /// episode would end by `lost_track` anyway; the bound keeps squared errors finite).
@@ -126,6 +127,16 @@ impl BatchEnv {
             if let Err(e) = t.validate() {
                 return Err(AuvError::invalid(field("traj", i), "(a trajectory)", e.to_string()));
             }
+            if self.p.fast == FastTraj::Bank {
+                let fits = matches!(t, Trajectory::RandomSmooth(r) if self.st.bank.fits(r));
+                if !fits {
+                    return Err(AuvError::invalid(
+                        field("traj", i),
+                        "(a trajectory)",
+                        "must be a random_smooth trajectory with the family's num_harmonics (numerics 'portable')",
+                    ));
+                }
+            }
             if let TrajectorySpec::Fixed { trajectory } = &self.cfg.trajectory {
                 if t != trajectory {
                     return Err(AuvError::invalid(
@@ -173,6 +184,12 @@ impl BatchEnv {
         self.poisoned = None;
         let st = &mut self.st;
         s.load_into(st);
+        for i in 0..n {
+            if let Trajectory::RandomSmooth(r) = &st.traj[i] {
+                // validate_snapshot checked that it fits (no-op when the bank is off)
+                let _ = st.bank.set(i, r);
+            }
+        }
         // the derived buffers
         if let Some(rz) = &self.p.rz {
             for (i, z) in st.rz.iter().enumerate() {

@@ -11,6 +11,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::processes::normal_fast;
 use crate::dynamics::ModelParams;
 use crate::error::{check_range, check_range_open_lo, AuvError, Result};
 use crate::rng::EnvRng;
@@ -116,6 +117,16 @@ impl ScaleDist {
             ScaleDist::Normal { std, clip } => (1.0 + std * rng.normal()).clamp(1.0 - clip, 1.0 + clip),
         }
     }
+
+    /// [`ScaleDist::sample`], with the normal on `fastmath` when `fast` ([`normal_fast`],
+    /// the same words; task version 2).
+    #[inline]
+    pub fn sample_with(&self, rng: &mut EnvRng, fast: bool) -> f64 {
+        match *self {
+            ScaleDist::Normal { std, clip } if fast => (1.0 + std * normal_fast(rng)).clamp(1.0 - clip, 1.0 + clip),
+            _ => self.sample(rng),
+        }
+    }
 }
 
 /// Scale distributions of the eight model parameters. Every field defaults to
@@ -209,6 +220,12 @@ impl ParamRandomization {
     #[inline]
     pub fn sample(&self, rng: &mut EnvRng) -> [f64; PARAM_DIM] {
         self.dists().map(|d| d.sample(rng))
+    }
+
+    /// [`ParamRandomization::sample`] with [`ScaleDist::sample_with`].
+    #[inline]
+    pub fn sample_with(&self, rng: &mut EnvRng, fast: bool) -> [f64; PARAM_DIM] {
+        self.dists().map(|d| d.sample_with(rng, fast))
     }
 }
 
