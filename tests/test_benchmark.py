@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ import pytest
 from auv_gym.benchmark import get_suite, iqm, load_policy, run_benchmark, run_scenario
 from auv_gym.benchmark.runner import kernel_seed
 from auv_gym.cli import main
+from auv_gym.config import default_family
 
 FAST = ["paper_line", "random_calm", "lemniscate_disturbed"]
 
@@ -150,3 +152,16 @@ def test_cli_reports_bad_names(tmp_path, capsys) -> None:
     assert main(["bench", "--policy", "nope", "--out", str(tmp_path), "--no-progress"]) == 2
     assert "unknown policy" in capsys.readouterr().err
     assert main(["bench", "--scenarios", "nope", "--out", str(tmp_path), "--no-progress"]) == 2
+
+
+def test_suite_record_is_the_committed_one_byte_for_byte() -> None:
+    """The scenarios of the committed benchmark record serialise exactly as the suite does now,
+    key order included: the configuration that comes back from the kernel
+    (``default_family()``, merged into ``random_fast``) keeps the schema's field order, so
+    ``auv-gym bench`` rewrites ``results.json`` byte for byte."""
+    path = Path(__file__).resolve().parents[1] / "baselines" / "results" / "bench" / "results.json"
+    committed = json.loads(path.read_text(encoding="utf-8"))["scenarios"]
+    assert json.dumps(committed, indent=1) == json.dumps([s.to_dict() for s in get_suite()], indent=1)
+    fast = next(s for s in committed if s["name"] == "random_fast")
+    assert list(fast["env_kwargs"]["trajectory"]["family"]) == list(default_family())
+    assert list(default_family())[:2] == ["speed_min_m_s", "speed_max_m_s"]  # the schema's order, not sorted
