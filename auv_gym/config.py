@@ -457,7 +457,9 @@ def merge_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
     dicts), ``randomization`` (a preset name of :data:`auv_gym.randomization.PRESETS`, a
     ``.json``/``.toml`` path, or a dict whose fields replace the base's; see
     :mod:`auv_gym.randomization`), ``observation`` (``"base"``: 17 components, or
-    ``"extended"``: 27), ``task_version`` (0, 1 or 2, applied first: :data:`TASK_VERSIONS`), and
+    ``"extended"``: 27), ``numerics`` (``"legacy"`` or ``"portable"``: the numerics of the random
+    reference, start and randomisation; task version 2 sets ``"portable"``), ``task_version``
+    (0, 1 or 2, applied first: :data:`TASK_VERSIONS`), and
     the scalars ``tau_u_max_n``, ``tau_r_max_nm``, ``dt_s``, ``substeps``,
     ``horizon_s``, ``lost_track_m``.
 
@@ -508,6 +510,10 @@ def merge_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
             cfg["substeps"] = as_int(value, "substeps")
             if not 0 <= cfg["substeps"] <= _U32_MAX:  # the kernel's own check covers [1, 1000]
                 raise ValueError(f"invalid substeps = {fmt_num(value)}: must be an integer in [1, 1000]")
+        elif key == "numerics":
+            if not isinstance(value, str):
+                raise TypeError(f"numerics must be a string ('legacy' or 'portable'), got {type(value).__name__}")
+            cfg["numerics"] = value  # the kernel checks the name
         elif key in _SCALARS:
             cfg[key] = as_real(value, key)
         else:

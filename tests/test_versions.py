@@ -182,3 +182,15 @@ def test_invalid_observation_and_heading_are_rejected() -> None:
         build_config(observation=1)
     with pytest.raises(ValueError, match="heading"):
         build_config(reward={"heading": "stern"})
+
+
+def test_numerics_is_a_keyword_and_task_version_2_is_v1_with_portable_numerics() -> None:
+    """``numerics`` is a keyword like every other configuration key; a v1 task with
+    ``numerics="portable"`` is the v2 task, and a bad value names the field and the allowed ones."""
+    v1 = {k: v for k, v in auv_gym.PRESETS["auv_gym/RandomTrackingDR-v1"].items() if k != "task_version"}
+    assert build_config(**v1, task_version=1, numerics="portable") == build_config(**v1, task_version=2)
+    assert build_config(**v1, task_version=1)["numerics"] == "legacy"
+    with pytest.raises(ValueError, match=r"numerics.*`legacy` or `portable`"):
+        build_config(numerics="fast")
+    with pytest.raises(TypeError, match="numerics must be a string"):
+        build_config(numerics=2)

@@ -51,7 +51,7 @@ UNITS: dict[str, str] = {
     "scale": "- (relative)", "lo": "- (relative)", "hi": "- (relative)", "std": "- (relative)",
     "clip": "- (relative)", "intensity_min": "-", "num_harmonics": "count", "num_legs": "count",
     "first_turn_left": "-", "substeps": "count", "delay_steps": "control periods",
-    "kind": "-", "source": "-", "heading": "-", "context": "-", "observation": "-",
+    "kind": "-", "source": "-", "heading": "-", "context": "-", "observation": "-", "numerics": "-",
 }
 
 #: Kinds without a named preset: a valid spec of each, only to ask the kernel for the kind's
@@ -95,6 +95,8 @@ KEYWORDS: dict[str, tuple[str, str]] = {
     "substeps": ("substeps", "RK4 steps per control period"),
     "horizon_s": ("horizon_s", "episode length: truncation after round(horizon_s / dt_s) steps"),
     "lost_track_m": ("lost_track_m", "termination distance from the reference"),
+    "numerics": ("numerics", "``legacy`` (versions 0 and 1) or ``portable`` (version 2): platform-independent, "
+                 "vectorised numerics of the random reference, start and randomisation"),
     "task_version": ("", "0, 1 or 2, applied before the other keywords (TASK_VERSIONS)"),
 }
 
