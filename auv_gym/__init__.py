@@ -15,8 +15,13 @@
   (learned agents no longer spin; see baselines/README.md);
 - ``-v2`` of each: the ``-v1`` task with platform-independent, vectorised numerics for the
   random reference, the random start and the randomisation (``numerics="portable"``: the same
-  bits on every platform; faster random references). The benchmark suite and the shipped
-  agents stay on their versions.
+  bits on every platform; faster random references);
+- ``-v3`` of each: the ``-v2`` task with the integral observation (31 components: the integral
+  of the body-frame error and the previous error appended, :data:`INT_NAMES`), for policies
+  that remove a steady offset.
+
+The benchmark suite is the same for every version; each policy reads the observation width
+it was trained on.
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ import gymnasium as gym
 from auv_gym import _core
 from auv_gym.config import build_config, check_config, default_config, merge_config
 from auv_gym.controllers import NFTSM, NTSMC
-from auv_gym.envs.tracking import EXT_NAMES, INFO_NAMES, OBS_NAMES, TrackingEnv
+from auv_gym.envs.tracking import EXT_NAMES, INFO_NAMES, INT_NAMES, OBS_NAMES, TrackingEnv
 
 __version__: str = _core.__version__
 
@@ -36,6 +41,7 @@ __all__ = [
     "ENV_IDS",
     "EXT_NAMES",
     "INFO_NAMES",
+    "INT_NAMES",
     "NFTSM",
     "NTSMC",
     "OBS_NAMES",
@@ -63,9 +69,10 @@ PRESETS: dict[str, dict[str, Any]] = {
 # The -v1 ids: the same tasks at task version 1 (auv_gym.config.TASK_VERSIONS: the extended
 # observation and the reward's heading term on the hull's heading).
 # The -v2 ids: task version 2 (version 1 with the portable, vectorised numerics).
+# The -v3 ids: task version 3 (version 2 with the integral observation).
 for _id, _kw in list(PRESETS.items()):
-    PRESETS[_id.replace("-v0", "-v1")] = {**_kw, "task_version": 1}
-    PRESETS[_id.replace("-v0", "-v2")] = {**_kw, "task_version": 2}
+    for _v in (1, 2, 3):
+        PRESETS[_id.replace("-v0", f"-v{_v}")] = {**_kw, "task_version": _v}
 
 ENV_IDS: tuple[str, ...] = tuple(PRESETS)
 

@@ -14,6 +14,7 @@ __all__ = [
     "EXT_NAMES",
     "FLAG_NAMES",
     "INFO_NAMES",
+    "INT_NAMES",
     "OBS_DIM",
     "OBS_NAMES",
     "PARALLEL_MIN_ENVS",
@@ -36,6 +37,7 @@ __version__: str
 OBS_DIM: int
 OBS_NAMES: list[str]
 EXT_NAMES: list[str]
+INT_NAMES: list[str]
 INFO_NAMES: list[str]
 FLAG_NAMES: list[str]
 EVAL_NAMES: list[str]

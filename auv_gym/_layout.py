@@ -24,9 +24,11 @@ __all__ = [
     "INFO_FLAGS",
     "INFO_KEYS",
     "INFO_NAMES",
+    "INT_NAMES",
     "LOST_TRACK",
     "OBS_DIM",
     "OBS_NAMES",
+    "OBS_WIDTHS",
     "POS_ERROR",
     "STEP_FLAGS",
     "TAU_R",
@@ -43,7 +45,13 @@ __all__ = [
 OBS_NAMES: tuple[str, ...] = tuple(_core.OBS_NAMES)
 #: The components the extended observation (``-v1``) appends to the base one (10).
 EXT_NAMES: tuple[str, ...] = tuple(_core.EXT_NAMES)
+#: The components the integral observation (``-v3``) appends to the extended one (4): the
+#: integral of the body-frame error (with anti-windup) and the previous body-frame error.
+INT_NAMES: tuple[str, ...] = tuple(_core.INT_NAMES)
 OBS_DIM: int = int(_core.OBS_DIM)
+#: The observation widths of the layouts, without the randomisation context: base (``-v0``),
+#: extended (``-v1``, ``-v2``) and integral (``-v3``); each is a prefix of the next.
+OBS_WIDTHS: tuple[int, ...] = (OBS_DIM, OBS_DIM + len(EXT_NAMES), OBS_DIM + len(EXT_NAMES) + len(INT_NAMES))
 CONTEXT_DIM: int = int(_core.CONTEXT_DIM)
 #: The rows of the info column buffer (float64).
 INFO_NAMES: tuple[str, ...] = tuple(_core.INFO_NAMES)

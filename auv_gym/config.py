@@ -155,6 +155,8 @@ class RewardDict(TypedDict, total=False):
     w_smooth: float
     track_scale_m: float
     heading: Literal["course", "body"]
+    w_fine: float
+    fine_scale_m: float
 
 
 class InitDict(TypedDict, total=False):
@@ -189,7 +191,7 @@ class TaskConfig(TypedDict, total=False):
     reward: RewardDict
     init: InitDict
     randomization: RandomizationConfig
-    observation: Literal["base", "extended"]
+    observation: Literal["base", "extended", "integral"]
     numerics: Literal["legacy", "portable"]
 
 
@@ -439,10 +441,19 @@ def _params(value: Any, base: Mapping[str, Any]) -> dict[str, Any]:
 #: randomisation is drawn in blocks over lanes on ``fastmath`` (rust/core/src/disturbances/lanes.rs)
 #: and body velocities below 2^-450 are flushed to 0 after each step. The same task as
 #: version 1; its rollouts differ in the last bits, and are the same bits on every platform.
+#: Version 3 (the ``-v3`` ids, issue 17): version 2 with the integral observation
+#: (``observation = "integral"``, 31 components: the extended one, then the integral of the
+#: observed body-frame error with anti-windup and that error one step earlier,
+#: :data:`auv_gym.INT_NAMES`), and a fine tracking term in the reward, ``w_fine exp(-|e| /
+#: fine_scale_m)`` with 0.5 and 0.05 m, beside the broad one (1 m), so that the reward is no
+#: longer flat near zero error (baselines/README.md, "Why v3"). The dynamics, distributions and
+#: the first 27 components are version 2's.
 TASK_VERSIONS: dict[int, dict[str, Any]] = {
     0: {},
     1: {"observation": "extended", "reward": {"heading": "body"}},
     2: {"observation": "extended", "reward": {"heading": "body"}, "numerics": "portable"},
+    3: {"observation": "integral", "reward": {"heading": "body", "w_fine": 0.5, "fine_scale_m": 0.05},
+        "numerics": "portable"},
 }
 
 
@@ -456,10 +467,10 @@ def merge_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
     dict), ``init`` (``"paper"``, ``"random"`` or dict), ``reward`` and ``envelope`` (partial
     dicts), ``randomization`` (a preset name of :data:`auv_gym.randomization.PRESETS`, a
     ``.json``/``.toml`` path, or a dict whose fields replace the base's; see
-    :mod:`auv_gym.randomization`), ``observation`` (``"base"``: 17 components, or
-    ``"extended"``: 27), ``numerics`` (``"legacy"`` or ``"portable"``: the numerics of the random
+    :mod:`auv_gym.randomization`), ``observation`` (``"base"``: 17 components,
+    ``"extended"``: 27, or ``"integral"``: 31), ``numerics`` (``"legacy"`` or ``"portable"``: the numerics of the random
     reference, start and randomisation; task version 2 sets ``"portable"``), ``task_version``
-    (0, 1 or 2, applied first: :data:`TASK_VERSIONS`), and
+    (0, 1, 2 or 3, applied first: :data:`TASK_VERSIONS`), and
     the scalars ``tau_u_max_n``, ``tau_r_max_nm``, ``dt_s``, ``substeps``,
     ``horizon_s``, ``lost_track_m``.
 
@@ -489,10 +500,13 @@ def merge_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
             cfg["params"] = _params(value, cfg["params"])
         elif key == "observation":
             if not isinstance(value, str):
-                raise TypeError(f"observation must be a string ('base' or 'extended'), got {type(value).__name__}")
-            if value not in ("base", "extended"):
+                raise TypeError(
+                    f"observation must be a string ('base', 'extended' or 'integral'), got {type(value).__name__}"
+                )
+            if value not in ("base", "extended", "integral"):
                 raise ValueError(
-                    f"invalid observation = {_brief(value)}: expected 'base' (17 components) or 'extended' (27)"
+                    f"invalid observation = {_brief(value)}: expected 'base' (17 components), 'extended' (27) "
+                    "or 'integral' (31)"
                 )
             cfg["observation"] = value
         elif key == "randomization":

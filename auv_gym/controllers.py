@@ -95,6 +95,7 @@ _KINDS = ("nftsm", "ntsmc")
 _OBS_DIM = int(_core.OBS_DIM)
 _CONTEXT_DIM = int(_core.CONTEXT_DIM)
 _EXT_DIM = len(_core.EXT_NAMES)
+_INT_DIM = len(_core.INT_NAMES)
 
 
 @cache
@@ -262,11 +263,12 @@ class SlidingModeController:
         single = obs.ndim == 1
         if single:
             obs = obs.reshape(1, -1)
-        widths = (_OBS_DIM, _OBS_DIM + _EXT_DIM, _OBS_DIM + _CONTEXT_DIM, _OBS_DIM + _EXT_DIM + _CONTEXT_DIM)
+        widths = tuple(_OBS_DIM + extra + ctx
+                       for extra in (0, _EXT_DIM, _EXT_DIM + _INT_DIM) for ctx in (0, _CONTEXT_DIM))
         if obs.ndim != 2 or obs.shape[1] not in widths:
             raise ValueError(
                 f"observation has shape {np.shape(observation)}, expected ({_OBS_DIM},) or (n, {_OBS_DIM}) "
-                f"(or {widths[1:]} columns: the extended observation and/or the randomisation context)"
+                f"(or {widths[1:]} columns: the extended or integral observation and/or the randomisation context)"
             )
         # the controllers need the first 17 components (and keep the nominal model: no context)
         obs = obs[:, :_OBS_DIM]

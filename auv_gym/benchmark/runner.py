@@ -16,7 +16,18 @@ from gymnasium.utils import seeding
 from numpy.typing import NDArray
 
 from auv_gym import _core
-from auv_gym._layout import DIVERGED, FLAG_NAMES, INFO_NAMES, LOST_TRACK, POS_ERROR, TAU_R, TAU_U, TERMINATED, TRUNCATED
+from auv_gym._layout import (
+    DIVERGED,
+    FLAG_NAMES,
+    INFO_NAMES,
+    LOST_TRACK,
+    OBS_WIDTHS,
+    POS_ERROR,
+    TAU_R,
+    TAU_U,
+    TERMINATED,
+    TRUNCATED,
+)
 from auv_gym.benchmark.metrics import EpisodeMetrics, aggregate, episode_metrics, iqm
 from auv_gym.benchmark.policies import PolicySpec
 from auv_gym.benchmark.suite import Scenario
@@ -181,9 +192,10 @@ def rollout(cfg: dict[str, Any], seeds: list[int], built: Any, name: str, what: 
         return [s[0], s[1], r[0], r[1]]
 
     want = getattr(built, "obs_dim", None) or OBS_DIM
-    if want not in (OBS_DIM, obs.shape[1]):
+    if want not in OBS_WIDTHS or want > obs.shape[1]:
         raise ValueError(f"policy {name!r} takes {want}-dimensional observations; the benchmark provides "
-                         f"{OBS_DIM} (-v0 layout) or {obs.shape[1]} (-v1 layout)")
+                         f"the leading {', '.join(map(str, OBS_WIDTHS))} of its {obs.shape[1]} (the -v0, -v1/-v2 "
+                         "and -v3 layouts)")
     path = [path_row(0)]
     for k in range(big_k):
         a = np.asarray(built.act(obs[:, :want].copy(), episode_start.copy()))
@@ -217,10 +229,11 @@ def rollout(cfg: dict[str, Any], seeds: list[int], built: Any, name: str, what: 
 
 def scenario_config(scenario: Scenario) -> dict[str, Any]:
     """The task configuration the benchmark runs ``scenario`` on: its keyword arguments with the
-    extended observation, whose first 17 components are the base one, so policies of either
-    layout read the same kernel (the reward, which differs, is not scored)."""
+    integral observation, whose first 17 components are the base one and first 27 the extended
+    one, so policies of every layout read the same kernel (the reward, which differs, is not
+    scored)."""
     cfg = build_config(**scenario.env_kwargs)
-    cfg["observation"] = "extended"
+    cfg["observation"] = "integral"
     return cfg
 
 

@@ -14,13 +14,14 @@ from numpy.typing import NDArray
 from auv_gym import _core
 from auv_gym._layout import EXT_NAMES as EXT_NAMES
 from auv_gym._layout import INFO_NAMES as INFO_NAMES
+from auv_gym._layout import INT_NAMES as INT_NAMES
 from auv_gym._layout import OBS_DIM as OBS_DIM
 from auv_gym._layout import OBS_NAMES as OBS_NAMES
 from auv_gym.config import check_seed, merge_config
 from auv_gym.envs._batch import check_max_episode_steps, with_step_limit
 from auv_gym.envs._view import KernelView
 
-__all__ = ["EXT_NAMES", "OBS_NAMES", "TrackingEnv"]
+__all__ = ["EXT_NAMES", "INT_NAMES", "OBS_NAMES", "TrackingEnv"]
 
 _UINT64_SPAN = 2**64
 _OPTION_KEYS = frozenset({"state"})
@@ -109,6 +110,19 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     | 23, 24 | ``cos``, ``sin`` of the course error ``χ_d - psi`` (0 when the reference is at rest) | - |
     | 25, 26 | position error along and across the reference velocity | m |
 
+    The integral observation (``observation="integral"``, the -v3 ids) appends four more
+    (:data:`auv_gym.INT_NAMES`), computed from components 13 and 14 as observed (clipped,
+    rounded to float32, and measured under observation noise) with the control period ``dt_s``:
+
+    | index | name | unit | bound |
+    |---|---|---|---|
+    | 27, 28 | integral of the body-frame error (see below) | m s | 2 |
+    | 29, 30 | body-frame error one control step earlier (at reset: the current one) | m | ``2√2 lost_track_m`` |
+
+    The integral grows by ``dt e`` while ``abs(e) <= 1 m`` and is held otherwise, each component
+    clamped to 2 m s (anti-windup). Both are zero-based at each episode start and part of the
+    env's state (pickled and copied with it).
+
     The reference bounds are analytic upper bounds of each trajectory (or of the random family),
     so every observation lies inside the space.
 
@@ -118,10 +132,13 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     - w_effort (a_u² + a_r²)/2 - w_smooth |a - a_prev|²/8`` with ``e = p - p_d`` and ``Δχ``
     the angle between the ground velocity and the reference velocity. Defaults
     ``w_track = 1, w_heading = 0.2, w_effort = 0.05, w_smooth = 0.1, track_scale_m = 1``.
-    Each step's reward lies in ``[-(w_effort + w_smooth), w_track + w_heading]``; a diverged
-    step gets the lower bound. Task version 0 (``reward={"heading": "course"}``) compares the
-    ground velocity's course with the reference course; version 1 (``"body"``) the hull's
-    heading ``psi``, so that spinning the vehicle no longer pays.
+    With ``w_fine > 0`` (task version 3: ``w_fine = 0.5``, ``fine_scale_m = 0.05``) a fine
+    tracking term ``w_fine exp(-|e|/fine_scale_m)`` is added, so that the reward is not flat at
+    the centimetre level; the default ``w_fine = 0`` leaves it out.
+    Each step's reward lies in ``[-(w_effort + w_smooth), w_track + w_heading + w_fine]``; a
+    diverged step gets the lower bound. Task version 0 (``reward={"heading": "course"}``)
+    compares the ground velocity's course with the reference course; version 1 (``"body"``) the
+    hull's heading ``psi``, so that spinning the vehicle no longer pays.
 
     ## Starting State
 
@@ -162,9 +179,9 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     | ``reward`` | dict | see Rewards | reward weights |
     | ``params`` | str or dict | ``"paper"`` | plant parameters (``prestero``: Nr_dot = -4.88) |
     | ``envelope`` | dict | 10, 10, 10 | velocity envelope |
-    | ``observation`` | str | ``"base"`` | ``base`` (17 components) or ``extended`` (27, the -v1 ids) |
+    | ``observation`` | str | ``"base"`` | ``base`` (17), ``extended`` (27, -v1/-v2) or ``integral`` (31, -v3) |
     | ``randomization`` | str or dict | off | domain randomisation (:mod:`auv_gym.randomization`) |
-    | ``task_version`` | int | 0 | 0, 1 or 2, applied before the other keywords (:data:`auv_gym.config.TASK_VERSIONS`) |
+    | ``task_version`` | int | 0 | 0 to 3, applied before the other keywords (:data:`auv_gym.config.TASK_VERSIONS`) |
 
     Trajectory presets: ``paper_line``, ``paper_circle``, ``line``, ``circle`` (R 5 m,
     0.15 rad/s), ``lemniscate``, ``lawnmower``, ``random`` (:data:`auv_gym.config.TRAJECTORY_PRESETS`).
@@ -184,6 +201,12 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Version History
 
+    - v3 (``task_version=3``): v2 with ``observation="integral"`` (31 components: 4 appended,
+      :data:`auv_gym.INT_NAMES`, the integral of the body-frame error with anti-windup and the
+      previous error) and a fine tracking term in the reward (``reward={"w_fine": 0.5,
+      "fine_scale_m": 0.05}``: ``0.5 exp(-|e| / 0.05 m)`` beside the broad term), so that the
+      reward is not flat near zero error and a policy without memory can remove a steady
+      offset (issue 17). Dynamics, distributions, seeds and the first 27 components are v2's.
     - v2 (``task_version=2``): v1 with ``numerics="portable"``: every transcendental that
       affects the random reference, the random start and the randomisation comes from the
       kernel's ``fastmath`` (or the ``libm`` crate) rather than the platform's, and the random

@@ -47,7 +47,7 @@ UNITS: dict[str, str] = {
     "amp_u": "m/s²", "amp_v": "m/s²", "amp_r": "rad/s²",
     "sigma_u": "m/s²", "sigma_v": "m/s²", "sigma_r": "rad/s²",
     "mean_u": "m/s²", "mean_v": "m/s²", "mean_r": "rad/s²",
-    "w_track": "-", "w_heading": "-", "w_effort": "-", "w_smooth": "-",
+    "w_track": "-", "w_heading": "-", "w_effort": "-", "w_smooth": "-", "w_fine": "-",
     "scale": "- (relative)", "lo": "- (relative)", "hi": "- (relative)", "std": "- (relative)",
     "clip": "- (relative)", "intensity_min": "-", "num_harmonics": "count", "num_legs": "count",
     "first_turn_left": "-", "substeps": "count", "delay_steps": "control periods",

@@ -53,6 +53,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OBS_DIM", auv_core::task::OBS_DIM)?;
     m.add("OBS_NAMES", auv_core::task::OBS_NAMES.to_vec())?;
     m.add("EXT_NAMES", auv_core::task::EXT_NAMES.to_vec())?;
+    m.add("INT_NAMES", auv_core::task::INT_NAMES.to_vec())?;
     m.add("INFO_NAMES", auv_core::task::INFO_NAMES.to_vec())?;
     m.add("FLAG_NAMES", auv_core::task::FLAG_NAMES.to_vec())?;
     m.add("EVAL_NAMES", auv_core::batch::EVAL_NAMES.to_vec())?;

@@ -55,6 +55,9 @@ pub(super) struct Params {
     /// The extended observation is on; its bounds.
     pub(super) ext: bool,
     pub(super) ob_ext: [f64; EXT_DIM],
+    /// The integral observation is on ([`ObservationSpec::Integral`]: the error integral and
+    /// the previous error follow the extended components).
+    pub(super) int: bool,
     /// The bounds of the whole observation row (`od` values; the context's after the first
     /// [`OBS_DIM`]).
     pub(super) ob_row: Vec<f64>,
@@ -83,9 +86,13 @@ impl Params {
             Some(Randomizer::new(&cfg.randomization, cfg.dt_s, cfg.params)?.with_portable(portable))
         };
         let mut ob_row = cfg.obs_bounds().to_vec();
-        let ext = cfg.observation == ObservationSpec::Extended;
+        let ext = cfg.observation.has_ext();
         if ext {
             ob_row.extend(cfg.ext_bounds());
+        }
+        let int = cfg.observation == ObservationSpec::Integral;
+        if int {
+            ob_row.extend(cfg.int_bounds());
         }
         if let (Some(z), ContextSpec::Observation) = (&rz, cfg.randomization.context) {
             let mut b = z.context_bounds();
@@ -120,6 +127,7 @@ impl Params {
             od: cfg.obs_dim(),
             ext,
             ob_ext: cfg.ext_bounds(),
+            int,
             ob_row,
             rz,
             #[cfg(test)]

@@ -14,7 +14,7 @@ use crate::dynamics::State;
 use crate::error::Result;
 use crate::fastmath;
 use crate::rng::EnvRng;
-use crate::task::{self, TaskConfig, EXT_DIM, OBS_DIM};
+use crate::task::{self, TaskConfig, EXT_DIM, INT_DIM, OBS_DIM};
 use crate::trajectories::{RefPoint, Trajectory};
 
 impl Lanes<'_> {
@@ -74,6 +74,16 @@ impl Lanes<'_> {
             let o = i * self.od + OBS_DIM;
             for (x, v) in self.obs[o..o + EXT_DIM].iter_mut().zip(ev) {
                 *x = v;
+            }
+        }
+        if p.int {
+            // the integral starts at zero; the previous error is the current one
+            let o = i * self.od;
+            let [es, ew] = task::OBS_E_BODY.map(|c| f64::from(self.obs[o + c]));
+            (self.st.int_s[i], self.st.int_w[i], self.st.prev_e_s[i], self.st.prev_e_w[i]) = (0.0, 0.0, es, ew);
+            let o = o + OBS_DIM + EXT_DIM;
+            for (x, v) in self.obs[o..o + INT_DIM].iter_mut().zip([0.0, 0.0, es, ew]) {
+                *x = v as f32;
             }
         }
         self.write_context(i);

@@ -104,7 +104,8 @@ impl BatchEnv {
     fn validate_snapshot(&self, s: &Snapshot) -> Result<()> {
         let field = |name: &str, i: usize| format!("snapshot.{name}[{i}]");
         let env = &self.cfg.envelope;
-        let checks: [(&str, &[f64], f64); 8] = [
+        let e_max = self.cfg.int_bounds()[2];
+        let checks: [(&str, &[f64], f64); 12] = [
             ("x", &s.x, SNAPSHOT_POSITION_MAX_M),
             ("y", &s.y, SNAPSHOT_POSITION_MAX_M),
             ("psi", &s.psi, SNAPSHOT_HEADING_MAX_RAD),
@@ -113,6 +114,10 @@ impl BatchEnv {
             ("r", &s.r, env.r_max_rad_s),
             ("prev_a_u", &s.prev_a_u, 1.0),
             ("prev_a_r", &s.prev_a_r, 1.0),
+            ("int_s", &s.int_s, crate::task::INT_CLAMP_M_S),
+            ("int_w", &s.int_w, crate::task::INT_CLAMP_M_S),
+            ("prev_e_s", &s.prev_e_s, e_max),
+            ("prev_e_w", &s.prev_e_w, e_max),
         ];
         for (name, vals, bound) in checks {
             if let Some((i, x)) = vals.iter().enumerate().find(|(_, x)| !(x.is_finite() && x.abs() <= bound)) {

@@ -58,6 +58,12 @@ macro_rules! per_env_fields {
                 prev_a_r: f64 = 0.0,
                 /// Steps taken in the current episode.
                 steps: u32 = 0,
+                /// The integral of the observed body-frame error and that error at the last
+                /// step (the integral observation, `task::INT_NAMES`; zero otherwise).
+                int_s: f64 = 0.0,
+                int_w: f64 = 0.0,
+                prev_e_s: f64 = 0.0,
+                prev_e_w: f64 = 0.0,
                 /// The episode ended and the next step resets the env
                 /// ([`Autoreset::NextStep`](super::Autoreset::NextStep)).
                 pending_reset: bool = false,

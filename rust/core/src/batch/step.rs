@@ -12,7 +12,7 @@ use super::Autoreset;
 use crate::dynamics::{rk4_step_with, Coeffs, Input, Medium, State};
 use crate::fastmath;
 use crate::simd::SimdLevel;
-use crate::task::{self, TaskConfig, EXT_DIM, OBS_DIM};
+use crate::task::{self, TaskConfig, EXT_DIM, INT_DIM, OBS_DIM};
 use crate::trajectories::RefPoint;
 
 /// Asks the CPU to bring `x` into the cache (L2 and up) ahead of its use; no effect on the
@@ -505,6 +505,23 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
             }
         }
     }
+    // the integral observation: the error integral and the previous error, from the observed
+    // body-frame error (after the noise, as the policy sees it)
+    let mut ints = [[0f32; W]; INT_DIM];
+    if p.int {
+        let [es, ew] = task::OBS_E_BODY.map(|c| obs[c]);
+        for k in 0..m {
+            let e = [f64::from(es[k]), f64::from(ew[k])];
+            let i0 = [l.st.int_s[o + k], l.st.int_w[o + k]];
+            let i1 = task::integral_step(i0, e, p.dt);
+            let prev = [l.st.prev_e_s[o + k], l.st.prev_e_w[o + k]];
+            for (col, v) in ints.iter_mut().zip([i1[0], i1[1], prev[0], prev[1]]) {
+                col[k] = v as f32;
+            }
+            (l.st.int_s[o + k], l.st.int_w[o + k]) = (i1[0], i1[1]);
+            (l.st.prev_e_s[o + k], l.st.prev_e_w[o + k]) = (e[0], e[1]);
+        }
+    }
     // outputs: reward, flags and infos are columns
     store(l.reward, &reward, o, m);
     let [f_term, f_trunc, f_div, f_lost] = &mut l.flags;
@@ -525,6 +542,15 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
         for k in 0..m {
             let row = &mut l.obs[(o + k) * od + OBS_DIM..(o + k) * od + OBS_DIM + EXT_DIM];
             for (x, col) in row.iter_mut().zip(&ext) {
+                *x = col[k];
+            }
+        }
+    }
+    if p.int {
+        let c0 = OBS_DIM + EXT_DIM;
+        for k in 0..m {
+            let row = &mut l.obs[(o + k) * od + c0..(o + k) * od + c0 + INT_DIM];
+            for (x, col) in row.iter_mut().zip(&ints) {
                 *x = col[k];
             }
         }

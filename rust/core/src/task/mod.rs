@@ -55,6 +55,52 @@ pub const EXT_NAMES: [&str; EXT_DIM] = [
     "e_cross_m",          // 26 position error across it (left positive) [m]
 ];
 
+/// Number of components the integral observation ([`ObservationSpec::Integral`], task version
+/// 3) appends after the extended ones.
+pub const INT_DIM: usize = 4;
+
+/// The integral observation's extra components, in order (after [`EXT_NAMES`]): the integral
+/// of the body-frame position error (with anti-windup, [`integral_step`]) and that error one
+/// control step earlier. The error they integrate is the observation's own `e_surge_m`,
+/// `e_sway_m` (components 13 and 14, as observed: clipped, rounded to f32 and, under
+/// observation noise, of the measured state), so a policy could rebuild them from its inputs.
+pub const INT_NAMES: [&str; INT_DIM] = [
+    "i_surge_m_s",    // 27 integral of e_surge_m over the episode [m s]
+    "i_sway_m_s",     // 28 integral of e_sway_m [m s]
+    "e_surge_prev_m", // 29 e_surge_m one control step earlier (at reset: the current one) [m]
+    "e_sway_prev_m",  // 30 e_sway_m one control step earlier [m]
+];
+
+/// Where the observed body-frame error lies in an observation row (`e_surge_m`, `e_sway_m`).
+pub const OBS_E_BODY: [usize; 2] = [13, 14];
+
+/// Anti-windup clamp of each integral component [m s]: `|i| <= INT_CLAMP_M_S`.
+pub const INT_CLAMP_M_S: f64 = 2.0;
+
+/// Conditional integration: the integral grows only while the error's magnitude is at most
+/// this [m] (an episode's start, up to a metre and more away, does not wind it up).
+pub const INT_ACTIVE_M: f64 = 1.0;
+
+/// One control step of the error integral: `i + dt e`, each component clamped to
+/// `[-INT_CLAMP_M_S, INT_CLAMP_M_S]`, while `|e| <= INT_ACTIVE_M`; otherwise `i` unchanged.
+/// The only definition of the integral (the batch's step and reset, the tests).
+#[inline(always)]
+pub fn integral_step(i: [f64; 2], e: [f64; 2], dt: f64) -> [f64; 2] {
+    if e[0] * e[0] + e[1] * e[1] <= INT_ACTIVE_M * INT_ACTIVE_M {
+        let c = |x: f64| {
+            let x = if x < -INT_CLAMP_M_S { -INT_CLAMP_M_S } else { x };
+            if x > INT_CLAMP_M_S {
+                INT_CLAMP_M_S
+            } else {
+                x
+            }
+        };
+        [c(i[0] + dt * e[0]), c(i[1] + dt * e[1])]
+    } else {
+        i
+    }
+}
+
 /// Number of float info components written per step.
 pub const INFO_DIM: usize = 6;
 /// Names of the float info components: unscaled (saturated) inputs, errors, time.
@@ -127,12 +173,15 @@ pub fn observation(
 /// The per-step reward:
 ///
 /// `R = w_track exp(-|e| / track_scale_m) + w_heading (1 + cos Δχ)/2
-///      - w_effort (a_u² + a_r²)/2 - w_smooth |a - a_prev|²/8`,
+///      - w_effort (a_u² + a_r²)/2 - w_smooth |a - a_prev|²/8 [+ w_fine exp(-|e| / fine_scale_m)]`,
 ///
 /// where `e = p - p_d`, `Δχ` is the angle between `heading_dir` and the reference velocity
 /// `p_d'` (`cos Δχ = 0` when either is below 1e-6 in norm), and `a` the normalised action.
 /// `heading_dir` is [`heading_vector`]: the ground velocity `p'` ([`HeadingTerm::Course`]) or
-/// the hull's axis ([`HeadingTerm::Body`]).
+/// the hull's axis ([`HeadingTerm::Body`]). The fine tracking term (task version 3: a sharper
+/// second tracking term near zero error, beside the broad one that guides a start a metre or
+/// more away) is added only when `w_fine > 0`, so that the reward of a configuration without
+/// it is the same bits as before the term existed.
 /// Bounded in [`RewardWeights::bounds`]. The exponential is [`crate::fastmath::exp`].
 #[inline]
 pub fn reward(
@@ -166,7 +215,12 @@ pub fn reward_with(
     let effort = 0.5 * (a[0] * a[0] + a[1] * a[1]);
     let (du, dr) = (a[0] - prev_a[0], a[1] - prev_a[1]);
     let smooth = 0.125 * (du * du + dr * dr);
-    w.w_track * track + w.w_heading * 0.5 * (1.0 + cos_dchi) - w.w_effort * effort - w.w_smooth * smooth
+    let r = w.w_track * track + w.w_heading * 0.5 * (1.0 + cos_dchi) - w.w_effort * effort - w.w_smooth * smooth;
+    if w.w_fine > 0.0 {
+        r + w.w_fine * exp(-pos_err / w.fine_scale_m)
+    } else {
+        r
+    }
 }
 
 /// The extended observation's components ([`EXT_NAMES`]) for position error `(x_e, y_e)`,
@@ -218,6 +272,36 @@ pub fn ground_velocity(s: &State, sin_psi: f64, cos_psi: f64, m: &Medium) -> [f6
 mod tests {
     use super::*;
     use crate::rng::EnvRng;
+
+    #[test]
+    fn integral_step_clamps_and_holds_far_from_the_reference() {
+        // integrates near the reference
+        assert_eq!(integral_step([0.0, 0.0], [0.5, -0.25], 0.1), [0.05, -0.025]);
+        // clamped on each side (anti-windup)
+        assert_eq!(integral_step([1.99, -1.99], [0.6, -0.6], 0.1), [INT_CLAMP_M_S, -INT_CLAMP_M_S]);
+        // beyond INT_ACTIVE_M it holds
+        assert_eq!(integral_step([0.3, -0.2], [0.8, 0.7], 0.1), [0.3, -0.2]);
+        // exactly at the radius it still integrates
+        assert_eq!(integral_step([0.0, 0.0], [INT_ACTIVE_M, 0.0], 0.5), [0.5, 0.0]);
+        assert_eq!(OBS_NAMES[OBS_E_BODY[0]], "e_surge_m");
+        assert_eq!(OBS_NAMES[OBS_E_BODY[1]], "e_sway_m");
+    }
+
+    #[test]
+    fn the_fine_term_adds_a_sharp_peak_and_nothing_when_off() {
+        let rf = RefPoint { v: [0.3, -0.4], ..RefPoint::default() };
+        let off = RewardWeights::default();
+        let on = RewardWeights { w_fine: 0.5, fine_scale_m: 0.05, ..off };
+        for e in [0.0, 0.01, 0.05, 0.3, 2.0] {
+            let (a, b) = (
+                reward(&off, e, [0.3, -0.4], &rf, [0.1, 0.2], [0.0, 0.0]),
+                reward(&on, e, [0.3, -0.4], &rf, [0.1, 0.2], [0.0, 0.0]),
+            );
+            let want = 0.5 * crate::fastmath::exp(-e / 0.05);
+            assert!((b - a - want).abs() <= 1e-15, "e = {e}: {} vs {want}", b - a);
+        }
+        assert_eq!(on.bounds().1, off.bounds().1 + 0.5);
+    }
 
     #[test]
     fn reward_stays_in_its_bounds() {

@@ -13,7 +13,7 @@ pub use crate::disturbances::{ContextSpec, DisturbanceSpec, RandomizationConfig}
 pub use crate::dynamics::{ActuatorLimits, ModelParams};
 pub use crate::trajectories::{RandomSmoothSpec, Trajectory, TrajectorySpec};
 
-use super::{EXT_DIM, OBS_DIM};
+use super::{EXT_DIM, INT_CLAMP_M_S, INT_DIM, OBS_DIM};
 use crate::disturbances::CONTEXT_DIM;
 use crate::dynamics::State;
 use crate::error::{check_range, check_range_open_lo, AuvError, Result};
@@ -21,8 +21,9 @@ use crate::rng::EnvRng;
 use crate::trajectories::{Circle, RefPoint};
 
 /// Which observation the task produces. JSON: `"base"` (the default; the 17 components of
-/// [`OBS_NAMES`](super::OBS_NAMES), the `-v0` ids) or `"extended"` (those, then the 10 of [`EXT_NAMES`](super::EXT_NAMES); the
-/// `-v1` ids).
+/// [`OBS_NAMES`](super::OBS_NAMES), the `-v0` ids), `"extended"` (those, then the 10 of
+/// [`EXT_NAMES`](super::EXT_NAMES); the `-v1` and `-v2` ids) or `"integral"` (those, then the 4
+/// of [`INT_NAMES`](super::INT_NAMES); the `-v3` ids).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ObservationSpec {
@@ -32,6 +33,18 @@ pub enum ObservationSpec {
     /// [`OBS_NAMES`](super::OBS_NAMES) then [`EXT_NAMES`](super::EXT_NAMES): the reference in the body frame, so that a policy
     /// need not learn the rotation by `psi` itself.
     Extended,
+    /// [`ObservationSpec::Extended`] then [`INT_NAMES`](super::INT_NAMES): the integral of the
+    /// body-frame error and the previous error, so that a memoryless policy can remove a
+    /// steady offset.
+    Integral,
+}
+
+impl ObservationSpec {
+    /// The extended components are present ([`ObservationSpec::Extended`] and
+    /// [`ObservationSpec::Integral`]).
+    pub fn has_ext(self) -> bool {
+        matches!(self, ObservationSpec::Extended | ObservationSpec::Integral)
+    }
 }
 
 /// How the results that depend on transcendental functions at reset and in the reference are
@@ -89,6 +102,17 @@ pub struct RewardWeights {
     /// What the heading term compares with the reference course.
     #[serde(default)]
     pub heading: HeadingTerm,
+    /// Weight of the fine tracking term `exp(-|e| / fine_scale_m)` (0, the default before
+    /// task version 3: no such term, and the reward is the same bits as without the field).
+    #[serde(default)]
+    pub w_fine: f64,
+    /// Length scale of the fine tracking term [m].
+    #[serde(default = "default_fine_scale_m")]
+    pub fine_scale_m: f64,
+}
+
+fn default_fine_scale_m() -> f64 {
+    0.05
 }
 
 impl Default for RewardWeights {
@@ -100,14 +124,18 @@ impl Default for RewardWeights {
             w_smooth: 0.1,
             track_scale_m: 1.0,
             heading: HeadingTerm::Course,
+            w_fine: 0.0,
+            fine_scale_m: default_fine_scale_m(),
         }
     }
 }
 
 impl RewardWeights {
-    /// The per-step reward lies in `[lo, hi]` = `[-(w_effort + w_smooth), w_track + w_heading]`.
+    /// The per-step reward lies in `[lo, hi]` = `[-(w_effort + w_smooth), w_track + w_heading
+    /// + w_fine]`.
     pub fn bounds(&self) -> (f64, f64) {
-        (-(self.w_effort + self.w_smooth), self.w_track + self.w_heading)
+        let hi = self.w_track + self.w_heading;
+        (-(self.w_effort + self.w_smooth), if self.w_fine > 0.0 { hi + self.w_fine } else { hi })
     }
 
     /// # Errors
@@ -117,7 +145,9 @@ impl RewardWeights {
         check_range("reward.w_heading", self.w_heading, 0.0, 100.0)?;
         check_range("reward.w_effort", self.w_effort, 0.0, 100.0)?;
         check_range("reward.w_smooth", self.w_smooth, 0.0, 100.0)?;
-        check_range_open_lo("reward.track_scale_m", self.track_scale_m, 0.0, 100.0)
+        check_range_open_lo("reward.track_scale_m", self.track_scale_m, 0.0, 100.0)?;
+        check_range("reward.w_fine", self.w_fine, 0.0, 100.0)?;
+        check_range_open_lo("reward.fine_scale_m", self.fine_scale_m, 0.0, 100.0)
     }
 }
 
@@ -442,19 +472,27 @@ impl TaskConfig {
     }
 
     /// Length of an observation row: [`OBS_DIM`], plus [`EXT_DIM`] for the extended
-    /// observation, plus [`CONTEXT_DIM`] when the context is appended to the observation
+    /// observation (and [`INT_DIM`] more for the integral one), plus [`CONTEXT_DIM`] when the context is appended to the observation
     /// ([`ContextSpec::Observation`]).
     pub fn obs_dim(&self) -> usize {
         self.context_offset() + if self.randomization.context == ContextSpec::Observation { CONTEXT_DIM } else { 0 }
     }
 
-    /// Where the context starts in an observation row: [`OBS_DIM`], or [`OBS_DIM`] +
-    /// [`EXT_DIM`] for the extended observation.
+    /// Where the context starts in an observation row: [`OBS_DIM`], [`OBS_DIM`] +
+    /// [`EXT_DIM`] for the extended observation, and [`INT_DIM`] more for the integral one.
     pub fn context_offset(&self) -> usize {
         match self.observation {
             ObservationSpec::Base => OBS_DIM,
             ObservationSpec::Extended => OBS_DIM + EXT_DIM,
+            ObservationSpec::Integral => OBS_DIM + EXT_DIM + INT_DIM,
         }
+    }
+
+    /// Bounds of the integral components ([`INT_NAMES`](super::INT_NAMES)): the clamp, then the
+    /// bound of the body-frame error they repeat.
+    pub fn int_bounds(&self) -> [f64; INT_DIM] {
+        let e = self.error_bound() * std::f64::consts::SQRT_2;
+        [INT_CLAMP_M_S, INT_CLAMP_M_S, e, e]
     }
 
     /// Bounds of the extended components ([`EXT_NAMES`](super::EXT_NAMES); they are clipped to them).
