@@ -127,12 +127,17 @@ def make_callbacks(out: Path, cfg: dict[str, Any], every_ckpt: int, n_envs: int)
         def __init__(self) -> None:
             super().__init__()
             self.next_eval = int(cfg.get("eval", {}).get("every_steps", 0)) or None
+            self.t0 = time.perf_counter()
+            #: seconds spent in the evaluations themselves (not training time)
+            self.eval_s = 0.0
 
         def _on_step(self) -> bool:
             n = self.model.num_timesteps
             if self.next_eval is not None and n >= self.next_eval:
                 self.next_eval = (n // int(cfg["eval"]["every_steps"]) + 1) * int(cfg["eval"]["every_steps"])
-                evaluate_into(self.model, out, cfg, n, self.logger)
+                t = time.perf_counter()
+                evaluate_into(self.model, out, cfg, n, self.logger, wall_time_s=t - self.t0 - self.eval_s)
+                self.eval_s += time.perf_counter() - t
             return True
 
     ckpt = CheckpointCallback(save_freq=max(every_ckpt // n_envs, 1), save_path=str(out / "checkpoints"),
@@ -151,8 +156,14 @@ def save_run(model: Any, folder: Path) -> None:
         env.save(str(folder / "vecnormalize.pkl"))
 
 
-def evaluate_into(model: Any, out: Path, cfg: dict[str, Any], step: int, logger: Any = None) -> float:
-    """Scores the current model on the config's held-out scenarios and appends to evaluations.csv."""
+def evaluate_into(model: Any, out: Path, cfg: dict[str, Any], step: int, logger: Any = None,
+                  wall_time_s: float | None = None) -> float:
+    """Scores the current model on the config's ``[eval]`` scenarios of its ``suite`` (default
+    ``"v0"``, the evaluation seeds; ``"v0-validation"``: the same scenarios on validation seeds,
+    what configs from version 2 use) and appends a row to evaluations.csv: the steps, the score
+    (column ``heldout_score``: no evaluation episode is a training episode), its mean error,
+    the training wall time so far (``wall_time_s``, the evaluations' own time left out; empty
+    when not measured) and the suite."""
     import numpy as np
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -167,15 +178,18 @@ def evaluate_into(model: Any, out: Path, cfg: dict[str, Any], step: int, logger:
 
     spec = PolicySpec("agent", build, "sb3")
     ev = cfg.get("eval", {})
-    res = run_benchmark([spec], scenarios=ev.get("scenarios"), episodes=int(ev.get("episodes", 4)), progress=False)
+    suite = str(ev.get("suite", "v0"))
+    res = run_benchmark([spec], suite=suite, scenarios=ev.get("scenarios"), episodes=int(ev.get("episodes", 4)),
+                        progress=False)
     score = float(res.scores["agent"]["suite_score"])
     rms = float(np.mean([res.summary["agent"][s]["score_error_m"]["mean"] for s in res.summary["agent"]]))
     path = out / "evaluations.csv"
     new = not path.exists()
+    wall = "" if wall_time_s is None else f"{wall_time_s:.1f}"
     with path.open("a") as f:
         if new:
-            f.write("timesteps,heldout_score,heldout_rms_error_m\n")
-        f.write(f"{step},{score:.6f},{rms:.6f}\n")
+            f.write("timesteps,heldout_score,heldout_rms_error_m,wall_time_s,suite\n")
+        f.write(f"{step},{score:.6f},{rms:.6f},{wall},{suite}\n")
     if logger is not None:
         logger.record("eval/heldout_score", score)
         logger.record("eval/heldout_rms_error_m", rms)
@@ -229,7 +243,10 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
         cfg = {**cfg, "env_kwargs": {**cfg.get("env_kwargs", {}), "randomization": resolve(randomization)}}
     if not eval_enabled:
         cfg = {**cfg, "eval": {}}
-    torch.set_num_threads(1)
+    threads = cfg.get("torch", {}).get("threads", 1)
+    if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 256:
+        raise ValueError(f"invalid torch.threads = {threads!r}: must be a whole number in [1, 256]")
+    torch.set_num_threads(threads)
     out.mkdir(parents=True, exist_ok=True)
     tb = str(out / "tb") if tensorboard and _has_tensorboard() else None
     t0 = time.perf_counter()

@@ -165,3 +165,17 @@ def test_suite_record_is_the_committed_one_byte_for_byte() -> None:
     fast = next(s for s in committed if s["name"] == "random_fast")
     assert list(fast["env_kwargs"]["trajectory"]["family"]) == list(default_family())
     assert list(default_family())[:2] == ["speed_min_m_s", "speed_max_m_s"]  # the schema's order, not sorted
+
+
+def test_validation_suite_is_the_suite_on_seeds_below_the_evaluation_seeds() -> None:
+    from auv_gym.benchmark.suite import EVAL_SEED_BASE, get_suite
+
+    ev, val = get_suite("v0"), get_suite("v0-validation")
+    assert [s.name for s in val] == [s.name for s in ev]
+    seen: set[int] = set()
+    for a, b in zip(ev, val, strict=True):
+        assert b.env_kwargs == a.env_kwargs and b.split == a.split and b.episodes == min(a.episodes, 8)
+        seeds = set(b.seeds())
+        # below every evaluation seed, and no two scenarios share one
+        assert max(seeds) < EVAL_SEED_BASE and not seeds & seen
+        seen |= seeds

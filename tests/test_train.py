@@ -160,3 +160,30 @@ def test_train_rejects_bad_counts_as_a_library(tmp_path: Path) -> None:
         train("ppo", None, 100, seed=0, out=tmp_path, checkpoint_every=0, progress=False)
     with pytest.raises(ValueError, match="timesteps = 0"):
         train("ppo", None, 0, seed=0, out=tmp_path, progress=False)
+
+
+@pytest.mark.parametrize("threads", [0, 2.0, True, 1000])
+def test_invalid_torch_threads_is_rejected_before_training(threads: object, tmp_path: Path) -> None:
+    cfg = tmp_path / "ppo.toml"
+    text = (Path(train_mod.__file__).parent / "configs" / "ppo.toml").read_text()
+    cfg.write_text(text.replace("threads = 1", f"threads = {str(threads).lower()}"))
+    with pytest.raises(ValueError, match=r"torch\.threads"):
+        train("ppo", None, 64, seed=0, out=tmp_path / "r", config=cfg, progress=False, tensorboard=False)
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.slow
+def test_periodic_evaluation_on_validation_seeds_records_the_training_time(tmp_path: Path) -> None:
+    cfg = tmp_path / "ppo.toml"
+    text = (Path(train_mod.__file__).parent / "configs" / "ppo.toml").read_text()
+    head, _, _ = text.partition("[eval]")
+    cfg.write_text(head + '[eval]\nsuite = "v0-validation"\nevery_steps = 2048\nepisodes = 1\n'
+                   'scenarios = ["paper_line", "random_calm"]\n')
+    rec = train("ppo", None, 4096, seed=0, out=tmp_path / "r", config=cfg, progress=False, tensorboard=False)
+    lines = (tmp_path / "r" / "evaluations.csv").read_text().splitlines()
+    assert lines[0] == "timesteps,heldout_score,heldout_rms_error_m,wall_time_s,suite"
+    rows = [line.split(",") for line in lines[1:]]
+    assert [int(r[0]) for r in rows] == [2048, 4096] and all(r[4] == "v0-validation" for r in rows)
+    # the training time so far, the evaluations' own time left out
+    walls = [float(r[3]) for r in rows]
+    assert 0 < walls[0] < walls[1] <= rec["wall_time_s"] and all(math.isfinite(float(r[1])) for r in rows)

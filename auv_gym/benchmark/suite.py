@@ -17,12 +17,12 @@ Splits:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from auv_gym.config import DISTURBANCE_PRESETS, INIT_PRESETS, TRAJECTORY_PRESETS, default_family
 
-__all__ = ["SUITES", "Scenario", "get_suite"]
+__all__ = ["SUITES", "Scenario", "get_suite", "validation_of"]
 
 EVAL_SEED_BASE = 10_000
 
@@ -109,8 +109,25 @@ def _suite_v0() -> list[Scenario]:
     return out
 
 
-#: Registered suites by name.
+#: First validation seed: scenario ``k`` of a validation suite starts at
+#: ``VALIDATION_SEED_BASE + VALIDATION_SEED_STRIDE k`` (all below :data:`EVAL_SEED_BASE`).
+VALIDATION_SEED_BASE = 6_000
+VALIDATION_SEED_STRIDE = 300
+
+
+def validation_of(scenarios: list[Scenario], episodes: int = 8) -> list[Scenario]:
+    """The same scenarios on validation seeds (below :data:`EVAL_SEED_BASE`, so never an
+    evaluation episode), with at most ``episodes`` each: what training runs evaluate and
+    design choices are made on; the evaluation suite runs once per final agent."""
+    out = [replace(s, seed_base=VALIDATION_SEED_BASE + VALIDATION_SEED_STRIDE * k, episodes=min(s.episodes, episodes))
+           for k, s in enumerate(scenarios)]
+    return out
+
+
+#: Registered suites by name: ``v0`` (the evaluation suite) and ``v0-validation`` (its
+#: scenarios on validation seeds, :func:`validation_of`).
 SUITES: dict[str, list[Scenario]] = {"v0": _suite_v0()}
+SUITES["v0-validation"] = validation_of(SUITES["v0"])
 
 
 def get_suite(name: str = "v0", scenarios: list[str] | None = None) -> list[Scenario]:
