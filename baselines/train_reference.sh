@@ -3,15 +3,25 @@
 # `auv-gym train` writes run.json (command, config, wall time, CPU) beside the model.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# The -v0 and -v1 agents were trained with config version 1 (then auv_gym/configs/ppo.toml and
+# sac.toml, now ppo_v1.toml and sac_v1.toml); the -v3 agents with version 2 (ppo.toml, sac.toml).
+PPO1=auv_gym/configs/ppo_v1.toml
+SAC1=auv_gym/configs/sac_v1.toml
 for seed in 0 1 2; do
-  auv-gym train --algo ppo --timesteps 2000000 --seed "$seed" --out "auv_gym/agents/ppo_seed$seed" --no-progress
+  auv-gym train --algo ppo --config $PPO1 --timesteps 2000000 --seed "$seed" --out "auv_gym/agents/ppo_seed$seed" --no-progress
 done
-auv-gym train --algo sac --timesteps 400000 --seed 0 --out auv_gym/agents/sac_seed0 --no-progress
+auv-gym train --algo sac --config $SAC1 --timesteps 400000 --seed 0 --out auv_gym/agents/sac_seed0 --no-progress
 # issue 7: PPO under domain randomisation (auv_gym/RandomTrackingDR-v0)
-auv-gym train --algo ppo --env auv_gym/RandomTrackingDR-v0 --timesteps 2000000 --seed 0 --out auv_gym/agents/ppo_dr_seed0 --no-progress
+auv-gym train --algo ppo --config $PPO1 --env auv_gym/RandomTrackingDR-v0 --timesteps 2000000 --seed 0 --out auv_gym/agents/ppo_dr_seed0 --no-progress
 # issue 6, task version 1 (the -v1 ids: extended observation, body heading term)
 for seed in 0 1 2; do
-  auv-gym train --algo ppo --env auv_gym/RandomTracking-v1 --timesteps 2000000 --seed "$seed" --out "auv_gym/agents/ppo_v1_seed$seed" --no-progress
+  auv-gym train --algo ppo --config $PPO1 --env auv_gym/RandomTracking-v1 --timesteps 2000000 --seed "$seed" --out "auv_gym/agents/ppo_v1_seed$seed" --no-progress
 done
-auv-gym train --algo sac --env auv_gym/RandomTracking-v1 --timesteps 400000 --seed 0 --out auv_gym/agents/sac_v1_seed0 --no-progress
-auv-gym train --algo ppo --env auv_gym/RandomTrackingDR-v1 --timesteps 2000000 --seed 0 --out auv_gym/agents/ppo_dr_v1_seed0 --no-progress
+auv-gym train --algo sac --config $SAC1 --env auv_gym/RandomTracking-v1 --timesteps 400000 --seed 0 --out auv_gym/agents/sac_v1_seed0 --no-progress
+auv-gym train --algo ppo --config $PPO1 --env auv_gym/RandomTrackingDR-v1 --timesteps 2000000 --seed 0 --out auv_gym/agents/ppo_dr_v1_seed0 --no-progress
+# issue 17, task version 3 (the -v3 ids: integral observation, fine tracking term), config version 2
+for seed in 0 1 2; do
+  auv-gym train --algo ppo --env auv_gym/RandomTracking-v3 --timesteps 2000000 --seed "$seed" --out "auv_gym/agents/ppo_v3_seed$seed" --no-progress
+done
+auv-gym train --algo sac --env auv_gym/RandomTracking-v3 --timesteps 150000 --seed 0 --out auv_gym/agents/sac_v3_seed0 --no-progress
+auv-gym train --algo ppo --env auv_gym/RandomTrackingDR-v3 --timesteps 2000000 --seed 0 --out auv_gym/agents/ppo_dr_v3_seed0 --no-progress
