@@ -7,7 +7,13 @@ use rand_core::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 /// A seeded random stream with the few distributions the kernel uses.
+///
+/// Aligned to a 64-byte cache line: the generator's 256-byte buffer (with its read index in
+/// the first word) then spans exactly four lines and its key one more, so drawing a few words
+/// touches as few lines as it can (the per-env streams of a large batch live beyond the L2
+/// cache; `docs/performance.md`, "Where the time goes").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[repr(align(64))]
 pub struct EnvRng {
     inner: ChaCha8Rng,
 }

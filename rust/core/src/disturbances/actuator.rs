@@ -79,14 +79,18 @@ pub fn lag_coefficients(lag_tau_s: f64, dt_s: f64) -> (f64, f64) {
 }
 
 /// Per-env actuator state (part of [`RandomizationState`](super::RandomizationState)).
+/// `repr(C)` in this order, so that the lag, the head and the first slots of the ring share
+/// a cache line (what a step with a short delay touches; see
+/// [`RandomizationState`](super::RandomizationState)).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[repr(C)]
 pub(crate) struct ActuatorState {
     /// Lag state `τ_a` at the next step boundary `[τ_u, τ_r]`.
     pub(crate) lag: [f64; 2],
-    /// Ring buffer of the last `k` commands; slot `head` holds the oldest.
-    pub(crate) buf: [[f64; 2]; MAX_DELAY_STEPS as usize],
     /// Index of the oldest command in `buf`, in `[0, k)`.
     pub(crate) head: u32,
+    /// Ring buffer of the last `k` commands; slot `head` holds the oldest.
+    pub(crate) buf: [[f64; 2]; MAX_DELAY_STEPS as usize],
 }
 
 /// The per-config constants of the actuator model for one control period.

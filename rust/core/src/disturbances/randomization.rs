@@ -159,12 +159,21 @@ pub const CONTEXT_NAMES: [&str; CONTEXT_DIM] = [
 /// The per-env randomisation state: everything the processes carry between steps and the
 /// episode's settings. Fixed size (no heap), `Clone` and serde for snapshots; restoring it
 /// (with the env's episode stream) reproduces the following steps bit for bit.
+///
+/// Laid out for the step (`repr(C)`, in this order; 64-byte aligned, like [`EnvRng`]): at
+/// N = 4096 the states of a batch do not fit in the L2 cache, so a step costs one transfer per
+/// cache line it touches. What a step reads and writes comes first (the current, the
+/// acceleration's value, mean and spread, the actuator's lag, ring head and first slots: three
+/// lines), the episode's scales after them, and each stream on lines of its own. The order
+/// changes nothing but the addresses (and the key order of a snapshot's JSON, which is read
+/// by name).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[repr(C)]
 pub struct RandomizationState {
-    pub(super) scales: [f64; PARAM_DIM],
-    pub(super) accel: AccelState,
     pub(super) current: CurrentState,
+    pub(super) accel: AccelState,
     pub(super) actuator: ActuatorState,
+    pub(super) scales: [f64; PARAM_DIM],
     /// Stream of within-episode process draws (switching, Gauss-Markov innovations).
     pub(super) proc_rng: EnvRng,
     /// Stream of observation-noise draws.

@@ -2,8 +2,12 @@
 //! [`crate::task::Numerics::Portable`]).
 //!
 //! Each env's [`RandomSmooth`] is kept as its evaluation needs it: per harmonic the angular
-//! frequency, the phase and the products `a`, `a ω`, `a ω²`, per env the offset, the speed
-//! and the base direction's `(sin θ, cos θ)` (computed once per episode). The envs are
+//! frequency `ω`, the phase and the amplitude `a`, per env the offset, the speed and the base
+//! direction's `(sin θ, cos θ)` (computed once per episode). The products `a ω` and `a ω²`
+//! are formed again at every evaluation (two multiplications per harmonic and lane, across
+//! lanes) rather than stored: at N = 4096 the bank is read from beyond the L2 cache at every
+//! step, and storing them cost 96 bytes more per env and step than computing them
+//! (`docs/performance.md`, "Where the time goes"). The envs are
 //! grouped in blocks of [`BLOCK`], each field of a block a `[f64; BLOCK]` array, so that one
 //! chunk of the step reads its lanes as contiguous arrays (struct of arrays) and the lanes'
 //! sines and cosines vectorise like those of the fixed trajectories. The bank is allocated
@@ -30,14 +34,12 @@ pub const BLOCK: usize = 8;
 /// Harmonic slots of a lane: [`RandomSmooth::MAX_HARMONICS`].
 const MAX_H: usize = RandomSmooth::MAX_HARMONICS;
 
-/// One harmonic of the lanes of a block: `ω`, `φ`, `a`, `a ω`, `a ω²`.
+/// One harmonic of the lanes of a block: `ω`, `φ`, `a`.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 struct Harmonic {
     omega: [f64; BLOCK],
     phase: [f64; BLOCK],
     amp: [f64; BLOCK],
-    aw: [f64; BLOCK],
-    aw2: [f64; BLOCK],
 }
 
 /// The references of [`BLOCK`] envs: offset, speed, `(sin θ, cos θ)`, and the harmonics
@@ -85,11 +87,15 @@ pub struct RandomBankLanes<'a> {
 fn lane_sums(hs: &[Harmonic], k: usize, t: f64, sin_cos: &mut impl FnMut(f64) -> (f64, f64)) -> [f64; 4] {
     let (mut p, mut v, mut a, mut j) = (0.0, 0.0, 0.0, 0.0);
     for hb in hs {
-        let (s, c) = sin_cos(hb.omega[k] * t + hb.phase[k]);
-        p += hb.amp[k] * s;
-        v += hb.aw[k] * c;
-        a -= hb.aw2[k] * s;
-        j -= hb.aw2[k] * hb.omega[k] * c;
+        let (wk, ak) = (hb.omega[k], hb.amp[k]);
+        let (s, c) = sin_cos(wk * t + hb.phase[k]);
+        // `aw`, `aw2` as `random_smooth::harmonics` forms them
+        let aw = ak * wk;
+        let aw2 = aw * wk;
+        p += ak * s;
+        v += aw * c;
+        a -= aw2 * s;
+        j -= aw2 * wk * c;
     }
     [p, v, a, j]
 }
@@ -116,14 +122,9 @@ fn lane_set(b: &mut Block, n: usize, k: usize, r: &RandomSmooth) {
     ];
     for (hs, (amp, omega, phase)) in b.h.iter_mut().zip(axes) {
         for (h, hb) in hs.iter_mut().enumerate().take(n) {
-            // `aw`, `aw2` as `random_smooth::harmonics` forms them
-            let (ak, wk) = (amp[h], omega[h]);
-            let aw = ak * wk;
-            hb.omega[k] = wk;
+            hb.omega[k] = omega[h];
             hb.phase[k] = phase[h];
-            hb.amp[k] = ak;
-            hb.aw[k] = aw;
-            hb.aw2[k] = aw * wk;
+            hb.amp[k] = amp[h];
         }
     }
 }
@@ -265,11 +266,14 @@ impl<'a> RandomBankLanes<'a> {
                 let [p, v, a, j] = sums;
                 for hb in &hs[..n] {
                     for k in 0..W {
-                        let (s, c) = sin_cos(hb.omega[k] * t[k] + hb.phase[k]);
-                        p[k] += hb.amp[k] * s;
-                        v[k] += hb.aw[k] * c;
-                        a[k] -= hb.aw2[k] * s;
-                        j[k] -= hb.aw2[k] * hb.omega[k] * c;
+                        let (wk, ak) = (hb.omega[k], hb.amp[k]);
+                        let (s, c) = sin_cos(wk * t[k] + hb.phase[k]);
+                        let aw = ak * wk;
+                        let aw2 = aw * wk;
+                        p[k] += ak * s;
+                        v[k] += aw * c;
+                        a[k] -= aw2 * s;
+                        j[k] -= aw2 * wk * c;
                     }
                 }
             }
