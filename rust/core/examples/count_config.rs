@@ -4,7 +4,9 @@
 //! actions uniform in [-1, 1] (fixed seed), and steps `steps` times on one thread with
 //! `NextStep` autoreset (`simd`: 0 portable, 1 AVX2, 2 AVX-512; default: the detected level).
 //! Two runs with different `steps` give the per-env-step cost by difference (set-up and the
-//! first reset cancel), e.g. `docs/performance.md`, "Where the time goes". The JSON is a full
+//! first reset cancel), e.g. `docs/performance.md`, "Where the time goes". Also prints the
+//! wall time of the steps per env-step (meaningful outside valgrind: with `simd` = 1 it times
+//! the AVX2 code whose instructions callgrind counts). The JSON is a full
 //! `TaskConfig` (Python: `json.dumps(auv_gym.build_config(**kwargs))`).
 use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, SoaOut};
 use auv_core::parallel::ThreadSetting;
@@ -48,11 +50,13 @@ fn main() {
     for a in e.actions_mut().iter_mut() {
         *a = rng.uniform(-1.0, 1.0);
     }
+    let t = std::time::Instant::now();
     for _ in 0..steps {
         if e.step(&mut out, None).is_err() {
             std::process::exit(1);
         }
     }
+    let ns = t.elapsed().as_secs_f64() * 1e9 / (n * steps.max(1)) as f64;
     // the outputs are used, so no step is optimised away
-    println!("{}", out.reward.iter().sum::<f64>());
+    println!("{} ({ns:.1} ns/env-step over the {steps} steps)", out.reward.iter().sum::<f64>());
 }
