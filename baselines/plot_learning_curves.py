@@ -1,14 +1,22 @@
-"""Learning curves of the reference agents: held-out benchmark score against environment steps,
-from each shipped agent's evaluations.csv (written by `auv-gym train`; read through the registry
-`auv_gym.agents`). Usage:
+"""Learning curves of the reference agents, from each shipped agent's evaluations.csv (written by
+`auv-gym train`; read through the registry `auv_gym.agents`):
 
-    python baselines/plot_learning_curves.py            # -> baselines/results/learning_curves.png
+- `results/learning_curves.png`: the -v0/-v1 agents (config version 1), held-out score (4
+  scenarios of the evaluation suite) against environment steps;
+- `results/learning_curves_v3.png`: the -v3 agents (config version 2), validation score (every
+  scenario on validation seeds) against environment steps and against training wall time, with
+  the runs of `results/training/` (not shipped: the fast config's run).
+
+Usage:
+
+    python baselines/plot_learning_curves.py
 """
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Any
 
 from auv_gym import agents
 
@@ -22,7 +30,7 @@ def main(out: Path = ROOT / "results" / "learning_curves.png") -> int:
     import matplotlib.pyplot as plt
 
     fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 4))
-    for k, name in enumerate(agents.names()):
+    for k, name in enumerate(n for n in agents.names() if "_v3_" not in n):
         rows = agents.evaluations(name)
         steps = [int(r["timesteps"]) for r in rows]
         # PPO v0 blue, PPO v1 green, PPO under domain randomisation orange, SAC v0 red, SAC v1 purple
@@ -46,7 +54,37 @@ def main(out: Path = ROOT / "results" / "learning_curves.png") -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)
     print(f"wrote {out}")
+    plot_v3(plt, out.with_name("learning_curves_v3.png"))
     return 0
+
+
+def _csv(path: Path) -> list[dict[str, str]]:
+    lines = path.read_text().split()
+    head = lines[0].split(",")
+    return [dict(zip(head, line.split(","), strict=True)) for line in lines[1:]]
+
+
+def plot_v3(plt: Any, out: Path) -> None:
+    runs = {name: _csv(agents.path(name) / "evaluations.csv") for name in agents.names() if "_v3_" in name}
+    for d in sorted((ROOT / "results" / "training").glob("*/evaluations.csv")):
+        runs[f"{d.parent.name} (not shipped)"] = _csv(d)
+    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 4))
+    for k, (name, rows) in enumerate(runs.items()):
+        score = [float(r["heldout_score"]) for r in rows]
+        ax0.plot([int(r["timesteps"]) for r in rows], score, "-o", ms=3, color=f"C{k}", label=name)
+        ax1.plot([float(r["wall_time_s"]) / 60 for r in rows], score, "-o", ms=3, color=f"C{k}", label=name)
+    for ax, xlabel in ((ax0, "environment steps"), (ax1, "training wall time [min] (shared 2-core machine)")):
+        for level in (0.85, 0.95):
+            ax.axhline(level, color="0.6", lw=0.6, ls=":")
+        ax.axhline(1.0, color="0.3", lw=0.8, ls="--", label="tuned NFTSM")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("validation score (IQM of 13 scenarios)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Task version 3 agents (config version 2): validation score during training")
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

@@ -4,7 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # The -v0 and -v1 agents were trained with config version 1 (then auv_gym/configs/ppo.toml and
-# sac.toml, now ppo_v1.toml and sac_v1.toml); the -v3 agents with version 2 (ppo.toml, sac.toml).
+# sac.toml, now ppo_v1.toml and sac_v1.toml); the -v3 agents with version 2 (ppo.toml). No SAC
+# agent on -v3 yet: sac.toml version 2 is untested at length (baselines/README.md).
 PPO1=auv_gym/configs/ppo_v1.toml
 SAC1=auv_gym/configs/sac_v1.toml
 for seed in 0 1 2; do
@@ -23,5 +24,4 @@ auv-gym train --algo ppo --config $PPO1 --env auv_gym/RandomTrackingDR-v1 --time
 for seed in 0 1 2; do
   auv-gym train --algo ppo --env auv_gym/RandomTracking-v3 --timesteps 2000000 --seed "$seed" --out "auv_gym/agents/ppo_v3_seed$seed" --no-progress
 done
-auv-gym train --algo sac --env auv_gym/RandomTracking-v3 --timesteps 150000 --seed 0 --out auv_gym/agents/sac_v3_seed0 --no-progress
 auv-gym train --algo ppo --env auv_gym/RandomTrackingDR-v3 --timesteps 2000000 --seed 0 --out auv_gym/agents/ppo_dr_v3_seed0 --no-progress

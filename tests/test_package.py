@@ -93,8 +93,12 @@ def test_a_shipped_agent_loads_scores_and_has_a_portable_run_record(name: str) -
     assert record["algo"] in ALGOS and record["env"].startswith("auv_gym/") and record["timesteps"] > 0
     absolute = [s for s in _strings(record) if s.startswith("/") or "/work/" in s or "/home/" in s]
     assert absolute == []
-    # the packaged config is the one the agent was trained with
-    with default_config_path(record["algo"]).open("rb") as f:
+    # a packaged config is the one the agent was trained with: version 2 is the default
+    # (ppo.toml, sac.toml), version 1 is kept as ppo_v1.toml / sac_v1.toml
+    version = record["config"]["version"]
+    default = default_config_path(record["algo"])
+    packaged = default if version == 2 else default.with_name(f"{record['algo']}_v{version}.toml")
+    with packaged.open("rb") as f:
         assert record["config"] == tomllib.load(f)
     evals = agents.evaluations(name)
     assert evals and evals[-1]["timesteps"] <= record["timesteps"]

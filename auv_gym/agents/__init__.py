@@ -20,6 +20,7 @@ True
 from __future__ import annotations
 
 import json
+import math
 from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -83,9 +84,11 @@ def info(name: str) -> dict[str, Any]:
     return record
 
 
-def evaluations(name: str) -> list[dict[str, float]]:
+def evaluations(name: str) -> list[dict[str, float | str]]:
     """The held-out evaluations logged while ``name`` trained (``evaluations.csv``): one
-    ``{"timesteps", "heldout_score", "heldout_rms_error_m"}`` row per evaluation, in order.
+    ``{"timesteps", "heldout_score", "heldout_rms_error_m"}`` row per evaluation, in order,
+    plus, for runs from training config version 2, ``"wall_time_s"`` (training time so far;
+    NaN when not measured) and ``"suite"`` (the suite's name, a string).
 
     Raises:
         ValueError: unknown or incomplete agent, or a malformed file.
@@ -93,13 +96,14 @@ def evaluations(name: str) -> list[dict[str, float]]:
     f = path(name) / "evaluations.csv"
     lines = f.read_text(encoding="utf-8").split()
     header = lines[0].split(",") if lines else []
-    rows: list[dict[str, float]] = []
+    rows: list[dict[str, float | str]] = []
     for i, line in enumerate(lines[1:], start=2):
         cells = line.split(",")
         if len(cells) != len(header):
             raise ValueError(f"{f}:{i}: {len(cells)} fields, expected {len(header)} ({','.join(header)})")
         try:
-            rows.append({k: float(v) for k, v in zip(header, cells, strict=True)})
+            rows.append({k: v if k == "suite" else (math.nan if v == "" and k == "wall_time_s" else float(v))
+                         for k, v in zip(header, cells, strict=True)})
         except ValueError as e:
             raise ValueError(f"{f}:{i}: {e}") from e
     return rows

@@ -24,3 +24,13 @@ auv_gym/RandomTrackingDR-v1:
 
 auv_gym/Tracking-v1:
   <<: *auv_ppo
+
+# task version 3 (the ids `auv-gym train --algo ppo` trains on from config version 2)
+auv_gym/RandomTracking-v3:
+  <<: *auv_ppo
+
+auv_gym/RandomTrackingDR-v3:
+  <<: *auv_ppo
+
+auv_gym/Tracking-v3:
+  <<: *auv_ppo
