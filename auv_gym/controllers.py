@@ -138,7 +138,7 @@ def controller_params(kind: str, gains: str | Mapping[str, float] = "tuned") -> 
             params = dict(tuned_gains(version)[kind]["params"])
         elif gains in ("paper", "paper_case1", "paper_case2"):
             name = "paper_case1" if gains == "paper" else gains
-            params = json.loads(_core.controller_preset_json(name, kind == "ntsmc"))
+            params = _core.controller_preset(name, kind == "ntsmc")
         else:
             raise ValueError(f"invalid gains = {gains!r}: expected one of {GAIN_SETS} or a dict")
     elif isinstance(gains, Mapping):
@@ -149,11 +149,11 @@ def controller_params(kind: str, gains: str | Mapping[str, float] = "tuned") -> 
             if not isinstance(v, numbers.Real) or isinstance(v, bool | np.bool_):
                 raise TypeError(f"gains[{k!r}] must be a real number, got {type(v).__name__} {v!r}")
         given = {k: as_real(v, f"controller.{k}") for k, v in gains.items()}
-        base = json.loads(_core.controller_preset_json("paper_case1", kind == "ntsmc"))
+        base = _core.controller_preset("paper_case1", kind == "ntsmc")
         params = {**base, **given}
     else:
         raise TypeError(f"gains must be a set name or a dict, got {type(gains).__name__}")
-    out: dict[str, float] = json.loads(_core.validate_controller_json(json.dumps(params)))
+    out: dict[str, float] = _core.check_controller_params(params, "controller")
     return out
 
 
@@ -220,9 +220,7 @@ class SlidingModeController:
         self.gains: str | dict[str, float] = gains if isinstance(gains, str) else dict(gains)
         #: The full parameter set in use (the symbols of the model page).
         self.params: dict[str, float] = controller_params(self.kind, gains)
-        self._ctrl = _core.Controller(
-            json.dumps(self.params), None, self.tau_u_max_n, self.tau_r_max_nm, self.dt_s, 1
-        )
+        self._ctrl = _core.Controller(self.params, None, self.tau_u_max_n, self.tau_r_max_nm, self.dt_s, 1)
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any], *, gains: str | Mapping[str, float] = "tuned") -> Self:
@@ -461,7 +459,7 @@ def simulate(
     lim = None if limits is None else (_number("limits", limits[0]), _number("limits", limits[1]))
     every = as_int(record_every, "record_every", 1, 2**63 - 1)
     out: dict[str, Any] = _core.simulate_closed_loop(
-        json.dumps(params), json.dumps(dict(traj)),
+        params, dict(traj),
         disturbance=(d[0], d[1], d[2]), init=s0, dt_s=_number("dt_s", dt_s),
         horizon_s=_number("horizon_s", horizon_s), limits=lim, record_every=every,
     )

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import numpy as np
@@ -40,8 +39,7 @@ class KernelView:
 
     def trajectory(self) -> dict[str, Any]:
         """The current episode's reference trajectory, as a dict."""
-        traj: dict[str, Any] = json.loads(self._kernel.trajectory_json(self.index))
-        return traj
+        return self._kernel.trajectory(self.index)
 
     def disturbance(self) -> dict[str, float]:
         """The current episode's constant disturbance accelerations and current (the task's

@@ -1,6 +1,7 @@
 //! The configuration's one crossing of the boundary: a Python dict becomes a typed, validated
-//! [`TaskConfig`] (or another serde type: controller gains, a model), and the normalised
-//! configuration goes back as a dict, with the values derived from it.
+//! [`TaskConfig`] (or another serde type that crosses as an argument of its own, [`checked`]:
+//! controller gains, a model, a trajectory), and the normalised configuration goes back as a
+//! dict, with the values derived from it.
 //!
 //! Python → Rust: [`to_value`] reads the Python object strictly into serde's data model (a
 //! `serde_json::Value` tree, no text): `bool` is no number, a number no `bool`; NumPy scalars
@@ -16,9 +17,13 @@
 //! Type errors raise `TypeError`, range errors `ValueError`.
 
 use auv_core::batch::BatchEnv;
+use auv_core::control::ControllerParams;
+use auv_core::dynamics::ModelParams;
 use auv_core::error::readable;
 use auv_core::task::config::schema;
 use auv_core::task::TaskConfig;
+use auv_core::trajectories::Trajectory;
+use auv_core::AuvError;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyMapping, PyString, PyTuple};
@@ -416,6 +421,80 @@ pub fn from_py<T: DeserializeOwned>(obj: &Bound<'_, PyAny>, root: &str) -> PyRes
     }
 }
 
+/// `root`'s refusal of JSON text (every argument that crosses is Python objects).
+fn not_text(obj: &Bound<'_, PyAny>, root: &str, what: &str) -> PyResult<()> {
+    if obj.is_instance_of::<PyString>() {
+        return Err(PyTypeError::new_err(format!("{root} is {what}, not JSON text")));
+    }
+    Ok(())
+}
+
+/// `e` with a field named under `own` (the prefix of `T`'s own validation, e.g. `controller`
+/// in `controller.k1`) named under `root` instead (`params.k1`), so that the type errors of
+/// [`from_py`] and the range errors of one argument name the same path.
+fn rerooted(e: AuvError, own: &str, root: &str) -> AuvError {
+    match e {
+        AuvError::InvalidConfig { field, value, reason } => {
+            let field = match field.strip_prefix(own) {
+                Some(rest) if rest.is_empty() || rest.starts_with('.') || rest.starts_with('[') => {
+                    format!("{root}{rest}")
+                }
+                _ => field,
+            };
+            AuvError::InvalidConfig { field, value, reason }
+        }
+        other => other,
+    }
+}
+
+/// A type that crosses as an argument of its own (controller gains, a model, a trajectory):
+/// the prefix its validation names its fields under, and the validation.
+pub trait Checked: DeserializeOwned {
+    /// What the argument is, for the refusal of JSON text.
+    const WHAT: &'static str;
+    /// The prefix of the fields that [`Checked::check`] names.
+    const OWN: &'static str;
+    /// The range checks.
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] naming the field under [`Checked::OWN`].
+    fn check(&self) -> auv_core::Result<()>;
+}
+
+impl Checked for ControllerParams {
+    const WHAT: &'static str = "a dict of controller parameters";
+    const OWN: &'static str = "controller";
+    fn check(&self) -> auv_core::Result<()> {
+        self.validate()
+    }
+}
+
+impl Checked for ModelParams {
+    const WHAT: &'static str = "a dict of model parameters";
+    const OWN: &'static str = "params";
+    fn check(&self) -> auv_core::Result<()> {
+        self.validate()
+    }
+}
+
+impl Checked for Trajectory {
+    const WHAT: &'static str = "a trajectory dict";
+    const OWN: &'static str = "trajectory";
+    fn check(&self) -> auv_core::Result<()> {
+        self.validate()
+    }
+}
+
+/// The argument `obj` named `root` as a validated `T`: read strictly by [`from_py`] (types;
+/// NaN and inf refused), then range-checked, every error naming `root.<field>`, the value and
+/// what is allowed (`TypeError` for a type, `ValueError` for a range).
+pub fn checked<T: Checked>(obj: &Bound<'_, PyAny>, root: &str) -> PyResult<T> {
+    not_text(obj, root, T::WHAT)?;
+    let t: T = from_py(obj, root)?;
+    t.check().map_err(|e| PyAuvError(rerooted(e, T::OWN, root)))?;
+    Ok(t)
+}
+
 /// A serde value as Python objects (lists for arrays).
 pub fn to_py<'py, T: Serialize>(py: Python<'py>, v: &T) -> PyResult<Bound<'py, PyAny>> {
     let value = serde_json::to_value(v).map_err(|e| PyValueError::new_err(e.to_string()))?;
@@ -425,11 +504,7 @@ pub fn to_py<'py, T: Serialize>(py: Python<'py>, v: &T) -> PyResult<Bound<'py, P
 /// A configuration dict as a [`TaskConfig`] (types checked; ranges are checked where a batch
 /// is built from it).
 pub fn task_config(obj: &Bound<'_, PyAny>) -> PyResult<TaskConfig> {
-    if obj.is_instance_of::<PyString>() {
-        return Err(PyTypeError::new_err(
-            "the configuration is a dict (auv_gym.build_config() or auv_gym.default_config()), not JSON text",
-        ));
-    }
+    not_text(obj, "the configuration", "a dict (auv_gym.build_config() or auv_gym.default_config())")?;
     from_py(obj, "")
 }
 

@@ -3,6 +3,11 @@
 //! paper's protocol (`simulate_closed_loop`), the convergence-time metric and the named
 //! parameter presets.
 //!
+//! The gains, the models and the trajectory cross as Python dicts through the configuration's
+//! strict reader (`crate::config::checked`): no JSON text; every error names the argument's
+//! dotted path (`params.k1`, `nominal.m_kg`, `trajectory.radius_m`), the value and the
+//! allowed range.
+//!
 //! Protocol of `Controller.predict`: (1) attached, borrow the observation and episode-start
 //! arrays read-only and allocate the action array; (2) detached (GIL released), run
 //! `PolicyBatch::act`; (3) return the actions.
@@ -23,20 +28,16 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arrays;
+use crate::config::{checked, to_py};
 use crate::error::PyAuvError;
 use crate::signals::SignalCheck;
 
-fn parse_err(e: serde_json::Error) -> PyAuvError {
-    PyAuvError(AuvError::Parse(e.to_string()))
-}
-
-fn model_from_json(json: Option<&str>) -> Result<ModelParams, PyAuvError> {
-    let m = match json {
-        None => ModelParams::PAPER,
-        Some(s) => serde_json::from_str::<ModelParams>(s).map_err(parse_err)?,
-    };
-    m.validate()?;
-    Ok(m)
+/// The model argument `root` (`None`: the paper's, SPEC §1), validated.
+fn model(obj: Option<&Bound<'_, PyAny>>, root: &str) -> PyResult<ModelParams> {
+    match obj {
+        None => Ok(ModelParams::PAPER),
+        Some(m) => checked(m, root),
+    }
 }
 
 fn contiguous<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
@@ -56,21 +57,23 @@ pub struct Controller {
 
 #[pymethods]
 impl Controller {
-    /// `Controller(params_json, nominal_json, tau_u_max_n, tau_r_max_nm, dt_s, num_envs)`.
-    /// `nominal_json = None` is the paper's model (SPEC §1). Raises `ValueError` naming the
-    /// field for invalid values, `TypeError` for wrongly typed JSON fields.
+    /// `Controller(params, nominal, tau_u_max_n, tau_r_max_nm, dt_s, num_envs)`: `params` the
+    /// controller parameters (a dict, every field), `nominal` the model parameters of the law
+    /// (a dict; `None` is the paper's model, SPEC §1). Raises `ValueError` naming the field
+    /// (`params.k1`, `nominal.m_kg`, `limits.tau_u_max_n`, `dt_s`) for invalid values,
+    /// `TypeError` for wrongly typed fields.
     #[new]
-    #[pyo3(signature = (params_json, nominal_json, tau_u_max_n, tau_r_max_nm, dt_s, num_envs = 1))]
+    #[pyo3(signature = (params, nominal, tau_u_max_n, tau_r_max_nm, dt_s, num_envs = 1))]
     fn new(
-        params_json: &str,
-        nominal_json: Option<&str>,
+        params: &Bound<'_, PyAny>,
+        nominal: Option<&Bound<'_, PyAny>>,
         tau_u_max_n: f64,
         tau_r_max_nm: f64,
         dt_s: f64,
         num_envs: usize,
     ) -> PyResult<Self> {
-        let params = ControllerParams::from_json(params_json).map_err(PyAuvError)?;
-        let nominal = model_from_json(nominal_json)?;
+        let params: ControllerParams = checked(params, "params")?;
+        let nominal = model(nominal, "nominal")?;
         let limits = ActuatorLimits { tau_u_max_n, tau_r_max_nm };
         let policy = BaselinePolicy::new(params, &nominal, limits, dt_s).map_err(PyAuvError)?;
         let batch = PolicyBatch::new(policy, num_envs).map_err(PyAuvError)?;
@@ -83,14 +86,14 @@ impl Controller {
         self.batch.len()
     }
 
-    /// The controller parameters, as JSON.
-    fn params_json(&self) -> String {
-        self.batch.policy().params.to_json()
+    /// The controller parameters, as a dict.
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_py(py, &self.batch.policy().params)
     }
 
-    /// The nominal model parameters, as JSON.
-    fn nominal_json(&self) -> String {
-        serde_json::to_string(&self.nominal).unwrap_or_default()
+    /// The nominal model parameters, as a dict.
+    fn nominal<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_py(py, &self.nominal)
     }
 
     /// `(tau_u_max_n, tau_r_max_nm)`.
@@ -188,16 +191,13 @@ impl Controller {
     }
 
     /// Constructor arguments for pickling.
-    fn __getnewargs__(&self) -> (String, Option<String>, f64, f64, f64, usize) {
+    #[allow(clippy::type_complexity)]
+    fn __getnewargs__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, f64, f64, f64, usize)> {
         let p = self.batch.policy();
-        (
-            p.params.to_json(),
-            Some(self.nominal_json()),
-            p.limits.tau_u_max_n,
-            p.limits.tau_r_max_nm,
-            p.dt_s,
-            self.batch.len(),
-        )
+        Ok((self.params(py)?, self.nominal(py)?, p.limits.tau_u_max_n, p.limits.tau_r_max_nm, p.dt_s, self.batch.len()))
     }
 
     /// Memories `(ue_int, guard_count, steps)` per env and the counters, for pickling.
@@ -220,49 +220,57 @@ impl Controller {
     }
 }
 
-/// A named NFTSM parameter set (`"paper_case1"`, `"paper_case2"`) as JSON; with `ntsmc`, the
-/// NTSMC reading of it (`alpha1 = alpha2 = 0`, SPEC §5).
+/// A named NFTSM parameter set (`"paper_case1"`, `"paper_case2"`) as a dict; with `ntsmc`,
+/// the NTSMC reading of it (`alpha1 = alpha2 = 0`, SPEC §5).
 #[pyfunction]
 #[pyo3(signature = (name, ntsmc = false))]
-fn controller_preset_json(name: &str, ntsmc: bool) -> PyResult<String> {
+fn controller_preset<'py>(py: Python<'py>, name: &str, ntsmc: bool) -> PyResult<Bound<'py, PyAny>> {
     let p = ControllerParams::preset(name).map_err(PyAuvError)?;
-    Ok(if ntsmc { p.ntsmc() } else { p }.to_json())
+    to_py(py, &if ntsmc { p.ntsmc() } else { p })
 }
 
-/// Names accepted by `controller_preset_json`.
+/// Names accepted by `controller_preset`.
 #[pyfunction]
 fn controller_preset_names() -> Vec<&'static str> {
     ControllerParams::PRESET_NAMES.to_vec()
 }
 
-/// Parses and validates controller parameters given as JSON (every field required); returns
-/// them normalised.
+/// Reads and validates controller parameters (a dict, every field required) and returns them
+/// normalised; errors name the fields under `name` (`params.k1`; `auv_gym.controllers` passes
+/// `"controller"`).
 #[pyfunction]
-fn validate_controller_json(params_json: &str) -> PyResult<String> {
-    Ok(ControllerParams::from_json(params_json).map_err(PyAuvError)?.to_json())
+#[pyo3(signature = (params, name = "params"))]
+fn check_controller_params<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyAny>,
+    name: &str,
+) -> PyResult<Bound<'py, PyAny>> {
+    let p: ControllerParams = checked(params, name)?;
+    to_py(py, &p)
 }
 
 /// Closed-loop run with the SPEC §6 protocol (`auv_core::control::simulate`): the controller
-/// `params_json` on the nominal model `nominal_json` (None: the paper's) drives the plant
-/// `plant_json` (None: the paper's) along `trajectory_json` from `init` `[x, y, psi, u, v,
-/// r]`, with disturbance accelerations `(d_u, d_v, d_r)` and current `(vc_x, vc_y)`, RK4 step
+/// `params` (a dict) on the nominal model `nominal` (a dict; None: the paper's) drives the
+/// plant `plant` (None: the paper's) along `trajectory` (a dict with its `kind`) from `init`
+/// `[x, y, psi, u, v, r]`, with disturbance accelerations `(d_u, d_v, d_r)` and current
+/// `(vc_x, vc_y)`, RK4 step
 /// `dt_s` [s] for `horizon_s` [s], optional actuator `limits` `(tau_u_max_n, tau_r_max_nm)`,
 /// recording every `record_every`-th step. Returns a dict of float64 arrays (the `Trace`
 /// fields: `t, x, y, psi, u, v, r, x_d, y_d, x_e, y_e, u_e, v_e, tau_u, tau_r, s1, s2, u_d,
 /// v_d, ve_dot, ue_int, den`) plus `guard_count` (int). Runs with the GIL released.
 #[pyfunction]
 #[pyo3(signature = (
-    params_json, trajectory_json, *, plant_json = None, nominal_json = None,
+    params, trajectory, *, plant = None, nominal = None,
     disturbance = (0.0, 0.0, 0.0), current = (0.0, 0.0), init = [0.0; 6], dt_s = 1e-3,
     horizon_s = 20.0, limits = None, record_every = 1
 ))]
 #[allow(clippy::too_many_arguments)]
 fn simulate_closed_loop<'py>(
     py: Python<'py>,
-    params_json: &str,
-    trajectory_json: &str,
-    plant_json: Option<&str>,
-    nominal_json: Option<&str>,
+    params: &Bound<'py, PyAny>,
+    trajectory: &Bound<'py, PyAny>,
+    plant: Option<&Bound<'py, PyAny>>,
+    nominal: Option<&Bound<'py, PyAny>>,
     disturbance: (f64, f64, f64),
     current: (f64, f64),
     init: [f64; 6],
@@ -271,10 +279,10 @@ fn simulate_closed_loop<'py>(
     limits: Option<(f64, f64)>,
     record_every: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let p = ControllerParams::from_json(params_json).map_err(PyAuvError)?;
-    let traj: Trajectory = serde_json::from_str(trajectory_json).map_err(parse_err)?;
-    let plant = model_from_json(plant_json)?;
-    let nominal = model_from_json(nominal_json)?;
+    let p: ControllerParams = checked(params, "params")?;
+    let traj: Trajectory = checked(trajectory, "trajectory")?;
+    let plant = model(plant, "plant")?;
+    let nominal = model(nominal, "nominal")?;
     let medium =
         Medium { d_u: disturbance.0, d_v: disturbance.1, d_r: disturbance.2, vc_x: current.0, vc_y: current.1 };
     for (name, v) in
@@ -379,9 +387,9 @@ fn convergence_time(t: PyReadonlyArray1<'_, f64>, e: PyReadonlyArray1<'_, f64>, 
 /// Adds the controller classes and functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Controller>()?;
-    m.add_function(wrap_pyfunction!(controller_preset_json, m)?)?;
+    m.add_function(wrap_pyfunction!(controller_preset, m)?)?;
     m.add_function(wrap_pyfunction!(controller_preset_names, m)?)?;
-    m.add_function(wrap_pyfunction!(validate_controller_json, m)?)?;
+    m.add_function(wrap_pyfunction!(check_controller_params, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_closed_loop, m)?)?;
     m.add_function(wrap_pyfunction!(convergence_time, m)?)?;
     Ok(())

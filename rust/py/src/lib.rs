@@ -10,12 +10,12 @@ mod signals;
 
 use pyo3::prelude::*;
 
-/// The reference point `(p, v, a, j)` of a JSON trajectory at the times `t`.
+/// The reference point `[x_d, y_d, x_d', y_d', x_d'', y_d'', x_d''', y_d''']` of a trajectory
+/// (a dict with its `kind`, read as `crate::config::checked`; errors name `trajectory.<field>`)
+/// at the times `t`.
 #[pyfunction]
-fn eval_trajectory_json(trajectory_json: &str, t: Vec<f64>) -> PyResult<Vec<[f64; 8]>> {
-    let traj: auv_core::trajectories::Trajectory = serde_json::from_str(trajectory_json)
-        .map_err(|e| error::PyAuvError(auv_core::AuvError::Parse(e.to_string())))?;
-    traj.validate().map_err(error::PyAuvError)?;
+fn eval_trajectory(trajectory: &Bound<'_, PyAny>, t: Vec<f64>) -> PyResult<Vec<[f64; 8]>> {
+    let traj: auv_core::trajectories::Trajectory = config::checked(trajectory, "trajectory")?;
     Ok(t.iter()
         .map(|&t| {
             let r = traj.eval(t);
@@ -60,7 +60,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CONTEXT_NAMES", auv_core::disturbances::CONTEXT_NAMES.to_vec())?;
     m.add("PARALLEL_MIN_ENVS", auv_core::parallel::PARALLEL_MIN_ENVS)?;
     config::register(m)?;
-    m.add_function(wrap_pyfunction!(eval_trajectory_json, m)?)?;
+    m.add_function(wrap_pyfunction!(eval_trajectory, m)?)?;
     m.add_class::<kernel::Kernel>()?;
     controllers::register(m)?;
     Ok(())

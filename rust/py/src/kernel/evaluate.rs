@@ -17,7 +17,7 @@ use crate::signals::SignalCheck;
 
 impl Kernel {
     /// `evaluate_baseline`'s body (see there); the gains and the model cross as dicts
-    /// (`crate::config::from_py`), their errors naming `params.<field>`/`nominal.<field>`.
+    /// (`crate::config::checked`), their errors naming `params.<field>`/`nominal.<field>`.
     #[allow(clippy::type_complexity)]
     pub(super) fn evaluate<'py>(
         &mut self,
@@ -28,9 +28,9 @@ impl Kernel {
         seeds: Option<Vec<u64>>,
         record_trace: bool,
     ) -> PyResult<(Bound<'py, PyDict>, Option<Bound<'py, numpy::PyArray4<f64>>>, u64)> {
-        let params: ControllerParams = crate::config::from_py(params, "params")?;
+        let params: ControllerParams = crate::config::checked(params, "params")?;
         let nominal: ModelParams = match nominal {
-            Some(m) => crate::config::from_py(m, "nominal")?,
+            Some(m) => crate::config::checked(m, "nominal")?,
             None => ModelParams::PAPER,
         };
         let cfg = self.env.config();

@@ -445,10 +445,10 @@ impl Kernel {
         Ok(self.env.pending_reset(i).map_err(PyAuvError)?)
     }
 
-    /// The trajectory of env `i`'s episode, as JSON.
-    fn trajectory_json(&self, i: usize) -> PyResult<String> {
+    /// The trajectory of env `i`'s episode, as a dict (with its `kind`).
+    fn trajectory<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyAny>> {
         let t = self.env.trajectory(i).map_err(PyAuvError)?;
-        Ok(serde_json::to_string(t).unwrap_or_default())
+        crate::config::to_py(py, t)
     }
 
     /// The disturbance of env `i`'s episode: `(d_u, d_v, d_r, vc_x, vc_y)`.
