@@ -13,6 +13,8 @@ python3 -m pip install --quiet -e ".[test,docs,ray]"
 echo "== lint"
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
+# the Rust API docs: a broken intra-doc link (a unit such as [m] read as one) is an error
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
 python3 -m ruff check .
 python3 -m mypy auv_gym
 python3 -m mypy.stubtest auv_gym._core

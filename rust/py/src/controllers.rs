@@ -103,7 +103,7 @@ impl Controller {
         (l.tau_u_max_n, l.tau_r_max_nm)
     }
 
-    /// Control period [s].
+    /// Control period, in seconds.
     #[getter]
     fn dt_s(&self) -> f64 {
         self.batch.policy().dt_s
@@ -166,7 +166,7 @@ impl Controller {
         Ok(self.batch.resize(num_envs).map_err(PyAuvError)?)
     }
 
-    /// The integral `u~_e` [m] of every memory.
+    /// The integral `u~_e` (metres) of every memory.
     fn ue_int(&self) -> Vec<f64> {
         self.batch.memories().iter().map(|m| m.ue_int).collect()
     }
@@ -253,9 +253,8 @@ fn check_controller_params<'py>(
 /// `params` (a dict) on the nominal model `nominal` (a dict; None: the paper's) drives the
 /// plant `plant` (None: the paper's) along `trajectory` (a dict with its `kind`) from `init`
 /// `[x, y, psi, u, v, r]`, with disturbance accelerations `(d_u, d_v, d_r)` and current
-/// `(vc_x, vc_y)`, RK4 step
-/// `dt_s` [s] for `horizon_s` [s], optional actuator `limits` `(tau_u_max_n, tau_r_max_nm)`,
-/// recording every `record_every`-th step. Returns a dict of float64 arrays (the `Trace`
+/// `(vc_x, vc_y)`, RK4 step `dt_s` for `horizon_s` (both in seconds), optional actuator
+/// `limits` `(tau_u_max_n, tau_r_max_nm)`, recording every `record_every`-th step. Returns a dict of float64 arrays (the `Trace`
 /// fields: `t, x, y, psi, u, v, r, x_d, y_d, x_e, y_e, u_e, v_e, tau_u, tau_r, s1, s2, u_d,
 /// v_d, ve_dot, ue_int, den`) plus `guard_count` (int). Runs with the GIL released.
 #[pyfunction]

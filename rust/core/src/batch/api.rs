@@ -175,7 +175,7 @@ impl BatchEnv {
         Ok(&self.st.traj[i])
     }
 
-    /// The reference of env `i`'s current episode at `t` [s], as the step computes it: with
+    /// The reference of env `i`'s current episode at `t` \[s\], as the step computes it: with
     /// the portable numerics ([`crate::task::Numerics::Portable`]) from the batch's bank
     /// ([`crate::trajectories::RandomSmooth::eval_portable`], bit for bit), otherwise
     /// [`Trajectory::eval`].

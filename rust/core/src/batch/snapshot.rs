@@ -15,7 +15,7 @@ use crate::error::{AuvError, Result};
 use crate::fastmath;
 use crate::trajectories::{Trajectory, TrajectorySpec};
 
-/// Largest position magnitude [m] a restored snapshot may hold (far beyond any task: the
+/// Largest position magnitude \[m\] a restored snapshot may hold (far beyond any task: the
 /// episode would end by `lost_track` anyway; the bound keeps squared errors finite).
 pub const SNAPSHOT_POSITION_MAX_M: f64 = 1e9;
 

@@ -32,7 +32,7 @@ pub(super) fn prefetch<T>(x: &T) {
     let _ = x;
 }
 
-/// `|p - p_d| = sqrt(x_e² + y_e²)` [m] (no `hypot`: it does not vectorise; positions are
+/// `|p - p_d| = sqrt(x_e² + y_e²)` \[m\] (no `hypot`: it does not vectorise; positions are
 /// bounded far below overflow).
 #[inline(always)]
 pub(super) fn pos_error(x_e: f64, y_e: f64) -> f64 {

@@ -2,7 +2,7 @@
 
 use super::{derivative, Coeffs, Input, Medium, State};
 
-/// One classical RK4 step of length `h` [s] (Hairer, Nørsett & Wanner, *Solving ODEs I*,
+/// One classical RK4 step of length `h` \[s\] (Hairer, Nørsett & Wanner, *Solving ODEs I*,
 /// §II.1, eq. 1.8), inputs held constant (zero-order hold). The heading's sine and cosine
 /// are [`crate::fastmath::sin_cos`] (< 1 ulp), as in the env's step.
 ///
@@ -61,7 +61,7 @@ pub fn rk4_step_with(
     (out, sn, cs)
 }
 
-/// Advances `s` by `dt` [s] in `substeps` equal RK4 steps, inputs held (zero-order hold over
+/// Advances `s` by `dt` \[s\] in `substeps` equal RK4 steps, inputs held (zero-order hold over
 /// the control period). `substeps == 0` is treated as 1.
 #[inline]
 pub fn integrate(c: &Coeffs, s: &State, tau: &Input, w: &Medium, dt: f64, substeps: u32) -> State {

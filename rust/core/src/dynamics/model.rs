@@ -4,18 +4,18 @@ use serde::{Deserialize, Serialize};
 
 use super::Coeffs;
 
-/// Vehicle state. Inertial frame {I}: `x, y` [m], heading `psi` [rad] (not wrapped).
+/// Vehicle state. Inertial frame {I}: `x, y` \[m\], heading `psi` \[rad\] (not wrapped).
 /// Body frame {B}: surge `u` and sway `v` [m/s] (velocities relative to the water when a
 /// current is present), yaw rate `r` [rad/s].
 ///
 /// The same struct holds a state derivative (each field then in units per second).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct State {
-    /// North-like inertial position `x` [m].
+    /// North-like inertial position `x` \[m\].
     pub x: f64,
-    /// East-like inertial position `y` [m].
+    /// East-like inertial position `y` \[m\].
     pub y: f64,
-    /// Heading `psi` [rad].
+    /// Heading `psi` \[rad\].
     pub psi: f64,
     /// Surge velocity `u` [m/s].
     pub u: f64,
@@ -64,10 +64,10 @@ impl State {
     }
 }
 
-/// Control input: surge thrust `tau_u` [N] and yaw moment `tau_r` [N m]. No sway input.
+/// Control input: surge thrust `tau_u` \[N\] and yaw moment `tau_r` [N m]. No sway input.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Input {
-    /// Surge thrust [N].
+    /// Surge thrust \[N\].
     pub tau_u: f64,
     /// Yaw moment [N m].
     pub tau_r: f64,

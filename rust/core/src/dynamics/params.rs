@@ -12,7 +12,7 @@ use crate::error::{check_range, AuvError, Result};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelParams {
-    /// Mass `m` [kg].
+    /// Mass `m` \[kg\].
     pub m_kg: f64,
     /// Yaw moment of inertia `Iz` [kg m²].
     pub iz_kgm2: f64,
@@ -22,9 +22,9 @@ pub struct ModelParams {
     pub yv_kg_s: f64,
     /// Linear yaw damping `Nr` [kg m²/s] (negative).
     pub nr_kgm2_s: f64,
-    /// Surge added mass `Xu_dot` [kg] (negative).
+    /// Surge added mass `Xu_dot` \[kg\] (negative).
     pub xu_dot_kg: f64,
-    /// Sway added mass `Yv_dot` [kg] (negative).
+    /// Sway added mass `Yv_dot` \[kg\] (negative).
     pub yv_dot_kg: f64,
     /// Yaw added inertia `Nr_dot` [kg m²] (negative).
     pub nr_dot_kgm2: f64,
@@ -109,11 +109,11 @@ pub struct Coeffs {
     pub m2: f64,
     /// `M3 = 1/(Iz - Nr_dot)` [1/(kg m²)].
     pub m3: f64,
-    /// `a23 = m - Yv_dot` [kg].
+    /// `a23 = m - Yv_dot` \[kg\].
     pub a23: f64,
-    /// `a13 = Xu_dot - m` [kg].
+    /// `a13 = Xu_dot - m` \[kg\].
     pub a13: f64,
-    /// `a12 = Yv_dot - Xu_dot` [kg].
+    /// `a12 = Yv_dot - Xu_dot` \[kg\].
     pub a12: f64,
     /// `Xu` [kg/s].
     pub xu: f64,
@@ -127,7 +127,7 @@ pub struct Coeffs {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorLimits {
-    /// Maximum surge thrust magnitude [N].
+    /// Maximum surge thrust magnitude \[N\].
     pub tau_u_max_n: f64,
     /// Maximum yaw moment magnitude [N m].
     pub tau_r_max_nm: f64,

@@ -10,15 +10,15 @@ use crate::error::{check_range, Result};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Circle {
-    /// Centre x [m].
+    /// Centre x \[m\].
     pub cx_m: f64,
-    /// Centre y [m].
+    /// Centre y \[m\].
     pub cy_m: f64,
-    /// Radius R [m].
+    /// Radius R \[m\].
     pub radius_m: f64,
     /// Angular speed ω [rad/s] (sign gives the direction).
     pub omega_rad_s: f64,
-    /// Phase φ at t = 0 [rad].
+    /// Phase φ at t = 0 \[rad\].
     pub phase_rad: f64,
 }
 
@@ -26,7 +26,7 @@ impl Circle {
     /// Paper case 2: `x_d = cos t`, `y_d = sin t`.
     pub const PAPER: Circle = Circle { cx_m: 0.0, cy_m: 0.0, radius_m: 1.0, omega_rad_s: 1.0, phase_rad: 0.0 };
 
-    /// The reference point at `t` [s].
+    /// The reference point at `t` \[s\].
     #[inline]
     pub fn eval(&self, t: f64) -> RefPoint {
         self.eval_with(t, crate::fastmath::sin_cos)

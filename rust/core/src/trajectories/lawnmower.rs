@@ -49,22 +49,22 @@ const G3_MAX: f64 = 52.5;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Lawnmower {
-    /// Start point x of the first leg [m] (`p(0)`).
+    /// Start point x of the first leg \[m\] (`p(0)`).
     pub x0_m: f64,
-    /// Start point y of the first leg [m].
+    /// Start point y of the first leg \[m\].
     pub y0_m: f64,
-    /// Direction θ of the first leg from the x axis [rad].
+    /// Direction θ of the first leg from the x axis \[rad\].
     pub direction_rad: f64,
-    /// Leg length L [m].
+    /// Leg length L \[m\].
     pub leg_length_m: f64,
-    /// Spacing d between adjacent legs [m].
+    /// Spacing d between adjacent legs \[m\].
     pub spacing_m: f64,
     /// Speed V along the legs [m/s] (the turns stay within `[0.894 V, V]` at the natural turn
     /// duration).
     pub speed_m_s: f64,
     /// Number N of distinct legs (at least 2) before the pattern is swept back.
     pub num_legs: u32,
-    /// Duration T of each U-turn [s]; [`Lawnmower::natural_turn_duration_s`] is a good choice.
+    /// Duration T of each U-turn \[s\]; [`Lawnmower::natural_turn_duration_s`] is a good choice.
     pub turn_duration_s: f64,
     /// `true`: the second leg lies to the left of the first (the first turn is
     /// counter-clockwise); `false`: to the right.
@@ -86,18 +86,18 @@ impl Lawnmower {
         first_turn_left: true,
     };
 
-    /// The natural turn duration `T = (35/16) d/V` [s] for spacing `d` [m] and speed `V`
+    /// The natural turn duration `T = (35/16) d/V` \[s\] for spacing `d` \[m\] and speed `V`
     /// [m/s]: the speed at mid-turn equals `V`, and stays in `[0.894 V, V]` over the turn.
     pub fn natural_turn_duration_s(spacing_m: f64, speed_m_s: f64) -> f64 {
         G1_MAX * spacing_m / speed_m_s
     }
 
-    /// Period of the motion, `2 (N-1) (L/V + T)` [s] (sweep out and back).
+    /// Period of the motion, `2 (N-1) (L/V + T)` \[s\] (sweep out and back).
     pub fn period_s(&self) -> f64 {
         2.0 * f64::from(self.num_legs.max(2) - 1) * (self.leg_length_m / self.speed_m_s + self.turn_duration_s)
     }
 
-    /// The reference point at `t` [s]; `t < 0` lies on the straight extension of the first
+    /// The reference point at `t` \[s\]; `t < 0` lies on the straight extension of the first
     /// leg.
     #[inline]
     pub fn eval(&self, t: f64) -> RefPoint {

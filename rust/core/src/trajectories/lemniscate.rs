@@ -10,22 +10,22 @@ use crate::error::{check_range, check_range_open_lo, Result};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Lemniscate {
-    /// Centre x [m].
+    /// Centre x \[m\].
     pub cx_m: f64,
-    /// Centre y [m].
+    /// Centre y \[m\].
     pub cy_m: f64,
-    /// Half-width a [m].
+    /// Half-width a \[m\].
     pub half_width_m: f64,
-    /// Height b [m] (the lobes span `y` in `[cy - b/2, cy + b/2]`).
+    /// Height b \[m\] (the lobes span `y` in `[cy - b/2, cy + b/2]`).
     pub height_m: f64,
     /// Angular rate ω of the parameter [rad/s].
     pub omega_rad_s: f64,
-    /// Phase φ at t = 0 [rad].
+    /// Phase φ at t = 0 \[rad\].
     pub phase_rad: f64,
 }
 
 impl Lemniscate {
-    /// The reference point at `t` [s].
+    /// The reference point at `t` \[s\].
     #[inline]
     pub fn eval(&self, t: f64) -> RefPoint {
         self.eval_with(t, crate::fastmath::sin_cos)

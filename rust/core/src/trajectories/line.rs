@@ -10,13 +10,13 @@ use crate::error::{check_range, Result};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Line {
-    /// Start point x [m].
+    /// Start point x \[m\].
     pub x0_m: f64,
-    /// Start point y [m].
+    /// Start point y \[m\].
     pub y0_m: f64,
     /// Speed along the line [m/s].
     pub speed_m_s: f64,
-    /// Direction θ of travel from the x axis [rad].
+    /// Direction θ of travel from the x axis \[rad\].
     pub direction_rad: f64,
 }
 
@@ -31,7 +31,7 @@ impl Line {
         direction_rad: 0.463_647_609_000_806_1,
     };
 
-    /// The reference point at `t` [s].
+    /// The reference point at `t` \[s\].
     #[inline]
     pub fn eval(&self, t: f64) -> RefPoint {
         self.eval_with(t, crate::fastmath::sin_cos)

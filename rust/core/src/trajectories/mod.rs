@@ -21,11 +21,11 @@ use serde::{Deserialize, Serialize};
 use crate::error::Result;
 use crate::rng::EnvRng;
 
-/// A reference point at time `t` in the inertial frame {I}: position `p` [m] and its first
+/// A reference point at time `t` in the inertial frame {I}: position `p` \[m\] and its first
 /// three derivatives `v` [m/s], `a` [m/s²], `j` [m/s³]; index 0 is x, index 1 is y.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RefPoint {
-    /// Position `(x_d, y_d)` [m].
+    /// Position `(x_d, y_d)` \[m\].
     pub p: [f64; 2],
     /// Velocity `(x_d', y_d')` [m/s].
     pub v: [f64; 2],
@@ -71,7 +71,7 @@ pub enum Trajectory {
 }
 
 impl Trajectory {
-    /// The reference point at time `t` [s].
+    /// The reference point at time `t` \[s\].
     #[inline]
     pub fn eval(&self, t: f64) -> RefPoint {
         match self {

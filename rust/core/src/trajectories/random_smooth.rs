@@ -34,28 +34,28 @@ const SAFETY: f64 = 1.0 - 1e-9;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RandomSmooth {
-    /// Offset p0 x [m] (sampled trajectories have `p(0) = (0, 0)`, see
+    /// Offset p0 x \[m\] (sampled trajectories have `p(0) = (0, 0)`, see
     /// [`RandomSmooth::with_start`]).
     pub x0_m: f64,
-    /// Offset p0 y [m].
+    /// Offset p0 y \[m\].
     pub y0_m: f64,
-    /// Base direction θ from the x axis [rad].
+    /// Base direction θ from the x axis \[rad\].
     pub direction_rad: f64,
     /// Base (mean) speed V [m/s].
     pub speed_m_s: f64,
     /// Number of harmonics used per axis, at most 4.
     pub num_harmonics: u32,
-    /// Along-track amplitudes `a_k` [m].
+    /// Along-track amplitudes `a_k` \[m\].
     pub along_amp_m: [f64; MAX_HARMONICS],
     /// Along-track angular frequencies `ω_k` [rad/s].
     pub along_omega_rad_s: [f64; MAX_HARMONICS],
-    /// Along-track phases `φ_k` [rad].
+    /// Along-track phases `φ_k` \[rad\].
     pub along_phase_rad: [f64; MAX_HARMONICS],
-    /// Lateral amplitudes [m].
+    /// Lateral amplitudes \[m\].
     pub lateral_amp_m: [f64; MAX_HARMONICS],
     /// Lateral angular frequencies [rad/s].
     pub lateral_omega_rad_s: [f64; MAX_HARMONICS],
-    /// Lateral phases [rad].
+    /// Lateral phases \[rad\].
     pub lateral_phase_rad: [f64; MAX_HARMONICS],
 }
 
@@ -129,7 +129,7 @@ impl RandomSmooth {
         )
     }
 
-    /// The reference point at `t` [s] (the numerics of task versions 0 and 1: the base
+    /// The reference point at `t` \[s\] (the numerics of task versions 0 and 1: the base
     /// direction's sine and cosine from the platform's `std`, the harmonics from
     /// [`crate::fastmath::sin_cos`]).
     #[inline]
@@ -137,7 +137,7 @@ impl RandomSmooth {
         self.eval_dir(t, self.direction_rad.sin_cos())
     }
 
-    /// The reference point at `t` [s] with every sine and cosine from
+    /// The reference point at `t` \[s\] with every sine and cosine from
     /// [`crate::fastmath::sin_cos`] (task version 2, [`crate::task::Numerics::Portable`]):
     /// the same bits on every platform. This is the scalar definition that the vectorised
     /// [`super::RandomBank`] equals exactly.
@@ -163,7 +163,7 @@ impl RandomSmooth {
         combine(self.x0_m, self.y0_m, self.speed_m_s, sn, cs, t, hx, hy)
     }
 
-    /// The same trajectory translated so that `p(0) = (x_m, y_m)` [m].
+    /// The same trajectory translated so that `p(0) = (x_m, y_m)` \[m\].
     pub fn with_start(self, x_m: f64, y_m: f64) -> RandomSmooth {
         let p = RandomSmooth { x0_m: 0.0, y0_m: 0.0, ..self }.eval(0.0).p;
         let [px, py] = p;
@@ -302,9 +302,9 @@ pub struct RandomSmoothSpec {
     pub curvature_max_1_m: f64,
     /// Harmonics per axis, 0 to 4 (0 gives straight lines).
     pub num_harmonics: u32,
-    /// Shortest harmonic period [s].
+    /// Shortest harmonic period \[s\].
     pub period_min_s: f64,
-    /// Longest harmonic period [s].
+    /// Longest harmonic period \[s\].
     pub period_max_s: f64,
     /// Lower end of the intensity `λ ∈ [intensity_min, 1)`, the fraction of the largest
     /// admissible amplitude scale that a member uses (dimensionless, in [0, 1]).

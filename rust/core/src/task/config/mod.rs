@@ -84,7 +84,7 @@ pub struct RewardWeights {
     pub w_effort: f64,
     /// Weight of the smoothness penalty `|a - a_prev|² / 8`.
     pub w_smooth: f64,
-    /// Length scale of the tracking term [m].
+    /// Length scale of the tracking term \[m\].
     pub track_scale_m: f64,
     /// What the heading term compares with the reference course.
     #[serde(default)]
@@ -130,9 +130,9 @@ pub enum InitSpec {
     /// plus a uniform offset in `±heading_offset_max_rad`; surge uniform in
     /// `[u_min_m_s, u_max_m_s]`; `v = r = 0`. Draw order: disc radius, disc angle, heading, surge.
     Random {
-        /// Radius of the start disc [m].
+        /// Radius of the start disc \[m\].
         pos_offset_max_m: f64,
-        /// Half-width of the heading offset [rad].
+        /// Half-width of the heading offset \[rad\].
         heading_offset_max_rad: f64,
         /// Lowest initial surge [m/s].
         u_min_m_s: f64,
@@ -141,11 +141,11 @@ pub enum InitSpec {
     },
     /// A fixed absolute initial state (the paper starts at rest at the origin).
     Fixed {
-        /// x [m].
+        /// x \[m\].
         x_m: f64,
-        /// y [m].
+        /// y \[m\].
         y_m: f64,
-        /// Heading [rad].
+        /// Heading \[rad\].
         psi_rad: f64,
         /// Surge [m/s].
         u_m_s: f64,
@@ -301,7 +301,7 @@ pub struct TaskConfig {
     pub dt_s: f64,
     /// RK4 sub-steps per control period.
     pub substeps: u32,
-    /// Episode length [s]; the episode is truncated after `round(horizon_s / dt_s)` steps.
+    /// Episode length \[s\]; the episode is truncated after `round(horizon_s / dt_s)` steps.
     pub horizon_s: f64,
     /// Termination distance: the episode ends when `|p - p_d| > lost_track_m`.
     pub lost_track_m: f64,
