@@ -10,41 +10,20 @@
 use std::hint::black_box;
 use std::time::Duration;
 
-use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, SoaOut};
+use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, SoaBufs};
 use auv_core::control::ControllerParams;
 use auv_core::dynamics::ModelParams;
 use auv_core::parallel::ThreadSetting;
 use auv_core::policy::BaselinePolicy;
-use auv_core::task::{TaskConfig, FLAG_DIM, INFO_DIM, OBS_DIM};
+use auv_core::task::{TaskConfig, OBS_DIM};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-
-struct Bufs {
-    obs: Vec<f32>,
-    reward: Vec<f64>,
-    flags: Vec<bool>,
-    info: Vec<f64>,
-}
-
-impl Bufs {
-    fn new(n: usize) -> Self {
-        Bufs {
-            obs: vec![0.0; n * OBS_DIM],
-            reward: vec![0.0; n],
-            flags: vec![false; n * FLAG_DIM],
-            info: vec![0.0; n * INFO_DIM],
-        }
-    }
-    fn soa(&mut self) -> SoaOut<'_> {
-        SoaOut { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
-    }
-}
 
 /// A batch of the default task (`auv_gym/Tracking-v0`) with NEXT_STEP autoreset, reset with
 /// seeds `0..n` and constant mid-range actions.
-fn env(n: usize, threads: usize) -> (BatchEnv, Bufs) {
+fn env(n: usize, threads: usize) -> (BatchEnv, SoaBufs) {
     let mut e = BatchEnv::with_threads(TaskConfig::default(), n, Autoreset::NextStep, ThreadSetting::Fixed(threads))
         .expect("valid config");
-    let mut b = Bufs::new(n);
+    let mut b = SoaBufs::for_env(&e);
     let seeds: Vec<u64> = (0..n as u64).collect();
     e.reset_all(Some(&seeds), &mut b.soa()).expect("sizes match");
     for (k, a) in e.actions_mut().iter_mut().enumerate() {

@@ -7,9 +7,9 @@
 
 #![allow(clippy::unwrap_used, clippy::panic, clippy::indexing_slicing)]
 
-use auv_core::batch::{Autoreset, BatchEnv, Snapshot, SoaOut};
+use auv_core::batch::{Autoreset, BatchEnv, Snapshot, SoaBufs};
 use auv_core::disturbances::RandomizationConfig;
-use auv_core::task::{TaskConfig, FLAG_DIM, INFO_DIM};
+use auv_core::task::TaskConfig;
 use proptest::prelude::*;
 use serde_json::Value;
 
@@ -101,50 +101,28 @@ fn any_json() -> impl Strategy<Value = Value> {
     })
 }
 
-/// Output buffers of `n` envs.
-struct Bufs {
-    obs: Vec<f32>,
-    reward: Vec<f64>,
-    flags: Vec<bool>,
-    info: Vec<f64>,
-}
-
-impl Bufs {
-    fn new(n: usize, od: usize) -> Self {
-        Bufs {
-            obs: vec![0.0; n * od],
-            reward: vec![0.0; n],
-            flags: vec![false; n * FLAG_DIM],
-            info: vec![0.0; n * INFO_DIM],
-        }
-    }
-
-    fn soa(&mut self) -> SoaOut<'_> {
-        SoaOut { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
-    }
-
-    fn finite(&self) -> bool {
-        self.obs.iter().all(|x| x.is_finite())
-            && self.reward.iter().all(|x| x.is_finite())
-            && self.info.iter().all(|x| x.is_finite())
-    }
+/// Whether every observation, reward and info is finite.
+fn finite(b: &SoaBufs) -> bool {
+    b.obs.iter().all(|x| x.is_finite())
+        && b.reward.iter().all(|x| x.is_finite())
+        && b.info.iter().all(|x| x.is_finite())
 }
 
 /// Steps a batch a few times (actions in and beyond [-1, 1]); every output must be finite.
 fn steps_soundly(env: &mut BatchEnv, steps: usize) {
-    let mut b = Bufs::new(env.len(), env.obs_dim());
+    let mut b = SoaBufs::for_env(env);
     for k in 0..steps {
         let a = if k % 2 == 0 { 0.7 } else { -1.4 };
         env.actions_mut().fill(a);
         env.step(&mut b.soa(), None).unwrap();
-        assert!(b.finite(), "non-finite output at step {k}");
+        assert!(finite(&b), "non-finite output at step {k}");
     }
 }
 
 /// A batch stepped a little, so its snapshot holds non-trivial values.
 fn stepped(cfg: TaskConfig) -> BatchEnv {
     let mut env = BatchEnv::new(cfg, 2, Autoreset::NextStep).unwrap();
-    let mut b = Bufs::new(2, env.obs_dim());
+    let mut b = SoaBufs::for_env(&env);
     env.reset_all(Some(&[3, 4]), &mut b.soa()).unwrap();
     steps_soundly(&mut env, 3);
     env

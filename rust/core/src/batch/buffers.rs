@@ -35,6 +35,59 @@ pub struct SoaFinalOut<'a> {
     pub info: &'a mut [f64],
 }
 
+/// Owned output buffers of `n` envs in the layout of [`SoaOut`] (and of [`SoaFinalOut`] for
+/// the terminal data of [`Autoreset::SameStep`](super::Autoreset::SameStep)): what a Rust
+/// caller of [`BatchEnv`](super::BatchEnv) allocates once and lends to every reset and step.
+///
+/// ```
+/// use auv_core::batch::{Autoreset, BatchEnv, SoaBufs};
+/// use auv_core::task::TaskConfig;
+/// let mut env = BatchEnv::new(TaskConfig::default(), 4, Autoreset::NextStep)?;
+/// let mut out = SoaBufs::for_env(&env);
+/// env.reset_all(Some(&[0, 1, 2, 3]), &mut out.soa())?;
+/// env.step(&mut out.soa(), None)?;
+/// assert!(out.obs.iter().chain(&[0.0]).all(|x| x.is_finite()) && out.reward.len() == 4);
+/// # Ok::<(), auv_core::AuvError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct SoaBufs {
+    /// `n × obs_dim` observations, one row per env.
+    pub obs: Vec<f32>,
+    /// `n` rewards.
+    pub reward: Vec<f64>,
+    /// `FLAG_DIM × n` flags, column by column.
+    pub flags: Vec<bool>,
+    /// `INFO_DIM × n` infos, column by column.
+    pub info: Vec<f64>,
+}
+
+impl SoaBufs {
+    /// Zeroed buffers of `n` envs with observation rows of `obs_dim` values.
+    pub fn new(n: usize, obs_dim: usize) -> Self {
+        SoaBufs {
+            obs: vec![0.0; n * obs_dim],
+            reward: vec![0.0; n],
+            flags: vec![false; n * FLAG_DIM],
+            info: vec![0.0; n * INFO_DIM],
+        }
+    }
+
+    /// Buffers for `env`: its number of envs and observation width.
+    pub fn for_env(env: &super::BatchEnv) -> Self {
+        SoaBufs::new(env.len(), env.obs_dim())
+    }
+
+    /// The buffers as the [`SoaOut`] of a step or reset.
+    pub fn soa(&mut self) -> SoaOut<'_> {
+        SoaOut { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
+    }
+
+    /// The buffers as the [`SoaFinalOut`] of a same-step autoreset (the rewards unused).
+    pub fn final_out(&mut self) -> SoaFinalOut<'_> {
+        SoaFinalOut { obs: &mut self.obs, flags: &mut self.flags, info: &mut self.info }
+    }
+}
+
 /// Output buffers of a step with every flag and info in its own slice of `n` (what a caller
 /// that hands out one array per info key writes into directly): what the step and the resets
 /// write.

@@ -63,7 +63,7 @@ mod tests;
 
 pub use crate::simd::SimdLevel;
 pub use api::BatchEnv;
-pub use buffers::{ColumnOut, SoaFinalOut, SoaOut};
+pub use buffers::{ColumnOut, SoaBufs, SoaFinalOut, SoaOut};
 pub use evaluate::{EVAL_DIM, EVAL_NAMES, TRACE_DIM};
 pub use snapshot::{Snapshot, SNAPSHOT_HEADING_MAX_RAD, SNAPSHOT_POSITION_MAX_M};
 pub use step::LANES;

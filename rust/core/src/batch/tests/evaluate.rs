@@ -26,7 +26,7 @@ fn evaluation_matches_a_hand_written_loop(cfg: TaskConfig) {
     // env 2 by hand: a single env, policy on the observation, memory reset per episode
     let i = 2;
     let mut single = BatchEnv::new(cfg.clone(), 1, Autoreset::Disabled).unwrap();
-    let mut b = Bufs::with_obs_dim(1, cfg.obs_dim());
+    let mut b = Bufs::new(1, cfg.obs_dim());
     single.reset_env(0, Some(seeds[i]), None, &mut b.soa()).unwrap();
     for ep in 0..eps {
         if ep > 0 {

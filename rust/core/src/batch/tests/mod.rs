@@ -19,30 +19,8 @@ use crate::task::{self, ObservationSpec, RewardWeights, TaskConfig, EXT_DIM, FLA
 use crate::trajectories::{Circle, Line, RefPoint, Trajectory, TrajectorySpec};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// Column-layout buffers for `n` envs.
-struct Bufs {
-    obs: Vec<f32>,
-    reward: Vec<f64>,
-    flags: Vec<bool>,
-    info: Vec<f64>,
-}
-
-impl Bufs {
-    fn new(n: usize) -> Self {
-        Self::with_obs_dim(n, OBS_DIM)
-    }
-    fn with_obs_dim(n: usize, od: usize) -> Self {
-        Bufs {
-            obs: vec![0.0; n * od],
-            reward: vec![0.0; n],
-            flags: vec![false; n * FLAG_DIM],
-            info: vec![0.0; n * INFO_DIM],
-        }
-    }
-    fn soa(&mut self) -> SoaOut<'_> {
-        SoaOut { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
-    }
-}
+/// Column-layout buffers (`Bufs::new(n, obs_dim)`), the batch's own.
+use super::SoaBufs as Bufs;
 
 fn random_cfg() -> TaskConfig {
     TaskConfig {
@@ -61,10 +39,8 @@ fn random_cfg() -> TaskConfig {
 /// for bit.
 fn rollout(env: &mut BatchEnv, seeds: &[u64], steps: usize) -> Vec<u64> {
     let n = env.len();
-    let mut b = Bufs::with_obs_dim(n, env.obs_dim());
-    let mut fo = vec![0f32; n * env.obs_dim()];
-    let mut ff = vec![false; n * FLAG_DIM];
-    let mut fi = vec![0.0; n * INFO_DIM];
+    let mut b = Bufs::for_env(env);
+    let mut fb = Bufs::for_env(env);
     env.reset_all(Some(seeds), &mut b.soa()).unwrap();
     let mut rng = EnvRng::new(99);
     let mut trace = Vec::new();
@@ -73,7 +49,7 @@ fn rollout(env: &mut BatchEnv, seeds: &[u64], steps: usize) -> Vec<u64> {
             let a = [rng.uniform(-1.3, 1.3), rng.uniform(-1.3, 1.3)];
             env.actions_mut()[2 * i..2 * i + 2].copy_from_slice(&a);
         }
-        let mut fin = SoaFinalOut { obs: &mut fo, flags: &mut ff, info: &mut fi };
+        let mut fin = fb.final_out();
         let same = env.autoreset() == Autoreset::SameStep;
         env.step(&mut b.soa(), if same { Some(&mut fin) } else { None }).unwrap();
         trace.extend(b.obs.iter().map(|x| u64::from(x.to_bits())));
@@ -112,7 +88,7 @@ fn v1_dr_cfg() -> TaskConfig {
 
 /// Steps `env` (one env) with `actions` and returns (observations, rewards, states).
 fn run_one(env: &mut BatchEnv, seed: u64, actions: &[[f64; 2]]) -> (Vec<Vec<f32>>, Vec<f64>, Vec<State>) {
-    let mut b = Bufs::with_obs_dim(1, env.obs_dim());
+    let mut b = Bufs::for_env(env);
     env.reset_all(Some(&[seed]), &mut b.soa()).unwrap();
     let (mut obs, mut rew, mut st) = (vec![b.obs.clone()], Vec::new(), vec![env.state(0).unwrap()]);
     for a in actions {

@@ -84,7 +84,7 @@ fn the_context_is_appended_to_the_observation_and_constant_over_an_episode() {
     let mut e = BatchEnv::new(cfg, 2, Autoreset::NextStep).unwrap();
     assert_eq!(e.obs_bounds().len(), OBS_DIM + CONTEXT_DIM);
     let od = e.obs_dim();
-    let mut b = Bufs::with_obs_dim(2, od);
+    let mut b = Bufs::new(2, od);
     e.reset_all(Some(&[1, 2]), &mut b.soa()).unwrap();
     let first: Vec<f32> = b.obs[OBS_DIM..od].to_vec();
     let want = e.context(0).unwrap().unwrap().map(|c| c as f32);

@@ -13,7 +13,7 @@ fn randomized_snapshot_restore_reproduces_the_next_steps() {
     copy.restore(serde_json::from_str(&json).unwrap()).unwrap();
     // continue both with the same actions and no reseeding
     let od = e.obs_dim();
-    let (mut b1, mut b2) = (Bufs::with_obs_dim(9, od), Bufs::with_obs_dim(9, od));
+    let (mut b1, mut b2) = (Bufs::new(9, od), Bufs::new(9, od));
     for k in 0..70 {
         let a: Vec<f64> = (0..18).map(|j| ((k * 18 + j) as f64 * 0.37).sin()).collect();
         e.actions_mut().copy_from_slice(&a);
@@ -71,7 +71,7 @@ fn snapshot_restore_reproduces_the_next_steps() {
     let _ = rollout(&mut e, &seeds, 3);
     let mut other = BatchEnv::new(random_cfg(), 4, Autoreset::NextStep).unwrap();
     other.restore(e.snapshot()).unwrap();
-    let (mut a, mut b) = (Bufs::new(4), Bufs::new(4));
+    let (mut a, mut b) = (Bufs::new(4, OBS_DIM), Bufs::new(4, OBS_DIM));
     for _ in 0..50 {
         e.actions_mut().fill(0.3);
         other.actions_mut().fill(0.3);

@@ -11,10 +11,10 @@ fn batch_of_n_equals_n_single_envs() {
         let mut batch = BatchEnv::new(cfg.clone(), n, Autoreset::Disabled).unwrap();
         let mut singles: Vec<BatchEnv> =
             (0..n).map(|_| BatchEnv::new(cfg.clone(), 1, Autoreset::Disabled).unwrap()).collect();
-        let mut bb = Bufs::with_obs_dim(n, od);
+        let mut bb = Bufs::new(n, od);
         let seeds: Vec<u64> = (100..100 + n as u64).collect();
         batch.reset_all(Some(&seeds), &mut bb.soa()).unwrap();
-        let mut sb: Vec<Bufs> = (0..n).map(|_| Bufs::with_obs_dim(1, od)).collect();
+        let mut sb: Vec<Bufs> = (0..n).map(|_| Bufs::new(1, od)).collect();
         for (i, s) in singles.iter_mut().enumerate() {
             s.reset_env(0, Some(seeds[i]), None, &mut sb[i].soa()).unwrap();
         }
@@ -80,12 +80,12 @@ fn fast_path_equals_checked_functions_for_huge_headings_and_phases() {
         }),
     };
     let mut e = BatchEnv::new(cfg, 3, Autoreset::Disabled).unwrap();
-    let mut b = Bufs::new(3);
+    let mut b = Bufs::new(3, OBS_DIM);
     e.reset_all(Some(&[1, 2, 3]), &mut b.soa()).unwrap();
     e.set_state(1, State { x: 0.0, y: 5.0, psi: 3.0e6, u: 0.5, v: 0.0, r: 0.1 }).unwrap();
     let mut reference = e.clone();
     reference.set_simd_level(SimdLevel::Portable).unwrap();
-    let mut rb = Bufs::new(3);
+    let mut rb = Bufs::new(3, OBS_DIM);
     for _ in 0..5 {
         e.actions_mut().copy_from_slice(&[0.2, 0.1, 0.3, -0.4, 1.0, 1.0]);
         reference.actions_mut().copy_from_slice(&[0.2, 0.1, 0.3, -0.4, 1.0, 1.0]);
@@ -106,7 +106,7 @@ fn fast_path_equals_checked_functions_for_huge_headings_and_phases() {
 #[test]
 fn nan_action_is_rejected_and_nothing_moves() {
     let mut e = BatchEnv::new(TaskConfig::default(), 2, Autoreset::Disabled).unwrap();
-    let mut b = Bufs::new(2);
+    let mut b = Bufs::new(2, OBS_DIM);
     e.reset_all(Some(&[1, 2]), &mut b.soa()).unwrap();
     let before = e.state(0).unwrap();
     e.actions_mut().copy_from_slice(&[0.1, 0.2, f64::NAN, 0.0]);
@@ -120,7 +120,7 @@ fn nan_action_is_rejected_and_nothing_moves() {
 fn wrongly_sized_outputs_are_rejected_and_nothing_moves() {
     let n = 3;
     let mut e = BatchEnv::new(TaskConfig::default(), n, Autoreset::Disabled).unwrap();
-    let mut b = Bufs::new(n);
+    let mut b = Bufs::new(n, OBS_DIM);
     e.reset_all(Some(&[1, 2, 3]), &mut b.soa()).unwrap();
     let before = e.snapshot();
     for (flags, info) in [(FLAG_DIM * n - 1, INFO_DIM * n), (FLAG_DIM * n + 1, INFO_DIM * n), (FLAG_DIM * n, 2)] {
@@ -147,7 +147,7 @@ fn wrongly_sized_outputs_are_rejected_and_nothing_moves() {
 fn truncates_at_the_horizon_and_next_step_autoresets() {
     let cfg = TaskConfig { horizon_s: 0.25, ..TaskConfig::default() };
     let mut e = BatchEnv::new(cfg, 1, Autoreset::NextStep).unwrap();
-    let mut b = Bufs::new(1);
+    let mut b = Bufs::new(1, OBS_DIM);
     e.reset_all(Some(&[3]), &mut b.soa()).unwrap();
     for k in 1..=5 {
         e.step(&mut b.soa(), None).unwrap();
@@ -166,7 +166,7 @@ fn same_step_returns_the_reset_row_with_the_step_reward_and_flags() {
     let cfg = TaskConfig { horizon_s: 0.1, ..TaskConfig::default() };
     let mut same = BatchEnv::new(cfg.clone(), 1, Autoreset::SameStep).unwrap();
     let mut next = BatchEnv::new(cfg, 1, Autoreset::NextStep).unwrap();
-    let (mut bs, mut bn) = (Bufs::new(1), Bufs::new(1));
+    let (mut bs, mut bn) = (Bufs::new(1, OBS_DIM), Bufs::new(1, OBS_DIM));
     same.reset_all(Some(&[4]), &mut bs.soa()).unwrap();
     next.reset_all(Some(&[4]), &mut bn.soa()).unwrap();
     let (mut fo, mut ff, mut fi) = (vec![0f32; OBS_DIM], vec![false; FLAG_DIM], vec![0.0; INFO_DIM]);
@@ -195,7 +195,7 @@ fn blow_up_ends_the_episode_cleanly() {
     // terminates with `diverged`, the state is rolled back and every output stays finite.
     let cfg = TaskConfig { dt_s: 1.0, ..TaskConfig::default() };
     let mut e = BatchEnv::new(cfg, 1, Autoreset::Disabled).unwrap();
-    let mut b = Bufs::new(1);
+    let mut b = Bufs::new(1, OBS_DIM);
     let r0 = e.trajectory(0).unwrap().eval(0.0);
     let pinned = State { x: r0.p[0], y: r0.p[1], psi: 0.0, u: 9.9, v: 9.9, r: 9.9 };
     e.reset_env(0, Some(1), Some(pinned), &mut b.soa()).unwrap();
@@ -209,7 +209,7 @@ fn blow_up_ends_the_episode_cleanly() {
 #[test]
 fn invalid_pinned_state_changes_nothing() {
     let mut e = BatchEnv::new(TaskConfig::default(), 1, Autoreset::Disabled).unwrap();
-    let mut b = Bufs::new(1);
+    let mut b = Bufs::new(1, OBS_DIM);
     e.reset_env(0, Some(5), None, &mut b.soa()).unwrap();
     let before = (e.state(0).unwrap(), e.rng(0).unwrap().clone());
     let bad = State { x: f64::NAN, ..State::default() };
@@ -225,12 +225,12 @@ fn a_rejected_pinned_reset_restores_every_per_env_buffer() {
     let _ = rollout(&mut e, &[7, 8, 9], 4);
     let mut copy = e.clone();
     let od = e.obs_dim();
-    let mut b = Bufs::with_obs_dim(3, od);
+    let mut b = Bufs::new(3, od);
     let bad = State { u: f64::INFINITY, ..e.state(1).unwrap() };
     assert!(e.reset_env(1, Some(60), Some(bad), &mut b.soa()).is_err());
     assert_eq!(e.snapshot(), copy.snapshot());
     assert_eq!(e.context(1).unwrap(), copy.context(1).unwrap());
-    let mut c = Bufs::with_obs_dim(3, od);
+    let mut c = Bufs::new(3, od);
     for k in 0..20 {
         let a: Vec<f64> = (0..6).map(|j| ((k * 6 + j) as f64 * 0.71).sin()).collect();
         e.actions_mut().copy_from_slice(&a);
@@ -253,7 +253,7 @@ fn the_step_counter_saturates_instead_of_wrapping() {
     let mut s = e.snapshot();
     s.steps[0] = max;
     e.restore(s).unwrap();
-    let mut b = Bufs::new(1);
+    let mut b = Bufs::new(1, OBS_DIM);
     e.step(&mut b.soa(), None).unwrap();
     // truncated, with the time past the horizon (not back at t = 0)
     assert!(b.flags[1]);
@@ -272,7 +272,7 @@ fn a_panic_mid_step_poisons_the_batch_until_a_restore() {
     let seeds: Vec<u64> = (0..n as u64).collect();
     let _ = rollout(&mut e, &seeds, 2);
     let saved = e.snapshot();
-    let mut b = Bufs::new(n);
+    let mut b = Bufs::new(n, OBS_DIM);
     e.inject_panic(true);
     assert_eq!(e.step(&mut b.soa(), None), Err(AuvError::Poisoned("a step".into())));
     e.inject_panic(false);
@@ -289,7 +289,7 @@ fn a_panic_mid_step_poisons_the_batch_until_a_restore() {
     e.restore(saved.clone()).unwrap();
     let mut clean = BatchEnv::with_threads(random_cfg(), n, Autoreset::NextStep, ThreadSetting::Fixed(2)).unwrap();
     clean.restore(saved).unwrap();
-    let mut c = Bufs::new(n);
+    let mut c = Bufs::new(n, OBS_DIM);
     e.actions_mut().fill(0.2);
     clean.actions_mut().fill(0.2);
     e.step(&mut b.soa(), None).unwrap();
