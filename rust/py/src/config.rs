@@ -437,7 +437,11 @@ fn rerooted(e: AuvError, own: &str, root: &str) -> AuvError {
         AuvError::InvalidConfig { field, value, reason } => {
             let field = match field.strip_prefix(own) {
                 Some(rest) if rest.is_empty() || rest.starts_with('.') || rest.starts_with('[') => {
-                    format!("{root}{rest}")
+                    if root.is_empty() {
+                        rest.trim_start_matches('.').to_owned()
+                    } else {
+                        format!("{root}{rest}")
+                    }
                 }
                 _ => field,
             };
