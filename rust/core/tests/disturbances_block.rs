@@ -32,6 +32,7 @@ fn dr_json(accel: &str) -> String {
 }
 
 const GM: &str = r#"{"kind": "gauss_markov", "sigma_u": 0.2, "sigma_v": 0.05, "sigma_r": 0.1, "tau_s": 5.0}"#;
+const PIECEWISE: &str = r#"{"kind": "piecewise_constant", "d_u": [-0.3, 0.3], "d_v": [-0.1, 0.1], "d_r": [-0.2, 0.2], "mean_dwell_s": 0.5}"#;
 const SINE: &str =
     r#"{"kind": "sinusoidal", "amp_u": [0.0, 0.3], "amp_v": [0.0, 0.1], "amp_r": [0.0, 0.2], "freq_hz": [0.01, 0.5]}"#;
 
@@ -95,7 +96,8 @@ fn rollout(e: &mut BatchEnv, steps: usize) -> Vec<Vec<u64>> {
 #[test]
 fn v2_rollouts_do_not_depend_on_batch_size_threads_or_instruction_set() {
     // 30 steps of 0.05 s with a 1 s horizon: every env autoresets at least once
-    for accel in [GM, SINE] {
+    // every randomisation field on, with each time-varying acceleration kind
+    for accel in [GM, PIECEWISE, SINE] {
         let cfg = task(2, accel);
         let mut reference =
             BatchEnv::with_threads(cfg.clone(), 1000, Autoreset::NextStep, ThreadSetting::Fixed(1)).unwrap();

@@ -6,12 +6,12 @@
 
 #![allow(clippy::unwrap_used, clippy::indexing_slicing, clippy::panic)]
 
-use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, SoaFinalOut, SoaOut};
+use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, SoaBufs};
 use auv_core::disturbances::DisturbanceSpec;
 use auv_core::parallel::ThreadSetting;
 use auv_core::rng::EnvRng;
 use auv_core::task::{HeadingTerm, Numerics, ObservationSpec, TaskConfig, FLAG_DIM, INFO_DIM};
-use auv_core::trajectories::{RandomSmoothSpec, Trajectory, TrajectorySpec};
+use auv_core::trajectories::{Lawnmower, RandomSmoothSpec, Trajectory, TrajectorySpec};
 
 /// `auv_gym/RandomTracking-v2` with short episodes (so that autoresets draw new members).
 fn v2_cfg() -> TaskConfig {
@@ -27,28 +27,6 @@ fn v2_cfg() -> TaskConfig {
     c
 }
 
-struct Bufs {
-    obs: Vec<f32>,
-    reward: Vec<f64>,
-    flags: Vec<bool>,
-    info: Vec<f64>,
-}
-
-impl Bufs {
-    fn new(e: &BatchEnv) -> Self {
-        let n = e.len();
-        Bufs {
-            obs: vec![0.0; n * e.obs_dim()],
-            reward: vec![0.0; n],
-            flags: vec![false; n * FLAG_DIM],
-            info: vec![0.0; n * INFO_DIM],
-        }
-    }
-    fn out(&mut self) -> SoaOut<'_> {
-        SoaOut { obs: &mut self.obs, reward: &mut self.reward, flags: &mut self.flags, info: &mut self.info }
-    }
-}
-
 /// The action of env `i` at step `k`: a function of both only, so that env `i` of any batch
 /// gets the same actions.
 fn action(i: usize, k: usize) -> [f64; 2] {
@@ -59,17 +37,17 @@ fn action(i: usize, k: usize) -> [f64; 2] {
 /// Every output of env `i` over `steps` steps, as bits, per env.
 fn rollout(e: &mut BatchEnv, seeds: &[u64], steps: usize) -> Vec<Vec<u64>> {
     let (n, od) = (e.len(), e.obs_dim());
-    let mut b = Bufs::new(e);
-    e.reset_all(Some(seeds), &mut b.out()).unwrap();
+    let mut b = SoaBufs::for_env(e);
+    e.reset_all(Some(seeds), &mut b.soa()).unwrap();
     let mut per_env = vec![Vec::new(); n];
-    let (mut fo, mut ff, mut fi) = (vec![0f32; n * od], vec![false; n * FLAG_DIM], vec![0.0; n * INFO_DIM]);
+    let mut fb = SoaBufs::for_env(e);
     for k in 0..steps {
         for i in 0..n {
             e.actions_mut()[2 * i..2 * i + 2].copy_from_slice(&action(i, k));
         }
-        let mut fin = SoaFinalOut { obs: &mut fo, flags: &mut ff, info: &mut fi };
+        let mut fin = fb.final_out();
         let same = e.autoreset() == Autoreset::SameStep;
-        e.step(&mut b.out(), if same { Some(&mut fin) } else { None }).unwrap();
+        e.step(&mut b.soa(), if same { Some(&mut fin) } else { None }).unwrap();
         for (i, t) in per_env.iter_mut().enumerate() {
             t.extend(b.obs[i * od..(i + 1) * od].iter().map(|x| u64::from(x.to_bits())));
             t.push(b.reward[i].to_bits());
@@ -110,16 +88,16 @@ fn portable_rollouts_do_not_depend_on_batch_size_threads_or_simd_level() {
 /// trajectory: the info's tracking error `x_e = x - x_d`, `y_e = y - y_d` to the bit.
 fn check_step_reference(e: &mut BatchEnv, eval: impl Fn(&Trajectory, f64) -> [f64; 2]) {
     let n = e.len();
-    let mut b = Bufs::new(e);
+    let mut b = SoaBufs::for_env(e);
     let seeds: Vec<u64> = (0..n as u64).map(|i| 7 + i).collect();
-    e.reset_all(Some(&seeds), &mut b.out()).unwrap();
+    e.reset_all(Some(&seeds), &mut b.soa()).unwrap();
     for k in 0..25 {
         for i in 0..n {
             // gentle actions: no env leaves the envelope, so the state is the step's
             let a = action(i, k);
             e.actions_mut()[2 * i..2 * i + 2].copy_from_slice(&[0.3 * a[0], 0.3 * a[1]]);
         }
-        e.step(&mut b.out(), None).unwrap();
+        e.step(&mut b.soa(), None).unwrap();
         for i in 0..n {
             let s = e.state(i).unwrap();
             let t = b.info[5 * n + i];
@@ -159,6 +137,41 @@ fn legacy_numerics_evaluate_the_platform_definition() {
 }
 
 #[test]
+fn fixed_paths_with_a_direction_evaluate_it_on_fastmath_at_version_2_and_on_std_before() {
+    // the lawnmower and a fixed random smooth path take the sine and cosine of their direction
+    // from fastmath with the portable numerics (`Trajectory::eval_portable`), from std before
+    let mut member = RandomSmoothSpec::DEFAULT.sample(&mut EnvRng::new(3));
+    member.direction_rad = 0.7;
+    let paths = [
+        Trajectory::Lawnmower(Lawnmower { direction_rad: 0.7, ..Lawnmower::EXAMPLE }),
+        Trajectory::RandomSmooth(member),
+    ];
+    for traj in paths {
+        for numerics in [Numerics::Portable, Numerics::Legacy] {
+            let cfg = TaskConfig {
+                trajectory: TrajectorySpec::Fixed { trajectory: traj.clone() },
+                horizon_s: 30.0,
+                lost_track_m: 100.0,
+                numerics,
+                ..v2_cfg()
+            };
+            let mut e = BatchEnv::new(cfg, 3, Autoreset::Disabled).unwrap();
+            if numerics == Numerics::Portable {
+                check_step_reference(&mut e, |t, time| t.eval_portable(time).p);
+            } else {
+                check_step_reference(&mut e, |t, time| t.eval(time).p);
+            }
+        }
+        // the same path to rounding
+        for k in 0..50 {
+            let t = 0.37 * f64::from(k);
+            let (a, b) = (traj.eval(t).p, traj.eval_portable(t).p);
+            assert!((a[0] - b[0]).abs() <= 1e-12 && (a[1] - b[1]).abs() <= 1e-12, "{a:?} vs {b:?}");
+        }
+    }
+}
+
+#[test]
 fn portable_members_are_the_legacy_members_to_rounding() {
     // the same seed draws the same member from the same stream; the numerics change its
     // last bits only, and the start too
@@ -169,9 +182,9 @@ fn portable_members_are_the_legacy_members_to_rounding() {
         BatchEnv::new(legacy, n, Autoreset::Disabled).unwrap(),
         BatchEnv::new(v2_cfg(), n, Autoreset::Disabled).unwrap(),
     );
-    let (mut ba, mut bb) = (Bufs::new(&a), Bufs::new(&b));
-    a.reset_all(Some(&seeds), &mut ba.out()).unwrap();
-    b.reset_all(Some(&seeds), &mut bb.out()).unwrap();
+    let (mut ba, mut bb) = (SoaBufs::for_env(&a), SoaBufs::for_env(&b));
+    a.reset_all(Some(&seeds), &mut ba.soa()).unwrap();
+    b.reset_all(Some(&seeds), &mut bb.soa()).unwrap();
     let mut differ = 0;
     for i in 0..n {
         let (ra, rb) = (random_smooth(a.trajectory(i).unwrap()), random_smooth(b.trajectory(i).unwrap()));
@@ -196,8 +209,8 @@ fn snapshots_and_pinned_resets_keep_the_bank_in_step() {
     let cfg = TaskConfig { horizon_s: 30.0, lost_track_m: 100.0, ..v2_cfg() };
     let n = 9;
     let mut e = BatchEnv::new(cfg.clone(), n, Autoreset::Disabled).unwrap();
-    let mut b = Bufs::new(&e);
-    e.reset_all(Some(&(0..n as u64).collect::<Vec<_>>()), &mut b.out()).unwrap();
+    let mut b = SoaBufs::for_env(&e);
+    e.reset_all(Some(&(0..n as u64).collect::<Vec<_>>()), &mut b.soa()).unwrap();
     let snap = e.snapshot();
     let mut other = BatchEnv::new(cfg.clone(), n, Autoreset::Disabled).unwrap();
     other.restore(e.snapshot()).unwrap();
@@ -209,7 +222,7 @@ fn snapshots_and_pinned_resets_keep_the_bank_in_step() {
     // a pinned reset that is refused puts the env back as it was: its member in the bank too
     let before = other.reference(4, 2.0).unwrap();
     let bad_pin = auv_core::dynamics::State { x: 0.0, y: 0.0, psi: 0.0, u: 1e3, v: 0.0, r: 0.0 };
-    assert!(other.reset_env(4, Some(99), Some(bad_pin), &mut Bufs::new(&other).out()).is_err());
+    assert!(other.reset_env(4, Some(99), Some(bad_pin), &mut SoaBufs::for_env(&other).soa()).is_err());
     assert_eq!(other.reference(4, 2.0).unwrap(), before);
     assert_eq!(before, random_smooth(other.trajectory(4).unwrap()).eval_portable(2.0));
     // a snapshot whose member cannot live in the bank is refused, naming the field

@@ -177,14 +177,14 @@ impl BatchEnv {
 
     /// The reference of env `i`'s current episode at `t` \[s\], as the step computes it: with
     /// the portable numerics ([`crate::task::Numerics::Portable`]) from the batch's bank
-    /// ([`crate::trajectories::RandomSmooth::eval_portable`], bit for bit), otherwise
-    /// [`Trajectory::eval`].
+    /// ([`crate::trajectories::RandomSmooth::eval_portable`], bit for bit) or
+    /// [`Trajectory::eval_portable`], otherwise [`Trajectory::eval`].
     ///
     /// # Errors
     /// [`AuvError::InvalidConfig`] if `i >= n`.
     pub fn reference(&self, i: usize, t: f64) -> Result<RefPoint> {
         self.check_index(i)?;
-        Ok(self.st.bank.eval(i, t).unwrap_or_else(|| self.st.traj[i].eval(t)))
+        Ok(self.st.bank.eval(i, t).unwrap_or_else(|| self.st.traj[i].eval_with(t, self.p.v2)))
     }
 
     /// The disturbance medium of env `i`'s current episode.

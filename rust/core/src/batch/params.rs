@@ -111,7 +111,7 @@ impl Params {
             reward_lo: cfg.reward.bounds().0,
             fast,
             ref0: match &cfg.trajectory {
-                TrajectorySpec::Fixed { trajectory } => Some(trajectory.eval(0.0)),
+                TrajectorySpec::Fixed { trajectory } => Some(trajectory.eval_with(0.0, portable)),
                 _ => None,
             },
             simd: SimdLevel::detect(),

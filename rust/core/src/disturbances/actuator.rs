@@ -78,6 +78,14 @@ pub fn lag_coefficients(lag_tau_s: f64, dt_s: f64) -> (f64, f64) {
     ((-x).exp(), one_minus_e / x)
 }
 
+/// [`lag_coefficients`] with the `exp` and `expm1` of the pure-Rust `libm` crate (task
+/// version 2: the same bits on every platform).
+pub fn lag_coefficients_portable(lag_tau_s: f64, dt_s: f64) -> (f64, f64) {
+    let x = dt_s / lag_tau_s;
+    let one_minus_e = -libm::expm1(-x);
+    (libm::exp(-x), one_minus_e / x)
+}
+
 /// Per-env actuator state (part of [`RandomizationState`](super::RandomizationState)).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub(crate) struct ActuatorState {
@@ -94,18 +102,24 @@ pub(crate) struct ActuatorState {
 pub(crate) struct ActuatorProcess {
     delay: u32,
     lag_on: bool,
-    e: f64,
-    g: f64,
+    pub(crate) e: f64,
+    pub(crate) g: f64,
     /// Task version 2: the lag state is flushed to 0 below [`crate::fastmath::FLUSH_TINY`]
     /// (with zero commands it decays geometrically and would become subnormal).
     pub(crate) flush: bool,
 }
 
 impl ActuatorProcess {
-    pub(crate) fn new(spec: ActuatorSpec, dt_s: f64) -> Self {
+    /// The constants for `spec` at the period `dt_s`; with `portable` (task version 2) on
+    /// `libm`, and the lag state flushed below [`crate::fastmath::FLUSH_TINY`].
+    pub(crate) fn new(spec: ActuatorSpec, dt_s: f64, portable: bool) -> Self {
         let lag_on = spec.lag_tau_s > 0.0;
-        let (e, g) = if lag_on { lag_coefficients(spec.lag_tau_s, dt_s) } else { (0.0, 0.0) };
-        ActuatorProcess { delay: spec.delay_steps.min(MAX_DELAY_STEPS), lag_on, e, g, flush: false }
+        let (e, g) = match (lag_on, portable) {
+            (false, _) => (0.0, 0.0),
+            (true, false) => lag_coefficients(spec.lag_tau_s, dt_s),
+            (true, true) => lag_coefficients_portable(spec.lag_tau_s, dt_s),
+        };
+        ActuatorProcess { delay: spec.delay_steps.min(MAX_DELAY_STEPS), lag_on, e, g, flush: portable }
     }
 
     /// The delay in steps (0: none).

@@ -159,18 +159,20 @@ pub(crate) struct CurrentProcess {
 }
 
 impl CurrentProcess {
-    pub(crate) fn new(spec: CurrentSpec, dt_s: f64) -> Self {
+    /// The constants for `spec` at the period `dt_s`; with `portable` (task version 2) on
+    /// `libm`, and the transcendentals of the episodes on `fastmath`.
+    pub(crate) fn new(spec: CurrentSpec, dt_s: f64, portable: bool) -> Self {
         let none = GaussMarkov { a: 1.0, b: 0.0 };
         match spec {
             CurrentSpec::Random { speed_sigma_m_s, speed_tau_s, direction_sigma_rad, direction_tau_s, .. } => {
                 CurrentProcess {
                     spec,
-                    gm_speed: GaussMarkov::new(speed_tau_s, dt_s),
-                    gm_dir: GaussMarkov::new(direction_tau_s, dt_s),
+                    gm_speed: GaussMarkov::new_with(speed_tau_s, dt_s, portable),
+                    gm_dir: GaussMarkov::new_with(direction_tau_s, dt_s, portable),
                     sigma_speed: speed_sigma_m_s,
                     sigma_dir: direction_sigma_rad,
                     time_varying: spec.is_time_varying(),
-                    fast: false,
+                    fast: portable,
                 }
             }
             _ => CurrentProcess {
@@ -180,7 +182,7 @@ impl CurrentProcess {
                 sigma_speed: 0.0,
                 sigma_dir: 0.0,
                 time_varying: false,
-                fast: false,
+                fast: portable,
             },
         }
     }

@@ -54,6 +54,22 @@ impl GaussMarkov {
         GaussMarkov { a: (-x).exp(), b: (-(-2.0 * x).exp_m1()).max(0.0).sqrt() }
     }
 
+    /// [`GaussMarkov::new`] with the `exp` and `expm1` of the pure-Rust `libm` crate instead
+    /// of the platform's (task version 2: the same bits on every platform).
+    pub fn new_portable(tau_s: f64, dt_s: f64) -> Self {
+        let x = dt_s / tau_s;
+        GaussMarkov { a: libm::exp(-x), b: (-libm::expm1(-2.0 * x)).max(0.0).sqrt() }
+    }
+
+    /// [`GaussMarkov::new_portable`] when `portable`, else [`GaussMarkov::new`].
+    pub fn new_with(tau_s: f64, dt_s: f64, portable: bool) -> Self {
+        if portable {
+            GaussMarkov::new_portable(tau_s, dt_s)
+        } else {
+            GaussMarkov::new(tau_s, dt_s)
+        }
+    }
+
     /// One step from `x` with mean `mean`, stationary std `sigma` and standard normal draw `n`
     /// (units of `x`).
     #[inline]
@@ -73,6 +89,12 @@ impl GaussMarkov {
 #[inline]
 pub fn switch_probability(dt_s: f64, mean_dwell_s: f64) -> f64 {
     -(-dt_s / mean_dwell_s).exp_m1()
+}
+
+/// [`switch_probability`] with the `libm` crate's `expm1` (task version 2).
+#[inline]
+pub fn switch_probability_portable(dt_s: f64, mean_dwell_s: f64) -> f64 {
+    -libm::expm1(-dt_s / mean_dwell_s)
 }
 
 /// Ratio of the step average of `sin(ω t + φ)` over `[t, t + dt]` to its value at the midpoint:
@@ -215,15 +237,22 @@ fn half(r: [f64; 2]) -> f64 {
 }
 
 impl AccelProcess {
-    pub(crate) fn new(spec: DisturbanceSpec, dt_s: f64) -> Self {
+    /// The constants for `spec` at the period `dt_s`; with `portable` (task version 2) on
+    /// `libm` and with the transcendentals of the episodes on `fastmath`.
+    pub(crate) fn new(spec: DisturbanceSpec, dt_s: f64, portable: bool) -> Self {
         let (gm, p_switch) = match spec {
-            DisturbanceSpec::GaussMarkov { tau_s, .. } => (GaussMarkov::new(tau_s, dt_s), 0.0),
+            DisturbanceSpec::GaussMarkov { tau_s, .. } => (GaussMarkov::new_with(tau_s, dt_s, portable), 0.0),
             DisturbanceSpec::PiecewiseConstant { mean_dwell_s, .. } => {
-                (GaussMarkov { a: 1.0, b: 0.0 }, switch_probability(dt_s, mean_dwell_s))
+                let p = if portable {
+                    switch_probability_portable(dt_s, mean_dwell_s)
+                } else {
+                    switch_probability(dt_s, mean_dwell_s)
+                };
+                (GaussMarkov { a: 1.0, b: 0.0 }, p)
             }
             _ => (GaussMarkov { a: 1.0, b: 0.0 }, 0.0),
         };
-        AccelProcess { spec, dt_s, gm, p_switch, fast: false }
+        AccelProcess { spec, dt_s, gm, p_switch, fast: portable }
     }
 
     /// Whether the process consumes the process stream.

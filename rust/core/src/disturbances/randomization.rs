@@ -313,15 +313,15 @@ impl Randomizer {
     /// ```
     pub fn new(cfg: &RandomizationConfig, dt_s: f64, nominal: ModelParams) -> Result<Self> {
         cfg.validate_for(dt_s, &nominal)?;
-        let accel = AccelProcess::new(cfg.accel, dt_s);
-        let current = CurrentProcess::new(cfg.current, dt_s);
+        let accel = AccelProcess::new(cfg.accel, dt_s, false);
+        let current = CurrentProcess::new(cfg.current, dt_s, false);
         Ok(Randomizer {
             cfg: *cfg,
             dt_s,
             nominal,
             accel,
             current,
-            actuator: ActuatorProcess::new(cfg.actuator, dt_s),
+            actuator: ActuatorProcess::new(cfg.actuator, dt_s, false),
             uses_proc_rng: accel.uses_process_stream() || cfg.current.is_time_varying(),
             uses_noise_rng: cfg.obs_noise.is_on(),
             fast: false,
@@ -335,15 +335,17 @@ impl Randomizer {
     /// [`crate::fastmath::box_muller`], the same words in the same order as before, so values
     /// move in the last bits only), the batch draws them in blocks over lanes
     /// ([`Randomizer::step_lanes`]), and the actuator's lag state is flushed to 0 below
-    /// [`crate::fastmath::FLUSH_TINY`]. Results then no longer depend on the platform's `libm`
-    /// for anything drawn per step or per episode; what is still `std` is computed once per
-    /// configuration (`exp`, `exp_m1` of the Gauss-Markov, switching and lag constants).
+    /// [`crate::fastmath::FLUSH_TINY`]. The constants computed once per configuration (the
+    /// `exp` and `expm1` of the Gauss-Markov, switching and lag coefficients) come from the
+    /// pure-Rust `libm` crate ([`super::GaussMarkov::new_portable`],
+    /// [`super::processes::switch_probability_portable`],
+    /// [`super::actuator::lag_coefficients_portable`]). Results then no longer depend on the
+    /// platform's maths library.
     pub fn with_portable(mut self, portable: bool) -> Self {
-        let fast = portable;
-        self.fast = fast;
-        self.accel.fast = fast;
-        self.current.fast = fast;
-        self.actuator.flush = fast;
+        self.fast = portable;
+        self.accel = AccelProcess::new(self.cfg.accel, self.dt_s, portable);
+        self.current = CurrentProcess::new(self.cfg.current, self.dt_s, portable);
+        self.actuator = ActuatorProcess::new(self.cfg.actuator, self.dt_s, portable);
         self
     }
 
@@ -523,4 +525,100 @@ impl Randomizer {
             f64::from(self.cfg.actuator.delay_steps),
         ]
     }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::disturbances::actuator::{lag_coefficients, lag_coefficients_portable};
+    use crate::disturbances::processes::{switch_probability, switch_probability_portable};
+    use crate::disturbances::GaussMarkov;
+
+    const DT: f64 = 0.05;
+
+    /// The `dr` preset's processes (auv_gym/randomization.py), with the acceleration `accel`.
+    fn dr(accel: &str) -> RandomizationConfig {
+        RandomizationConfig::from_json(&format!(
+            r#"{{"accel": {accel},
+                "current": {{"kind": "random", "speed_m_s": [0.0, 0.2], "direction_rad": [-3.14, 3.14],
+                            "speed_sigma_m_s": 0.02, "speed_tau_s": 60.0, "direction_sigma_rad": 0.1,
+                            "direction_tau_s": 45.0}},
+                "actuator": {{"lag_tau_s": 0.1, "delay_steps": 1}}}}"#
+        ))
+        .unwrap()
+    }
+
+    const GM: &str = r#"{"kind": "gauss_markov", "sigma_u": 0.1, "sigma_v": 0.03, "sigma_r": 0.1, "tau_s": 5.0}"#;
+    const PIECEWISE: &str = r#"{"kind": "piecewise_constant", "d_u": [-0.3, 0.3], "d_v": [-0.1, 0.1], "d_r": [-0.2, 0.2], "mean_dwell_s": 2.0}"#;
+
+    fn bits(gm: GaussMarkov) -> [u64; 2] {
+        [gm.a.to_bits(), gm.b.to_bits()]
+    }
+
+    #[test]
+    fn portable_constants_are_the_libm_crate_s_and_legacy_ones_std_s() {
+        let legacy = Randomizer::new(&dr(GM), DT, ModelParams::PAPER).unwrap();
+        let portable = legacy.clone().with_portable(true);
+        let gm = |tau: f64| {
+            let x = DT / tau;
+            [libm::exp(-x).to_bits(), (-libm::expm1(-2.0 * x)).max(0.0).sqrt().to_bits()]
+        };
+        // task version 2: libm, written out here rather than through the functions under test
+        assert_eq!(bits(portable.accel.gm), gm(5.0));
+        assert_eq!(bits(portable.current.gm_speed), gm(60.0));
+        assert_eq!(bits(portable.current.gm_dir), gm(45.0));
+        let x = DT / 0.1;
+        assert_eq!(portable.actuator.e.to_bits(), libm::exp(-x).to_bits());
+        assert_eq!(portable.actuator.g.to_bits(), (-libm::expm1(-x) / x).to_bits());
+        // versions 0 and 1: std, as before
+        assert_eq!(legacy.accel.gm, GaussMarkov::new(5.0, DT));
+        assert_eq!(legacy.current.gm_speed, GaussMarkov::new(60.0, DT));
+        assert_eq!(legacy.current.gm_dir, GaussMarkov::new(45.0, DT));
+        assert_eq!((legacy.actuator.e, legacy.actuator.g), lag_coefficients(0.1, DT));
+        assert_eq!((portable.actuator.e, portable.actuator.g), lag_coefficients_portable(0.1, DT));
+        // and with_portable(false) is the legacy randomiser itself
+        assert_eq!(portable.clone().with_portable(false), legacy);
+        assert!(portable.is_fast() && portable.accel.fast && portable.current.fast);
+
+        let legacy = Randomizer::new(&dr(PIECEWISE), DT, ModelParams::PAPER).unwrap();
+        let portable = legacy.clone().with_portable(true);
+        assert_eq!(portable.accel.p_switch.to_bits(), (-libm::expm1(-DT / 2.0)).to_bits());
+        assert_eq!(portable.accel.p_switch, switch_probability_portable(DT, 2.0));
+        assert_eq!(legacy.accel.p_switch, switch_probability(DT, 2.0));
+    }
+
+    #[test]
+    fn the_libm_constants_of_the_dr_preset_are_pinned() {
+        // what task version 2's `dr` randomisation is built on, at the benchmark's dt = 0.05 s:
+        // a libm release that moved one of them would move v2's results (bump the task version)
+        let p = Randomizer::new(&dr(GM), DT, ModelParams::PAPER).unwrap().with_portable(true);
+        let got = [
+            bits(p.accel.gm),
+            bits(p.current.gm_speed),
+            bits(p.current.gm_dir),
+            [p.actuator.e.to_bits(), p.actuator.g.to_bits()],
+        ];
+        let want = PINNED;
+        assert_eq!(got, want, "{:#018x?}", got);
+        // each within an ulp of std's (the same function, another implementation)
+        let legacy = Randomizer::new(&dr(GM), DT, ModelParams::PAPER).unwrap();
+        let std = [
+            bits(legacy.accel.gm),
+            bits(legacy.current.gm_speed),
+            bits(legacy.current.gm_dir),
+            [legacy.actuator.e.to_bits(), legacy.actuator.g.to_bits()],
+        ];
+        for (g, s) in got.iter().flatten().zip(std.iter().flatten()) {
+            assert!(g.abs_diff(*s) <= 1, "{g:#x} vs std {s:#x}");
+        }
+    }
+
+    /// libm 0.2.16's values (`a, b` of the acceleration, the current's speed and direction,
+    /// `e, g` of the lag); glibc's `exp`/`expm1` (Python's `math`) give the same bits here.
+    const PINNED: [[u64; 2]; 4] = [
+        [0x3fef_ae7c_fd2b_9cfe, 0x3fc2_0305_51e4_6f26], // 0.9900498337491681, 0.14071718691490637
+        [0x3fef_f92d_19ef_60fd, 0x3fa4_e4c3_6034_bce9], // 0.9991670137924583, 0.04080782460584393
+        [0x3fef_f6e7_200b_2516, 0x3fa8_1f5c_bd1c_9445], // 0.9988895059442793, 0.04711427505962055
+        [0x3fe3_68b2_fc6f_960a, 0x3fe9_2e9a_0720_d3ec], // 0.6065306597126334, 0.7869386805747332
+    ];
 }

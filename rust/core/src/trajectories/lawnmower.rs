@@ -101,7 +101,20 @@ impl Lawnmower {
     /// leg.
     #[inline]
     pub fn eval(&self, t: f64) -> RefPoint {
-        let (sn, cs) = self.direction_rad.sin_cos();
+        self.eval_dir(t, self.direction_rad.sin_cos())
+    }
+
+    /// [`Lawnmower::eval`] with the direction's sine and cosine from
+    /// [`crate::fastmath::sin_cos`] instead of the platform's `std` (task version 2,
+    /// [`crate::task::Numerics::Portable`]).
+    #[inline]
+    pub fn eval_portable(&self, t: f64) -> RefPoint {
+        self.eval_dir(t, crate::fastmath::sin_cos(self.direction_rad))
+    }
+
+    /// The reference point at `t` with `(sin θ, cos θ)` of the direction given.
+    #[inline(always)]
+    fn eval_dir(&self, t: f64, (sn, cs): (f64, f64)) -> RefPoint {
         let side = if self.first_turn_left { 1.0 } else { -1.0 };
         let (ex, ey, cx, cy) = (cs, sn, -side * sn, side * cs);
         let ([s0, s1, s2, s3], [n0, n1, n2, n3]) = self.leg_frame(t);

@@ -83,6 +83,29 @@ impl Trajectory {
         }
     }
 
+    /// [`Trajectory::eval`] with the portable numerics of task version 2
+    /// ([`crate::task::Numerics::Portable`]): every sine and cosine from
+    /// [`crate::fastmath::sin_cos`], none from the platform's `std` (the lawnmower's and the
+    /// random smooth path's direction; the others are [`Trajectory::eval`] already).
+    #[inline]
+    pub fn eval_portable(&self, t: f64) -> RefPoint {
+        match self {
+            Trajectory::Lawnmower(l) => l.eval_portable(t),
+            Trajectory::RandomSmooth(r) => r.eval_portable(t),
+            other => other.eval(t),
+        }
+    }
+
+    /// [`Trajectory::eval_portable`] when `portable`, else [`Trajectory::eval`].
+    #[inline]
+    pub fn eval_with(&self, t: f64, portable: bool) -> RefPoint {
+        if portable {
+            self.eval_portable(t)
+        } else {
+            self.eval(t)
+        }
+    }
+
     /// Bounds on the derivative components over `t >= 0`.
     pub fn bounds(&self) -> DerivBounds {
         match self {

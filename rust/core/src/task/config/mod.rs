@@ -527,7 +527,7 @@ impl TaskConfig {
                 ),
             ));
         }
-        let r0 = traj.eval(0.0);
+        let r0 = traj.eval_with(0.0, self.numerics == Numerics::Portable);
         let e = (s.x - r0.p[0]).hypot(s.y - r0.p[1]);
         if e > self.lost_track_m {
             return Err(AuvError::invalid(
