@@ -31,7 +31,7 @@ pub struct ModelParams {
 }
 
 impl ModelParams {
-    /// The paper's nominal REMUS-class parameters (SPEC §1 table; paper §4, from its ref. [14]).
+    /// The paper's nominal REMUS-class parameters (SPEC §1 table; paper §4, from its ref. \[14\]).
     pub const PAPER: ModelParams = ModelParams {
         m_kg: 30.48,
         iz_kgm2: 3.45,

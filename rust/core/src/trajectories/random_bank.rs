@@ -153,7 +153,7 @@ impl RandomBank {
     /// every lane holds the straight line of speed 0 until it is drawn or set.
     ///
     /// # Errors
-    /// [`crate::error::AuvError::Alloc`] when the memory cannot be had.
+    /// [`crate::error::AuvError::OutOfMemory`] when the memory cannot be had.
     pub fn try_new(n: usize, spec: &RandomSmoothSpec) -> Result<Self> {
         let blocks =
             alloc::try_vec(&format!("the references of num_envs = {n} envs"), n.div_ceil(BLOCK), Block::default())?;

@@ -72,7 +72,7 @@ pub enum HeadingTerm {
     Body,
 }
 
-/// Weights and scale of the per-step reward (see [`reward`]).
+/// Weights and scale of the per-step reward (see [`crate::task::reward`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RewardWeights {
@@ -222,7 +222,7 @@ impl InitSpec {
 
     /// [`InitSpec::sample_at`] with the portable numerics ([`Numerics::Portable`]): the same
     /// draws, the disc's sine and cosine from [`crate::fastmath::sin_cos`]
-    /// ([`in_disc_portable`]) and the reference course from `libm::atan2`, so the
+    /// (`in_disc_portable`) and the reference course from `libm::atan2`, so the
     /// start is the same bits on every platform.
     pub fn sample_at_portable(&self, r0: &RefPoint, rng: &mut EnvRng) -> State {
         match *self {
@@ -297,7 +297,7 @@ pub struct TaskConfig {
     pub params: ModelParams,
     /// Actuator limits; the normalised action `a ∈ [-1, 1]²` maps to `(a_u τu_max, a_r τr_max)`.
     pub limits: ActuatorLimits,
-    /// Control period [s]: the action is held for `dt_s` (zero-order hold).
+    /// Control period \[s\]: the action is held for `dt_s` (zero-order hold).
     pub dt_s: f64,
     /// RK4 sub-steps per control period.
     pub substeps: u32,
