@@ -373,9 +373,15 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
                 }
             }
             FastTraj::Bank => l.st.bank.eval_chunk(o, m, &tobs, |a| M::sin_cos(a, &mut bad), &mut rf),
+            // the numerics chosen once per chunk, outside the loop
+            FastTraj::PerEnv if p.v2 => {
+                for (k, traj) in l.st.traj[o..o + m].iter().enumerate() {
+                    put(k, traj.eval_portable(tobs[k]));
+                }
+            }
             FastTraj::PerEnv => {
                 for (k, traj) in l.st.traj[o..o + m].iter().enumerate() {
-                    put(k, traj.eval_with(tobs[k], p.v2));
+                    put(k, traj.eval(tobs[k]));
                 }
             }
         }

@@ -126,8 +126,10 @@ impl Lawnmower {
         }
     }
 
-    /// `(s, n)` in the leg frame, each as (value, first, second, third derivative).
-    #[inline]
+    /// `(s, n)` in the leg frame, each as (value, first, second, third derivative). Always
+    /// inlined: with two callers (the legacy and the portable evaluation) LLVM would otherwise
+    /// call it out of line from the step's loop.
+    #[inline(always)]
     fn leg_frame(&self, t: f64) -> ([f64; 4], [f64; 4]) {
         let (v, l, d, tt) = (self.speed_m_s, self.leg_length_m, self.spacing_m, self.turn_duration_s);
         if t < 0.0 {
