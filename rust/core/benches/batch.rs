@@ -23,7 +23,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 fn env(n: usize, threads: usize) -> (BatchEnv, SoaBufs) {
     let mut e = BatchEnv::with_threads(TaskConfig::default(), n, Autoreset::NextStep, ThreadSetting::Fixed(threads))
         .expect("valid config");
-    let mut b = SoaBufs::for_env(&e);
+    let mut b = e.output_buffers();
     let seeds: Vec<u64> = (0..n as u64).collect();
     e.reset_all(Some(&seeds), &mut b.soa()).expect("sizes match");
     for (k, a) in e.actions_mut().iter_mut().enumerate() {

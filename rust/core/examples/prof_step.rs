@@ -5,7 +5,7 @@
 //! `json.dumps(auv_gym.build_config(**kwargs))`; default: `auv_gym/Tracking-v0`'s), `zero` steps
 //! with zero actions instead of random ones, and the instruction set defaults to the best one
 //! the CPU has.
-use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, SoaBufs};
+use auv_core::batch::{Autoreset, BatchEnv, SimdLevel};
 use auv_core::parallel::ThreadSetting;
 use auv_core::task::TaskConfig;
 
@@ -58,7 +58,7 @@ fn main() {
             return;
         }
     }
-    let mut out = SoaBufs::for_env(&e);
+    let mut out = e.output_buffers();
     let seeds: Vec<u64> = (0..n as u64).collect();
     if e.reset_all(Some(&seeds), &mut out.soa()).is_err() {
         return;

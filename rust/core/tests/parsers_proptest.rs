@@ -110,7 +110,7 @@ fn finite(b: &SoaBufs) -> bool {
 
 /// Steps a batch a few times (actions in and beyond [-1, 1]); every output must be finite.
 fn steps_soundly(env: &mut BatchEnv, steps: usize) {
-    let mut b = SoaBufs::for_env(env);
+    let mut b = env.output_buffers();
     for k in 0..steps {
         let a = if k % 2 == 0 { 0.7 } else { -1.4 };
         env.actions_mut().fill(a);
@@ -122,7 +122,7 @@ fn steps_soundly(env: &mut BatchEnv, steps: usize) {
 /// A batch stepped a little, so its snapshot holds non-trivial values.
 fn stepped(cfg: TaskConfig) -> BatchEnv {
     let mut env = BatchEnv::new(cfg, 2, Autoreset::NextStep).unwrap();
-    let mut b = SoaBufs::for_env(&env);
+    let mut b = env.output_buffers();
     env.reset_all(Some(&[3, 4]), &mut b.soa()).unwrap();
     steps_soundly(&mut env, 3);
     env

@@ -6,7 +6,7 @@
 
 #![allow(clippy::unwrap_used, clippy::indexing_slicing, clippy::panic)]
 
-use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, SoaBufs};
+use auv_core::batch::{Autoreset, BatchEnv, SimdLevel};
 use auv_core::disturbances::DisturbanceSpec;
 use auv_core::parallel::ThreadSetting;
 use auv_core::rng::EnvRng;
@@ -37,10 +37,10 @@ fn action(i: usize, k: usize) -> [f64; 2] {
 /// Every output of env `i` over `steps` steps, as bits, per env.
 fn rollout(e: &mut BatchEnv, seeds: &[u64], steps: usize) -> Vec<Vec<u64>> {
     let (n, od) = (e.len(), e.obs_dim());
-    let mut b = SoaBufs::for_env(e);
+    let mut b = e.output_buffers();
     e.reset_all(Some(seeds), &mut b.soa()).unwrap();
     let mut per_env = vec![Vec::new(); n];
-    let mut fb = SoaBufs::for_env(e);
+    let mut fb = e.output_buffers();
     for k in 0..steps {
         for i in 0..n {
             e.actions_mut()[2 * i..2 * i + 2].copy_from_slice(&action(i, k));
@@ -88,7 +88,7 @@ fn portable_rollouts_do_not_depend_on_batch_size_threads_or_simd_level() {
 /// trajectory: the info's tracking error `x_e = x - x_d`, `y_e = y - y_d` to the bit.
 fn check_step_reference(e: &mut BatchEnv, eval: impl Fn(&Trajectory, f64) -> [f64; 2]) {
     let n = e.len();
-    let mut b = SoaBufs::for_env(e);
+    let mut b = e.output_buffers();
     let seeds: Vec<u64> = (0..n as u64).map(|i| 7 + i).collect();
     e.reset_all(Some(&seeds), &mut b.soa()).unwrap();
     for k in 0..25 {
@@ -182,7 +182,7 @@ fn portable_members_are_the_legacy_members_to_rounding() {
         BatchEnv::new(legacy, n, Autoreset::Disabled).unwrap(),
         BatchEnv::new(v2_cfg(), n, Autoreset::Disabled).unwrap(),
     );
-    let (mut ba, mut bb) = (SoaBufs::for_env(&a), SoaBufs::for_env(&b));
+    let (mut ba, mut bb) = (a.output_buffers(), b.output_buffers());
     a.reset_all(Some(&seeds), &mut ba.soa()).unwrap();
     b.reset_all(Some(&seeds), &mut bb.soa()).unwrap();
     let mut differ = 0;
@@ -209,7 +209,7 @@ fn snapshots_and_pinned_resets_keep_the_bank_in_step() {
     let cfg = TaskConfig { horizon_s: 30.0, lost_track_m: 100.0, ..v2_cfg() };
     let n = 9;
     let mut e = BatchEnv::new(cfg.clone(), n, Autoreset::Disabled).unwrap();
-    let mut b = SoaBufs::for_env(&e);
+    let mut b = e.output_buffers();
     e.reset_all(Some(&(0..n as u64).collect::<Vec<_>>()), &mut b.soa()).unwrap();
     let snap = e.snapshot();
     let mut other = BatchEnv::new(cfg.clone(), n, Autoreset::Disabled).unwrap();
@@ -222,7 +222,7 @@ fn snapshots_and_pinned_resets_keep_the_bank_in_step() {
     // a pinned reset that is refused puts the env back as it was: its member in the bank too
     let before = other.reference(4, 2.0).unwrap();
     let bad_pin = auv_core::dynamics::State { x: 0.0, y: 0.0, psi: 0.0, u: 1e3, v: 0.0, r: 0.0 };
-    assert!(other.reset_env(4, Some(99), Some(bad_pin), &mut SoaBufs::for_env(&other).soa()).is_err());
+    assert!(other.reset_env(4, Some(99), Some(bad_pin), &mut other.output_buffers().soa()).is_err());
     assert_eq!(other.reference(4, 2.0).unwrap(), before);
     assert_eq!(before, random_smooth(other.trajectory(4).unwrap()).eval_portable(2.0));
     // a snapshot whose member cannot live in the bank is refused, naming the field

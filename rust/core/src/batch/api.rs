@@ -4,7 +4,7 @@
 // construction or at the entry of the public method that receives it.
 #![allow(clippy::indexing_slicing)]
 
-use super::buffers::{ColumnOut, SoaFinalOut, SoaOut};
+use super::buffers::{ColumnOut, SoaBufs, SoaFinalOut, SoaOut};
 use super::params::{FastTraj, Params};
 use super::soa::{FinLanes, Lanes, Soa};
 use super::threads::{run_lanes, run_parallel, SPLIT};
@@ -234,6 +234,12 @@ impl BatchEnv {
     /// Length of an observation row ([`TaskConfig::obs_dim`]).
     pub fn obs_dim(&self) -> usize {
         self.p.od
+    }
+
+    /// Zeroed output buffers for this batch ([`SoaBufs::new`]`(len, obs_dim)`), to lend to
+    /// every reset and step as [`SoaBufs::soa`].
+    pub fn output_buffers(&self) -> SoaBufs {
+        SoaBufs::new(self.n, self.p.od)
     }
 
     /// Steps taken in env `i`'s current episode.

@@ -37,13 +37,14 @@ pub struct SoaFinalOut<'a> {
 
 /// Owned output buffers of `n` envs in the layout of [`SoaOut`] (and of [`SoaFinalOut`] for
 /// the terminal data of [`Autoreset::SameStep`](super::Autoreset::SameStep)): what a Rust
-/// caller of [`BatchEnv`](super::BatchEnv) allocates once and lends to every reset and step.
+/// caller of [`BatchEnv`](super::BatchEnv) allocates once ([`BatchEnv::output_buffers`](super::BatchEnv::output_buffers))
+/// and lends to every reset and step.
 ///
 /// ```
 /// use auv_core::batch::{Autoreset, BatchEnv, SoaBufs};
 /// use auv_core::task::TaskConfig;
 /// let mut env = BatchEnv::new(TaskConfig::default(), 4, Autoreset::NextStep)?;
-/// let mut out = SoaBufs::for_env(&env);
+/// let mut out = env.output_buffers();
 /// env.reset_all(Some(&[0, 1, 2, 3]), &mut out.soa())?;
 /// env.step(&mut out.soa(), None)?;
 /// assert!(out.obs.iter().chain(&[0.0]).all(|x| x.is_finite()) && out.reward.len() == 4);
@@ -70,11 +71,6 @@ impl SoaBufs {
             flags: vec![false; n * FLAG_DIM],
             info: vec![0.0; n * INFO_DIM],
         }
-    }
-
-    /// Buffers for `env`: its number of envs and observation width.
-    pub fn for_env(env: &super::BatchEnv) -> Self {
-        SoaBufs::new(env.len(), env.obs_dim())
     }
 
     /// The buffers as the [`SoaOut`] of a step or reset.

@@ -39,8 +39,8 @@ fn random_cfg() -> TaskConfig {
 /// for bit.
 fn rollout(env: &mut BatchEnv, seeds: &[u64], steps: usize) -> Vec<u64> {
     let n = env.len();
-    let mut b = Bufs::for_env(env);
-    let mut fb = Bufs::for_env(env);
+    let mut b = env.output_buffers();
+    let mut fb = env.output_buffers();
     env.reset_all(Some(seeds), &mut b.soa()).unwrap();
     let mut rng = EnvRng::new(99);
     let mut trace = Vec::new();
@@ -88,7 +88,7 @@ fn v1_dr_cfg() -> TaskConfig {
 
 /// Steps `env` (one env) with `actions` and returns (observations, rewards, states).
 fn run_one(env: &mut BatchEnv, seed: u64, actions: &[[f64; 2]]) -> (Vec<Vec<f32>>, Vec<f64>, Vec<State>) {
-    let mut b = Bufs::for_env(env);
+    let mut b = env.output_buffers();
     env.reset_all(Some(&[seed]), &mut b.soa()).unwrap();
     let (mut obs, mut rew, mut st) = (vec![b.obs.clone()], Vec::new(), vec![env.state(0).unwrap()]);
     for a in actions {
