@@ -263,7 +263,8 @@ def test_batched_baseline_evaluation() -> None:
     assert not np.array_equal(ntsmc["return"], stats["return"][:, :1])
     with pytest.raises(ValueError, match="episodes_per_env"):
         venv.evaluate_baseline(params, episodes_per_env=0)
-    with pytest.raises(ValueError, match=r"controller\.phi"):
+    # the range error names the argument's field, as its type errors do
+    with pytest.raises(ValueError, match=r"^invalid params\.phi = -1: must be finite and in \(0, 1000\]$"):
         venv.evaluate_baseline({**params, "phi": -1.0})
 
 
