@@ -4,7 +4,7 @@
 // construction or at the entry of the public method that receives it.
 #![allow(clippy::indexing_slicing)]
 
-use super::buffers::{ColumnOut, SoaFinalOut, SoaOut};
+use super::buffers::{ColumnOut, SoaBufs, SoaFinalOut, SoaOut};
 use super::params::{FastTraj, Params};
 use super::soa::{FinLanes, Lanes, Soa};
 use super::threads::{run_lanes, run_parallel, SPLIT};
@@ -175,16 +175,16 @@ impl BatchEnv {
         Ok(&self.st.traj[i])
     }
 
-    /// The reference of env `i`'s current episode at `t` [s], as the step computes it: with
+    /// The reference of env `i`'s current episode at `t` \[s\], as the step computes it: with
     /// the portable numerics ([`crate::task::Numerics::Portable`]) from the batch's bank
-    /// ([`crate::trajectories::RandomSmooth::eval_portable`], bit for bit), otherwise
-    /// [`Trajectory::eval`].
+    /// ([`crate::trajectories::RandomSmooth::eval_portable`], bit for bit) or
+    /// [`Trajectory::eval_portable`], otherwise [`Trajectory::eval`].
     ///
     /// # Errors
     /// [`AuvError::InvalidConfig`] if `i >= n`.
     pub fn reference(&self, i: usize, t: f64) -> Result<RefPoint> {
         self.check_index(i)?;
-        Ok(self.st.bank.eval(i, t).unwrap_or_else(|| self.st.traj[i].eval(t)))
+        Ok(self.st.bank.eval(i, t).unwrap_or_else(|| self.st.traj[i].eval_with(t, self.p.v2)))
     }
 
     /// The disturbance medium of env `i`'s current episode.
@@ -234,6 +234,12 @@ impl BatchEnv {
     /// Length of an observation row ([`TaskConfig::obs_dim`]).
     pub fn obs_dim(&self) -> usize {
         self.p.od
+    }
+
+    /// Zeroed output buffers for this batch ([`SoaBufs::new`]`(len, obs_dim)`), to lend to
+    /// every reset and step as [`SoaBufs::soa`].
+    pub fn output_buffers(&self) -> SoaBufs {
+        SoaBufs::new(self.n, self.p.od)
     }
 
     /// Steps taken in env `i`'s current episode.

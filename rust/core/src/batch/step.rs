@@ -32,7 +32,7 @@ pub(super) fn prefetch<T>(x: &T) {
     let _ = x;
 }
 
-/// `|p - p_d| = sqrt(x_e² + y_e²)` [m] (no `hypot`: it does not vectorise; positions are
+/// `|p - p_d| = sqrt(x_e² + y_e²)` \[m\] (no `hypot`: it does not vectorise; positions are
 /// bounded far below overflow).
 #[inline(always)]
 pub(super) fn pos_error(x_e: f64, y_e: f64) -> f64 {
@@ -373,6 +373,12 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
                 }
             }
             FastTraj::Bank => l.st.bank.eval_chunk(o, m, &tobs, |a| M::sin_cos(a, &mut bad), &mut rf),
+            // the numerics chosen once per chunk, outside the loop
+            FastTraj::PerEnv if p.v2 => {
+                for (k, traj) in l.st.traj[o..o + m].iter().enumerate() {
+                    put(k, traj.eval_portable(tobs[k]));
+                }
+            }
             FastTraj::PerEnv => {
                 for (k, traj) in l.st.traj[o..o + m].iter().enumerate() {
                     put(k, traj.eval(tobs[k]));

@@ -21,11 +21,11 @@ use serde::{Deserialize, Serialize};
 use crate::error::Result;
 use crate::rng::EnvRng;
 
-/// A reference point at time `t` in the inertial frame {I}: position `p` [m] and its first
+/// A reference point at time `t` in the inertial frame {I}: position `p` \[m\] and its first
 /// three derivatives `v` [m/s], `a` [m/s²], `j` [m/s³]; index 0 is x, index 1 is y.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RefPoint {
-    /// Position `(x_d, y_d)` [m].
+    /// Position `(x_d, y_d)` \[m\].
     pub p: [f64; 2],
     /// Velocity `(x_d', y_d')` [m/s].
     pub v: [f64; 2],
@@ -71,7 +71,7 @@ pub enum Trajectory {
 }
 
 impl Trajectory {
-    /// The reference point at time `t` [s].
+    /// The reference point at time `t` \[s\].
     #[inline]
     pub fn eval(&self, t: f64) -> RefPoint {
         match self {
@@ -80,6 +80,29 @@ impl Trajectory {
             Trajectory::Lemniscate(l) => l.eval(t),
             Trajectory::Lawnmower(l) => l.eval(t),
             Trajectory::RandomSmooth(r) => r.eval(t),
+        }
+    }
+
+    /// [`Trajectory::eval`] with the portable numerics of task version 2
+    /// ([`crate::task::Numerics::Portable`]): every sine and cosine from
+    /// [`crate::fastmath::sin_cos`], none from the platform's `std` (the lawnmower's and the
+    /// random smooth path's direction; the others are [`Trajectory::eval`] already).
+    #[inline]
+    pub fn eval_portable(&self, t: f64) -> RefPoint {
+        match self {
+            Trajectory::Lawnmower(l) => l.eval_portable(t),
+            Trajectory::RandomSmooth(r) => r.eval_portable(t),
+            other => other.eval(t),
+        }
+    }
+
+    /// [`Trajectory::eval_portable`] when `portable`, else [`Trajectory::eval`].
+    #[inline]
+    pub fn eval_with(&self, t: f64, portable: bool) -> RefPoint {
+        if portable {
+            self.eval_portable(t)
+        } else {
+            self.eval(t)
         }
     }
 

@@ -85,7 +85,7 @@ pub enum HeadingTerm {
     Body,
 }
 
-/// Weights and scale of the per-step reward (see [`reward`]).
+/// Weights and scale of the per-step reward (see [`crate::task::reward`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RewardWeights {
@@ -97,7 +97,7 @@ pub struct RewardWeights {
     pub w_effort: f64,
     /// Weight of the smoothness penalty `|a - a_prev|² / 8`.
     pub w_smooth: f64,
-    /// Length scale of the tracking term [m].
+    /// Length scale of the tracking term \[m\].
     pub track_scale_m: f64,
     /// What the heading term compares with the reference course.
     #[serde(default)]
@@ -160,9 +160,9 @@ pub enum InitSpec {
     /// plus a uniform offset in `±heading_offset_max_rad`; surge uniform in
     /// `[u_min_m_s, u_max_m_s]`; `v = r = 0`. Draw order: disc radius, disc angle, heading, surge.
     Random {
-        /// Radius of the start disc [m].
+        /// Radius of the start disc \[m\].
         pos_offset_max_m: f64,
-        /// Half-width of the heading offset [rad].
+        /// Half-width of the heading offset \[rad\].
         heading_offset_max_rad: f64,
         /// Lowest initial surge [m/s].
         u_min_m_s: f64,
@@ -171,11 +171,11 @@ pub enum InitSpec {
     },
     /// A fixed absolute initial state (the paper starts at rest at the origin).
     Fixed {
-        /// x [m].
+        /// x \[m\].
         x_m: f64,
-        /// y [m].
+        /// y \[m\].
         y_m: f64,
-        /// Heading [rad].
+        /// Heading \[rad\].
         psi_rad: f64,
         /// Surge [m/s].
         u_m_s: f64,
@@ -252,7 +252,7 @@ impl InitSpec {
 
     /// [`InitSpec::sample_at`] with the portable numerics ([`Numerics::Portable`]): the same
     /// draws, the disc's sine and cosine from [`crate::fastmath::sin_cos`]
-    /// ([`in_disc_portable`]) and the reference course from `libm::atan2`, so the
+    /// (`in_disc_portable`) and the reference course from `libm::atan2`, so the
     /// start is the same bits on every platform.
     pub fn sample_at_portable(&self, r0: &RefPoint, rng: &mut EnvRng) -> State {
         match *self {
@@ -327,11 +327,11 @@ pub struct TaskConfig {
     pub params: ModelParams,
     /// Actuator limits; the normalised action `a ∈ [-1, 1]²` maps to `(a_u τu_max, a_r τr_max)`.
     pub limits: ActuatorLimits,
-    /// Control period [s]: the action is held for `dt_s` (zero-order hold).
+    /// Control period \[s\]: the action is held for `dt_s` (zero-order hold).
     pub dt_s: f64,
     /// RK4 sub-steps per control period.
     pub substeps: u32,
-    /// Episode length [s]; the episode is truncated after `round(horizon_s / dt_s)` steps.
+    /// Episode length \[s\]; the episode is truncated after `round(horizon_s / dt_s)` steps.
     pub horizon_s: f64,
     /// Termination distance: the episode ends when `|p - p_d| > lost_track_m`.
     pub lost_track_m: f64,
@@ -565,7 +565,7 @@ impl TaskConfig {
                 ),
             ));
         }
-        let r0 = traj.eval(0.0);
+        let r0 = traj.eval_with(0.0, self.numerics == Numerics::Portable);
         let e = (s.x - r0.p[0]).hypot(s.y - r0.p[1]);
         if e > self.lost_track_m {
             return Err(AuvError::invalid(
