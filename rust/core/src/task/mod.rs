@@ -74,11 +74,11 @@ pub const INT_NAMES: [&str; INT_DIM] = [
 /// Where the observed body-frame error lies in an observation row (`e_surge_m`, `e_sway_m`).
 pub const OBS_E_BODY: [usize; 2] = [13, 14];
 
-/// Anti-windup clamp of each integral component [m s]: `|i| <= INT_CLAMP_M_S`.
+/// Anti-windup clamp of each integral component \[m s\]: `|i| <= INT_CLAMP_M_S`.
 pub const INT_CLAMP_M_S: f64 = 2.0;
 
 /// Conditional integration: the integral grows only while the error's magnitude is at most
-/// this [m] (an episode's start, up to a metre and more away, does not wind it up).
+/// this \[m\] (an episode's start, up to a metre and more away, does not wind it up).
 pub const INT_ACTIVE_M: f64 = 1.0;
 
 /// One control step of the error integral: `i + dt e`, each component clamped to

@@ -38,10 +38,14 @@ fn the_snapshot_format_has_one_key_per_stored_buffer() {
         let mut keys: Vec<&str> = j.as_object().unwrap().keys().map(String::as_str).collect();
         keys.sort_unstable();
         let want = [
+            "int_s",
+            "int_w",
             "medium",
             "pending_reset",
             "prev_a_r",
             "prev_a_u",
+            "prev_e_s",
+            "prev_e_w",
             "psi",
             "r",
             "rng",

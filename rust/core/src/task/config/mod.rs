@@ -106,7 +106,7 @@ pub struct RewardWeights {
     /// task version 3: no such term, and the reward is the same bits as without the field).
     #[serde(default)]
     pub w_fine: f64,
-    /// Length scale of the fine tracking term [m].
+    /// Length scale of the fine tracking term \[m\].
     #[serde(default = "default_fine_scale_m")]
     pub fine_scale_m: f64,
 }
