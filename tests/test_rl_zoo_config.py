@@ -23,12 +23,12 @@ def _zoo() -> dict[str, Any]:
     return data
 
 
-def test_the_zoo_file_is_package_data_for_registered_v1_ids() -> None:
+def test_the_zoo_file_is_package_data_for_registered_v1_and_v3_ids() -> None:
     hyper = _zoo()
-    assert "auv_gym/RandomTracking-v1" in hyper
+    assert "auv_gym/RandomTracking-v1" in hyper and "auv_gym/RandomTracking-v3" in hyper
     for env_id in hyper:
         assert env_id in auv_gym.ENV_IDS and env_id in gym.registry
-        assert env_id.endswith("-v1")
+        assert env_id.endswith(("-v1", "-v3"))
 
 
 def test_the_zoo_hyperparameters_are_the_train_config() -> None:
