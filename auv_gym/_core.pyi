@@ -10,7 +10,6 @@ __all__ = [
     "CONFIG_MAX_DEPTH",
     "CONTEXT_DIM",
     "CONTEXT_NAMES",
-    "EVAL_NAMES",
     "EXT_NAMES",
     "FLAG_NAMES",
     "INFO_NAMES",
@@ -40,7 +39,6 @@ EXT_NAMES: list[str]
 INT_NAMES: list[str]
 INFO_NAMES: list[str]
 FLAG_NAMES: list[str]
-EVAL_NAMES: list[str]
 CONTEXT_DIM: int
 CONTEXT_NAMES: list[str]
 PARALLEL_MIN_ENVS: int
@@ -125,14 +123,14 @@ class Kernel:
     def episode_ended(self) -> bool | None: ...
     @episode_ended.setter
     def episode_ended(self, ended: bool | None) -> None: ...
-    def evaluate_baseline(
+    def rollout_baseline(
         self,
         params: Mapping[str, Any],
         nominal: Mapping[str, Any] | None = None,
         episodes_per_env: int = 1,
         seeds: list[int] | None = None,
-        record_trace: bool = False,
-    ) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.float64] | None, int]: ...
+        record_path: bool = False,
+    ) -> tuple[dict[str, NDArray[Any]], int]: ...
     def state(self, i: int) -> list[float]: ...
     def set_state(self, i: int, state: list[float]) -> None: ...
     def elapsed_steps(self, i: int) -> int: ...

@@ -104,7 +104,7 @@ def test_the_issue_examples_name_the_field_not_a_json_column() -> None:
     p = {**controller_params("nftsm", "paper"), "k1": math.nan}
     k = _core.Kernel(build_config(horizon_s=0.5), 2)
     with pytest.raises(ValueError, match=r"^invalid params\.k1 = nan: must be finite$"):
-        k.evaluate_baseline(p)
+        k.rollout_baseline(p)
     v = gym.make_vec("auv_gym/Tracking-v0", num_envs=2, vectorization_mode=VEC, horizon_s=0.5).unwrapped
     with pytest.raises(ValueError, match=r"^invalid params\.k1 = nan: must be finite$"):
         v.evaluate_baseline(p)

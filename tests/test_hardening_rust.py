@@ -152,13 +152,14 @@ def interrupted_after(setup: str, call: str) -> float:
 
 @pytest.mark.slow
 def test_ctrl_c_interrupts_a_long_evaluate_baseline_promptly() -> None:
-    # about 1e6 episodes of 400 steps: minutes of work; the signal comes after 0.5 s
+    # 10 episodes of 400,000 steps (a 96 MB record): seconds of work; the signal comes after 0.5 s
     dt = interrupted_after("""
         import gymnasium, auv_gym
         from auv_gym.controllers import controller_params
-        v = gymnasium.make_vec("auv_gym/Tracking-v0", num_envs=1, vectorization_mode="vector_entry_point")
+        v = gymnasium.make_vec("auv_gym/Tracking-v0", num_envs=1, vectorization_mode="vector_entry_point",
+                               horizon_s=2e4)
         p = controller_params("nftsm", "paper_case1")
-    """, "v.unwrapped.evaluate_baseline(p, episodes_per_env=10**6)")
+    """, "v.unwrapped.evaluate_baseline(p, episodes_per_env=10)")
     # checks run every 20 ms; the margin is for a loaded CI machine
     assert dt < 1.0, dt
 
@@ -168,15 +169,16 @@ def test_ctrl_c_interrupts_a_long_evaluate_baseline_on_two_threads_promptly() ->
     # 192 sub-envs on two threads: the calling thread's part (64) ends before the worker's
     # (128); it checks for signals for the whole call, not only during its own part (the
     # Rust test `the_calling_thread_keeps_checking_for_an_interrupt_after_its_own_part`
-    # forces that order)
+    # forces that order). 40 episodes of up to 600 steps with domain randomisation (a 110 MB
+    # record): seconds of work
     dt = interrupted_after("""
         import gymnasium, auv_gym
         from auv_gym.controllers import controller_params
-        v = gymnasium.make_vec("auv_gym/Tracking-v0", num_envs=192, vectorization_mode="vector_entry_point",
+        v = gymnasium.make_vec("auv_gym/RandomTrackingDR-v1", num_envs=192, vectorization_mode="vector_entry_point",
                                num_threads=2)
         assert v.unwrapped.num_threads == 2
         p = controller_params("nftsm", "paper_case1")
-    """, "v.unwrapped.evaluate_baseline(p, episodes_per_env=2000)")
+    """, "v.unwrapped.evaluate_baseline(p, episodes_per_env=40)")
     assert dt < 1.0, dt
 
 

@@ -117,41 +117,84 @@ def test_aggregate_fields() -> None:
     assert a.ci_low <= 2.5 <= a.ci_high
 
 
-def test_the_rust_evaluation_reports_the_benchmark_metrics() -> None:
-    """One definition of the episode metrics: ``auv_gym.benchmark.metrics.episode_metrics``.
-    The Rust evaluation behind ``TrackingVectorEnv.evaluate_baseline`` (kept: it is 2-6x faster
-    than the benchmark runner for the baseline controllers, see docs/benchmark.md) accumulates
-    its statistics per step; computed by ``episode_metrics`` from its own per-step trace, they
-    are the same numbers (sums in another order: 1e-12 relative)."""
-    from auv_gym.controllers import controller_params
-    from auv_gym.envs.vector import TrackingVectorEnv
+class _PythonLoop:
+    """A built baseline behind a plain ``act``: the runner steps it from Python."""
+
+    def __init__(self, built: object) -> None:
+        self._built = built
+
+    def act(self, obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
+        return self._built.act(obs, episode_start)  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize(("policy", "scenario", "changes"), [
+    ("nftsm", "random_disturbed", {}),
+    ("ntsmc", "lawnmower_calm", {}),
+    # 70 envs (chunks of 8 and a remainder, two threads' worth) and early ends: lost track at
+    # 0.6 m with the paper gains on a fast random reference
+    ("nftsm-paper", "random_fast", {"lost_track_m": 0.6}),
+])
+def test_the_rust_rollout_records_the_runners_python_loop_bit_for_bit(policy: str, scenario: str,
+                                                                      changes: dict[str, float]) -> None:
+    """One definition of the episode metrics (``episode_metrics``, on the runner's record):
+    the benchmark plays its built-in controllers in Rust (``baseline_rollout``), whose record
+    is the Python loop's, every array and the plotted path bit for bit."""
+    import dataclasses
+
+    from auv_gym.benchmark.policies import load_policy
+    from auv_gym.benchmark.runner import Rollout, baseline_rollout, rollout, scenario_config
+    from auv_gym.benchmark.suite import get_suite
+
+    sc = get_suite("v0", [scenario])[0]
+    cfg = {**scenario_config(sc), **changes}
+    seeds = sc.seeds(70 if changes else 9)
+    spec = load_policy(policy)
+    built = spec.build(cfg, sc.seed_base)
+    py = rollout(cfg, seeds, _PythonLoop(built), policy)
+    rust = rollout(cfg, seeds, spec.build(cfg, sc.seed_base), policy)
+    direct = baseline_rollout(cfg, seeds, built.baseline_params)  # type: ignore[attr-defined]
+    for f in dataclasses.fields(Rollout):
+        want = np.asarray(getattr(py, f.name))
+        for got in (rust, direct):
+            g = np.asarray(getattr(got, f.name))
+            assert g.dtype == want.dtype and g.shape == want.shape and g.tobytes() == want.tobytes(), f.name
+    if changes:
+        assert py.terminated.sum() >= 5 and py.lost_track.sum() >= 5 and (py.length < py.horizon_steps).sum() >= 5
+    assert py.saturated.any()
+    kw = {"settle_s": sc.settle_s, "eps_m": sc.eps_m, "success_bound_m": sc.success_bound_m}
+    assert py.metrics(**kw) == rust.metrics(**kw)
+
+
+def test_evaluate_baseline_reports_the_benchmark_metrics_of_the_same_episodes() -> None:
+    """``TrackingVectorEnv.evaluate_baseline`` computes the metrics by ``episode_metrics`` from
+    the Rust record: the benchmark runner's numbers for the same episodes, exactly."""
+    from auv_gym.benchmark.runner import rollout
+    from auv_gym.controllers import NFTSM, controller_params
+    from auv_gym.envs.vector import EVAL_NAMES, RECORD_NAMES, TrackingVectorEnv
 
     venv = TrackingVectorEnv(5, trajectory="random", disturbance="random", horizon_s=6.0, num_threads=1)
-    st = venv.evaluate_baseline(controller_params("nftsm", "paper_case1"), episodes_per_env=2, seed=40,
-                                record_trace=True)
+    params = controller_params("nftsm", "paper_case1")
+    st = venv.evaluate_baseline(params, seed=40, settle_s=2.0, record=True)
+    assert set(st) == {*EVAL_NAMES, *RECORD_NAMES}
     cfg = venv.config
-    dt, lim_u, lim_r = cfg["dt_s"], cfg["limits"]["tau_u_max_n"], cfg["limits"]["tau_r_max_nm"]
-    checked = 0
-    for i in range(5):
-        for j in range(2):
-            ln = int(st["length"][i, j])
-            tr = st["trace"][i, j, :ln]
-            e = np.sqrt(tr[:, 0] ** 2 + tr[:, 1] ** 2)
-            sat = (np.abs(tr[:, 2]) >= lim_u * (1 - 1e-12)) | (np.abs(tr[:, 3]) >= lim_r * (1 - 1e-12))
-            # the trace starts after the first step: e_0 = 0 stands in for the reset sample,
-            # which no statistic compared here reads (max_error is over k >= 1 on both sides)
-            m = episode_metrics(np.concatenate([[0.0], e]), tr[:, 2], tr[:, 3], sat, dt, settle_s=2.0, eps_m=0.1,
-                                success_bound_m=0.5, horizon_steps=venv.max_episode_steps,
-                                terminated=bool(st["terminated"][i, j]))
-            pairs = {
-                "rms_error": m.rms_error_m, "max_error": m.max_error_m, "final_error": m.final_error_m,
-                "iae": m.iae_m_s, "itae": m.itae_m_s2, "sum_tau_u2": m.effort_u_n2s / dt,
-                "sum_tau_r2": m.effort_r_n2m2s / dt, "sum_abs_dtau_u": m.chattering_u_n,
-                "sum_abs_dtau_r": m.chattering_r_nm, "saturated_any_steps": m.saturated_fraction * ln,
-            }
-            for name, want in pairs.items():
-                assert st[name][i, j] == pytest.approx(want, rel=1e-12, abs=1e-12), (name, i, j)
-            assert m.length_steps == ln
-            checked += 1
-    # the paper's gains saturate at 20 Hz: the saturation counts are compared on real values
-    assert checked == 10 and np.all(st["saturated_any_steps"] > 0)
+    ctrl = NFTSM.from_config(cfg, gains="paper_case1")
+
+    class _Act:
+        @staticmethod
+        def act(obs: np.ndarray, episode_start: np.ndarray) -> np.ndarray:
+            return ctrl.predict(obs, episode_start=episode_start)[0]
+
+    ro = rollout(cfg, list(range(40, 45)), _Act(), "nftsm")
+    ms = ro.metrics(settle_s=2.0, eps_m=0.1, success_bound_m=0.5)
+    for i, m in enumerate(ms):
+        for name, value in m.to_dict().items():
+            assert st[name][i, 0] == value, (name, i)
+        assert st["return"][i, 0] == ro.returns[i]
+    assert st["pos_error"][:, 0].tobytes() == ro.errors.tobytes()
+    assert st["tau_u"][:, 0].tobytes() == ro.tau_u.tobytes()
+    # the paper's gains saturate at 20 Hz: the saturated fraction is compared on real values
+    assert np.all(st["saturated_fraction"] > 0)
+    # two episodes per env: the first is the one-episode run's, the second another
+    two = venv.evaluate_baseline(params, seed=40, settle_s=2.0, episodes_per_env=2)
+    assert two["rms_error_m"][:, 0].tobytes() == st["rms_error_m"][:, 0].tobytes()
+    assert not np.array_equal(two["rms_error_m"][:, 0], two["rms_error_m"][:, 1])

@@ -11,7 +11,7 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import auv_gym
-from auv_gym.envs.vector import EVAL_NAMES, TrackingVectorEnv
+from auv_gym.envs.vector import EVAL_NAMES, RECORD_NAMES, TrackingVectorEnv
 
 # Short episodes and a tight lost-track distance, so that truncations, terminations and
 # autoresets all happen within a few dozen steps.
@@ -241,23 +241,23 @@ def test_sub_env_access_and_rendering() -> None:
 def test_batched_baseline_evaluation() -> None:
     params = json.loads(_paper_case2_json())
     venv = TrackingVectorEnv(5, trajectory="random", disturbance="random", horizon_s=3.0, num_threads=2)
-    stats = venv.evaluate_baseline(params, episodes_per_env=2, seed=30, record_trace=True)
-    assert set(stats) == {*EVAL_NAMES, "trace"}
+    stats = venv.evaluate_baseline(params, episodes_per_env=2, seed=30, record=True)
+    assert set(stats) == {*EVAL_NAMES, *RECORD_NAMES}
     assert all(stats[k].shape == (5, 2) for k in EVAL_NAMES)
-    length = stats["length"].astype(int)
-    assert np.all((1 <= length) & (length <= venv.max_episode_steps))
-    trace = stats["trace"]
-    assert trace.shape == (5, 2, venv.max_episode_steps, 4)
+    length = stats["length_steps"]
+    assert length.dtype == np.int64 and np.all((1 <= length) & (length <= venv.max_episode_steps))
+    k = venv.max_episode_steps
+    err = stats["pos_error"]
+    assert err.shape == (5, 2, k + 1) and stats["tau_u"].shape == (5, 2, k)
     for i in range(5):
         for e in range(2):
-            assert np.all(np.isfinite(trace[i, e, : length[i, e]])) and np.all(np.isnan(trace[i, e, length[i, e]:]))
-    np.testing.assert_allclose(stats["rms_error"], np.sqrt(np.nanmean(trace[..., 0] ** 2 + trace[..., 1] ** 2, -1)),
-                               rtol=1e-12)
+            assert np.all(np.isfinite(err[i, e, : length[i, e] + 1])) and np.all(np.isnan(err[i, e, length[i, e] + 1:]))
+    np.testing.assert_allclose(stats["rms_error_m"], np.sqrt(np.nanmean(err[..., 1:] ** 2, -1)), rtol=1e-12)
     # sub-env 3 is what a batch of one seeded with 33 plays, on any number of threads
     one = TrackingVectorEnv(1, trajectory="random", disturbance="random", horizon_s=3.0, num_threads=1)
     solo = one.evaluate_baseline(params, episodes_per_env=2, seed=33)
-    for k in EVAL_NAMES:
-        assert stats[k][3].tobytes() == solo[k][0].tobytes(), k
+    for name in EVAL_NAMES:
+        assert stats[name][3].tobytes() == solo[name][0].tobytes(), name
     # NTSMC is the same law without the fast terms, and scores differently
     ntsmc = venv.evaluate_baseline({**params, "alpha1": 0.0, "alpha2": 0.0}, seed=30)
     assert not np.array_equal(ntsmc["return"], stats["return"][:, :1])

@@ -148,12 +148,22 @@ def _actions(out: Any, n: int, name: str) -> Act:
     return a.reshape(n, 2)
 
 
+class _Baseline(_Predictor):
+    """A built-in controller: it acts through its predictor, and the benchmark runner plays its
+    whole closed loop in Rust instead (``baseline_params``; the same episodes bit for bit)."""
+
+    def __init__(self, model: Any, name: str) -> None:
+        super().__init__(model, name=name)
+        #: the controller's gains (``ControllerParams``), for the runner's Rust rollout
+        self.baseline_params: dict[str, float] = dict(model.params)
+
+
 def _baseline(kind: str, gains: str) -> Callable[[dict[str, Any], int], BuiltPolicy]:
     def build(config: dict[str, Any], seed: int) -> BuiltPolicy:
         from auv_gym import controllers
 
         cls = controllers.NFTSM if kind == "nftsm" else controllers.NTSMC
-        return _Predictor(cls.from_config(config, gains=gains), name=f"{kind.upper()} ({gains} gains)")
+        return _Baseline(cls.from_config(config, gains=gains), name=f"{kind.upper()} ({gains} gains)")
 
     return build
 

@@ -2,7 +2,10 @@
 
 All episodes of a scenario run in one kernel batch (one Rust call per control step for all
 episodes); episode ``j`` is exactly what ``gym.make(...)`` with the scenario's keyword arguments
-gives after ``reset(seed=seeds[j])``.
+gives after ``reset(seed=seeds[j])``. The built-in controllers (NFTSM, NTSMC with any gains)
+run their whole closed loop in one Rust call instead (``Kernel.rollout_baseline``), which
+records the same steps bit for bit; either way the metrics are computed here, from the record
+(:class:`Rollout`), by :func:`~auv_gym.benchmark.metrics.episode_metrics`.
 """
 
 from __future__ import annotations
@@ -28,12 +31,15 @@ from auv_gym._layout import (
     TERMINATED,
     TRUNCATED,
 )
-from auv_gym.benchmark.metrics import EpisodeMetrics, aggregate, episode_metrics, iqm
+from auv_gym.benchmark.metrics import EpisodeMetrics, aggregate, iqm, record_metrics, saturated_steps
 from auv_gym.benchmark.policies import PolicySpec
 from auv_gym.benchmark.suite import Scenario
 from auv_gym.config import build_config
 
-__all__ = ["Rollout", "ScenarioRun", "kernel_seed", "rollout", "run_scenario", "scenario_config", "score_runs"]
+__all__ = [
+    "Rollout", "ScenarioRun", "baseline_rollout", "kernel_seed", "rollout", "run_scenario", "scenario_config",
+    "score_runs",
+]
 
 OBS_DIM = int(_core.OBS_DIM)
 #: Metric names aggregated in the results, with their per-episode field.
@@ -128,16 +134,9 @@ class Rollout:
 
     def metrics(self, *, settle_s: float, eps_m: float, success_bound_m: float) -> list[EpisodeMetrics]:
         """:func:`~auv_gym.benchmark.metrics.episode_metrics` of every episode."""
-        out = []
-        for i in range(len(self.seeds)):
-            ln = int(self.length[i])
-            out.append(episode_metrics(
-                self.errors[i, : ln + 1], self.tau_u[i, :ln], self.tau_r[i, :ln], self.saturated[i, :ln], self.dt_s,
-                settle_s=settle_s, eps_m=eps_m, success_bound_m=success_bound_m, horizon_steps=self.horizon_steps,
-                terminated=bool(self.terminated[i]), diverged=bool(self.diverged[i]),
-                lost_track=bool(self.lost_track[i]),
-            ))
-        return out
+        return record_metrics(self.errors, self.tau_u, self.tau_r, self.saturated, self.length, self.terminated,
+                              self.diverged, self.lost_track, self.dt_s, settle_s=settle_s, eps_m=eps_m,
+                              success_bound_m=success_bound_m, horizon_steps=self.horizon_steps)
 
     def score_error_m(self) -> NDArray[np.float64]:
         """RMS error over the full horizon, the steps after an early end charged at
@@ -157,10 +156,16 @@ def rollout(cfg: dict[str, Any], seeds: list[int], built: Any, name: str, what: 
     what a single env with ``cfg`` gives after ``reset(seed=seeds[j])``. ``name`` and ``what``
     (the scenario) name the policy in errors.
 
+    A built-in controller (``built.baseline_params``: its gains, as the benchmark's ``nftsm``,
+    ``ntsmc``, ... have) runs in Rust (:func:`baseline_rollout`, the same record bit for bit).
+
     Raises:
         ValueError: the policy takes observations of another size, or returned actions of the
             wrong shape or non-finite actions.
     """
+    baseline = getattr(built, "baseline_params", None)
+    if baseline is not None:
+        return baseline_rollout(cfg, seeds, baseline)
     n = len(seeds)
     kernel = _core.Kernel(cfg, n, "disabled")
     obs = np.zeros((n, int(kernel.obs_dim)), dtype=np.float32)
@@ -172,12 +177,10 @@ def rollout(cfg: dict[str, Any], seeds: list[int], built: Any, name: str, what: 
     kernel.reset_all_cols([kernel_seed(s) for s in seeds], obs, rew, flags, info)
     big_k = int(kernel.max_steps)
     dt = float(cfg["dt_s"])
-    lim_u, lim_r = cfg["limits"]["tau_u_max_n"], cfg["limits"]["tau_r_max_nm"]
     err = np.full((n, big_k + 1), np.nan)
     err[:, 0] = info[POS_ERROR]
     tau_u = np.zeros((n, big_k))
     tau_r = np.zeros((n, big_k))
-    sat = np.zeros((n, big_k), dtype=np.bool_)
     ret = np.zeros(n)
     alive = np.ones(n, dtype=np.bool_)
     length = np.full(n, big_k)
@@ -209,8 +212,6 @@ def rollout(cfg: dict[str, Any], seeds: list[int], built: Any, name: str, what: 
         err[live, k + 1] = info[POS_ERROR, live]
         tau_u[live, k] = info[TAU_U, live]
         tau_r[live, k] = info[TAU_R, live]
-        sat[live, k] = (np.abs(info[TAU_U, live]) >= lim_u * (1 - 1e-12)) | (
-            np.abs(info[TAU_R, live]) >= lim_r * (1 - 1e-12))
         ret[live] += rew[live]
         if alive[0]:
             path.append(path_row(k + 1))
@@ -222,9 +223,37 @@ def rollout(cfg: dict[str, Any], seeds: list[int], built: Any, name: str, what: 
         alive &= ~ended
         if not alive.any():
             break
+    lim = cfg["limits"]
     return Rollout(seeds=list(seeds), dt_s=dt, horizon_steps=big_k, lost_track_m=float(cfg["lost_track_m"]),
-                   errors=err, tau_u=tau_u, tau_r=tau_r, saturated=sat, length=length, terminated=term,
-                   diverged=div, lost_track=lost, returns=ret, path=np.array(path))
+                   errors=err, tau_u=tau_u, tau_r=tau_r,
+                   saturated=saturated_steps(tau_u, tau_r, lim["tau_u_max_n"], lim["tau_r_max_nm"]), length=length,
+                   terminated=term, diverged=div, lost_track=lost, returns=ret, path=np.array(path))
+
+
+def baseline_rollout(cfg: dict[str, Any], seeds: list[int], params: dict[str, float],
+                     nominal: dict[str, float] | None = None) -> Rollout:
+    """:func:`rollout` of NFTSM or NTSMC (``params``: the ``ControllerParams`` gains, as
+    :func:`auv_gym.controllers.controller_params` gives them; ``nominal``: the controller's
+    model, default the paper's) with the whole closed loop in one Rust call
+    (``Kernel.rollout_baseline``): the controller acts on the observation and its float32
+    action steps the env, exactly as :meth:`auv_gym.controllers.NFTSM.predict` does in the
+    Python loop, so the record is the same bit for bit (a test holds them equal)."""
+    n = len(seeds)
+    kernel = _core.Kernel(cfg, n, "disabled")
+    rec, _ = kernel.rollout_baseline(params, nominal, 1, [kernel_seed(s) for s in seeds], True)
+    big_k = int(kernel.max_steps)
+    dt = float(cfg["dt_s"])
+    tau_u = rec["tau_u"].reshape(n, big_k)
+    tau_r = rec["tau_r"].reshape(n, big_k)
+    length = rec["length"].reshape(n).astype(np.int64)
+    xy = rec["path"]
+    path = [[xy[k, 0], xy[k, 1], *kernel.reference(0, k * dt)[:2]] for k in range(int(length[0]) + 1)]
+    lim = cfg["limits"]
+    return Rollout(seeds=list(seeds), dt_s=dt, horizon_steps=big_k, lost_track_m=float(cfg["lost_track_m"]),
+                   errors=rec["pos_error"].reshape(n, big_k + 1), tau_u=tau_u, tau_r=tau_r,
+                   saturated=saturated_steps(tau_u, tau_r, lim["tau_u_max_n"], lim["tau_r_max_nm"]), length=length,
+                   terminated=rec["terminated"].reshape(n), diverged=rec["diverged"].reshape(n),
+                   lost_track=rec["lost_track"].reshape(n), returns=rec["return"].reshape(n), path=np.array(path))
 
 
 def scenario_config(scenario: Scenario) -> dict[str, Any]:

@@ -3,6 +3,7 @@ Rust batch kernel, stepped in one call (no Python per sub-env)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import threading
 from collections.abc import Mapping
@@ -14,16 +15,19 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from auv_gym import _core
 from auv_gym._layout import FLAG_NAMES, INFO_KEYS, TERMINATED, TRUNCATED, info_dict_builder, info_sources
 from auv_gym.config import as_int, parse_autoreset_mode
 from auv_gym.envs._batch import BatchKernel, SubEnv, busy_error
 from auv_gym.envs.tracking import _parse_options
+from auv_gym.metrics import EpisodeMetrics, record_metrics, saturated_steps
 
-__all__ = ["EVAL_NAMES", "TrackingVectorEnv"]
+__all__ = ["EVAL_NAMES", "RECORD_NAMES", "TrackingVectorEnv"]
 
-#: Per-episode statistics of :meth:`~auv_gym.envs.TrackingVectorEnv.evaluate_baseline` (see its docstring).
-EVAL_NAMES: tuple[str, ...] = tuple(_core.EVAL_NAMES)
+#: Per-episode results of :meth:`~auv_gym.envs.TrackingVectorEnv.evaluate_baseline`: the return
+#: and the fields of the benchmark's :class:`~auv_gym.benchmark.EpisodeMetrics`.
+EVAL_NAMES: tuple[str, ...] = ("return", *(f.name for f in dataclasses.fields(EpisodeMetrics)))
+#: The per-step record :meth:`~auv_gym.envs.TrackingVectorEnv.evaluate_baseline` adds with ``record=True``.
+RECORD_NAMES: tuple[str, ...] = ("pos_error", "tau_u", "tau_r")
 _OPTION_KEYS = frozenset({"state", "reset_mask"})
 _FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
 _MODES = {
@@ -388,38 +392,38 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         nominal: Mapping[str, float] | str | None = None,
         episodes_per_env: int = 1,
         seed: int | list[int | None] | None = None,
-        record_trace: bool = False,
-    ) -> dict[str, NDArray[np.float64]]:
+        settle_s: float = 10.0,
+        eps_m: float = 0.1,
+        success_bound_m: float = 0.5,
+        record: bool = False,
+    ) -> dict[str, NDArray[Any]]:
         """Scores NFTSM or NTSMC (``alpha1 = alpha2 = 0``) on ``num_envs`` copies of this env,
-        ``episodes_per_env`` episodes each, entirely in Rust (one call, GIL released, this env's
-        threads). It runs on a separate kernel: this env's state is untouched.
+        ``episodes_per_env`` episodes each: the closed loop runs entirely in Rust (one call,
+        GIL released, this env's threads, ``Kernel.rollout_baseline``), the metrics are the
+        benchmark's. It runs on a separate kernel: this env's state is untouched.
 
         ``params``: every field of ``auv_core::control::ControllerParams`` (``g_x, g_y, h_x,
         h_y, alpha1, alpha2, beta1, beta2, gamma1, gamma2, k1, k2, l1, l2, phi, ue_int0,
         den_min``) as a dict or JSON. ``nominal``: the controller's model (``ModelParams``
         fields), default the paper's. ``seed``: as for :meth:`reset`; episode ``e`` of sub-env
-        ``i`` is then the ``e``-th episode a single env reset with ``seed + i`` would play.
+        ``i`` is then the ``e``-th episode a single env reset with ``seed + i`` would play, the
+        controller's float32 action stepping it (as :meth:`auv_gym.controllers.NFTSM.predict`
+        gives it). ``settle_s``, ``eps_m``, ``success_bound_m``: as for a benchmark scenario
+        (:class:`auv_gym.benchmark.Scenario`; the defaults are its defaults).
 
-        Returns one ``(num_envs, episodes_per_env)`` float64 array per name of
-        :data:`~auv_gym.envs.vector.EVAL_NAMES` (return, length, termination reasons, RMS/max/final error, IAE,
-        ITAE, sums of squared inputs, input variation, saturated and guard steps), plus
-        ``"trace"`` (``(num_envs, episodes_per_env, max_episode_steps, 4)``: ``x_e, y_e, tau_u,
-        tau_r`` per step, NaN after the episode's end) with ``record_trace``. The statistics
-        are views of one ``(len(EVAL_NAMES), num_envs, episodes_per_env)`` array.
+        Returns one ``(num_envs, episodes_per_env)`` array per name of
+        :data:`~auv_gym.envs.vector.EVAL_NAMES`: ``"return"`` (the undiscounted return) and
+        every field of :class:`~auv_gym.benchmark.EpisodeMetrics`, computed by
+        :func:`auv_gym.benchmark.episode_metrics` (the one definition of the metrics, the
+        benchmark's) from the per-step record. With ``record``, also that record
+        (:data:`~auv_gym.envs.vector.RECORD_NAMES`): ``"pos_error"``
+        ``(num_envs, episodes_per_env, max_episode_steps + 1)`` (``e_0`` at the reset, NaN
+        after the episode's end) and ``"tau_u"``, ``"tau_r"``
+        ``(num_envs, episodes_per_env, max_episode_steps)`` (the applied inputs, 0 after the
+        end). The record takes 24 bytes per episode and step.
 
-        The statistics are the benchmark's episode metrics
-        (:func:`auv_gym.benchmark.episode_metrics`, the one definition), accumulated
-        in Rust: ``rms_error``, ``max_error`` (over the steps, without the reset sample),
-        ``final_error``, ``iae``, ``itae`` are ``rms_error_m``, ``max_error_m``,
-        ``final_error_m``, ``iae_m_s``, ``itae_m_s2``; ``sum_tau_u2 * dt_s`` and
-        ``sum_tau_r2 * dt_s`` the efforts; ``sum_abs_dtau_*`` the chattering;
-        ``saturated_any_steps / length`` the saturated fraction (a test checks them against
-        ``episode_metrics`` of the trace). Use the benchmark (:mod:`auv_gym.benchmark`) for
-        other policies and for the settled metrics; this path runs only the two controllers, 2-6x
-        faster.
-
-        Ctrl-C stops the evaluation within about 20 ms (``KeyboardInterrupt``). Results that
-        do not fit in memory raise ``MemoryError`` naming the sizes, before any episode runs.
+        Ctrl-C stops the evaluation within about 20 ms (``KeyboardInterrupt``). A record that
+        does not fit in memory raises ``MemoryError`` naming the sizes, before any episode runs.
         """
         # the gains and the model cross as dicts (a JSON text is read first)
         params_d = json.loads(params) if isinstance(params, str) else dict(params)
@@ -428,10 +432,23 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         ev = BatchKernel(self.num_envs, "disabled", _threads_setting(self._kernel), {}, config=self.config)
         # a fresh kernel: every env draws a kernel seed (from `seed + i`, or fresh entropy)
         kseeds = [0 if s is None else s for s in ev.kernel_seeds(ev.per_env_seeds(seed))]
-        stats, trace, _ = ev.kernel.evaluate_baseline(params_d, nominal_d, episodes_per_env, kseeds, record_trace)
-        out: dict[str, NDArray[np.float64]] = dict(stats)
-        if trace is not None:
-            out["trace"] = trace
+        rec, _ = ev.kernel.rollout_baseline(params_d, nominal_d, episodes_per_env, kseeds)
+        n, e, k = self.num_envs, episodes_per_env, int(ev.kernel.max_steps)
+        rows = n * e
+        tau_u, tau_r = rec["tau_u"].reshape(rows, k), rec["tau_r"].reshape(rows, k)
+        lim = self.config["limits"]
+        ms = record_metrics(
+            rec["pos_error"].reshape(rows, k + 1), tau_u, tau_r,
+            saturated_steps(tau_u, tau_r, lim["tau_u_max_n"], lim["tau_r_max_nm"]), rec["length"].reshape(rows),
+            rec["terminated"].reshape(rows), rec["diverged"].reshape(rows), rec["lost_track"].reshape(rows),
+            float(self.config["dt_s"]), settle_s=settle_s, eps_m=eps_m, success_bound_m=success_bound_m,
+            horizon_steps=k,
+        )
+        out: dict[str, NDArray[Any]] = {"return": rec["return"]}
+        for f in dataclasses.fields(EpisodeMetrics):
+            out[f.name] = np.array([getattr(m, f.name) for m in ms]).reshape(n, e)
+        if record:
+            out.update({name: rec[name] for name in RECORD_NAMES})
         return out
 
     # --- helpers -----------------------------------------------------------------------

@@ -148,7 +148,7 @@ def _evaluation(n: int, threads: int) -> Work:
     def work(m: int) -> int:
         done = 0
         for j in range(m):
-            _, _, decisions = k.evaluate_baseline(params, None, 1, [j * n + i for i in range(n)], False)
+            _, decisions = k.rollout_baseline(params, None, 1, [j * n + i for i in range(n)])
             done += decisions
         return done
 

@@ -2,7 +2,7 @@
 //! thread count, the batched baseline evaluation, and the fast math kernels.
 //!
 //! `cargo bench -p auv_core --bench batch` (all), or filter: `-- step/`, `-- threads/`,
-//! `-- evaluate`, `-- fastmath`. Throughput is reported in env-steps (elements) per second.
+//! `-- rollout`, `-- fastmath`. Throughput is reported in env-steps (elements) per second.
 
 // A bench that cannot set itself up should stop loudly.
 #![allow(clippy::expect_used)]
@@ -10,7 +10,7 @@
 use std::hint::black_box;
 use std::time::Duration;
 
-use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, SoaBufs};
+use auv_core::batch::{Autoreset, BatchEnv, RolloutRecord, SimdLevel, SoaBufs};
 use auv_core::control::ControllerParams;
 use auv_core::dynamics::ModelParams;
 use auv_core::parallel::ThreadSetting;
@@ -66,20 +66,33 @@ fn threads(c: &mut Criterion) {
     g.finish();
 }
 
-fn evaluate(c: &mut Criterion) {
-    let mut g = c.benchmark_group("evaluate");
+fn rollout(c: &mut Criterion) {
+    let mut g = c.benchmark_group("rollout");
     g.sample_size(10).measurement_time(Duration::from_secs(3));
     let cfg = TaskConfig::default();
     let pol =
         BaselinePolicy::new(ControllerParams::PAPER_CASE2, &ModelParams::PAPER, cfg.limits, cfg.dt_s).expect("valid");
     for n in [1024usize, 4096] {
         let (mut e, _) = env(n, 1);
-        let mut stats = vec![0.0; auv_core::batch::EVAL_DIM * n];
+        let k = cfg.max_steps() as usize;
+        let (mut err, mut tu, mut tr) = (vec![0.0; n * (k + 1)], vec![0.0; n * k], vec![0.0; n * k]);
+        let (mut len, mut ret, mut flags) = (vec![0u32; n], vec![0.0; n], vec![false; n * 4]);
         let seeds: Vec<u64> = (0..n as u64).collect();
         // one episode of 600 steps per env
-        g.throughput(Throughput::Elements((n * cfg.max_steps() as usize) as u64));
+        g.throughput(Throughput::Elements((n * k) as u64));
         g.bench_function(format!("nftsm_{n}x1"), |bench| {
-            bench.iter(|| e.evaluate(&pol, 1, Some(&seeds), black_box(&mut stats), None).expect("valid"))
+            bench.iter(|| {
+                let rec = RolloutRecord {
+                    pos_error: black_box(&mut err),
+                    tau_u: &mut tu,
+                    tau_r: &mut tr,
+                    length: &mut len,
+                    returns: &mut ret,
+                    flags: &mut flags,
+                    path: None,
+                };
+                e.rollout_baseline(&pol, 1, Some(&seeds), rec).expect("valid")
+            })
         });
     }
     g.finish();
@@ -185,5 +198,5 @@ fn fastmath(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step, threads, evaluate, policy, fastmath);
+criterion_group!(benches, step, threads, rollout, policy, fastmath);
 criterion_main!(benches);

@@ -56,7 +56,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("INT_NAMES", auv_core::task::INT_NAMES.to_vec())?;
     m.add("INFO_NAMES", auv_core::task::INFO_NAMES.to_vec())?;
     m.add("FLAG_NAMES", auv_core::task::FLAG_NAMES.to_vec())?;
-    m.add("EVAL_NAMES", auv_core::batch::EVAL_NAMES.to_vec())?;
     m.add("CONTEXT_DIM", auv_core::disturbances::CONTEXT_DIM)?;
     m.add("CONTEXT_NAMES", auv_core::disturbances::CONTEXT_NAMES.to_vec())?;
     m.add("PARALLEL_MIN_ENVS", auv_core::parallel::PARALLEL_MIN_ENVS)?;

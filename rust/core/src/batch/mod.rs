@@ -37,7 +37,8 @@
 //! writes; `soa.rs`: the per-env state and its lane views (every per-env field is declared
 //! once there, in `per_env_fields!`); `reset.rs`: the reset path; `step.rs`: the vectorised
 //! step of a chunk; `threads.rs`: its drivers and the split across threads; `api.rs`: the
-//! [`BatchEnv`] API; `evaluate.rs`: the controller evaluation; `snapshot.rs`: [`Snapshot`].
+//! [`BatchEnv`] API; `rollout.rs`: the closed loop of a baseline policy, recording every
+//! step; `snapshot.rs`: [`Snapshot`].
 //!
 //! [`rk4_step_with`]: crate::dynamics::rk4_step_with
 //! [`fastmath::sin_cos_fast`]: crate::fastmath::sin_cos_fast
@@ -50,9 +51,9 @@
 
 mod api;
 mod buffers;
-mod evaluate;
 mod params;
 mod reset;
+mod rollout;
 mod snapshot;
 mod soa;
 mod step;
@@ -64,7 +65,7 @@ mod tests;
 pub use crate::simd::SimdLevel;
 pub use api::BatchEnv;
 pub use buffers::{ColumnOut, SoaBufs, SoaFinalOut, SoaOut};
-pub use evaluate::{EVAL_DIM, EVAL_NAMES, TRACE_DIM};
+pub use rollout::RolloutRecord;
 pub use snapshot::{Snapshot, SNAPSHOT_HEADING_MAX_RAD, SNAPSHOT_POSITION_MAX_M};
 pub use step::LANES;
 

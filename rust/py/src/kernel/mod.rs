@@ -12,13 +12,13 @@
 //!
 //! The files: this one holds the class and its Python methods; [`buffers`] the output arrays
 //! and their checks, [`actions`] the reading of actions, [`single`] the single env's step and
-//! reset, [`fresh`] `step_fresh`, [`evaluate`] the Rust-side baseline evaluation. The
+//! reset, [`fresh`] `step_fresh`, [`rollout`] the Rust-side closed loop of a baseline controller. The
 //! configuration crosses in `crate::config`.
 
 mod actions;
 mod buffers;
-mod evaluate;
 mod fresh;
+mod rollout;
 mod single;
 
 use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, Snapshot};
@@ -399,27 +399,31 @@ impl Kernel {
 
     /// Runs the baseline controller (NFTSM, or NTSMC with `alpha1 = alpha2 = 0`) on every env
     /// for `episodes_per_env` episodes, in Rust with the GIL released and no Python per step
-    /// (see `auv_core::batch::BatchEnv::evaluate`). `params`: the `ControllerParams` dict;
-    /// `nominal`: the controller's model (a `ModelParams` dict, default the paper's). The envs
-    /// are reset first (`seeds`, one per env, reseed them) and left mid-stream.
+    /// (see `auv_core::batch::BatchEnv::rollout_baseline`), and returns what every step did;
+    /// it computes no metric (`auv_gym.benchmark.metrics` does, from this record). `params`:
+    /// the `ControllerParams` dict; `nominal`: the controller's model (a `ModelParams` dict,
+    /// default the paper's). The envs are reset first (`seeds`, one per env, reseed them) and
+    /// left mid-stream.
     ///
-    /// Returns `(stats, trace, decisions)`: `stats` maps each of `EVAL_NAMES` to a float64
-    /// array of shape `(num_envs, episodes_per_env)`; `trace` is `None` or, with
-    /// `record_trace`, a float64 array `(num_envs, episodes_per_env, max_steps, 4)` of
-    /// `x_e, y_e, tau_u, tau_r` per step (NaN after the episode's end); `decisions` counts the
+    /// Returns `(record, decisions)`: `record` maps `pos_error` to a float64 array
+    /// `(num_envs, episodes_per_env, max_steps + 1)` (`e_0..e_L`, NaN after the end), `tau_u`,
+    /// `tau_r` to `(num_envs, episodes_per_env, max_steps)` (the applied inputs, 0 after the
+    /// end), `length` (uint32) and `return` (float64) to `(num_envs, episodes_per_env)`, and
+    /// each of `FLAG_NAMES` to a bool array `(num_envs, episodes_per_env)` (the last step's
+    /// flags); with `record_path` (one episode per env only), `path` to `(max_steps + 1, 2)`:
+    /// env 0's `x, y` after the reset and each step, NaN after the end. `decisions` counts the
     /// controller steps recorded.
-    #[pyo3(signature = (params, nominal = None, episodes_per_env = 1, seeds = None, record_trace = false))]
-    #[allow(clippy::type_complexity)]
-    fn evaluate_baseline<'py>(
+    #[pyo3(signature = (params, nominal = None, episodes_per_env = 1, seeds = None, record_path = false))]
+    fn rollout_baseline<'py>(
         &mut self,
         py: Python<'py>,
         params: &Bound<'py, PyAny>,
         nominal: Option<&Bound<'py, PyAny>>,
         episodes_per_env: u32,
         seeds: Option<Vec<u64>>,
-        record_trace: bool,
-    ) -> PyResult<(Bound<'py, PyDict>, Option<Bound<'py, numpy::PyArray4<f64>>>, u64)> {
-        self.evaluate(py, params, nominal, episodes_per_env, seeds, record_trace)
+        record_path: bool,
+    ) -> PyResult<(Bound<'py, PyDict>, u64)> {
+        self.rollout(py, params, nominal, episodes_per_env, seeds, record_path)
     }
 
     /// The state `[x, y, psi, u, v, r]` of env `i`.

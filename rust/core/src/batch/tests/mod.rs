@@ -1,7 +1,7 @@
 //! The tests of the batch: helpers here, the tests by subject in the files below.
 
-mod evaluate;
 mod randomization;
+mod rollout;
 mod snapshot;
 mod step;
 
