@@ -31,7 +31,9 @@ const POS_ERROR: usize = 4;
 
 /// The per-step record of [`BatchEnv::rollout_baseline`] for `n` envs of `E` episodes each and
 /// `K = max_steps`: episode `e` of env `i` is row `j = i E + e`. The benchmark runner's
-/// `Rollout` holds the same arrays (one row per seed), and its metrics read either.
+/// `Rollout` holds the same arrays (one row per seed), and its metrics read either. Every value
+/// is written by the rollout (the buffers' contents do not matter), except in the rows of
+/// episodes that an interrupt kept from ending.
 #[derive(Debug)]
 pub struct RolloutRecord<'a> {
     /// `n E × (K + 1)`: the position errors `e_0..e_L` \[m\] of row `j` at `j (K + 1)`
@@ -358,14 +360,11 @@ pub(super) fn rollout_lanes(ctx: &RolloutCtx<'_>, mut l: Lanes<'_>, rl: RolloutL
     let (w_err, w_tau) = (t_max + 1, t_max);
     let pol = ctx.policy;
     let RolloutLanes { mem, done, pos_error, tau_u, tau_r, length, returns, mut flags, path } = rl;
-    // the record starts empty: NaN errors and zero inputs after each episode's end
-    pos_error.fill(f64::NAN);
-    tau_u.fill(0.0);
-    tau_r.fill(0.0);
+    // the per-episode values start at zero; the steps' are written as they come, and the rest
+    // of an episode's row (NaN errors, zero inputs) when it ends (one pass over the record)
     length.fill(0);
     returns.fill(0.0);
     flags.iter_mut().for_each(|c| c.fill(false));
-    path.fill(f64::NAN);
     for i in 0..n {
         pos_error[i * e * w_err] = l.info[POS_ERROR][i];
     }
@@ -428,6 +427,12 @@ pub(super) fn rollout_lanes(ctx: &RolloutCtx<'_>, mut l: Lanes<'_>, rl: RolloutL
             }
             for (col, f) in flags.iter_mut().zip(fl.iter()) {
                 col[j] = f[i];
+            }
+            pos_error[j * w_err + k + 2..(j + 1) * w_err].fill(f64::NAN);
+            tau_u[j * w_tau + k + 1..(j + 1) * w_tau].fill(0.0);
+            tau_r[j * w_tau + k + 1..(j + 1) * w_tau].fill(0.0);
+            if with_path && i == 0 {
+                path[2 * (k + 2)..].fill(f64::NAN);
             }
             mem[i].reset(&pol.params);
             done[i] += 1;

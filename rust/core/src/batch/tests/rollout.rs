@@ -14,16 +14,17 @@ pub(super) struct Rec {
 }
 
 impl Rec {
+    /// Filled with junk: the rollout must write every value.
     pub(super) fn new(n: usize, e: usize, t_max: usize, path: bool) -> Self {
         let rows = n * e;
         Rec {
-            pos_error: vec![0.0; rows * (t_max + 1)],
-            tau_u: vec![0.0; rows * t_max],
-            tau_r: vec![0.0; rows * t_max],
-            length: vec![0; rows],
-            returns: vec![0.0; rows],
-            flags: vec![false; rows * FLAG_DIM],
-            path: path.then(|| vec![0.0; (t_max + 1) * 2]),
+            pos_error: vec![7.0; rows * (t_max + 1)],
+            tau_u: vec![7.0; rows * t_max],
+            tau_r: vec![7.0; rows * t_max],
+            length: vec![9; rows],
+            returns: vec![7.0; rows],
+            flags: vec![true; rows * FLAG_DIM],
+            path: path.then(|| vec![7.0; (t_max + 1) * 2]),
         }
     }
 
@@ -110,6 +111,7 @@ fn rollout_matches_a_hand_written_loop(cfg: TaskConfig, eps: usize) {
             }
             assert!(errs[len + 1..].iter().all(|x| x.is_nan()));
             assert!(rec.tau_u[j * t_max + len..(j + 1) * t_max].iter().all(|&x| x == 0.0));
+            assert!(rec.tau_r[j * t_max + len..(j + 1) * t_max].iter().all(|&x| x == 0.0));
             if let (Some(path), 0) = (&rec.path, i) {
                 let got: Vec<u64> = path[..2 * (len + 1)].iter().map(|x| x.to_bits()).collect();
                 let want: Vec<u64> = xy.iter().flatten().map(|x| x.to_bits()).collect();
@@ -199,6 +201,7 @@ fn the_calling_thread_keeps_checking_for_an_interrupt_after_its_own_part() {
     // the caller's envs finished their episode; the worker's never started one
     assert!(rec.length[..SPLIT].iter().all(|&len| len > 0), "lengths {:?}", &rec.length[..SPLIT]);
     assert!(rec.length[SPLIT..].iter().all(|&len| len == 0));
+    assert!(rec.returns[SPLIT..].iter().all(|&r| r == 0.0));
     // without a check, the same split runs to the end and gives the one-thread results
     e.stall_workers(false);
     let mut two = Rec::new(n, 1, t_max, true);
