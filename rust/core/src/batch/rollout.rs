@@ -24,6 +24,12 @@ use crate::policy::BaselinePolicy;
 use crate::simd::simd_dispatch;
 use crate::task::{TaskConfig, FLAG_DIM, INFO_DIM, OBS_DIM};
 
+/// Steps of each env staged before they go to the record together: the steps of one env are a
+/// contiguous row of the record, so writing each step straight there would touch a page per
+/// env and step (thousands per step for a large batch: TLB misses); a stage of `STAGE` steps
+/// per env is written as one run per env every `STAGE` steps.
+const STAGE: usize = 16;
+
 /// Info columns the record reads ([`crate::task::INFO_NAMES`]).
 const TAU_U: usize = 0;
 const TAU_R: usize = 1;
@@ -33,7 +39,7 @@ const POS_ERROR: usize = 4;
 /// `K = max_steps`: episode `e` of env `i` is row `j = i E + e`. The benchmark runner's
 /// `Rollout` holds the same arrays (one row per seed), and its metrics read either. Every value
 /// is written by the rollout (the buffers' contents do not matter), except in the rows of
-/// episodes that an interrupt kept from ending.
+/// episodes that an interrupt kept from ending (their last steps may be missing).
 #[derive(Debug)]
 pub struct RolloutRecord<'a> {
     /// `n E × (K + 1)`: the position errors `e_0..e_L` \[m\] of row `j` at `j (K + 1)`
@@ -157,6 +163,7 @@ impl BatchEnv {
         let mut finfo = alloc::try_vec(&what, fin_n * INFO_DIM, 0.0)?;
         let mut mem = alloc::try_vec(&what, n, ControllerMemory::new(&policy.params))?;
         let mut done = alloc::try_vec(&what, n, 0u32)?;
+        let mut stage = alloc::try_vec(&what, n * 3 * STAGE, 0.0)?;
         let mut out = SoaOut { obs: &mut obs, reward: &mut reward, flags: &mut flags, info: &mut info };
         self.reset_all(seeds, &mut out)?;
         let mut fin = SoaFinalOut { obs: &mut fobs, flags: &mut fflags, info: &mut finfo };
@@ -166,7 +173,7 @@ impl BatchEnv {
             let fin = if mode == Autoreset::SameStep { Some(FinLanes::new(&mut fin, n, od)) } else { None };
             let lanes = Lanes::new(st, od, actions, out.columns(n), fin);
             let ctx = RolloutCtx { p, cfg, policy, mode, episodes: e, t_max, stop: &stop, interrupt };
-            let rl = RolloutLanes::new(&mut mem, &mut done, record, n * e);
+            let rl = RolloutLanes::new(&mut mem, &mut done, &mut stage, record, n * e);
             if threads.count() > 1 && n > SPLIT {
                 rollout_parallel(&ctx, lanes, rl, threads)
             } else {
@@ -201,6 +208,9 @@ pub(super) struct RolloutLanes<'a> {
     pub(super) mem: &'a mut [ControllerMemory],
     /// Episodes each env has finished.
     pub(super) done: &'a mut [u32],
+    /// `3 STAGE` values per env: the errors, `tau_u` and `tau_r` of its steps not yet in the
+    /// record (see [`STAGE`]).
+    pub(super) stage: &'a mut [f64],
     pub(super) pos_error: &'a mut [f64],
     pub(super) tau_u: &'a mut [f64],
     pub(super) tau_r: &'a mut [f64],
@@ -212,10 +222,17 @@ pub(super) struct RolloutLanes<'a> {
 }
 
 impl<'a> RolloutLanes<'a> {
-    fn new(mem: &'a mut [ControllerMemory], done: &'a mut [u32], r: RolloutRecord<'a>, rows: usize) -> Self {
+    fn new(
+        mem: &'a mut [ControllerMemory],
+        done: &'a mut [u32],
+        stage: &'a mut [f64],
+        r: RolloutRecord<'a>,
+        rows: usize,
+    ) -> Self {
         RolloutLanes {
             mem,
             done,
+            stage,
             pos_error: r.pos_error,
             tau_u: r.tau_u,
             tau_r: r.tau_r,
@@ -230,6 +247,7 @@ impl<'a> RolloutLanes<'a> {
     pub(super) fn split_at(self, mid: usize, e: usize, t_max: usize) -> (Self, Self) {
         let (ma, mb) = self.mem.split_at_mut(mid);
         let (da, db) = self.done.split_at_mut(mid);
+        let (sa, sb) = self.stage.split_at_mut(mid * 3 * STAGE);
         let rows = mid * e;
         let (pa, pb) = self.pos_error.split_at_mut(rows * (t_max + 1));
         let (ua, ub) = self.tau_u.split_at_mut(rows * t_max);
@@ -242,6 +260,7 @@ impl<'a> RolloutLanes<'a> {
             RolloutLanes {
                 mem: ma,
                 done: da,
+                stage: sa,
                 pos_error: pa,
                 tau_u: ua,
                 tau_r: ra,
@@ -253,6 +272,7 @@ impl<'a> RolloutLanes<'a> {
             RolloutLanes {
                 mem: mb,
                 done: db,
+                stage: sb,
                 pos_error: pb,
                 tau_u: ub,
                 tau_r: rb,
@@ -359,7 +379,7 @@ pub(super) fn rollout_lanes(ctx: &RolloutCtx<'_>, mut l: Lanes<'_>, rl: RolloutL
     let (e, t_max) = (ctx.episodes, ctx.t_max);
     let (w_err, w_tau) = (t_max + 1, t_max);
     let pol = ctx.policy;
-    let RolloutLanes { mem, done, pos_error, tau_u, tau_r, length, returns, mut flags, path } = rl;
+    let RolloutLanes { mem, done, stage, pos_error, tau_u, tau_r, length, returns, mut flags, path } = rl;
     // the per-episode values start at zero; the steps' are written as they come, and the rest
     // of an episode's row (NaN errors, zero inputs) when it ends (one pass over the record)
     length.fill(0);
@@ -413,9 +433,20 @@ pub(super) fn rollout_lanes(ctx: &RolloutCtx<'_>, mut l: Lanes<'_>, rl: RolloutL
             };
             let j = i * e + ep;
             let k = length[j] as usize;
-            pos_error[j * w_err + k + 1] = info[POS_ERROR][i];
-            tau_u[j * w_tau + k] = info[TAU_U][i];
-            tau_r[j * w_tau + k] = info[TAU_R][i];
+            // step k + 1 of the episode into the stage; the stage into the record when full
+            // or at the episode's end (steps k + 1 - c .. k + 1)
+            let sg = &mut stage[i * 3 * STAGE..(i + 1) * 3 * STAGE];
+            let c = k % STAGE;
+            sg[c] = info[POS_ERROR][i];
+            sg[STAGE + c] = info[TAU_U][i];
+            sg[2 * STAGE + c] = info[TAU_R][i];
+            if c + 1 == STAGE || ended {
+                let s0 = k - c;
+                let m = c + 1;
+                pos_error[j * w_err + s0 + 1..j * w_err + s0 + 1 + m].copy_from_slice(&sg[..m]);
+                tau_u[j * w_tau + s0..j * w_tau + s0 + m].copy_from_slice(&sg[STAGE..STAGE + m]);
+                tau_r[j * w_tau + s0..j * w_tau + s0 + m].copy_from_slice(&sg[2 * STAGE..2 * STAGE + m]);
+            }
             returns[j] += l.reward[i];
             length[j] = (k + 1) as u32;
             if with_path && i == 0 {
