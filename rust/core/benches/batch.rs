@@ -1,5 +1,5 @@
 //! Criterion benches of the batch kernel: step throughput by batch size, instruction set and
-//! thread count, the batched baseline evaluation, and the fast math kernels.
+//! thread count, the batched baseline rollout, and the fast math kernels.
 //!
 //! `cargo bench -p auv_core --bench batch` (all), or filter: `-- step/`, `-- threads/`,
 //! `-- rollout`, `-- fastmath`. Throughput is reported in env-steps (elements) per second.
@@ -10,7 +10,7 @@
 use std::hint::black_box;
 use std::time::Duration;
 
-use auv_core::batch::{Autoreset, BatchEnv, RolloutRecord, SimdLevel, SoaBufs};
+use auv_core::batch::{Autoreset, BatchEnv, RolloutBuffers, SimdLevel, SoaBufs};
 use auv_core::control::ControllerParams;
 use auv_core::dynamics::ModelParams;
 use auv_core::parallel::ThreadSetting;
@@ -75,24 +75,12 @@ fn rollout(c: &mut Criterion) {
     for n in [1024usize, 4096] {
         let (mut e, _) = env(n, 1);
         let k = cfg.max_steps() as usize;
-        let (mut err, mut tu, mut tr) = (vec![0.0; n * (k + 1)], vec![0.0; n * k], vec![0.0; n * k]);
-        let (mut len, mut ret, mut flags) = (vec![0u32; n], vec![0.0; n], vec![false; n * 4]);
+        let mut rec = RolloutBuffers::new(n, 1, k, false).expect("memory");
         let seeds: Vec<u64> = (0..n as u64).collect();
         // one episode of 600 steps per env
         g.throughput(Throughput::Elements((n * k) as u64));
         g.bench_function(format!("nftsm_{n}x1"), |bench| {
-            bench.iter(|| {
-                let rec = RolloutRecord {
-                    pos_error: black_box(&mut err),
-                    tau_u: &mut tu,
-                    tau_r: &mut tr,
-                    length: &mut len,
-                    returns: &mut ret,
-                    flags: &mut flags,
-                    path: None,
-                };
-                e.rollout_baseline(&pol, 1, Some(&seeds), rec).expect("valid")
-            })
+            bench.iter(|| e.rollout_baseline(&pol, 1, Some(&seeds), black_box(rec.record())).expect("valid"))
         });
     }
     g.finish();

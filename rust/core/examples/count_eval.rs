@@ -1,9 +1,9 @@
-//! Fixed work for instruction counting of the batched NFTSM evaluation
+//! Fixed work for instruction counting of the batched NFTSM rollout
 //! (`valgrind --tool=callgrind`, then `callgrind_annotate --inclusive=yes`: the controller is
-//! `eval_policy`'s builds, the env step `run_lanes_simd`'s): `n` envs of the default task, one
+//! `rollout_policy`'s builds, the env step `run_lanes_simd`'s): `n` envs of the default task, one
 //! episode of `steps` steps each, with the given SIMD level (0 portable, 1 AVX2, 2 AVX-512;
 //! valgrind runs AVX2 at most). `cargo run --release --example count_eval -- [n] [steps] [simd]`.
-use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, EVAL_DIM};
+use auv_core::batch::{Autoreset, BatchEnv, RolloutBuffers, SimdLevel};
 use auv_core::control::ControllerParams;
 use auv_core::dynamics::ModelParams;
 use auv_core::parallel::ThreadSetting;
@@ -25,9 +25,11 @@ fn main() {
         return;
     }
     let seeds: Vec<u64> = (0..n as u64).collect();
-    let mut stats = vec![0.0; EVAL_DIM * n];
-    match e.evaluate(&pol, 1, Some(&seeds), &mut stats, None) {
-        Ok(d) => println!("{d} decisions, mean return {}", stats.iter().take(n).sum::<f64>() / n as f64),
+    let Ok(mut rec) = RolloutBuffers::new(n, 1, steps, false) else {
+        return;
+    };
+    match e.rollout_baseline(&pol, 1, Some(&seeds), rec.record()) {
+        Ok(d) => println!("{d} decisions, mean return {}", rec.returns.iter().sum::<f64>() / n as f64),
         Err(err) => println!("{err}"),
     }
 }

@@ -1,12 +1,12 @@
 //! Where the time of the batched NFTSM evaluation goes (medians of repeats, one thread, the
-//! default task): `BatchEnv::evaluate` (one 600-step episode per env), the env step alone
-//! (`step`, same `n` and instruction set) and the controller alone
+//! default task): `BatchEnv::rollout_baseline` (one 600-step episode per env, recorded), the
+//! env step alone (`step`, same `n` and instruction set) and the controller alone
 //! (`BaselinePolicy::act_lanes` over the observation rows, compiled for that set), in
 //! million env-steps (decisions) per second:
 //! `cargo run --release --example prof_eval -- [n] [simd: 0 portable, 1 avx2, 2 avx512] [repeats]`.
 use std::time::Instant;
 
-use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, SoaOut, EVAL_DIM, LANES};
+use auv_core::batch::{Autoreset, BatchEnv, RolloutBuffers, SimdLevel, SoaOut, LANES};
 use auv_core::control::{ControllerMemory, ControllerParams};
 use auv_core::dynamics::ModelParams;
 use auv_core::parallel::ThreadSetting;
@@ -64,19 +64,21 @@ fn main() {
         return;
     }
     let seeds: Vec<u64> = (0..n as u64).collect();
-    let mut stats = vec![0.0; EVAL_DIM * n];
+    let Ok(mut rec) = RolloutBuffers::new(n, 1, t_max, false) else {
+        return;
+    };
     let (mut ev, mut st, mut ct) = (Vec::new(), Vec::new(), Vec::new());
     let (mut obs, mut rew, mut fl, mut inf) =
         (vec![0f32; n * OBS_DIM], vec![0.0; n], vec![false; n * FLAG_DIM], vec![0.0; n * INFO_DIM]);
     let mut sum = 0.0;
     for _ in 0..repeats {
-        // evaluate: n envs x 600 decisions and steps
+        // the rollout: n envs x 600 decisions and steps, recorded
         let t = Instant::now();
-        if e.evaluate(&pol, 1, Some(&seeds), &mut stats, None).is_err() {
+        if e.rollout_baseline(&pol, 1, Some(&seeds), rec.record()).is_err() {
             return;
         }
         ev.push((n * t_max) as f64 / t.elapsed().as_secs_f64() / 1e6);
-        // the env step alone, with the actions the evaluation left
+        // the env step alone, with the actions the rollout left
         let mut out = SoaOut { obs: &mut obs, reward: &mut rew, flags: &mut fl, info: &mut inf };
         if e.reset_all(Some(&seeds), &mut out).is_err() {
             return;
@@ -105,9 +107,9 @@ fn main() {
     }
     let (ev, st, ct) = (median(ev), median(st), median(ct));
     println!("n = {n}, {level:?}, median of {repeats} (M/s; ns per env-step):");
-    println!("  evaluate     {ev:7.2}  {:6.1} ns", 1e3 / ev);
+    println!("  rollout      {ev:7.2}  {:6.1} ns", 1e3 / ev);
     println!("  step alone   {st:7.2}  {:6.1} ns", 1e3 / st);
     println!("  act_lanes    {ct:7.2}  {:6.1} ns", 1e3 / ct);
-    println!("  evaluate - step - act_lanes: {:6.1} ns (bookkeeping)", 1e3 / ev - 1e3 / st - 1e3 / ct);
+    println!("  rollout - step - act_lanes: {:6.1} ns (bookkeeping and record)", 1e3 / ev - 1e3 / st - 1e3 / ct);
     println!("  (checksum {sum:e})");
 }

@@ -65,7 +65,7 @@ mod tests;
 pub use crate::simd::SimdLevel;
 pub use api::BatchEnv;
 pub use buffers::{ColumnOut, SoaBufs, SoaFinalOut, SoaOut};
-pub use rollout::RolloutRecord;
+pub use rollout::{RolloutBuffers, RolloutRecord};
 pub use snapshot::{Snapshot, SNAPSHOT_HEADING_MAX_RAD, SNAPSHOT_POSITION_MAX_M};
 pub use step::LANES;
 

@@ -61,6 +61,62 @@ pub struct RolloutRecord<'a> {
     pub path: Option<&'a mut [f64]>,
 }
 
+/// Owned buffers of a [`RolloutRecord`] for `n` envs of `episodes` episodes of `max_steps`
+/// steps (zeroed; the rollout overwrites them): 24 bytes per episode and step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RolloutBuffers {
+    /// [`RolloutRecord::pos_error`].
+    pub pos_error: Vec<f64>,
+    /// [`RolloutRecord::tau_u`].
+    pub tau_u: Vec<f64>,
+    /// [`RolloutRecord::tau_r`].
+    pub tau_r: Vec<f64>,
+    /// [`RolloutRecord::length`].
+    pub length: Vec<u32>,
+    /// [`RolloutRecord::returns`].
+    pub returns: Vec<f64>,
+    /// [`RolloutRecord::flags`].
+    pub flags: Vec<bool>,
+    /// [`RolloutRecord::path`].
+    pub path: Option<Vec<f64>>,
+}
+
+impl RolloutBuffers {
+    /// # Errors
+    /// [`AuvError::OutOfMemory`] naming the sizes when the buffers cannot be allocated (or
+    /// their size overflows).
+    pub fn new(n: usize, episodes: usize, max_steps: usize, path: bool) -> Result<Self> {
+        let what = format!(
+            "the rollout record of num_envs = {n}, episodes_per_env = {episodes}, max_steps = {max_steps} \
+             (24 bytes per episode and step)"
+        );
+        let rows = n.checked_mul(episodes);
+        let size = |per: usize| rows.and_then(|r| r.checked_mul(per)).unwrap_or(usize::MAX);
+        Ok(RolloutBuffers {
+            pos_error: alloc::try_vec(&what, size(max_steps + 1), 0.0)?,
+            tau_u: alloc::try_vec(&what, size(max_steps), 0.0)?,
+            tau_r: alloc::try_vec(&what, size(max_steps), 0.0)?,
+            length: alloc::try_vec(&what, size(1), 0)?,
+            returns: alloc::try_vec(&what, size(1), 0.0)?,
+            flags: alloc::try_vec(&what, size(FLAG_DIM), false)?,
+            path: if path { Some(alloc::try_vec(&what, (max_steps + 1) * 2, 0.0)?) } else { None },
+        })
+    }
+
+    /// The record the rollout writes into.
+    pub fn record(&mut self) -> RolloutRecord<'_> {
+        RolloutRecord {
+            pos_error: &mut self.pos_error,
+            tau_u: &mut self.tau_u,
+            tau_r: &mut self.tau_r,
+            length: &mut self.length,
+            returns: &mut self.returns,
+            flags: &mut self.flags,
+            path: self.path.as_deref_mut(),
+        }
+    }
+}
+
 impl BatchEnv {
     /// Runs `policy` (NFTSM or NTSMC) on every env for `episodes_per_env` episodes each,
     /// entirely in Rust, and records every step into `record` (see [`RolloutRecord`]). At

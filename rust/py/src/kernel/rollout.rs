@@ -2,7 +2,7 @@
 //! released, returning the per-step record (no metric: Python computes them from it).
 
 use auv_core::alloc;
-use auv_core::batch::RolloutRecord;
+use auv_core::batch::RolloutBuffers;
 use auv_core::control::ControllerParams;
 use auv_core::dynamics::ModelParams;
 use auv_core::policy::BaselinePolicy;
@@ -47,8 +47,7 @@ impl Kernel {
         let k = self.env.max_steps() as usize;
         let sizes = format!("num_envs = {n}, episodes_per_env = {e}, max_steps = {k}");
         let rows = n.checked_mul(e);
-        let steps = rows.and_then(|r| r.checked_mul(k + 1));
-        let Some((rows, steps)) = rows.zip(steps) else {
+        let Some((rows, steps)) = rows.zip(rows.and_then(|r| r.checked_mul(k + 1))) else {
             return Err(PyValueError::new_err(format!("{sizes}: the record would not fit in memory")));
         };
         // three float64 arrays of about `steps` values, and the per-episode ones; refused before
@@ -56,29 +55,15 @@ impl Kernel {
         let what = format!("the record of rollout_baseline ({sizes}: 24 bytes per episode and step)");
         let bytes = alloc::bytes_of(3 * steps as u128 + 2 * rows as u128, 8) + (rows * (4 + FLAG_DIM)) as u128;
         alloc::check_budget(&what, bytes).map_err(PyAuvError)?;
-        let mut pos_error = alloc::try_vec(&what, rows * (k + 1), 0.0).map_err(PyAuvError)?;
-        let mut tau_u = alloc::try_vec(&what, rows * k, 0.0).map_err(PyAuvError)?;
-        let mut tau_r = alloc::try_vec(&what, rows * k, 0.0).map_err(PyAuvError)?;
-        let mut length = alloc::try_vec(&what, rows, 0u32).map_err(PyAuvError)?;
-        let mut returns = alloc::try_vec(&what, rows, 0.0).map_err(PyAuvError)?;
-        let mut flags = alloc::try_vec(&what, rows * FLAG_DIM, false).map_err(PyAuvError)?;
-        let mut path = if record_path { Some(vec![0.0; (k + 1) * 2]) } else { None };
+        let mut rec = RolloutBuffers::new(n, e, k, record_path).map_err(PyAuvError)?;
         let env = &mut self.env;
         let signals = SignalCheck::new();
         let check = || signals.check();
         let r = py.detach(|| {
-            let rec = RolloutRecord {
-                pos_error: &mut pos_error,
-                tau_u: &mut tau_u,
-                tau_r: &mut tau_r,
-                length: &mut length,
-                returns: &mut returns,
-                flags: &mut flags,
-                path: path.as_deref_mut(),
-            };
-            env.rollout_baseline_interruptible(&policy, episodes_per_env, seeds.as_deref(), rec, Some(&check))
+            env.rollout_baseline_interruptible(&policy, episodes_per_env, seeds.as_deref(), rec.record(), Some(&check))
         });
         let decisions = signals.result(r)?;
+        let RolloutBuffers { pos_error, tau_u, tau_r, length, returns, flags, path } = rec;
         // the arrays take the vectors (no copy); each flag is a view of one (FLAG_DIM, n, E) array
         let dict = PyDict::new(py);
         dict.set_item("pos_error", PyArray1::from_vec(py, pos_error).reshape([n, e, k + 1])?)?;
