@@ -11,7 +11,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use auv_core::batch::{Autoreset, BatchEnv, SoaFinalOut, SoaOut, EVAL_DIM};
+use auv_core::batch::{Autoreset, BatchEnv, RolloutBuffers, SoaFinalOut, SoaOut};
 use auv_core::control::ControllerParams;
 use auv_core::disturbances::{DisturbanceSpec, RandomizationConfig};
 use auv_core::dynamics::ModelParams;
@@ -123,7 +123,7 @@ fn main() {
     stepping_resetting_and_autoresetting_allocate_nothing(busy_dr_cfg());
     // task version 2: the random references drawn into the bank in place
     stepping_resetting_and_autoresetting_allocate_nothing(TaskConfig { numerics: Numerics::Portable, ..busy_cfg() });
-    evaluation_allocates_per_call_not_per_step();
+    rollout_allocates_per_call_not_per_step();
     parallel_steps_allocate_nothing();
     println!("no_allocation_per_step: ok");
 }
@@ -164,8 +164,9 @@ fn stepping_resetting_and_autoresetting_allocate_nothing(cfg: TaskConfig) {
     }
 }
 
-fn evaluation_allocates_per_call_not_per_step() {
-    // the evaluation allocates its buffers once per call, however many steps it runs
+fn rollout_allocates_per_call_not_per_step() {
+    // the rollout allocates its buffers once per call, however many steps it runs (the record
+    // is the caller's)
     let n = 64;
     let policy = |cfg: &TaskConfig| {
         BaselinePolicy::new(ControllerParams::PAPER_CASE2, &ModelParams::PAPER, cfg.limits, cfg.dt_s).unwrap()
@@ -174,10 +175,11 @@ fn evaluation_allocates_per_call_not_per_step() {
     for horizon_s in [1.0, 10.0] {
         let cfg = TaskConfig { horizon_s, lost_track_m: 100.0, ..TaskConfig::default() };
         let pol = policy(&cfg);
+        let k = cfg.max_steps() as usize;
         let mut e = BatchEnv::with_threads(cfg, n, Autoreset::Disabled, ThreadSetting::Fixed(1)).unwrap();
-        let mut stats = vec![0.0; EVAL_DIM * n * 2];
+        let mut rec = RolloutBuffers::new(n, 2, k, false).unwrap();
         per_call.push(count(|| {
-            e.evaluate(&pol, 2, None, &mut stats, None).unwrap();
+            e.rollout_baseline(&pol, 2, None, rec.record()).unwrap();
         }));
     }
     assert_eq!(per_call[0], per_call[1], "allocations grow with the number of steps: {per_call:?}");
