@@ -237,14 +237,16 @@ def test_losing_the_worker_node_mid_run_gives_the_same_results(cluster) -> None:
     c, worker = cluster
     factors = [parse_factor("disturbance=0:1.5:4"), parse_factor("noise_scale=0,1")]
     policies = ["ntsmc", "random"]
-    local = sweep(policies, factors, episodes=4, progress=False)
+    # 12 episodes per point, one per task: the baselines' episodes run in one Rust call each
+    # (Kernel.rollout_baseline), so it takes this many tasks for the run to outlast the node
+    local = sweep(policies, factors, episodes=12, progress=False)
     worker_id = worker.node_id
     b = _backend(per_task=1)
     out: dict = {}
 
     def run() -> None:
         try:
-            out["study"] = sweep(policies, factors, episodes=4, progress=False, backend=b)
+            out["study"] = sweep(policies, factors, episodes=12, progress=False, backend=b)
         except BaseException as e:  # pragma: no cover - reported below
             out["error"] = e
 
@@ -258,7 +260,7 @@ def test_losing_the_worker_node_mid_run_gives_the_same_results(cluster) -> None:
     th.join(timeout=300)
     assert not th.is_alive()
     assert "error" not in out, out.get("error")
-    total = 8 * 3 * 4  # 8 grid points (the nominal one among them) x (reference + 2 policies) x 4 episodes
+    total = 8 * 3 * 12  # 8 grid points (the nominal one among them) x (reference + 2 policies) x 12 episodes
     assert len(b.tasks) == total > done_before  # the run went on after the node was lost
     assert any(t.node_id == worker_id for t in b.tasks[:done_before])
     assert json.dumps(out["study"]) == json.dumps(local)
