@@ -236,7 +236,7 @@ def baseline_rollout(cfg: dict[str, Any], seeds: list[int], params: dict[str, fl
     :func:`auv_gym.controllers.controller_params` gives them; ``nominal``: the controller's
     model, default the paper's) with the whole closed loop in one Rust call
     (``Kernel.rollout_baseline``): the controller acts on the observation and its float32
-    action steps the env, exactly as :meth:`auv_gym.controllers.NFTSM.predict` does in the
+    action steps the env, exactly as :meth:`auv_gym.controllers.SlidingModeController.predict` does in the
     Python loop, so the record is the same bit for bit (a test holds them equal)."""
     n = len(seeds)
     kernel = _core.Kernel(cfg, n, "disabled")

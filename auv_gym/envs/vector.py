@@ -407,7 +407,7 @@ class TrackingVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         den_min``) as a dict or JSON. ``nominal``: the controller's model (``ModelParams``
         fields), default the paper's. ``seed``: as for :meth:`reset`; episode ``e`` of sub-env
         ``i`` is then the ``e``-th episode a single env reset with ``seed + i`` would play, the
-        controller's float32 action stepping it (as :meth:`auv_gym.controllers.NFTSM.predict`
+        controller's float32 action stepping it (as :meth:`auv_gym.controllers.SlidingModeController.predict`
         gives it). ``settle_s``, ``eps_m``, ``success_bound_m``: as for a benchmark scenario
         (:class:`auv_gym.benchmark.Scenario`; the defaults are its defaults).
 
