@@ -82,9 +82,9 @@ def test_an_unknown_gain_is_named_with_the_allowed_ones() -> None:
 def test_the_evaluation_names_range_errors_under_its_argument_too() -> None:
     k = _core.Kernel(build_config(horizon_s=0.5), 2)
     with pytest.raises(ValueError, match=r"^invalid params\.k1 = -1: must be finite and in \(0, 1000000\]$"):
-        k.evaluate_baseline({**P, "k1": -1.0})
+        k.rollout_baseline({**P, "k1": -1.0})
     with pytest.raises(ValueError, match=r"^invalid nominal\.m_kg = -3: "):
-        k.evaluate_baseline(P, nominal={**PARAMS_PRESETS["paper"], "m_kg": -3.0})
+        k.rollout_baseline(P, nominal={**PARAMS_PRESETS["paper"], "m_kg": -3.0})
 
 
 def test_numpy_scalars_cross_as_the_floats_they_hold() -> None:
