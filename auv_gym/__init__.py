@@ -17,7 +17,7 @@
   random reference, the random start and the randomisation (``numerics="portable"``: the same
   bits on every platform; faster random references);
 - ``-v3`` of each: the ``-v2`` task with the integral observation (31 components: the integral
-  of the body-frame error and the previous error appended, :data:`INT_NAMES`), for policies
+  of the body-frame error and the previous error appended, :data:`auv_gym.INT_NAMES`), for policies
   that remove a steady offset.
 
 The benchmark suite is the same for every version; each policy reads the observation width
