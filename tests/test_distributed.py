@@ -198,7 +198,7 @@ def test_an_interrupted_sweep_resumes_and_bench_scores_its_best_agent(cluster, t
     from auv_gym.distributed.sweep import example_path
 
     f = tmp_path / "tiny.toml"
-    f.write_text(example_path("tiny").read_text().replace("timesteps = 256", "timesteps = 640"))
+    f.write_text(example_path("tiny").read_text().replace("timesteps = 256", "timesteps = 1280"))
     out = tmp_path / "sweep"
     cmd = [sys.executable, "-m", "auv_gym.cli", "sweep", str(f), "--out", str(out), "--no-plots",
            "--ray-address", cluster[0].address]
@@ -219,13 +219,16 @@ def test_an_interrupted_sweep_resumes_and_bench_scores_its_best_agent(cluster, t
     summary = json.loads((out / "results.json").read_text())
     assert summary["resumed"] is True
     assert len(summary["rows"]) == 2
-    assert all(r["timesteps"] == 640 for r in summary["rows"])
+    assert all(r["timesteps"] == 1280 for r in summary["rows"])
     assert any(r["resumed"] for r in summary["rows"])  # a trial went on from its checkpoint
     best = out / "best"
     assert {p.name for p in best.iterdir()} >= {"model.zip", "vecnormalize.pkl", "run.json", "evaluations.csv"}
     evals = (best / "evaluations.csv").read_text().splitlines()[1:]
-    assert [int(r.split(",")[0]) for r in evals] == [128, 256, 384, 512, 640]
-    assert main(["bench", "--policy", str(best / "model.zip"), "--scenarios", "circle_calm", "--episodes", "1",
+    assert [int(r.split(",")[0]) for r in evals] == [128 * k for k in range(1, 11)]
+    # the trials start from the default training config (version 2), which evaluates on the
+    # validation suite
+    assert main(["bench", "--policy", str(best / "model.zip"), "--suite", "v0-validation",
+                 "--scenarios", "circle_calm", "--episodes", "1",
                  "--no-plots", "--no-progress", "--out", str(tmp_path / "bench")]) == 0
     capsys.readouterr()
     res = json.loads((tmp_path / "bench" / "results.json").read_text())

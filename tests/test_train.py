@@ -177,13 +177,15 @@ def test_periodic_evaluation_on_validation_seeds_records_the_training_time(tmp_p
     cfg = tmp_path / "ppo.toml"
     text = (Path(train_mod.__file__).parent / "configs" / "ppo.toml").read_text()
     head, _, _ = text.partition("[eval]")
-    cfg.write_text(head + '[eval]\nsuite = "v0-validation"\nevery_steps = 2048\nepisodes = 1\n'
+    cfg.write_text(head + '[eval]\nsuite = "v0-validation"\nevery_steps = 4096\nepisodes = 1\n'
                    'scenarios = ["paper_line", "random_calm"]\n')
-    rec = train("ppo", None, 4096, seed=0, out=tmp_path / "r", config=cfg, progress=False, tensorboard=False)
+    # PPO collects 4096 transitions, then updates: the evaluations come before and after the
+    # first update
+    rec = train("ppo", None, 8192, seed=0, out=tmp_path / "r", config=cfg, progress=False, tensorboard=False)
     lines = (tmp_path / "r" / "evaluations.csv").read_text().splitlines()
     assert lines[0] == "timesteps,heldout_score,heldout_rms_error_m,wall_time_s,suite"
     rows = [line.split(",") for line in lines[1:]]
-    assert [int(r[0]) for r in rows] == [2048, 4096] and all(r[4] == "v0-validation" for r in rows)
+    assert [int(r[0]) for r in rows] == [4096, 8192] and all(r[4] == "v0-validation" for r in rows)
     # the training time so far, the evaluations' own time left out
     walls = [float(r[3]) for r in rows]
     assert 0 < walls[0] < walls[1] <= rec["wall_time_s"] and all(math.isfinite(float(r[1])) for r in rows)
