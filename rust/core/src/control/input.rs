@@ -37,7 +37,7 @@ impl ControllerInput {
     /// (`x_e = x - x_d`, `y_e = y - y_d`, eqs. 7-8).
     #[inline]
     pub fn from_state(s: &State, r: &RefPoint) -> Self {
-        let (sin_psi, cos_psi) = s.psi.sin_cos();
+        let (sin_psi, cos_psi) = crate::fastmath::sin_cos(s.psi);
         ControllerInput {
             x_e: s.x - r.p[0],
             y_e: s.y - r.p[1],

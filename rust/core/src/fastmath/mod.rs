@@ -19,8 +19,9 @@
 //!   approximation of `exp(r)` (< 1 ulp), and the scale `2^k` built from its bits.
 //!
 //! Arguments outside the fast range (`|x| > SIN_COS_FAST_MAX`, `x` outside [`EXP_FAST_MIN`,
-//! [`EXP_FAST_MAX`]] or non-finite) go to `std` in the checked functions [`sin_cos`] and
-//! [`exp`]; batched callers run the `*_fast` kernel, record [`sin_cos_in_range`] /
+//! [`EXP_FAST_MAX`]] or non-finite) go to the pure-Rust `libm` crate in the checked functions
+//! [`sin_cos`] and [`exp`] (not to the platform's `std`, so that no result depends on the C
+//! library); batched callers run the `*_fast` kernel, record [`sin_cos_in_range`] /
 //! [`exp_in_range`] and redo the rare out-of-range elements with the checked function, so
 //! every element always equals the checked function.
 //!
@@ -28,7 +29,7 @@
 //!   `exp(a ln x)` with `a ln x` formed as a double-double and the `exp` kernel taking it
 //!   (within 1.5 ulp); `tanh` and `sech²` come from one fdlibm `expm1` reduction
 //!   ([`tanh_sech2`], within 2.5 and 4 ulp). `tanh_sech2` is total (selects only); `pow` and
-//!   `ln` have a fast range ([`pow_in_range`], [`ln_in_range`]) with `std` beyond, as above.
+//!   `ln` have a fast range ([`pow_in_range`], [`ln_in_range`]) with `libm` beyond, as above.
 //!
 //! Constants are given by their bit patterns, as printed in fdlibm. Source: Sun Microsystems
 //! fdlibm 5.3 (`e_rem_pio2.c`, `k_sin.c`, `k_cos.c`, `e_exp.c`, `e_log.c`, `s_expm1.c`), as
@@ -142,7 +143,7 @@ pub fn sin_cos_in_range(x: f64) -> bool {
     x.abs() <= SIN_COS_FAST_MAX
 }
 
-/// `(sin x, cos x)` for every `x`: [`sin_cos_fast`] in its range, `std` beyond (and for
+/// `(sin x, cos x)` for every `x`: [`sin_cos_fast`] in its range, `libm` beyond (and for
 /// non-finite `x`, giving NaN). Accurate to < 1 ulp.
 ///
 /// ```
@@ -156,7 +157,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     if sin_cos_in_range(x) {
         sin_cos_fast(x)
     } else {
-        x.sin_cos()
+        libm::sincos(x)
     }
 }
 
@@ -184,7 +185,7 @@ pub fn exp_in_range(x: f64) -> bool {
     (EXP_FAST_MIN..=EXP_FAST_MAX).contains(&x)
 }
 
-/// `exp x` for every `x`: [`exp_fast`] in its range, `std` beyond. Accurate to < 1 ulp.
+/// `exp x` for every `x`: [`exp_fast`] in its range, `libm` beyond. Accurate to < 1 ulp.
 ///
 /// ```
 /// use approx::assert_relative_eq;
@@ -195,7 +196,7 @@ pub fn exp(x: f64) -> f64 {
     if exp_in_range(x) {
         exp_fast(x)
     } else {
-        x.exp()
+        libm::exp(x)
     }
 }
 
@@ -315,14 +316,14 @@ pub fn ln_fast(x: f64) -> f64 {
     ln_dd_fast(x).0
 }
 
-/// `ln x` for every `x`: [`ln_fast`] in its range, `std` beyond (0 gives `-inf`, a
+/// `ln x` for every `x`: [`ln_fast`] in its range, `libm` beyond (0 gives `-inf`, a
 /// subnormal its logarithm, a negative number or NaN gives NaN).
 #[inline]
 pub fn ln(x: f64) -> f64 {
     if ln_in_range(x) {
         ln_fast(x)
     } else {
-        x.ln()
+        libm::log(x)
     }
 }
 
@@ -390,8 +391,8 @@ pub fn pow_in_range(x: f64, a: f64) -> bool {
     a > 0.0 && a <= 1020.0 && (x == 0.0 || exp_ok)
 }
 
-/// `x^a` for every `x >= 0`, `a > 0`: [`pow_fast`] in its range, `std`'s `powf` beyond
-/// (subnormal or huge `x`, infinity, NaN). Within 1.5 ulp ([`pow_fast`]; `std` beyond).
+/// `x^a` for every `x >= 0`, `a > 0`: [`pow_fast`] in its range, `libm::pow` beyond
+/// (subnormal or huge `x`, infinity, NaN). Within 1.5 ulp ([`pow_fast`]; `libm` beyond, < 1 ulp).
 ///
 /// ```
 /// use approx::assert_relative_eq;
@@ -402,7 +403,7 @@ pub fn pow(x: f64, a: f64) -> f64 {
     if pow_in_range(x, a) {
         pow_fast(x, a)
     } else {
-        x.powf(a)
+        libm::pow(x, a)
     }
 }
 

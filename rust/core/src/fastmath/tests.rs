@@ -53,7 +53,9 @@ fn sin_cos_near_multiples_of_pi_over_two_and_special_values() {
     let (s, c) = sin_cos(f64::INFINITY);
     assert!(s.is_nan() && c.is_nan());
     for x in [2e6, -3.3e8, 1e300] {
-        assert_eq!(sin_cos(x), x.sin_cos());
+        // beyond the fast range: libm, within 1 ulp of the platform's
+        assert_eq!(sin_cos(x), libm::sincos(x));
+        assert!(ulps(sin_cos(x).0, x.sin()) <= 1 && ulps(sin_cos(x).1, x.cos()) <= 1, "{x:e}");
         assert!(!sin_cos_in_range(x));
     }
 }
@@ -71,7 +73,8 @@ fn exp_within_one_ulp_of_std() {
     assert!(worst <= 1, "worst {worst} ulp");
     assert_eq!(exp_fast(0.0), 1.0);
     for x in [-745.2, -720.0, -708.5, 709.5, 800.0, f64::NEG_INFINITY, f64::INFINITY] {
-        assert_eq!(exp(x).to_bits(), x.exp().to_bits(), "{x}");
+        assert_eq!(exp(x).to_bits(), libm::exp(x).to_bits(), "{x}");
+        assert!(ulps(exp(x), x.exp()) <= 1, "{x}");
     }
     assert!(exp(f64::NAN).is_nan());
 }
@@ -100,10 +103,11 @@ fn ln_within_one_ulp_of_std() {
     assert_eq!(ln_fast(1.0).to_bits(), 0);
     assert_eq!(ln_fast(f64::MIN_POSITIVE), f64::MIN_POSITIVE.ln());
     assert_eq!(ln_fast(f64::MAX), f64::MAX.ln());
-    // outside the fast range: std
+    // outside the fast range: libm (the same values as the platform's here)
     for x in [0.0, -0.0, 5e-324, 1e-310, -1.0, f64::INFINITY] {
         assert!(!ln_in_range(x));
-        assert_eq!(ln(x).to_bits(), x.ln().to_bits(), "{x:e}");
+        assert_eq!(ln(x).to_bits(), libm::log(x).to_bits(), "{x:e}");
+        assert!(ln(x).is_nan() == x.ln().is_nan() && (ln(x).is_nan() || ulps(ln(x), x.ln()) <= 1), "{x:e}");
     }
     assert!(ln(f64::NAN).is_nan() && !ln_in_range(f64::NAN));
 }
@@ -140,10 +144,12 @@ fn pow_within_two_ulp_of_std() {
         assert_eq!(pow(0.0, a).to_bits(), 0);
         assert_eq!(pow(-0.0, a).to_bits(), 0);
         assert!(pow_in_range(0.0, a));
-        // subnormal, non-finite or negative bases: std
+        // subnormal, non-finite or negative bases: libm, within 1 ulp of the platform's
         for x in [5e-324, 2.2e-310, f64::INFINITY, -1.0, -1e-300] {
             assert!(!pow_in_range(x, a), "{x:e} {a}");
-            assert_eq!(pow(x, a).to_bits(), x.powf(a).to_bits(), "{x:e} {a}");
+            assert_eq!(pow(x, a).to_bits(), libm::pow(x, a).to_bits(), "{x:e} {a}");
+            let (p, q) = (pow(x, a), x.powf(a));
+            assert!(p.is_nan() == q.is_nan() && (p.is_nan() || ulps(p, q) <= 1), "{x:e} {a}");
         }
         // huge or tiny normal bases: fast exactly when |a ln x| stays below 707
         for x in [1e-300, f64::MIN_POSITIVE, 1e300, f64::MAX] {

@@ -177,7 +177,7 @@ impl Lawnmower {
     /// at the roots of its derivative.
     pub fn bounds(&self) -> DerivBounds {
         let (v, d, tt) = (self.speed_m_s.abs(), self.spacing_m.abs(), self.turn_duration_s.abs());
-        let (sn, cs) = self.direction_rad.sin_cos();
+        let (sn, cs) = libm::sincos(self.direction_rad);
         let tri = |a: f64, b: f64| (cs.abs() * a + sn.abs() * b).max(sn.abs() * a + cs.abs() * b);
         let (a1, b1) = (v, G1_MAX * d / tt);
         let (a2, b2) = (F2_MAX * v / tt, G2_MAX * d / (tt * tt));

@@ -66,7 +66,7 @@ impl Lemniscate {
         check_range("trajectory.cy_m", self.cy_m, -1e6, 1e6)?;
         check_range_open_lo("trajectory.half_width_m", self.half_width_m, 0.0, 1e4)?;
         check_range_open_lo("trajectory.height_m", self.height_m, 0.0, 1e4)?;
-        let peak = self.half_width_m.hypot(self.height_m);
+        let peak = libm::hypot(self.half_width_m, self.height_m);
         check_range("trajectory.omega_rad_s", self.omega_rad_s, -10.0 / peak, 10.0 / peak)?;
         check_range("trajectory.phase_rad", self.phase_rad, -100.0, 100.0)
     }

@@ -186,14 +186,14 @@ impl RandomSmooth {
     pub fn speed_range_m_s(&self) -> (f64, f64) {
         let ([x1, ..], [y1, ..]) = self.sums();
         let v = self.speed_m_s;
-        (v - x1, (v.abs() + x1).hypot(y1))
+        (v - x1, libm::hypot(v.abs() + x1, y1))
     }
 
     /// Guaranteed bound on the acceleration norm, `|a| <= √(S2x² + S2y²)` [m/s²], with
     /// `S2 = Σ |a_k| ω_k²` per axis.
     pub fn accel_bound_m_s2(&self) -> f64 {
         let ([_, x2, _], [_, y2, _]) = self.sums();
-        x2.hypot(y2)
+        libm::hypot(x2, y2)
     }
 
     /// Guaranteed bound on the curvature, `κ = |v × a| / |v|³ <= |a|_max / |v|_min²` [1/m];
@@ -212,8 +212,9 @@ impl RandomSmooth {
     /// `max_i(|e_i| A + |n_i| B)` and `√(A² + B²)`.
     pub fn bounds(&self) -> DerivBounds {
         let ([x1, x2, x3], [y1, y2, y3]) = self.sums();
-        let (sn, cs) = self.direction_rad.sin_cos();
-        let comp = |a: f64, b: f64| (cs.abs() * a + sn.abs() * b).max(sn.abs() * a + cs.abs() * b).min(a.hypot(b));
+        let (sn, cs) = libm::sincos(self.direction_rad);
+        let comp =
+            |a: f64, b: f64| (cs.abs() * a + sn.abs() * b).max(sn.abs() * a + cs.abs() * b).min(libm::hypot(a, b));
         DerivBounds { vel: comp(self.speed_m_s.abs() + x1, y1), acc: comp(x2, y2), jerk: comp(x3, y3) }
     }
 
