@@ -388,6 +388,7 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
     }
     // pass 2c: errors, reward, flags, observation
     let mut reward = [0.0; W];
+    let mut rw_base = [0.0; W];
     let mut x_e = [0.0; W];
     let mut y_e = [0.0; W];
     let mut pe = [0.0; W];
@@ -442,7 +443,9 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
         let gv = task::ground_velocity(&s, sn, cs, &w);
         let a = [au[k], ar[k]];
         let hv = task::heading_vector(&weights, gv, sn, cs);
-        let rw = task::reward_with(&weights, e, hv, &q, a, [pau[k], par[k]], |z| M::exp(z, &mut bad));
+        // the fine term (w_fine > 0) is added in a loop of its own below
+        let rw = task::reward_base_with(&weights, e, hv, &q, a, [pau[k], par[k]], |z| M::exp(z, &mut bad));
+        rw_base[k] = rw;
         reward[k] = blend(d, reward_lo, rw);
         term[k] = d | lo;
         trunc[k] = steps1[k] >= max_steps;
@@ -459,6 +462,12 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
         };
         for (col, val) in obs.iter_mut().zip(ov) {
             col[k] = val;
+        }
+    }
+    if weights.w_fine > 0.0 {
+        for k in 0..W {
+            let rw = task::reward_add_fine(&weights, rw_base[k], pe[k], |z| M::exp(z, &mut bad));
+            reward[k] = blend(div[k], reward_lo, rw);
         }
     }
     if bad {
@@ -511,23 +520,6 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
             }
         }
     }
-    // the integral observation: the error integral and the previous error, from the observed
-    // body-frame error (after the noise, as the policy sees it)
-    let mut ints = [[0f32; W]; INT_DIM];
-    if p.int {
-        let [es, ew] = task::OBS_E_BODY.map(|c| obs[c]);
-        for k in 0..m {
-            let e = [f64::from(es[k]), f64::from(ew[k])];
-            let i0 = [l.st.int_s[o + k], l.st.int_w[o + k]];
-            let i1 = task::integral_step(i0, e, p.dt);
-            let prev = [l.st.prev_e_s[o + k], l.st.prev_e_w[o + k]];
-            for (col, v) in ints.iter_mut().zip([i1[0], i1[1], prev[0], prev[1]]) {
-                col[k] = v as f32;
-            }
-            (l.st.int_s[o + k], l.st.int_w[o + k]) = (i1[0], i1[1]);
-            (l.st.prev_e_s[o + k], l.st.prev_e_w[o + k]) = (e[0], e[1]);
-        }
-    }
     // outputs: reward, flags and infos are columns
     store(l.reward, &reward, o, m);
     let [f_term, f_trunc, f_div, f_lost] = &mut l.flags;
@@ -553,13 +545,7 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
         }
     }
     if p.int {
-        let c0 = OBS_DIM + EXT_DIM;
-        for k in 0..m {
-            let row = &mut l.obs[(o + k) * od + c0..(o + k) * od + c0 + INT_DIM];
-            for (x, col) in row.iter_mut().zip(&ints) {
-                *x = col[k];
-            }
-        }
+        integral_obs(p.dt, &obs, l, o, m);
     }
     if DR {
         for i in o..o + m {
@@ -632,6 +618,31 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
         }
     }
     false
+}
+
+/// The integral observation of a chunk (task version 3): the error integral and the previous
+/// error, from the observed body-frame error `obs` (after the noise, as the policy sees it),
+/// advanced in the state and written after the extended components of each env's row. Out of
+/// line and behind its switch, so that the chunks of the other versions compile as if it did
+/// not exist (inlined, its stores through the lane views cost the fixed-reference step about
+/// 5 instructions per env-step of reloaded slice pointers, callgrind, AVX2).
+#[inline(never)]
+pub(super) fn integral_obs<const W: usize>(dt: f64, obs: &[[f32; W]; OBS_DIM], l: &mut Lanes<'_>, o: usize, m: usize) {
+    let [es, ew] = task::OBS_E_BODY.map(|c| obs[c]);
+    let od = l.od;
+    let c0 = OBS_DIM + EXT_DIM;
+    for k in 0..m {
+        let e = [f64::from(es[k]), f64::from(ew[k])];
+        let i0 = [l.st.int_s[o + k], l.st.int_w[o + k]];
+        let i1 = task::integral_step(i0, e, dt);
+        let prev = [l.st.prev_e_s[o + k], l.st.prev_e_w[o + k]];
+        let row = &mut l.obs[(o + k) * od + c0..(o + k) * od + c0 + INT_DIM];
+        for (x, v) in row.iter_mut().zip([i1[0], i1[1], prev[0], prev[1]]) {
+            *x = v as f32;
+        }
+        (l.st.int_s[o + k], l.st.int_w[o + k]) = (i1[0], i1[1]);
+        (l.st.prev_e_s[o + k], l.st.prev_e_w[o + k]) = (e[0], e[1]);
+    }
 }
 
 /// What the randomisation contributes to one step of a chunk, computed lane by lane before

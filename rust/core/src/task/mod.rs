@@ -207,6 +207,28 @@ pub fn reward_with(
     prev_a: [f64; 2],
     mut exp: impl FnMut(f64) -> f64,
 ) -> f64 {
+    let r = reward_base_with(w, pos_err, heading_dir, rf, a, prev_a, &mut exp);
+    if w.w_fine > 0.0 {
+        reward_add_fine(w, r, pos_err, exp)
+    } else {
+        r
+    }
+}
+
+/// [`reward_with`] without the fine tracking term: the whole reward when `w_fine` is 0. The
+/// batch computes it lane by lane and adds the fine term ([`reward_add_fine`]) in a second
+/// loop only when `w_fine > 0`, so that a chunk of the common case has no conditional
+/// exponential in its loop (the same operations in the same order: the same bits).
+#[inline(always)]
+pub fn reward_base_with(
+    w: &RewardWeights,
+    pos_err: f64,
+    heading_dir: [f64; 2],
+    rf: &RefPoint,
+    a: [f64; 2],
+    prev_a: [f64; 2],
+    mut exp: impl FnMut(f64) -> f64,
+) -> f64 {
     let track = exp(-pos_err / w.track_scale_m);
     let g = heading_dir;
     let dot = g[0] * rf.v[0] + g[1] * rf.v[1];
@@ -215,12 +237,14 @@ pub fn reward_with(
     let effort = 0.5 * (a[0] * a[0] + a[1] * a[1]);
     let (du, dr) = (a[0] - prev_a[0], a[1] - prev_a[1]);
     let smooth = 0.125 * (du * du + dr * dr);
-    let r = w.w_track * track + w.w_heading * 0.5 * (1.0 + cos_dchi) - w.w_effort * effort - w.w_smooth * smooth;
-    if w.w_fine > 0.0 {
-        r + w.w_fine * exp(-pos_err / w.fine_scale_m)
-    } else {
-        r
-    }
+    w.w_track * track + w.w_heading * 0.5 * (1.0 + cos_dchi) - w.w_effort * effort - w.w_smooth * smooth
+}
+
+/// The fine tracking term added to the reward `r` of [`reward_base_with`]:
+/// `r + w_fine exp(-|e| / fine_scale_m)`.
+#[inline(always)]
+pub fn reward_add_fine(w: &RewardWeights, r: f64, pos_err: f64, mut exp: impl FnMut(f64) -> f64) -> f64 {
+    r + w.w_fine * exp(-pos_err / w.fine_scale_m)
 }
 
 /// The extended observation's components ([`EXT_NAMES`]) for position error `(x_e, y_e)`,
@@ -301,6 +325,25 @@ mod tests {
             assert!((b - a - want).abs() <= 1e-15, "e = {e}: {} vs {want}", b - a);
         }
         assert_eq!(on.bounds().1, off.bounds().1 + 0.5);
+    }
+
+    #[test]
+    fn the_batch_split_of_the_reward_is_the_reward_bit_for_bit() {
+        // the batch computes reward_base_with lane by lane and adds the fine term in a loop of
+        // its own: the same bits as reward_with for either setting of w_fine
+        let mut rng = EnvRng::new(3);
+        let exp = crate::fastmath::exp;
+        for w in [RewardWeights::default(), RewardWeights { w_fine: 0.5, fine_scale_m: 0.05, ..Default::default() }] {
+            for _ in 0..200 {
+                let e = rng.uniform(0.0, 0.3);
+                let rf = RefPoint { v: [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)], ..RefPoint::default() };
+                let (g, a, pa) = ([rng.uniform(-1.0, 1.0), 0.2], [rng.uniform(-1.0, 1.0), 0.3], [0.1, -0.4]);
+                let base = reward_base_with(&w, e, g, &rf, a, pa, exp);
+                let split = if w.w_fine > 0.0 { reward_add_fine(&w, base, e, exp) } else { base };
+                assert_eq!(split.to_bits(), reward_with(&w, e, g, &rf, a, pa, exp).to_bits());
+                assert_eq!(w.w_fine > 0.0, split != base);
+            }
+        }
     }
 
     #[test]
