@@ -4,8 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # The -v0 and -v1 agents were trained with config version 1 (then auv_gym/configs/ppo.toml and
-# sac.toml, now ppo_v1.toml and sac_v1.toml); the -v3 agents with version 2 (ppo.toml). No SAC
-# agent on -v3 yet: sac.toml version 2 is untested at length (baselines/README.md).
+# sac.toml, now ppo_v1.toml and sac_v1.toml); the -v3 agents with version 2 (ppo.toml, sac.toml).
 PPO1=auv_gym/configs/ppo_v1.toml
 SAC1=auv_gym/configs/sac_v1.toml
 for seed in 0 1 2; do
@@ -25,3 +24,8 @@ for seed in 0 1 2; do
   auv-gym train --algo ppo --env auv_gym/RandomTracking-v3 --timesteps 2000000 --seed "$seed" --out "auv_gym/agents/ppo_v3_seed$seed" --no-progress
 done
 auv-gym train --algo ppo --env auv_gym/RandomTrackingDR-v3 --timesteps 2000000 --seed 0 --out auv_gym/agents/ppo_dr_v3_seed0 --no-progress
+auv-gym train --algo sac --env auv_gym/RandomTracking-v3 --timesteps 1000000 --seed 0 --out auv_gym/agents/sac_v3_seed0 --no-progress
+# issue 17, second round: ppo_fast.toml on a wider training family, 5 M steps
+for seed in 0 1 2; do
+  auv-gym train --algo ppo --config auv_gym/configs/ppo_wide.toml --timesteps 5000000 --seed "$seed" --out "auv_gym/agents/ppo_wide_v3_seed$seed" --no-progress
+done

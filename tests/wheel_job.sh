@@ -83,6 +83,7 @@ for a in agents:
         assert f"auv_gym/agents/{a}/{f}" in names, f"{a}/{f} missing from the wheel"
 for f in ("auv_gym/agents/__init__.py", "auv_gym/configs/ppo.toml", "auv_gym/configs/sac.toml",
           "auv_gym/configs/ppo_v1.toml", "auv_gym/configs/sac_v1.toml", "auv_gym/configs/ppo_fast.toml",
+          "auv_gym/configs/ppo_wide.toml",
           "auv_gym/data/tuned_gains.json", "auv_gym/data/tuned_gains_v1.json", "auv_gym/py.typed", "auv_gym/_core.pyi", "auv_gym/_core.abi3.so"):
     assert f in names, f"{f} missing from the wheel"
 bad = [n for n in names if "/checkpoints/" in n or "/tb/" in n or "__pycache__" in n or n.endswith(".pyc")]
@@ -148,7 +149,7 @@ from auv_gym import agents
 res = json.load(open(sys.argv[1]))
 missing = [n for n in agents.names() if n not in res["policies"]]
 assert not missing, f"the scoreboard lacks the shipped agents {missing}"
-assert len(agents.names()) == 14 and {"NFTSM", "NTSMC"} <= set(res["policies"]), res["policies"]
+assert len(agents.names()) == 18 and {"NFTSM", "NTSMC"} <= set(res["policies"]), res["policies"]
 print(f"scoreboard: {len(res['policies'])} policies, every shipped agent among them")
 EOF
 for f in scores.png errors.png trajectories.png scoreboard.md; do [ -s "$WORK/bench/$f" ] || { echo "bench wrote no $f" >&2; exit 1; }; done
