@@ -239,8 +239,10 @@ PAPER_LINE: dict[str, Any] = {
     "kind": "line",
     "x0_m": 1.0,
     "y0_m": 0.5,
-    "speed_m_s": math.hypot(0.5, 0.25),
-    "direction_rad": math.atan2(0.25, 0.5),
+    # hypot(0.5, 0.25) and atan2(0.25, 0.5), correctly rounded: literals (the bits of the Rust
+    # kernel's `Line::PAPER`), not Python's `math`, whose results come from the C library
+    "speed_m_s": 0.5590169943749475,
+    "direction_rad": 0.4636476090008061,
 }
 
 #: Named reference trajectories. A dict passed as ``trajectory=`` with a ``kind`` key takes the

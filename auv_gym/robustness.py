@@ -137,7 +137,9 @@ def parse_factor(text: str) -> Factor:
 
 
 def _base_kwargs() -> dict[str, Any]:
-    return {"trajectory": "random", "init": "random", "disturbance": "none", "horizon_s": 30.0}
+    # the portable numerics, as the default benchmark suite (v1): no draw depends on the C library
+    return {"trajectory": "random", "init": "random", "disturbance": "none", "horizon_s": 30.0,
+            "numerics": "portable"}
 
 
 def sweep(policies: Sequence[str], factors: Sequence[Factor], episodes: int = 8,

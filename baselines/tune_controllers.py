@@ -2,7 +2,12 @@
 
 Setting: ``auv_gym/RandomTracking-v0`` with its defaults (control period ``dt_s = 0.05`` s,
 limits 80 N / 50 N m, 30 s episodes, random smooth references, random starts and random
-constant disturbances), read from the registered config at run time.
+constant disturbances), read from the registered config at run time. That is task version 0,
+on the legacy numerics: its random references and starts use the platform's ``std`` functions,
+so on another C library the search could in principle score candidates differently in the
+last bits and pick others. The committed gains are literals (3 significant digits), the same on
+every platform; moving the search to the portable numerics would be a new version of the tuned
+presets.
 
 Scenarios: TRAINING seeds only. The search scores candidates on ``--train-seeds`` (default
 0-255) and reports the winner on held-out *validation* seeds (default 5000-5511), also on the

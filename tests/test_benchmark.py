@@ -12,7 +12,7 @@ import pytest
 from auv_gym.benchmark import get_suite, iqm, load_policy, run_benchmark, run_scenario
 from auv_gym.benchmark.runner import kernel_seed
 from auv_gym.cli import main
-from auv_gym.config import default_family
+from auv_gym.config import build_config, default_family
 
 FAST = ["paper_line", "random_calm", "lemniscate_disturbed"]
 
@@ -179,3 +179,35 @@ def test_validation_suite_is_the_suite_on_seeds_below_the_evaluation_seeds() -> 
         # below every evaluation seed, and no two scenarios share one
         assert max(seeds) < EVAL_SEED_BASE and not seeds & seen
         seen |= seeds
+
+
+def test_suite_v1_is_suite_v0_on_the_portable_numerics() -> None:
+    """Suite v1 (the default) is suite v0's scenarios, seeds, episodes and settings with
+    ``numerics = "portable"``; the robustness study's base is its calm random scenario."""
+    from auv_gym import robustness
+    from auv_gym.benchmark import DEFAULT_SUITE
+
+    assert DEFAULT_SUITE == "v1" and [s.name for s in get_suite()] == [s.name for s in get_suite("v1")]
+    for name in ("v1", "v1-validation"):
+        old, new = get_suite(name.replace("v1", "v0")), get_suite(name)
+        for a, b in zip(old, new, strict=True):
+            assert "numerics" not in a.env_kwargs  # v0: the legacy default of task version 0
+            assert b.env_kwargs == {**a.env_kwargs, "numerics": "portable"}
+            assert (b.name, b.split, b.seeds(), b.settle_s, b.eps_m, b.success_bound_m) == (
+                a.name, a.split, a.seeds(), a.settle_s, a.eps_m, a.success_bound_m)
+    calm = get_suite(scenarios=["random_calm"])[0]
+    assert build_config(**robustness._base_kwargs()) == build_config(**calm.env_kwargs)
+    assert run_benchmark(["zero"], scenarios=["paper_line"], progress=False).suite == "v1"
+
+
+def test_suites_v0_and_v1_differ_only_in_the_last_bits() -> None:
+    """The numerics change the random draws in the last bits only: the same episodes, the same
+    metrics to 1e-9, and a fixed start on a fixed reference draws nothing, so it is identical."""
+    scen = ["paper_line", "random_disturbed", "circle_calm"]
+    a = run_benchmark(["ntsmc"], suite="v0", scenarios=scen, episodes=3, progress=False)
+    b = run_benchmark(["ntsmc"], suite="v1", scenarios=scen, episodes=3, progress=False)
+    for (key, ra), (key_b, rb) in zip(sorted(a.runs.items()), sorted(b.runs.items()), strict=True):
+        assert key == key_b and ra.seeds == rb.seeds
+        np.testing.assert_allclose(rb.score_error_m, ra.score_error_m, rtol=1e-9, atol=0)
+        np.testing.assert_allclose(rb.errors, ra.errors, rtol=1e-7, atol=1e-9)
+    np.testing.assert_array_equal(b.runs[("NTSMC", "paper_line")].errors, a.runs[("NTSMC", "paper_line")].errors)

@@ -19,10 +19,11 @@ from typing import Any
 from auv_gym.benchmark.metrics import EpisodeMetrics, aggregate, episode_metrics, iqm
 from auv_gym.benchmark.policies import PolicySpec, from_object, load_policy
 from auv_gym.benchmark.runner import MAX_EPISODES, ScenarioRun, check_episodes, run_scenario, score_runs
-from auv_gym.benchmark.suite import SUITES, Scenario, get_suite
+from auv_gym.benchmark.suite import DEFAULT_SUITE, SUITES, Scenario, get_suite
 from auv_gym.controllers import TUNED_VERSION
 
 __all__ = [
+    "DEFAULT_SUITE",
     "MAX_EPISODES",
     "SUITES",
     "BenchmarkResult",
@@ -96,7 +97,7 @@ class BenchmarkResult:
 
 def run_benchmark(
     policies: Sequence[str | PolicySpec | Any],
-    suite: str = "v0",
+    suite: str = DEFAULT_SUITE,
     scenarios: Sequence[str] | None = None,
     episodes: int | None = None,
     progress: bool = True,

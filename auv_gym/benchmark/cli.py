@@ -7,6 +7,7 @@ import argparse
 import importlib.util
 import time
 
+from auv_gym.benchmark.suite import DEFAULT_SUITE, SUITES
 from auv_gym.cli import TRUST, UsageError, backend_context, check_out_dir, int_in, load_policies
 
 DEFAULT_POLICIES = ["nftsm", "ntsmc", "nftsm-paper", "ntsmc-paper", "zero", "random"]
@@ -53,7 +54,8 @@ def shipped_agents() -> list[str]:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--policy", action="append", default=None, metavar="SPEC",
                    help="policy to score (repeatable; see above; default: the baselines and the shipped agents)")
-    p.add_argument("--suite", default="v0", help="suite name (default: v0)")
+    p.add_argument("--suite", default=DEFAULT_SUITE,
+                   help=f"suite name: one of {', '.join(sorted(SUITES))} (default: {DEFAULT_SUITE})")
     p.add_argument("--scenarios", default=None, metavar="NAMES",
                    help="comma-separated scenario names (default: all of the suite's)")
     p.add_argument("--episodes", type=int_in(1), default=None, metavar="N",

@@ -5,6 +5,14 @@ horizon, under the benchmark's default actuator limits and control period) plus 
 evaluation seeds. Evaluation seeds start at 10 000; training and tuning use seeds below that
 (``baselines/`` uses 0-9 999), so the evaluation episodes are never trained on.
 
+Versions: ``v0`` runs its scenarios on the legacy numerics (``numerics = "legacy"``: the
+platform's ``std`` functions for the random references, the random starts and the
+randomisation, as task versions 0 and 1); ``v1`` (the default since issue 13) is the same
+scenarios, seeds, limits and horizons on the portable numerics (``numerics = "portable"``, as
+task version 2 and later: ``fastmath`` and the pure-Rust ``libm``), so that its results do not
+depend on the C library. The two differ only in the last bits of those draws; scores move
+accordingly (CHANGELOG).
+
 Splits:
 
 - ``paper``: the paper's three cases under the benchmark limits (deterministic: one episode).
@@ -22,7 +30,7 @@ from typing import Any
 
 from auv_gym.config import DISTURBANCE_PRESETS, INIT_PRESETS, TRAJECTORY_PRESETS, default_family
 
-__all__ = ["SUITES", "Scenario", "get_suite", "validation_of"]
+__all__ = ["DEFAULT_SUITE", "SUITES", "Scenario", "get_suite", "validation_of"]
 
 EVAL_SEED_BASE = 10_000
 
@@ -109,6 +117,11 @@ def _suite_v0() -> list[Scenario]:
     return out
 
 
+def _suite_v1() -> list[Scenario]:
+    """Suite v1: suite v0's scenarios on the portable numerics (``numerics = "portable"``)."""
+    return [replace(s, env_kwargs={**s.env_kwargs, "numerics": "portable"}) for s in _suite_v0()]
+
+
 #: First validation seed: scenario ``k`` of a validation suite starts at
 #: ``VALIDATION_SEED_BASE + VALIDATION_SEED_STRIDE k`` (all below :data:`EVAL_SEED_BASE`).
 VALIDATION_SEED_BASE = 6_000
@@ -124,13 +137,19 @@ def validation_of(scenarios: list[Scenario], episodes: int = 8) -> list[Scenario
     return out
 
 
-#: Registered suites by name: ``v0`` (the evaluation suite) and ``v0-validation`` (its
-#: scenarios on validation seeds, :func:`validation_of`).
-SUITES: dict[str, list[Scenario]] = {"v0": _suite_v0()}
+#: The registered suites, by name. ``v1`` is the evaluation suite on the portable numerics,
+#: ``v0`` the same on the legacy numerics (what results before issue 13 used), and
+#: ``v1-validation`` / ``v0-validation`` their scenarios on validation seeds (``validation_of``).
+SUITES: dict[str, list[Scenario]] = {"v0": _suite_v0(), "v1": _suite_v1()}
 SUITES["v0-validation"] = validation_of(SUITES["v0"])
+SUITES["v1-validation"] = validation_of(SUITES["v1"])
+
+#: The suite ``auv-gym bench``, :func:`~auv_gym.benchmark.run_benchmark` and the robustness
+#: study use unless told otherwise.
+DEFAULT_SUITE = "v1"
 
 
-def get_suite(name: str = "v0", scenarios: list[str] | None = None) -> list[Scenario]:
+def get_suite(name: str = DEFAULT_SUITE, scenarios: list[str] | None = None) -> list[Scenario]:
     """The scenarios of suite ``name``, optionally only those named in ``scenarios``."""
     if name not in SUITES:
         raise ValueError(f"unknown suite {name!r}; available: {sorted(SUITES)}")

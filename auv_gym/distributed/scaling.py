@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     ray = require_ray()
     from ray.cluster_utils import Cluster
 
-    from auv_gym.benchmark import get_suite, load_policy
+    from auv_gym.benchmark import DEFAULT_SUITE, get_suite, load_policy
     from auv_gym.distributed.ray_backend import RayBackend, _task, pin_loopback
     from auv_gym.robustness import parse_factor, sweep
 
@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         out["speedup_2_over_1"] = timings[1] / timings[2]
         # overhead per task: round trip of one chunk task minus its compute time, one at a time
         remote = ray.remote(_task).options(num_cpus=1)
-        scen = get_suite("v0", ["random_calm"])[0]
+        scen = get_suite(DEFAULT_SUITE, ["random_calm"])[0]
         spec = load_policy("ntsmc")
         over, rtt = [], []
         k = args.episodes_per_task
