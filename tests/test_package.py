@@ -93,11 +93,15 @@ def test_a_shipped_agent_loads_scores_and_has_a_portable_run_record(name: str) -
     assert record["algo"] in ALGOS and record["env"].startswith("auv_gym/") and record["timesteps"] > 0
     absolute = [s for s in _strings(record) if s.startswith("/") or "/work/" in s or "/home/" in s]
     assert absolute == []
-    # a packaged config is the one the agent was trained with: version 2 is the default
+    # a packaged config is the one the agent was trained with: the file its record names when
+    # the package still has it at that version (ppo_wide.toml), else by version: 2 is the default
     # (ppo.toml, sac.toml), version 1 is kept as ppo_v1.toml / sac_v1.toml
     version = record["config"]["version"]
     default = default_config_path(record["algo"])
     packaged = default if version == 2 else default.with_name(f"{record['algo']}_v{version}.toml")
+    named = default.with_name(Path(record["config_file"]).name)
+    if named.exists() and tomllib.loads(named.read_text())["version"] == version:
+        packaged = named
     with packaged.open("rb") as f:
         assert record["config"] == tomllib.load(f)
     evals = agents.evaluations(name)
@@ -112,7 +116,7 @@ def test_unknown_agent_names_list_the_known_ones() -> None:
     for call in (agents.path, agents.info, agents.load, agents.evaluations):
         with pytest.raises(ValueError, match=r"unknown agent 'ppo_seed9': expected one of .*ppo_v1_seed0"):
             call("ppo_seed9")
-    with pytest.raises(ValueError, match=r"shipped agent \(.*sac_v1_seed0\)"):
+    with pytest.raises(ValueError, match=r"shipped agent \(.*sac_v1_seed0.*\)"):
         load_policy("ppo_seed9")
 
 
