@@ -2,53 +2,29 @@
 
 use super::*;
 
-/// Owned buffers of a [`RolloutRecord`] for `n` envs of `e` episodes of `t_max` steps.
-pub(super) struct Rec {
-    pub(super) pos_error: Vec<f64>,
-    pub(super) tau_u: Vec<f64>,
-    pub(super) tau_r: Vec<f64>,
-    pub(super) length: Vec<u32>,
-    pub(super) returns: Vec<f64>,
-    pub(super) flags: Vec<bool>,
-    pub(super) path: Option<Vec<f64>>,
+/// [`RolloutBuffers`] for `n` envs of `e` episodes of `t_max` steps, filled with junk: the
+/// rollout must write every value.
+pub(super) fn junk_buffers(n: usize, e: usize, t_max: usize, path: bool) -> RolloutBuffers {
+    let mut b = RolloutBuffers::new(n, e, t_max, path).unwrap();
+    for v in [&mut b.pos_error, &mut b.tau_u, &mut b.tau_r, &mut b.returns] {
+        v.fill(7.0);
+    }
+    b.length.fill(9);
+    b.flags.fill(true);
+    if let Some(p) = &mut b.path {
+        p.fill(7.0);
+    }
+    b
 }
 
-impl Rec {
-    /// Filled with junk: the rollout must write every value.
-    pub(super) fn new(n: usize, e: usize, t_max: usize, path: bool) -> Self {
-        let rows = n * e;
-        Rec {
-            pos_error: vec![7.0; rows * (t_max + 1)],
-            tau_u: vec![7.0; rows * t_max],
-            tau_r: vec![7.0; rows * t_max],
-            length: vec![9; rows],
-            returns: vec![7.0; rows],
-            flags: vec![true; rows * FLAG_DIM],
-            path: path.then(|| vec![7.0; (t_max + 1) * 2]),
-        }
-    }
-
-    pub(super) fn view(&mut self) -> RolloutRecord<'_> {
-        RolloutRecord {
-            pos_error: &mut self.pos_error,
-            tau_u: &mut self.tau_u,
-            tau_r: &mut self.tau_r,
-            length: &mut self.length,
-            returns: &mut self.returns,
-            flags: &mut self.flags,
-            path: self.path.as_deref_mut(),
-        }
-    }
-
-    /// Every value as bits (NaN included), to compare two records exactly.
-    fn bits(&self) -> Vec<u64> {
-        let f = self.pos_error.iter().chain(&self.tau_u).chain(&self.tau_r).chain(&self.returns);
-        let mut out: Vec<u64> = f.map(|x| x.to_bits()).collect();
-        out.extend(self.length.iter().map(|&x| u64::from(x)));
-        out.extend(self.flags.iter().map(|&x| u64::from(x)));
-        out.extend(self.path.iter().flatten().map(|x| x.to_bits()));
-        out
-    }
+/// Every value of `b` as bits (NaN included), to compare two records exactly.
+fn bits(b: &RolloutBuffers) -> Vec<u64> {
+    let f = b.pos_error.iter().chain(&b.tau_u).chain(&b.tau_r).chain(&b.returns);
+    let mut out: Vec<u64> = f.map(|x| x.to_bits()).collect();
+    out.extend(b.length.iter().map(|&x| u64::from(x)));
+    out.extend(b.flags.iter().map(|&x| u64::from(x)));
+    out.extend(b.path.iter().flatten().map(|x| x.to_bits()));
+    out
 }
 
 #[test]
@@ -68,9 +44,9 @@ fn rollout_matches_a_hand_written_loop(cfg: TaskConfig, eps: usize) {
     let n = SPLIT + 3;
     let seeds: Vec<u64> = (0..n as u64).map(|i| 50 + i).collect();
     let t_max = cfg.max_steps() as usize;
-    let mut rec = Rec::new(n, eps, t_max, eps == 1);
+    let mut rec = junk_buffers(n, eps, t_max, eps == 1);
     let mut e = BatchEnv::with_threads(cfg.clone(), n, Autoreset::Disabled, ThreadSetting::Fixed(1)).unwrap();
-    let decisions = e.rollout_baseline(&pol, eps as u32, Some(&seeds), rec.view()).unwrap();
+    let decisions = e.rollout_baseline(&pol, eps as u32, Some(&seeds), rec.record()).unwrap();
     assert_eq!(decisions, rec.length.iter().map(|&l| u64::from(l)).sum::<u64>());
     // envs 0 and 2 by hand: a single env, the policy on the observation, its action rounded
     // to f32, memory reset per episode
@@ -123,9 +99,9 @@ fn rollout_matches_a_hand_written_loop(cfg: TaskConfig, eps: usize) {
     // lost_track_m = 1 m ends some episodes early: the end of the record is checked on both
     assert!(rec.length.iter().any(|&l| (l as usize) < t_max), "no episode ended early");
     let mut e2 = BatchEnv::with_threads(cfg, n, Autoreset::NextStep, ThreadSetting::Fixed(2)).unwrap();
-    let mut rec2 = Rec::new(n, eps, t_max, eps == 1);
-    e2.rollout_baseline(&pol, eps as u32, Some(&seeds), rec2.view()).unwrap();
-    assert!(rec.bits() == rec2.bits(), "two threads differ from one");
+    let mut rec2 = junk_buffers(n, eps, t_max, eps == 1);
+    e2.rollout_baseline(&pol, eps as u32, Some(&seeds), rec2.record()).unwrap();
+    assert!(bits(&rec) == bits(&rec2), "two threads differ from one");
 }
 
 #[test]
@@ -134,17 +110,17 @@ fn the_rollout_rejects_mismatched_policies_and_buffers() {
     let t_max = cfg.max_steps() as usize;
     let mut e = BatchEnv::new(cfg.clone(), 2, Autoreset::Disabled).unwrap();
     let p = policy(&cfg);
-    let mut rec = Rec::new(2, 1, t_max, false);
-    assert!(matches!(e.rollout_baseline(&p, 0, None, rec.view()), Err(AuvError::InvalidConfig { .. })));
+    let mut rec = junk_buffers(2, 1, t_max, false);
+    assert!(matches!(e.rollout_baseline(&p, 0, None, rec.record()), Err(AuvError::InvalidConfig { .. })));
     let mut short = [0.0];
-    let mut v = rec.view();
+    let mut v = rec.record();
     v.returns = &mut short;
     assert!(matches!(e.rollout_baseline(&p, 1, None, v), Err(AuvError::ShapeMismatch { .. })));
     let other = BaselinePolicy { dt_s: 0.1, ..p };
-    assert!(matches!(e.rollout_baseline(&other, 1, None, rec.view()), Err(AuvError::InvalidConfig { .. })));
+    assert!(matches!(e.rollout_baseline(&other, 1, None, rec.record()), Err(AuvError::InvalidConfig { .. })));
     // a path needs one episode per env
-    let mut two = Rec::new(2, 2, t_max, true);
-    let err = e.rollout_baseline(&p, 2, None, two.view()).unwrap_err();
+    let mut two = junk_buffers(2, 2, t_max, true);
+    let err = e.rollout_baseline(&p, 2, None, two.record()).unwrap_err();
     assert!(err.to_string().contains("episodes_per_env"), "{err}");
 }
 
@@ -159,16 +135,16 @@ fn an_interrupt_stops_the_rollout_and_reports_it() {
         let calls = AtomicUsize::new(0);
         let check = || calls.fetch_add(1, Ordering::SeqCst) >= 1;
         let episodes = 20;
-        let mut rec = Rec::new(n, episodes as usize, t_max, false);
+        let mut rec = junk_buffers(n, episodes as usize, t_max, false);
         let t0 = std::time::Instant::now();
-        let r = e.rollout_baseline_interruptible(&pol, episodes, None, rec.view(), Some(&check));
+        let r = e.rollout_baseline_interruptible(&pol, episodes, None, rec.record(), Some(&check));
         assert_eq!(r, Err(AuvError::Interrupted));
         // stopped at the second check, about 2 POLL_INTERVAL in (the whole run takes seconds)
         assert_eq!(calls.load(Ordering::SeqCst), 2);
         assert!(t0.elapsed() < std::time::Duration::from_secs(5), "{:?}", t0.elapsed());
         // the batch stays usable
-        let mut rec = Rec::new(n, 1, t_max, false);
-        e.rollout_baseline(&pol, 1, None, rec.view()).unwrap();
+        let mut rec = junk_buffers(n, 1, t_max, false);
+        e.rollout_baseline(&pol, 1, None, rec.record()).unwrap();
     }
 }
 
@@ -190,8 +166,8 @@ fn the_calling_thread_keeps_checking_for_an_interrupt_after_its_own_part() {
         calls.fetch_add(1, Ordering::SeqCst);
         t0.elapsed() > std::time::Duration::from_millis(500)
     };
-    let mut rec = Rec::new(n, 1, t_max, false);
-    let r = e.rollout_baseline_interruptible(&pol, 1, None, rec.view(), Some(&check));
+    let mut rec = junk_buffers(n, 1, t_max, false);
+    let r = e.rollout_baseline_interruptible(&pol, 1, None, rec.record(), Some(&check));
     let took = t0.elapsed();
     assert_eq!(r, Err(AuvError::Interrupted));
     assert!(took < std::time::Duration::from_secs(3), "{took:?}");
@@ -204,11 +180,11 @@ fn the_calling_thread_keeps_checking_for_an_interrupt_after_its_own_part() {
     assert!(rec.returns[SPLIT..].iter().all(|&r| r == 0.0));
     // without a check, the same split runs to the end and gives the one-thread results
     e.stall_workers(false);
-    let mut two = Rec::new(n, 1, t_max, true);
-    e.rollout_baseline_interruptible(&pol, 1, Some(&[7; 2 * SPLIT]), two.view(), Some(&|| false)).unwrap();
+    let mut two = junk_buffers(n, 1, t_max, true);
+    e.rollout_baseline_interruptible(&pol, 1, Some(&[7; 2 * SPLIT]), two.record(), Some(&|| false)).unwrap();
     let mut one_env =
         BatchEnv::with_threads(TaskConfig::default(), n, Autoreset::Disabled, ThreadSetting::Fixed(1)).unwrap();
-    let mut one = Rec::new(n, 1, t_max, true);
-    one_env.rollout_baseline(&pol, 1, Some(&[7; 2 * SPLIT]), one.view()).unwrap();
-    assert!(two.bits() == one.bits());
+    let mut one = junk_buffers(n, 1, t_max, true);
+    one_env.rollout_baseline(&pol, 1, Some(&[7; 2 * SPLIT]), one.record()).unwrap();
+    assert!(bits(&two) == bits(&one));
 }

@@ -283,8 +283,8 @@ fn a_panic_mid_step_poisons_the_batch_until_a_restore() {
     assert!(matches!(e.reset_all(None, &mut b.soa()), Err(AuvError::Poisoned(_))));
     assert!(matches!(e.reset_env(0, None, None, &mut b.soa()), Err(AuvError::Poisoned(_))));
     let pol = policy(e.config());
-    let mut rec = super::rollout::Rec::new(n, 1, e.max_steps() as usize, false);
-    assert!(matches!(e.rollout_baseline(&pol, 1, None, rec.view()), Err(AuvError::Poisoned(_))));
+    let mut rec = super::rollout::junk_buffers(n, 1, e.max_steps() as usize, false);
+    assert!(matches!(e.rollout_baseline(&pol, 1, None, rec.record()), Err(AuvError::Poisoned(_))));
     // a restore replaces the torn state; the batch then steps as an untouched copy does
     e.restore(saved.clone()).unwrap();
     let mut clean = BatchEnv::with_threads(random_cfg(), n, Autoreset::NextStep, ThreadSetting::Fixed(2)).unwrap();
