@@ -127,14 +127,35 @@ def cluster():
     c = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "node_ip_address": "127.0.0.1",
                                                       "include_dashboard": False})
     worker = c.add_node(num_cpus=1, node_ip_address="127.0.0.1")
+    c.wait_for_nodes()
     ray.init(address=c.address, log_to_driver=False)
     try:
+        _warm_one_worker_per_node()
         yield c, worker
     finally:
         ray.shutdown()
         c.shutdown()
         if before is None:
             os.environ.pop("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", None)
+
+
+def _warm_one_worker_per_node() -> None:
+    # Ray reuses a granted worker lease for the queued tasks of the same kind. A node whose
+    # first worker process is still starting (and importing auv_gym) on a loaded machine can
+    # then see no task at all: the head's worker drains the queue first (seen once in CI). Start
+    # and import in one worker per node up front, as `auv-gym` scaling's measurement does.
+    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+    def where() -> str:
+        import auv_gym.benchmark  # noqa: F401
+
+        return str(ray.get_runtime_context().get_node_id())
+
+    nodes = sorted(n["NodeID"] for n in ray.nodes() if n["Alive"])
+    remote = ray.remote(num_cpus=1)(where)
+    got = ray.get([remote.options(scheduling_strategy=NodeAffinitySchedulingStrategy(n, soft=False)).remote()
+                   for n in nodes])
+    assert got == nodes
 
 
 def _backend(per_task: int = 1):
