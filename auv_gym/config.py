@@ -47,7 +47,10 @@ __all__ = [
     "EnvelopeDict",
     "InitDict",
     "LimitsDict",
+    "MemberSourceDict",
+    "MixtureMemberDict",
     "ModelParamsDict",
+    "RandomCircleFamilyDict",
     "RandomFamilyDict",
     "RewardDict",
     "TaskConfig",
@@ -110,12 +113,41 @@ class RandomFamilyDict(TypedDict, total=False):
     intensity_min: float
 
 
-class TrajectorySourceDict(TypedDict, total=False):
-    """``{"source": "fixed", "trajectory": ...}`` or ``{"source": "random", "family": ...}``."""
+class RandomCircleFamilyDict(TypedDict, total=False):
+    """The family random circles are drawn from (``{"source": "random_circle", "family": ...}``;
+    the fields left out take the kernel's defaults: radius 1 to 10 m, rim speed 0.4 to
+    1.2 m/s)."""
 
-    source: Literal["fixed", "random"]
+    radius_min_m: float
+    radius_max_m: float
+    speed_min_m_s: float
+    speed_max_m_s: float
+
+
+class MemberSourceDict(TypedDict, total=False):
+    """A mixture member's source: any source but a mixture."""
+
+    source: Literal["fixed", "random", "random_circle"]
     trajectory: TrajectoryDict
-    family: RandomFamilyDict
+    family: RandomFamilyDict | RandomCircleFamilyDict
+
+
+class MixtureMemberDict(TypedDict):
+    """One member of a mixture: its relative weight in (0, 1e6] and its source."""
+
+    weight: float
+    spec: MemberSourceDict
+
+
+class TrajectorySourceDict(TypedDict, total=False):
+    """``{"source": "fixed", "trajectory": ...}``, ``{"source": "random", "family": ...}``,
+    ``{"source": "random_circle", "family": ...}`` or ``{"source": "mixture", "members":
+    [{"weight": ..., "spec": ...}, ...]}`` (1 to 8 members, none a mixture)."""
+
+    source: Literal["fixed", "random", "random_circle", "mixture"]
+    trajectory: TrajectoryDict
+    family: RandomFamilyDict | RandomCircleFamilyDict
+    members: list[MixtureMemberDict]
 
 
 class ModelParamsDict(TypedDict):
@@ -390,8 +422,20 @@ def _trajectory(spec: Any, field: str = "trajectory") -> dict[str, Any]:
             if not isinstance(family, Mapping):
                 raise TypeError(f"{field}.family must be a dict, got {type(family).__name__}")
             return {"source": "random", "family": {**default_family(), **dict(family)}}
+        if source == "random_circle":
+            extra = sorted(set(spec) - {"source", "family"})
+            if extra:
+                raise ValueError(f"invalid {field}.{extra[0]}: a random_circle trajectory takes only 'family'")
+            family = spec.get("family", {})
+            if not isinstance(family, Mapping):
+                raise TypeError(f"{field}.family must be a dict, got {type(family).__name__}")
+            # the fields left out take the kernel's defaults
+            return {"source": "random_circle", "family": dict(family)}
+        if source == "mixture":
+            return {"source": "mixture", "members": _mixture_members(spec, field)}
         if source != "fixed":
-            raise ValueError(f"invalid {field}.source = {_brief(source)}: expected 'fixed' or 'random'")
+            raise ValueError(f"invalid {field}.source = {_brief(source)}: expected 'fixed', 'random', "
+                             f"'random_circle' or 'mixture'")
         extra = sorted(set(spec) - {"source", "trajectory"})
         if extra:
             raise ValueError(f"invalid {field}.{extra[0]}: a fixed trajectory takes only 'trajectory'")
@@ -400,6 +444,32 @@ def _trajectory(spec: Any, field: str = "trajectory") -> dict[str, Any]:
                              f"of {sorted(TRAJECTORY_PRESETS)} or a dict with a 'kind')")
         return {"source": "fixed", "trajectory": _trajectory(spec["trajectory"], f"{field}.trajectory")["trajectory"]}
     return {"source": "fixed", "trajectory": with_kind_defaults(spec, TRAJECTORY_DEFAULTS, field)}
+
+
+def _mixture_members(spec: Mapping[str, Any], field: str) -> list[dict[str, Any]]:
+    """The members of a mixture source, each ``{"weight": ..., "spec": ...}`` with its spec
+    normalised as a source of its own (a preset name, a dict with a ``kind``, or a source;
+    the kernel refuses a member that is itself a mixture and checks the weights)."""
+    extra = sorted(set(spec) - {"source", "members"})
+    if extra:
+        raise ValueError(f"invalid {field}.{extra[0]}: a mixture takes only 'members'")
+    members = spec.get("members")
+    if not isinstance(members, (list, tuple)):
+        raise TypeError(f"{field}.members must be a list of {{'weight': ..., 'spec': ...}} dicts, "
+                        f"got {type(members).__name__}")
+    out = []
+    for i, member in enumerate(members):
+        at = f"{field}.members[{i}]"
+        if not isinstance(member, Mapping):
+            raise TypeError(f"{at} must be a dict {{'weight': ..., 'spec': ...}}, got {type(member).__name__}")
+        extra = sorted(set(member) - {"weight", "spec"})
+        if extra:
+            raise ValueError(f"invalid {at}.{extra[0]}: a mixture member takes only 'weight' and 'spec'")
+        missing = [k for k in ("weight", "spec") if k not in member]
+        if missing:
+            raise ValueError(f"missing {at}.{missing[0]}: a mixture member needs a 'weight' and a 'spec'")
+        out.append({"weight": member["weight"], "spec": _trajectory(member["spec"], f"{at}.spec")})
+    return out
 
 
 def default_family() -> dict[str, Any]:

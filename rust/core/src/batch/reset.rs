@@ -34,8 +34,9 @@ impl Lanes<'_> {
                 r0
             }
             (None, None) => {
-                self.st.traj[i] = cfg.trajectory.sample(rng);
-                self.st.traj[i].eval(0.0)
+                let (t, r0) = cfg.trajectory.sample_start(rng, p.v2);
+                self.st.traj[i] = t;
+                r0
             }
         };
         let m = cfg.disturbance.sample(rng);

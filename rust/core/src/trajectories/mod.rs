@@ -6,19 +6,23 @@ mod circle;
 mod lawnmower;
 mod lemniscate;
 mod line;
+mod mixture;
 mod random_bank;
+mod random_circle;
 mod random_smooth;
 
 pub use circle::Circle;
 pub use lawnmower::Lawnmower;
 pub use lemniscate::Lemniscate;
 pub use line::Line;
+pub use mixture::{MixtureMember, MAX_MEMBERS as MAX_MIXTURE_MEMBERS};
 pub use random_bank::{RandomBank, RandomBankLanes, BLOCK as RANDOM_BANK_BLOCK};
+pub use random_circle::RandomCircleSpec;
 pub use random_smooth::{RandomSmooth, RandomSmoothSpec};
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::error::{AuvError, Result};
 use crate::rng::EnvRng;
 
 /// A reference point at time `t` in the inertial frame {I}: position `p` \[m\] and its first
@@ -133,8 +137,8 @@ impl Trajectory {
     }
 }
 
-/// How an env obtains its reference each episode: a fixed trajectory, or a fresh random one
-/// drawn from a family at every reset.
+/// How an env obtains its reference each episode: a fixed trajectory, a fresh random one
+/// drawn from a family at every reset, or a weighted mixture of those.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "source", rename_all = "snake_case", deny_unknown_fields)]
 pub enum TrajectorySpec {
@@ -148,18 +152,49 @@ pub enum TrajectorySpec {
         /// The family it is drawn from.
         family: RandomSmoothSpec,
     },
+    /// A random circle ([`Trajectory::Circle`]) drawn per episode.
+    RandomCircle {
+        /// The family it is drawn from.
+        family: RandomCircleSpec,
+    },
+    /// Per episode one member picked by weight, which then samples the reference.
+    Mixture {
+        /// The members (1 to [`MAX_MIXTURE_MEMBERS`], none of them a mixture).
+        members: Vec<MixtureMember>,
+    },
 }
 
 impl TrajectorySpec {
-    /// Checks the parameters.
+    /// Checks the parameters, naming fields by their full path in a configuration
+    /// (`trajectory.trajectory.radius_m`, `trajectory.family.speed_min_m_s`,
+    /// `trajectory.members[1].weight`).
     ///
     /// # Errors
     /// [`crate::error::AuvError::InvalidConfig`] naming the offending field.
     pub fn validate(&self) -> Result<()> {
-        match self {
-            TrajectorySpec::Fixed { trajectory } => trajectory.validate(),
-            TrajectorySpec::Random { family } => family.validate(),
-        }
+        self.validate_at("trajectory")
+    }
+
+    /// [`TrajectorySpec::validate`] with the spec at the dotted path `root`.
+    fn validate_at(&self, root: &str) -> Result<()> {
+        // a trajectory and a family name their fields `trajectory.<field>` (they are validated
+        // on their own too); here they sit under `<root>.trajectory` or `<root>.family`
+        let (under, checked) = match self {
+            TrajectorySpec::Fixed { trajectory } => ("trajectory", trajectory.validate()),
+            TrajectorySpec::Random { family } => ("family", family.validate()),
+            TrajectorySpec::RandomCircle { family } => ("family", family.validate()),
+            TrajectorySpec::Mixture { members } => return mixture::validate(members, root),
+        };
+        checked.map_err(|e| match e {
+            AuvError::InvalidConfig { field, value, reason } => {
+                let field = match field.strip_prefix("trajectory.") {
+                    Some(rest) => format!("{root}.{under}.{rest}"),
+                    None => field,
+                };
+                AuvError::InvalidConfig { field, value, reason }
+            }
+            other => other,
+        })
     }
 
     /// The trajectory of a new episode. A fixed spec consumes no random draws.
@@ -167,6 +202,36 @@ impl TrajectorySpec {
         match self {
             TrajectorySpec::Fixed { trajectory } => trajectory.clone(),
             TrajectorySpec::Random { family } => Trajectory::RandomSmooth(family.sample(rng)),
+            TrajectorySpec::RandomCircle { family } => Trajectory::Circle(family.sample(rng)),
+            TrajectorySpec::Mixture { members } => match mixture::pick(members, rng) {
+                Some(spec) => spec.sample(rng),
+                // an empty mixture does not validate; never reached
+                None => Trajectory::Circle(Circle::PAPER),
+            },
+        }
+    }
+
+    /// The trajectory of a new episode and its reference at `t = 0`, with the numerics of
+    /// the task ([`crate::task::Numerics::Portable`] when `portable`): with the legacy numerics
+    /// `(t, t.eval(0.0))` for `t = sample(rng)`; with the portable ones a random smooth member
+    /// is drawn by [`RandomSmoothSpec::sample_portable`] (the draws of
+    /// [`RandomSmoothSpec::sample`], every transcendental from [`crate::fastmath`]) and the
+    /// reference is [`Trajectory::eval_portable`]'s, so it is the same bits on every platform.
+    pub fn sample_start(&self, rng: &mut EnvRng, portable: bool) -> (Trajectory, RefPoint) {
+        match self {
+            TrajectorySpec::Random { family } if portable => {
+                let (r, r0) = family.sample_portable(rng, family.ln_periods_portable());
+                (Trajectory::RandomSmooth(r), r0)
+            }
+            TrajectorySpec::Mixture { members } => match mixture::pick(members, rng) {
+                Some(spec) => spec.sample_start(rng, portable),
+                None => (Trajectory::Circle(Circle::PAPER), Circle::PAPER.eval(0.0)),
+            },
+            spec => {
+                let t = spec.sample(rng);
+                let r0 = t.eval_with(0.0, portable);
+                (t, r0)
+            }
         }
     }
 
@@ -175,6 +240,8 @@ impl TrajectorySpec {
         match self {
             TrajectorySpec::Fixed { trajectory } => trajectory.bounds(),
             TrajectorySpec::Random { family } => family.bounds(),
+            TrajectorySpec::RandomCircle { family } => family.bounds(),
+            TrajectorySpec::Mixture { members } => mixture::bounds(members),
         }
     }
 }

@@ -3,6 +3,7 @@
 mod randomization;
 mod rollout;
 mod snapshot;
+mod sources;
 mod step;
 
 use super::buffers::columns;

@@ -404,22 +404,7 @@ impl TaskConfig {
     /// # Errors
     /// [`AuvError::InvalidConfig`] naming the first invalid field, its value and the allowed range.
     pub fn validate(&self) -> Result<()> {
-        // a trajectory names its fields `trajectory.<field>` (it is validated on its own too);
-        // here they sit under `trajectory.trajectory` or `trajectory.family`
-        self.trajectory.validate().map_err(|e| match e {
-            AuvError::InvalidConfig { field, value, reason } => {
-                let under = match self.trajectory {
-                    TrajectorySpec::Fixed { .. } => "trajectory.trajectory.",
-                    TrajectorySpec::Random { .. } => "trajectory.family.",
-                };
-                let field = match field.strip_prefix("trajectory.") {
-                    Some(rest) => format!("{under}{rest}"),
-                    None => field,
-                };
-                AuvError::InvalidConfig { field, value, reason }
-            }
-            other => other,
-        })?;
+        self.trajectory.validate()?;
         self.disturbance.validate()?;
         let process = match self.disturbance {
             DisturbanceSpec::PiecewiseConstant { .. } => Some("piecewise_constant"),

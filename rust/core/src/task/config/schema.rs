@@ -16,7 +16,9 @@ use super::{InitSpec, TaskConfig};
 use crate::disturbances::{CurrentSpec, DisturbanceSpec, ScaleDist, PARAM_NAMES};
 use crate::error::{AuvError, Result};
 use crate::rng::EnvRng;
-use crate::trajectories::{Circle, Lawnmower, Lemniscate, Line, RandomSmoothSpec, Trajectory, TrajectorySpec};
+use crate::trajectories::{
+    Circle, Lawnmower, Lemniscate, Line, MixtureMember, RandomCircleSpec, RandomSmoothSpec, Trajectory, TrajectorySpec,
+};
 
 /// Dotted path -> the field names found there in any sample (the tag included).
 pub type FieldMap = BTreeMap<String, BTreeSet<String>>;
@@ -32,15 +34,19 @@ fn variant_samples() -> Result<Vec<(String, Value)>> {
     let random_path = RandomSmoothSpec::DEFAULT.sample(&mut EnvRng::new(0));
     let lemniscate =
         Lemniscate { cx_m: 0.0, cy_m: 0.0, half_width_m: 10.0, height_m: 8.0, omega_rad_s: 0.06, phase_rad: 0.0 };
-    for spec in [
+    let sources = vec![
         fixed(Trajectory::Line(Line::PAPER)),
         fixed(Trajectory::Circle(Circle::PAPER)),
         fixed(Trajectory::Lemniscate(lemniscate)),
         fixed(Trajectory::Lawnmower(Lawnmower::EXAMPLE)),
         fixed(Trajectory::RandomSmooth(random_path)),
         TrajectorySpec::Random { family: RandomSmoothSpec::DEFAULT },
-    ] {
-        out.push(("trajectory".into(), to_value(&spec)?));
+        TrajectorySpec::RandomCircle { family: RandomCircleSpec::DEFAULT },
+    ];
+    // a mixture of every other source: its members' fields are the union of theirs
+    let members = sources.iter().map(|s| MixtureMember { weight: 1.0, spec: s.clone() }).collect();
+    for spec in sources.iter().chain([&TrajectorySpec::Mixture { members }]) {
+        out.push(("trajectory".into(), to_value(spec)?));
     }
     let pair = [0.0, 1.0];
     let disturbances = [
@@ -112,14 +118,24 @@ fn replaced(root: &Value, path: &str, v: Value) -> Option<Value> {
     Some(out)
 }
 
+/// The keys of the objects in `v` by dotted path; the objects in a list (a mixture's members)
+/// are listed under the list's own path, as the Python side's `list[SomeDict]` is.
 fn collect(v: &Value, path: &str, out: &mut FieldMap) {
-    if let Value::Object(m) = v {
-        let keys = out.entry(path.to_owned()).or_default();
-        keys.extend(m.keys().cloned());
-        for (k, sub) in m {
-            let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
-            collect(sub, &p, out);
+    match v {
+        Value::Object(m) => {
+            let keys = out.entry(path.to_owned()).or_default();
+            keys.extend(m.keys().cloned());
+            for (k, sub) in m {
+                let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                collect(sub, &p, out);
+            }
         }
+        Value::Array(items) => {
+            for item in items {
+                collect(item, path, out);
+            }
+        }
+        _ => {}
     }
 }
 
@@ -202,7 +218,13 @@ mod tests {
         // union over the variants: a line's and a lawnmower's fields, a random source's family
         assert!(f["trajectory.trajectory"].contains("num_legs") && f["trajectory.trajectory"].contains("speed_m_s"));
         assert!(f["trajectory"].contains("family") && f["trajectory"].contains("source"));
-        assert!(f["trajectory.family"].contains("intensity_min"));
+        assert!(f["trajectory.family"].contains("intensity_min") && f["trajectory.family"].contains("radius_min_m"));
+        // a mixture's members, listed under the list's path
+        assert!(f["trajectory"].contains("members"));
+        assert!(f["trajectory.members"].contains("weight") && f["trajectory.members"].contains("spec"));
+        assert!(f["trajectory.members.spec.trajectory"].contains("num_legs"));
+        assert!(f["trajectory.members.spec.family"].contains("radius_max_m"));
+        assert!(!f["trajectory.members.spec"].contains("members"));
         assert!(f["randomization.accel"].contains("mean_dwell_s"));
         assert!(f["randomization.params.m_kg"].contains("clip"));
         assert!(f["init"].contains("x_m") && f["init"].contains("pos_offset_max_m"));
