@@ -114,8 +114,8 @@ fn the_portable_start_is_the_members_portable_reference() {
     let mut b = e.output_buffers();
     let seeds: Vec<u64> = (0..64).collect();
     e.reset_all(Some(&seeds), &mut b.soa()).unwrap();
-    for i in 0..64 {
-        let mut rng = EnvRng::new(seeds[i]);
+    for (i, &seed) in seeds.iter().enumerate() {
+        let mut rng = EnvRng::new(seed);
         let (t, r0) = c.trajectory.sample_start(&mut rng, true);
         assert_eq!(&t, e.trajectory(i).unwrap());
         assert_eq!(r0, t.eval_portable(0.0));

@@ -34,7 +34,7 @@ fn variant_samples() -> Result<Vec<(String, Value)>> {
     let random_path = RandomSmoothSpec::DEFAULT.sample(&mut EnvRng::new(0));
     let lemniscate =
         Lemniscate { cx_m: 0.0, cy_m: 0.0, half_width_m: 10.0, height_m: 8.0, omega_rad_s: 0.06, phase_rad: 0.0 };
-    let sources = vec![
+    let sources = [
         fixed(Trajectory::Line(Line::PAPER)),
         fixed(Trajectory::Circle(Circle::PAPER)),
         fixed(Trajectory::Lemniscate(lemniscate)),
