@@ -8,6 +8,7 @@ Directives (reStructuredText; in a MyST page wrap them in an ``{eval-rst}`` bloc
 - ``.. auvgym-keywords::``: the environments' keyword arguments, with type, default, range, unit;
 - ``.. auvgym-config-fields:: section``: the fields of one configuration section
   (``reward``, ``envelope``, ``params``, ``init``, ``trajectory``, ``random_family``,
+  ``random_circle_family``,
   ``disturbance``, ``accel``, ``current``, ``obs_noise``, ``actuator``, ``scale``);
 - ``.. auvgym-module-map:: python`` (or a Rust source folder such as ``rust/core/src``);
 - ``.. auvgym-suite:: v0``: the scenarios of a benchmark suite;
@@ -249,6 +250,10 @@ def _section(name: str) -> list[tuple[str | None, dict[str, Any], tuple[str, ...
                         ("trajectory", "trajectory"), "value"))
     elif name == "random_family":
         out.append((None, schema.with_at(("trajectory",), {"source": "random", "family": config.default_family()}),
+                    ("trajectory", "family"), "value"))
+    elif name == "random_circle_family":
+        # the kernel fills the fields left out
+        out.append((None, schema.with_at(("trajectory",), {"source": "random_circle", "family": {}}),
                     ("trajectory", "family"), "value"))
     elif name in ("disturbance", "init"):
         for kind, spec in schema.kinds_of(name).items():
