@@ -23,54 +23,66 @@ pub struct MixtureMember {
     pub spec: TrajectorySpec,
 }
 
-/// The member an episode samples from: one draw `u ~ U[0, 1)`, then the first member whose
-/// cumulative weight exceeds `u Σ weight` (the last one if rounding leaves none). Assumes
-/// validated members (at least one); with none it returns `None`.
-pub(super) fn pick<'a>(members: &'a [MixtureMember], rng: &mut EnvRng) -> Option<&'a TrajectorySpec> {
-    let total: f64 = members.iter().map(|m| m.weight).sum();
-    let x = rng.unit() * total;
-    let mut acc = 0.0;
-    for m in members {
-        acc += m.weight;
-        if x < acc {
-            return Some(&m.spec);
+/// The members of a [`TrajectorySpec::Mixture`]: per episode one is picked by weight, and
+/// it samples the reference.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MixtureSpec {
+    /// The members (1 to [`MAX_MEMBERS`], none of them a mixture).
+    pub members: Vec<MixtureMember>,
+}
+
+impl MixtureSpec {
+    /// The member an episode samples from: one draw `u ~ U[0, 1)`, then the first member
+    /// whose cumulative weight exceeds `u Σ weight` (the last one if rounding leaves none).
+    /// Assumes validated members (at least one); with none it returns `None`.
+    pub fn pick(&self, rng: &mut EnvRng) -> Option<&TrajectorySpec> {
+        let total: f64 = self.members.iter().map(|m| m.weight).sum();
+        let x = rng.unit() * total;
+        let mut acc = 0.0;
+        for m in &self.members {
+            acc += m.weight;
+            if x < acc {
+                return Some(&m.spec);
+            }
         }
+        self.members.last().map(|m| &m.spec)
     }
-    members.last().map(|m| &m.spec)
-}
 
-/// Bounds valid for every member's every trajectory: the component-wise maximum.
-pub(super) fn bounds(members: &[MixtureMember]) -> DerivBounds {
-    members.iter().fold(DerivBounds::default(), |b, m| b.max(m.spec.bounds()))
-}
-
-/// Checks the members, naming fields under `root` (`trajectory.members[1].weight`,
-/// `trajectory.members[0].spec.family.radius_min_m`).
-///
-/// # Errors
-/// [`AuvError::InvalidConfig`] for no members or more than [`MAX_MEMBERS`], a weight that is
-/// not finite and in (0, 1e6], a member that is itself a mixture, or an invalid member.
-pub(super) fn validate(members: &[MixtureMember], root: &str) -> Result<()> {
-    if members.is_empty() || members.len() > MAX_MEMBERS {
-        return Err(AuvError::invalid(
-            format!("{root}.members"),
-            format!("(a list of {} members)", members.len()),
-            format!("must hold 1 to {MAX_MEMBERS} members"),
-        ));
+    /// Bounds valid for every member's every trajectory: the component-wise maximum.
+    pub fn bounds(&self) -> DerivBounds {
+        self.members.iter().fold(DerivBounds::default(), |b, m| b.max(m.spec.bounds()))
     }
-    for (i, m) in members.iter().enumerate() {
-        let at = format!("{root}.members[{i}]");
-        check_range_open_lo(&format!("{at}.weight"), m.weight, 0.0, MAX_WEIGHT)?;
-        if let TrajectorySpec::Mixture { .. } = m.spec {
+
+    /// Checks the members, naming fields under `root` (`trajectory.members[1].weight`,
+    /// `trajectory.members[0].spec.family.radius_min_m`).
+    ///
+    /// # Errors
+    /// [`AuvError::InvalidConfig`] for no members or more than [`MAX_MEMBERS`], a weight that
+    /// is not finite and in (0, 1e6], a member that is itself a mixture, or an invalid member.
+    pub fn validate_at(&self, root: &str) -> Result<()> {
+        let n = self.members.len();
+        if n == 0 || n > MAX_MEMBERS {
             return Err(AuvError::invalid(
-                format!("{at}.spec.source"),
-                "mixture",
-                "must be 'fixed', 'random' or 'random_circle' (a member cannot be a mixture)",
+                format!("{root}.members"),
+                format!("(a list of {n} members)"),
+                format!("must hold 1 to {MAX_MEMBERS} members"),
             ));
         }
-        m.spec.validate_at(&format!("{at}.spec"))?;
+        for (i, m) in self.members.iter().enumerate() {
+            let at = format!("{root}.members[{i}]");
+            check_range_open_lo(&format!("{at}.weight"), m.weight, 0.0, MAX_WEIGHT)?;
+            if let TrajectorySpec::Mixture(_) = m.spec {
+                return Err(AuvError::invalid(
+                    format!("{at}.spec.source"),
+                    "mixture",
+                    "must be 'fixed', 'random' or 'random_circle' (a member cannot be a mixture)",
+                ));
+            }
+            m.spec.validate_at(&format!("{at}.spec"))?;
+        }
+        Ok(())
     }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -87,7 +99,7 @@ mod tests {
 
     #[test]
     fn members_are_picked_by_weight() {
-        let spec = TrajectorySpec::Mixture { members: two() };
+        let spec = TrajectorySpec::Mixture(MixtureSpec { members: two() });
         let mut rng = EnvRng::new(11);
         let n = 4000;
         let circles = (0..n).filter(|_| matches!(spec.sample(&mut rng), Trajectory::Circle(_))).count();
@@ -100,7 +112,7 @@ mod tests {
         let members = two();
         for seed in 0..30 {
             let mut a = EnvRng::new(seed);
-            let t = TrajectorySpec::Mixture { members: members.clone() }.sample(&mut a);
+            let t = TrajectorySpec::Mixture(MixtureSpec { members: members.clone() }).sample(&mut a);
             let mut b = EnvRng::new(seed);
             let u = b.unit();
             let member = if u < 0.75 { &members[0].spec } else { &members[1].spec };
@@ -111,8 +123,7 @@ mod tests {
 
     #[test]
     fn bounds_are_the_members_maximum() {
-        let m = two();
-        let b = bounds(&m);
+        let b = MixtureSpec { members: two() }.bounds();
         let (r, c) = (RandomSmoothSpec::DEFAULT.bounds(), RandomCircleSpec::DEFAULT.bounds());
         assert_eq!(b, r.max(c));
         assert!(b.acc == c.acc && b.acc > r.acc);
@@ -127,8 +138,9 @@ mod tests {
 
     #[test]
     fn validate_names_the_member() {
-        assert!(validate(&two(), "trajectory").is_ok());
-        let f = |m: Vec<MixtureMember>| field_of(validate(&m, "trajectory"));
+        let v = |members: Vec<MixtureMember>| MixtureSpec { members }.validate_at("trajectory");
+        assert!(v(two()).is_ok());
+        let f = |m: Vec<MixtureMember>| field_of(v(m));
         assert_eq!(f(vec![]), "trajectory.members");
         assert_eq!(f(vec![two()[0].clone(); 9]), "trajectory.members");
         for w in [0.0, -1.0, f64::NAN, f64::INFINITY, 2e6] {
@@ -145,7 +157,7 @@ mod tests {
             TrajectorySpec::Fixed { trajectory: Trajectory::Circle(Circle { radius_m: -1.0, ..Circle::PAPER }) };
         assert_eq!(f(m), "trajectory.members[0].spec.trajectory.radius_m");
         let mut m = two();
-        m[0].spec = TrajectorySpec::Mixture { members: two() };
+        m[0].spec = TrajectorySpec::Mixture(MixtureSpec { members: two() });
         assert_eq!(f(m), "trajectory.members[0].spec.source");
     }
 }

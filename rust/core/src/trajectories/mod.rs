@@ -15,7 +15,7 @@ pub use circle::Circle;
 pub use lawnmower::Lawnmower;
 pub use lemniscate::Lemniscate;
 pub use line::Line;
-pub use mixture::{MixtureMember, MAX_MEMBERS as MAX_MIXTURE_MEMBERS};
+pub use mixture::{MixtureMember, MixtureSpec, MAX_MEMBERS as MAX_MIXTURE_MEMBERS};
 pub use random_bank::{RandomBank, RandomBankLanes, BLOCK as RANDOM_BANK_BLOCK};
 pub use random_circle::RandomCircleSpec;
 pub use random_smooth::{RandomSmooth, RandomSmoothSpec};
@@ -157,11 +157,9 @@ pub enum TrajectorySpec {
         /// The family it is drawn from.
         family: RandomCircleSpec,
     },
-    /// Per episode one member picked by weight, which then samples the reference.
-    Mixture {
-        /// The members (1 to [`MAX_MIXTURE_MEMBERS`], none of them a mixture).
-        members: Vec<MixtureMember>,
-    },
+    /// Per episode one member picked by weight, which then samples the reference
+    /// (`{"source": "mixture", "members": [...]}`).
+    Mixture(MixtureSpec),
 }
 
 impl TrajectorySpec {
@@ -183,7 +181,7 @@ impl TrajectorySpec {
             TrajectorySpec::Fixed { trajectory } => ("trajectory", trajectory.validate()),
             TrajectorySpec::Random { family } => ("family", family.validate()),
             TrajectorySpec::RandomCircle { family } => ("family", family.validate()),
-            TrajectorySpec::Mixture { members } => return mixture::validate(members, root),
+            TrajectorySpec::Mixture(mixture) => return mixture.validate_at(root),
         };
         checked.map_err(|e| match e {
             AuvError::InvalidConfig { field, value, reason } => {
@@ -203,7 +201,7 @@ impl TrajectorySpec {
             TrajectorySpec::Fixed { trajectory } => trajectory.clone(),
             TrajectorySpec::Random { family } => Trajectory::RandomSmooth(family.sample(rng)),
             TrajectorySpec::RandomCircle { family } => Trajectory::Circle(family.sample(rng)),
-            TrajectorySpec::Mixture { members } => match mixture::pick(members, rng) {
+            TrajectorySpec::Mixture(mixture) => match mixture.pick(rng) {
                 Some(spec) => spec.sample(rng),
                 // an empty mixture does not validate; never reached
                 None => Trajectory::Circle(Circle::PAPER),
@@ -223,7 +221,7 @@ impl TrajectorySpec {
                 let (r, r0) = family.sample_portable(rng, family.ln_periods_portable());
                 (Trajectory::RandomSmooth(r), r0)
             }
-            TrajectorySpec::Mixture { members } => match mixture::pick(members, rng) {
+            TrajectorySpec::Mixture(mixture) => match mixture.pick(rng) {
                 Some(spec) => spec.sample_start(rng, portable),
                 None => (Trajectory::Circle(Circle::PAPER), Circle::PAPER.eval(0.0)),
             },
@@ -241,7 +239,7 @@ impl TrajectorySpec {
             TrajectorySpec::Fixed { trajectory } => trajectory.bounds(),
             TrajectorySpec::Random { family } => family.bounds(),
             TrajectorySpec::RandomCircle { family } => family.bounds(),
-            TrajectorySpec::Mixture { members } => mixture::bounds(members),
+            TrajectorySpec::Mixture(mixture) => mixture.bounds(),
         }
     }
 }

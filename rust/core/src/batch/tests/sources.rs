@@ -4,19 +4,19 @@
 
 use super::*;
 use crate::task::Numerics;
-use crate::trajectories::{MixtureMember, RandomCircleSpec, RandomSmoothSpec};
+use crate::trajectories::{MixtureMember, MixtureSpec, RandomCircleSpec, RandomSmoothSpec};
 
 fn circle_spec() -> TrajectorySpec {
     TrajectorySpec::RandomCircle { family: RandomCircleSpec::DEFAULT }
 }
 
 fn mixture_spec() -> TrajectorySpec {
-    TrajectorySpec::Mixture {
+    TrajectorySpec::Mixture(MixtureSpec {
         members: vec![
             MixtureMember { weight: 0.5, spec: TrajectorySpec::Random { family: RandomSmoothSpec::DEFAULT } },
             MixtureMember { weight: 0.5, spec: circle_spec() },
         ],
-    }
+    })
 }
 
 fn cfg(trajectory: TrajectorySpec, numerics: Numerics) -> TaskConfig {

@@ -17,7 +17,8 @@ use crate::disturbances::{CurrentSpec, DisturbanceSpec, ScaleDist, PARAM_NAMES};
 use crate::error::{AuvError, Result};
 use crate::rng::EnvRng;
 use crate::trajectories::{
-    Circle, Lawnmower, Lemniscate, Line, MixtureMember, RandomCircleSpec, RandomSmoothSpec, Trajectory, TrajectorySpec,
+    Circle, Lawnmower, Lemniscate, Line, MixtureMember, MixtureSpec, RandomCircleSpec, RandomSmoothSpec, Trajectory,
+    TrajectorySpec,
 };
 
 /// Dotted path -> the field names found there in any sample (the tag included).
@@ -45,7 +46,7 @@ fn variant_samples() -> Result<Vec<(String, Value)>> {
     ];
     // a mixture of every other source: its members' fields are the union of theirs
     let members = sources.iter().map(|s| MixtureMember { weight: 1.0, spec: s.clone() }).collect();
-    for spec in sources.iter().chain([&TrajectorySpec::Mixture { members }]) {
+    for spec in sources.iter().chain([&TrajectorySpec::Mixture(MixtureSpec { members })]) {
         out.push(("trajectory".into(), to_value(spec)?));
     }
     let pair = [0.0, 1.0];
