@@ -33,11 +33,7 @@ impl Lanes<'_> {
                 self.st.traj[i] = Trajectory::RandomSmooth(r);
                 r0
             }
-            (None, None) => {
-                let (t, r0) = cfg.trajectory.sample_start(rng, p.v2);
-                self.st.traj[i] = t;
-                r0
-            }
+            (None, None) => cfg.trajectory.sample_start(rng, p.v2, &mut self.st.traj[i]),
         };
         let m = cfg.disturbance.sample(rng);
         let s = cfg.init.sample_with(cfg.numerics, &r0, rng);

@@ -196,39 +196,59 @@ impl TrajectorySpec {
     }
 
     /// The trajectory of a new episode. A fixed spec consumes no random draws.
+    #[inline]
     pub fn sample(&self, rng: &mut EnvRng) -> Trajectory {
+        match self {
+            TrajectorySpec::Mixture(mixture) => match mixture.pick(rng) {
+                Some(member) => member.sample_source(rng),
+                // an empty mixture does not validate; never reached
+                None => Trajectory::Circle(Circle::PAPER),
+            },
+            source => source.sample_source(rng),
+        }
+    }
+
+    /// [`TrajectorySpec::sample`] of a source that is not a mixture (a mixture's member).
+    /// Not recursive, so that it inlines into the reset; a mixture here, which validation
+    /// refuses as a member, gives the paper's circle.
+    #[inline]
+    fn sample_source(&self, rng: &mut EnvRng) -> Trajectory {
         match self {
             TrajectorySpec::Fixed { trajectory } => trajectory.clone(),
             TrajectorySpec::Random { family } => Trajectory::RandomSmooth(family.sample(rng)),
             TrajectorySpec::RandomCircle { family } => Trajectory::Circle(family.sample(rng)),
-            TrajectorySpec::Mixture(mixture) => match mixture.pick(rng) {
-                Some(spec) => spec.sample(rng),
-                // an empty mixture does not validate; never reached
-                None => Trajectory::Circle(Circle::PAPER),
-            },
+            TrajectorySpec::Mixture(_) => Trajectory::Circle(Circle::PAPER),
         }
     }
 
-    /// The trajectory of a new episode and its reference at `t = 0`, with the numerics of
-    /// the task ([`crate::task::Numerics::Portable`] when `portable`): with the legacy numerics
-    /// `(t, t.eval(0.0))` for `t = sample(rng)`; with the portable ones a random smooth member
-    /// is drawn by [`RandomSmoothSpec::sample_portable`] (the draws of
-    /// [`RandomSmoothSpec::sample`], every transcendental from [`crate::fastmath`]) and the
-    /// reference is [`Trajectory::eval_portable`]'s, so it is the same bits on every platform.
-    pub fn sample_start(&self, rng: &mut EnvRng, portable: bool) -> (Trajectory, RefPoint) {
-        match self {
+    /// Draws the trajectory of a new episode into `slot` and returns its reference at
+    /// `t = 0`, with the numerics of the task ([`crate::task::Numerics::Portable`] when
+    /// `portable`): with the legacy numerics `*slot = sample(rng)` and `slot.eval(0.0)`; with
+    /// the portable ones a random smooth member is drawn by
+    /// [`RandomSmoothSpec::sample_portable`] (the draws of [`RandomSmoothSpec::sample`], every
+    /// transcendental from [`crate::fastmath`]) and the reference is
+    /// [`Trajectory::eval_portable`]'s, so it is the same bits on every platform.
+    #[inline]
+    pub fn sample_start(&self, rng: &mut EnvRng, portable: bool, slot: &mut Trajectory) -> RefPoint {
+        let source = match self {
+            TrajectorySpec::Mixture(mixture) => match mixture.pick(rng) {
+                Some(member) => member,
+                None => {
+                    *slot = Trajectory::Circle(Circle::PAPER);
+                    return slot.eval(0.0);
+                }
+            },
+            source => source,
+        };
+        match source {
             TrajectorySpec::Random { family } if portable => {
                 let (r, r0) = family.sample_portable(rng, family.ln_periods_portable());
-                (Trajectory::RandomSmooth(r), r0)
+                *slot = Trajectory::RandomSmooth(r);
+                r0
             }
-            TrajectorySpec::Mixture(mixture) => match mixture.pick(rng) {
-                Some(spec) => spec.sample_start(rng, portable),
-                None => (Trajectory::Circle(Circle::PAPER), Circle::PAPER.eval(0.0)),
-            },
-            spec => {
-                let t = spec.sample(rng);
-                let r0 = t.eval_with(0.0, portable);
-                (t, r0)
+            source => {
+                *slot = source.sample_source(rng);
+                slot.eval_with(0.0, portable)
             }
         }
     }

@@ -116,7 +116,8 @@ fn the_portable_start_is_the_members_portable_reference() {
     e.reset_all(Some(&seeds), &mut b.soa()).unwrap();
     for (i, &seed) in seeds.iter().enumerate() {
         let mut rng = EnvRng::new(seed);
-        let (t, r0) = c.trajectory.sample_start(&mut rng, true);
+        let mut t = Trajectory::Circle(Circle::PAPER);
+        let r0 = c.trajectory.sample_start(&mut rng, true, &mut t);
         assert_eq!(&t, e.trajectory(i).unwrap());
         assert_eq!(r0, t.eval_portable(0.0));
         assert_eq!(e.reference(i, 0.0).unwrap(), r0);
