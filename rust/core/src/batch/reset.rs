@@ -33,10 +33,7 @@ impl Lanes<'_> {
                 self.st.traj[i] = Trajectory::RandomSmooth(r);
                 r0
             }
-            (None, None) => {
-                self.st.traj[i] = cfg.trajectory.sample(rng);
-                self.st.traj[i].eval(0.0)
-            }
+            (None, None) => cfg.trajectory.sample_start(rng, p.v2, &mut self.st.traj[i]),
         };
         let m = cfg.disturbance.sample(rng);
         let s = cfg.init.sample_with(cfg.numerics, &r0, rng);

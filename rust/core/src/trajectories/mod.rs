@@ -6,19 +6,23 @@ mod circle;
 mod lawnmower;
 mod lemniscate;
 mod line;
+mod mixture;
 mod random_bank;
+mod random_circle;
 mod random_smooth;
 
 pub use circle::Circle;
 pub use lawnmower::Lawnmower;
 pub use lemniscate::Lemniscate;
 pub use line::Line;
+pub use mixture::{MixtureMember, MixtureSpec, MAX_MEMBERS as MAX_MIXTURE_MEMBERS};
 pub use random_bank::{RandomBank, RandomBankLanes, BLOCK as RANDOM_BANK_BLOCK};
+pub use random_circle::RandomCircleSpec;
 pub use random_smooth::{RandomSmooth, RandomSmoothSpec};
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::error::{AuvError, Result};
 use crate::rng::EnvRng;
 
 /// A reference point at time `t` in the inertial frame {I}: position `p` \[m\] and its first
@@ -133,8 +137,8 @@ impl Trajectory {
     }
 }
 
-/// How an env obtains its reference each episode: a fixed trajectory, or a fresh random one
-/// drawn from a family at every reset.
+/// How an env obtains its reference each episode: a fixed trajectory, a fresh random one
+/// drawn from a family at every reset, or a weighted mixture of those.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "source", rename_all = "snake_case", deny_unknown_fields)]
 pub enum TrajectorySpec {
@@ -148,25 +152,104 @@ pub enum TrajectorySpec {
         /// The family it is drawn from.
         family: RandomSmoothSpec,
     },
+    /// A random circle ([`Trajectory::Circle`]) drawn per episode.
+    RandomCircle {
+        /// The family it is drawn from.
+        family: RandomCircleSpec,
+    },
+    /// Per episode one member picked by weight, which then samples the reference
+    /// (`{"source": "mixture", "members": [...]}`).
+    Mixture(MixtureSpec),
 }
 
 impl TrajectorySpec {
-    /// Checks the parameters.
+    /// Checks the parameters, naming fields by their full path in a configuration
+    /// (`trajectory.trajectory.radius_m`, `trajectory.family.speed_min_m_s`,
+    /// `trajectory.members[1].weight`).
     ///
     /// # Errors
     /// [`crate::error::AuvError::InvalidConfig`] naming the offending field.
     pub fn validate(&self) -> Result<()> {
-        match self {
-            TrajectorySpec::Fixed { trajectory } => trajectory.validate(),
-            TrajectorySpec::Random { family } => family.validate(),
-        }
+        self.validate_at("trajectory")
+    }
+
+    /// [`TrajectorySpec::validate`] with the spec at the dotted path `root`.
+    fn validate_at(&self, root: &str) -> Result<()> {
+        // a trajectory and a family name their fields `trajectory.<field>` (they are validated
+        // on their own too); here they sit under `<root>.trajectory` or `<root>.family`
+        let (under, checked) = match self {
+            TrajectorySpec::Fixed { trajectory } => ("trajectory", trajectory.validate()),
+            TrajectorySpec::Random { family } => ("family", family.validate()),
+            TrajectorySpec::RandomCircle { family } => ("family", family.validate()),
+            TrajectorySpec::Mixture(mixture) => return mixture.validate_at(root),
+        };
+        checked.map_err(|e| match e {
+            AuvError::InvalidConfig { field, value, reason } => {
+                let field = match field.strip_prefix("trajectory.") {
+                    Some(rest) => format!("{root}.{under}.{rest}"),
+                    None => field,
+                };
+                AuvError::InvalidConfig { field, value, reason }
+            }
+            other => other,
+        })
     }
 
     /// The trajectory of a new episode. A fixed spec consumes no random draws.
+    #[inline]
     pub fn sample(&self, rng: &mut EnvRng) -> Trajectory {
+        match self {
+            TrajectorySpec::Mixture(mixture) => match mixture.pick(rng) {
+                Some(member) => member.sample_source(rng),
+                // an empty mixture does not validate; never reached
+                None => Trajectory::Circle(Circle::PAPER),
+            },
+            source => source.sample_source(rng),
+        }
+    }
+
+    /// [`TrajectorySpec::sample`] of a source that is not a mixture (a mixture's member).
+    /// Not recursive, so that it inlines into the reset; a mixture here, which validation
+    /// refuses as a member, gives the paper's circle.
+    #[inline]
+    fn sample_source(&self, rng: &mut EnvRng) -> Trajectory {
         match self {
             TrajectorySpec::Fixed { trajectory } => trajectory.clone(),
             TrajectorySpec::Random { family } => Trajectory::RandomSmooth(family.sample(rng)),
+            TrajectorySpec::RandomCircle { family } => Trajectory::Circle(family.sample(rng)),
+            TrajectorySpec::Mixture(_) => Trajectory::Circle(Circle::PAPER),
+        }
+    }
+
+    /// Draws the trajectory of a new episode into `slot` and returns its reference at
+    /// `t = 0`, with the numerics of the task ([`crate::task::Numerics::Portable`] when
+    /// `portable`): with the legacy numerics `*slot = sample(rng)` and `slot.eval(0.0)`; with
+    /// the portable ones a random smooth member is drawn by
+    /// [`RandomSmoothSpec::sample_portable`] (the draws of [`RandomSmoothSpec::sample`], every
+    /// transcendental from [`crate::fastmath`]) and the reference is
+    /// [`Trajectory::eval_portable`]'s, so it is the same bits on every platform.
+    #[inline]
+    pub fn sample_start(&self, rng: &mut EnvRng, portable: bool, slot: &mut Trajectory) -> RefPoint {
+        let source = match self {
+            TrajectorySpec::Mixture(mixture) => match mixture.pick(rng) {
+                Some(member) => member,
+                None => {
+                    *slot = Trajectory::Circle(Circle::PAPER);
+                    return slot.eval(0.0);
+                }
+            },
+            source => source,
+        };
+        match source {
+            TrajectorySpec::Random { family } if portable => {
+                let (r, r0) = family.sample_portable(rng, family.ln_periods_portable());
+                *slot = Trajectory::RandomSmooth(r);
+                r0
+            }
+            source => {
+                *slot = source.sample_source(rng);
+                slot.eval_with(0.0, portable)
+            }
         }
     }
 
@@ -175,6 +258,8 @@ impl TrajectorySpec {
         match self {
             TrajectorySpec::Fixed { trajectory } => trajectory.bounds(),
             TrajectorySpec::Random { family } => family.bounds(),
+            TrajectorySpec::RandomCircle { family } => family.bounds(),
+            TrajectorySpec::Mixture(mixture) => mixture.bounds(),
         }
     }
 }
