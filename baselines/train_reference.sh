@@ -29,3 +29,7 @@ auv-gym train --algo sac --env auv_gym/RandomTracking-v3 --timesteps 1000000 --s
 for seed in 0 1 2; do
   auv-gym train --algo ppo --config auv_gym/configs/ppo_wide.toml --timesteps 5000000 --seed "$seed" --out "auv_gym/agents/ppo_wide_v3_seed$seed" --no-progress
 done
+# issue 17, third round: ppo_wide.toml with one training episode in four on a random circle
+for seed in 0 1 2; do
+  auv-gym train --algo ppo --config auv_gym/configs/ppo_circles.toml --timesteps 5000000 --seed "$seed" --out "auv_gym/agents/ppo_circles_v3_seed$seed" --no-progress
+done
