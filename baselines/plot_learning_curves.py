@@ -69,10 +69,13 @@ def plot_v3(plt: Any, out: Path) -> None:
     for d in sorted((ROOT / "results" / "training").glob("*/evaluations.csv")):
         runs[f"{d.parent.name} (not shipped)"] = _csv(d)
     fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 4))
+    # one colour per run (matplotlib's default cycle has 10, fewer than the runs)
+    colours = plt.get_cmap("tab20").colors
     for k, (name, rows) in enumerate(runs.items()):
         score = [float(r["heldout_score"]) for r in rows]
-        ax0.plot([int(r["timesteps"]) for r in rows], score, "-o", ms=3, color=f"C{k}", label=name)
-        ax1.plot([float(r["wall_time_s"]) / 60 for r in rows], score, "-o", ms=3, color=f"C{k}", label=name)
+        c = colours[k % len(colours)]
+        ax0.plot([int(r["timesteps"]) for r in rows], score, "-o", ms=3, color=c, label=name)
+        ax1.plot([float(r["wall_time_s"]) / 60 for r in rows], score, "-o", ms=3, color=c, label=name)
     for ax, xlabel in ((ax0, "environment steps"), (ax1, "training wall time [min] (shared 2-core machine)")):
         for level in (0.85, 0.95):
             ax.axhline(level, color="0.6", lw=0.6, ls=":")

@@ -11,7 +11,7 @@ P=(--policy nftsm --policy ntsmc
    --policy ppo_seed1 --policy ppo_dr_seed0
    --policy ppo_v1_seed0 --policy ppo_dr_v1_seed0
    --policy ppo_v3_seed0 --policy ppo_dr_v3_seed0
-   --policy ppo_wide_v3_seed0 --policy sac_v1_seed0 --policy sac_v3_seed0)
+   --policy ppo_wide_v3_seed0 --policy ppo_circles_v3_seed0 --policy sac_v1_seed0 --policy sac_v3_seed0)
 R=baselines/results/robustness
 auv-gym robustness --no-progress --factor disturbance=0:3:13 "${P[@]}" --out $R/disturbance
 auv-gym robustness --no-progress --factor damping_scale=0.5:1.5:11 "${P[@]}" --out $R/damping
