@@ -404,6 +404,18 @@ def with_kind_defaults(value: Mapping[str, Any], defaults: Mapping[str, Mapping[
     return {"kind": kind, **copy.deepcopy(dict(fields)), **{k: v for k, v in value.items() if k != "kind"}}
 
 
+def _family(spec: Mapping[str, Any], field: str, source: str) -> dict[str, Any]:
+    """The ``family`` dict of a random source's ``spec`` (empty if left out), which takes no
+    other key."""
+    extra = sorted(set(spec) - {"source", "family"})
+    if extra:
+        raise ValueError(f"invalid {field}.{extra[0]}: a {source} trajectory takes only 'family'")
+    family = spec.get("family", {})
+    if not isinstance(family, Mapping):
+        raise TypeError(f"{field}.family must be a dict, got {type(family).__name__}")
+    return dict(family)
+
+
 def _trajectory(spec: Any, field: str = "trajectory") -> dict[str, Any]:
     if isinstance(spec, str):
         if spec == "random":
@@ -415,22 +427,10 @@ def _trajectory(spec: Any, field: str = "trajectory") -> dict[str, Any]:
     if "source" in spec:
         source = spec["source"]
         if source == "random":
-            extra = sorted(set(spec) - {"source", "family"})
-            if extra:
-                raise ValueError(f"invalid {field}.{extra[0]}: a random trajectory takes only 'family'")
-            family = spec.get("family", {})
-            if not isinstance(family, Mapping):
-                raise TypeError(f"{field}.family must be a dict, got {type(family).__name__}")
-            return {"source": "random", "family": {**default_family(), **dict(family)}}
+            return {"source": "random", "family": {**default_family(), **_family(spec, field, "random")}}
         if source == "random_circle":
-            extra = sorted(set(spec) - {"source", "family"})
-            if extra:
-                raise ValueError(f"invalid {field}.{extra[0]}: a random_circle trajectory takes only 'family'")
-            family = spec.get("family", {})
-            if not isinstance(family, Mapping):
-                raise TypeError(f"{field}.family must be a dict, got {type(family).__name__}")
             # the fields left out take the kernel's defaults
-            return {"source": "random_circle", "family": dict(family)}
+            return {"source": "random_circle", "family": _family(spec, field, "random_circle")}
         if source == "mixture":
             return {"source": "mixture", "members": _mixture_members(spec, field)}
         if source != "fixed":
