@@ -136,6 +136,15 @@ pub fn check_range_open_lo(field: &str, value: f64, lo: f64, hi: f64) -> Result<
     }
 }
 
+/// Tests only: the field an [`AuvError::InvalidConfig`] names; panics on anything else.
+#[cfg(test)]
+pub(crate) fn invalid_field<T: std::fmt::Debug>(r: Result<T>) -> String {
+    match r {
+        Err(AuvError::InvalidConfig { field, .. }) => field,
+        other => panic!("expected InvalidConfig, got {other:?}"),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

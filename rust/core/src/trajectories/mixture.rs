@@ -89,6 +89,7 @@ impl MixtureSpec {
 mod tests {
     use super::super::{Circle, RandomCircleSpec, RandomSmoothSpec, Trajectory};
     use super::*;
+    use crate::error::invalid_field;
 
     fn two() -> Vec<MixtureMember> {
         vec![
@@ -129,18 +130,11 @@ mod tests {
         assert!(b.acc == c.acc && b.acc > r.acc);
     }
 
-    fn field_of(r: Result<()>) -> String {
-        match r {
-            Err(AuvError::InvalidConfig { field, .. }) => field,
-            other => panic!("expected InvalidConfig, got {other:?}"),
-        }
-    }
-
     #[test]
     fn validate_names_the_member() {
         let v = |members: Vec<MixtureMember>| MixtureSpec { members }.validate_at("trajectory");
         assert!(v(two()).is_ok());
-        let f = |m: Vec<MixtureMember>| field_of(v(m));
+        let f = |m: Vec<MixtureMember>| invalid_field(v(m));
         assert_eq!(f(vec![]), "trajectory.members");
         assert_eq!(f(vec![two()[0].clone(); 9]), "trajectory.members");
         for w in [0.0, -1.0, f64::NAN, f64::INFINITY, 2e6] {

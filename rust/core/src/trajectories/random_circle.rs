@@ -84,7 +84,7 @@ impl Default for RandomCircleSpec {
 mod tests {
     use super::super::{max_fd_error, Trajectory};
     use super::*;
-    use crate::error::AuvError;
+    use crate::error::invalid_field;
 
     fn specs() -> Vec<RandomCircleSpec> {
         let d = RandomCircleSpec::DEFAULT;
@@ -189,20 +189,13 @@ mod tests {
         }
     }
 
-    fn field_of<T: std::fmt::Debug>(r: Result<T>) -> String {
-        match r {
-            Err(AuvError::InvalidConfig { field, .. }) => field,
-            other => panic!("expected InvalidConfig, got {other:?}"),
-        }
-    }
-
     #[test]
     fn validate_names_the_field() {
         for s in specs() {
             assert!(s.validate().is_ok(), "{s:?}");
         }
         let d = RandomCircleSpec::DEFAULT;
-        let f = |s: RandomCircleSpec| field_of(s.validate());
+        let f = |s: RandomCircleSpec| invalid_field(s.validate());
         assert_eq!(f(RandomCircleSpec { radius_min_m: 0.0, ..d }), "trajectory.radius_min_m");
         assert_eq!(f(RandomCircleSpec { radius_min_m: f64::NAN, ..d }), "trajectory.radius_min_m");
         assert_eq!(f(RandomCircleSpec { radius_min_m: 20.0, ..d }), "trajectory.radius_max_m");

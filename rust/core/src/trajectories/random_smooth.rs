@@ -451,6 +451,7 @@ impl Default for RandomSmoothSpec {
 mod tests {
     use super::super::{max_fd_error, Trajectory, TrajectorySpec};
     use super::*;
+    use crate::error::invalid_field;
 
     fn specs() -> Vec<RandomSmoothSpec> {
         let d = RandomSmoothSpec::DEFAULT;
@@ -584,13 +585,6 @@ mod tests {
         assert!((p[0] - 3.0).abs() < 1e-12 && (p[1] + 4.0).abs() < 1e-12);
     }
 
-    fn field_of<T: std::fmt::Debug>(r: Result<T>) -> String {
-        match r {
-            Err(AuvError::InvalidConfig { field, .. }) => field,
-            other => panic!("expected InvalidConfig, got {other:?}"),
-        }
-    }
-
     #[test]
     fn validate_names_the_field() {
         let d = RandomSmoothSpec::DEFAULT;
@@ -598,7 +592,7 @@ mod tests {
         for s in specs() {
             assert!(s.validate().is_ok(), "{s:?}");
         }
-        let f = |s: RandomSmoothSpec| field_of(s.validate());
+        let f = |s: RandomSmoothSpec| invalid_field(s.validate());
         assert_eq!(f(RandomSmoothSpec { speed_min_m_s: 1.3, ..d }), "trajectory.speed_max_m_s");
         assert_eq!(f(RandomSmoothSpec { speed_min_m_s: 0.0, ..d }), "trajectory.speed_min_m_s");
         assert_eq!(f(RandomSmoothSpec { speed_max_m_s: f64::NAN, ..d }), "trajectory.speed_max_m_s");
@@ -611,7 +605,7 @@ mod tests {
 
         let r = d.sample(&mut EnvRng::new(1));
         assert!(r.validate().is_ok());
-        let g = |r: RandomSmooth| field_of(r.validate());
+        let g = |r: RandomSmooth| invalid_field(r.validate());
         assert_eq!(g(RandomSmooth { speed_m_s: -1.0, ..r }), "trajectory.speed_m_s");
         assert_eq!(g(RandomSmooth { num_harmonics: 9, ..r }), "trajectory.num_harmonics");
         let mut bad = r;
