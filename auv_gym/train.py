@@ -8,7 +8,9 @@ normalisation statistics), ``checkpoints/`` (SB3's ``CheckpointCallback``:
 logs under ``tb/``, ``evaluations.csv`` (periodic scores on held-out benchmark scenarios) and
 ``run.json`` (the exact command, the algorithm, config, versions, hardware and wall time; the
 benchmark reads the algorithm of a saved agent from it). ``--resume`` continues from the newest
-checkpoint of the run folder. The progress bar is SB3's (``tqdm`` and ``rich``).
+checkpoint of the run folder. A config's ``[[curriculum]]`` tables change the training env from
+given step counts on (:func:`stage_env_kwargs`; docs: Training, "Curricula"). The progress bar is
+SB3's (``tqdm`` and ``rich``).
 """
 
 from __future__ import annotations
@@ -57,7 +59,57 @@ def load_config(path: Path) -> dict[str, Any]:
             raise ValueError(f"{path}: missing key {key!r}")
     if cfg["algo"] not in ("ppo", "sac"):
         raise ValueError(f"{path}: invalid algo = {cfg['algo']!r}: expected 'ppo' or 'sac'")
+    _check_curriculum(path, cfg.get("curriculum"))
     return cfg
+
+
+def _check_curriculum(path: Path, stages: Any) -> None:
+    """A config's ``[[curriculum]]`` stages: each a table with ``from_steps`` (a whole number
+    of steps, increasing from stage to stage) and ``env_kwargs`` (a non-empty table)."""
+    if stages is None:
+        return
+    if not isinstance(stages, list) or not stages:
+        raise ValueError(f"{path}: invalid curriculum = {stages!r}: expected one or more [[curriculum]] tables")
+    prev = 0
+    for i, st in enumerate(stages):
+        where = f"curriculum[{i}]"
+        if not isinstance(st, dict):
+            raise ValueError(f"{path}: invalid {where} = {st!r}: expected a table with from_steps and env_kwargs")
+        unknown = sorted(set(st) - {"from_steps", "env_kwargs"})
+        if unknown:
+            raise ValueError(f"{path}: unknown key {where}.{unknown[0]}: expected from_steps and env_kwargs")
+        n = st.get("from_steps")
+        if isinstance(n, bool) or not isinstance(n, int) or not prev < n <= TIMESTEPS_MAX:
+            raise ValueError(f"{path}: invalid {where}.from_steps = {n!r}: must be a whole number of steps in "
+                             f"[{prev + 1}, {TIMESTEPS_MAX:.0e}] (after the previous stage's)")
+        kw = st.get("env_kwargs")
+        if not isinstance(kw, dict) or not kw:
+            raise ValueError(f"{path}: invalid {where}.env_kwargs = {kw!r}: expected a non-empty table of env "
+                             "keyword arguments")
+        prev = n
+
+
+def stage_env_kwargs(cfg: dict[str, Any]) -> list[tuple[int, dict[str, Any]]]:
+    """The training env's keyword arguments of each stage of a config's curriculum, as
+    ``(first step, env_kwargs)``: the config's ``[env_kwargs]`` from step 0, then, from each
+    ``[[curriculum]]`` stage's ``from_steps`` on, the previous stage's updated with the stage's
+    ``env_kwargs`` (key by key: a stage that names ``init`` replaces the whole ``init``)."""
+    kw = dict(cfg.get("env_kwargs", {}))
+    out = [(0, kw)]
+    for st in cfg.get("curriculum", []):
+        kw = {**kw, **st["env_kwargs"]}
+        out.append((int(st["from_steps"]), kw))
+    return out
+
+
+def stage_seed(seed: int, stage: int) -> int:
+    """The seed of the training env of curriculum stage ``stage`` (0: the run's seed; a later
+    stage's env starts new episode streams, derived from the run's seed and the stage)."""
+    if stage == 0:
+        return seed
+    import numpy as np
+
+    return int(np.random.SeedSequence([seed, stage]).generate_state(1)[0])
 
 
 def cpu_name() -> str:
@@ -196,6 +248,30 @@ def evaluate_into(model: Any, out: Path, cfg: dict[str, Any], step: int, logger:
     return score
 
 
+def _switch_env(model: Any, old: Any, new: Any) -> Any:
+    """Gives ``model`` the next curriculum stage's training env ``new`` in place of ``old``,
+    with ``old``'s VecNormalize statistics (the policy's observation scale carries on); the
+    next ``learn`` resets the new env."""
+    import copy
+
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    if isinstance(old, VecNormalize) and isinstance(new, VecNormalize):
+        new.obs_rms = copy.deepcopy(old.obs_rms)
+        new.ret_rms = copy.deepcopy(old.ret_rms)
+    model.set_env(new)
+    old.close()
+    return new
+
+
+def checkpoint_steps(path: Path) -> int:
+    """The step count of a checkpoint archive (``model_<n>_steps.zip`` or ``step_<n>/model.zip``)."""
+    m = _CHECKPOINT.fullmatch(path.name)
+    if m is not None:
+        return int(m.group(1))
+    return int(path.parent.name[5:])
+
+
 def latest_checkpoint(out: Path) -> tuple[Path, Path] | None:
     """The newest checkpoint of the run folder ``out``: ``(model archive, VecNormalize
     statistics)`` (the statistics' file may be absent for an unnormalised env), by step count;
@@ -255,21 +331,42 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
     gamma = float(cfg["hyperparameters"].get("gamma", 0.99))
     if progress:
         _check_progress_bar()
+    stages = stage_env_kwargs(cfg)
+    n_envs = int(vec["n_envs"])
+    if len(stages) > 1:
+        # every stage's env is built once before training: a bad stage fails now, not hours in
+        for _, kw in stages[1:]:
+            make_vec_env(env_id, 1, seed, kw, {}).close()
     if ckpt is not None:
         from stable_baselines3 import PPO, SAC
 
         ckpt_model, ckpt_norm = ckpt
-        venv = make_vec_env(env_id, int(vec["n_envs"]), seed, cfg.get("env_kwargs", {}), vec,
-                            norm_path=ckpt_norm, gamma=gamma)
+        n_done = checkpoint_steps(ckpt_model)
+        k = max(i for i, (first, _) in enumerate(stages) if first <= n_done)
+        venv = make_vec_env(env_id, n_envs, stage_seed(seed, k), stages[k][1], vec, norm_path=ckpt_norm, gamma=gamma)
         model = (PPO if algo == "ppo" else SAC).load(str(ckpt_model), env=venv, device="cpu",
                                                      tensorboard_log=tb)
     else:
-        venv = make_vec_env(env_id, int(vec["n_envs"]), seed, cfg.get("env_kwargs", {}), vec, gamma=gamma)
+        k = 0
+        venv = make_vec_env(env_id, n_envs, seed, stages[0][1], vec, gamma=gamma)
         model = build_model(cfg, venv, seed, tb)
-    cb = make_callbacks(out, cfg, checkpoint_every, int(vec["n_envs"]))
-    remaining = max(0, timesteps - int(model.num_timesteps))
-    model.learn(total_timesteps=remaining, callback=cb, reset_num_timesteps=ckpt is None,
-                tb_log_name=f"{algo}_seed{seed}", progress_bar=progress)
+    cb = make_callbacks(out, cfg, checkpoint_every, n_envs)
+    started: list[dict[str, int]] = []
+    first_learn = True
+    while True:
+        # one learn() per stage; without a curriculum, one learn() to the end, as before
+        end = min(stages[k + 1][0], timesteps) if k + 1 < len(stages) else timesteps
+        remaining = max(0, end - int(model.num_timesteps))
+        if remaining or first_learn:
+            model.learn(total_timesteps=remaining, callback=cb, reset_num_timesteps=first_learn and ckpt is None,
+                        tb_log_name=f"{algo}_seed{seed}", progress_bar=progress)
+        first_learn = False
+        if k + 1 >= len(stages) or int(model.num_timesteps) >= timesteps:
+            break
+        k += 1
+        venv = _switch_env(model, venv, make_vec_env(env_id, n_envs, stage_seed(seed, k), stages[k][1], vec,
+                                                     gamma=gamma))
+        started.append({"stage": k, "from_steps": stages[k][0], "started_at_steps": int(model.num_timesteps)})
     save_run(model, out)
     wall = time.perf_counter() - t0
     record = {
@@ -277,6 +374,7 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
         "algo": algo, "env": env_id, "seed": seed, "timesteps": int(model.num_timesteps),
         "wall_time_s": round(wall, 1), "config_file": cfg_name, "config": cfg,
         "resumed_from": str(ckpt[0]) if ckpt else None,
+        **({"curriculum_stages_started": started} if len(stages) > 1 else {}),
         "versions": {"python": platform.python_version(), "torch": torch.__version__,
                      "stable_baselines3": stable_baselines3.__version__},
         "hardware": {"cpu": cpu_name(), "cores": os.cpu_count(), "torch_threads": torch.get_num_threads()},
@@ -309,7 +407,8 @@ DESCRIPTION = """\
 Train PPO or SAC (stable-baselines3) on the native vector env.
 
 Hyperparameters come from a versioned TOML config (default: the one shipped for
---algo). The run folder --out holds model.zip and vecnormalize.pkl (the
+--algo); its [[curriculum]] tables, if any, change the training env from a given
+step on (e.g. auv_gym/configs/ppo_curriculum.toml). The run folder --out holds model.zip and vecnormalize.pkl (the
 observation and reward normalisation statistics), checkpoints/
 (model_<steps>_steps.zip with model_vecnormalize_<steps>_steps.pkl beside
 it), TensorBoard logs under tb/, evaluations.csv (periodic scores on held-out

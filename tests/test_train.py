@@ -21,7 +21,9 @@ def _params(path: Path) -> list:
     import stable_baselines3
     import torch
 
-    algo = json.loads((path.parent / "run.json").read_text())["algo"].upper()
+    # a checkpoint's run record is the run folder's, above checkpoints/
+    record = path.parent / "run.json" if path.parent.name != "checkpoints" else path.parent.parent / "run.json"
+    algo = json.loads(record.read_text())["algo"].upper()
     model = getattr(stable_baselines3, algo).load(str(path), device="cpu")
     return [p.detach().clone() for p in model.policy.parameters()] if isinstance(model.policy, torch.nn.Module) else []
 
@@ -189,3 +191,102 @@ def test_periodic_evaluation_on_validation_seeds_records_the_training_time(tmp_p
     # the training time so far, the evaluations' own time left out
     walls = [float(r[3]) for r in rows]
     assert 0 < walls[0] < walls[1] <= rec["wall_time_s"] and all(math.isfinite(float(r[1])) for r in rows)
+
+
+def _curriculum_config(tmp_path: Path, stages: str) -> Path:
+    """The shipped ppo.toml with ``stages`` appended (``[[curriculum]]`` tables; a top-level key
+    goes before the file's tables)."""
+    cfg = tmp_path / "curriculum.toml"
+    text = (Path(train_mod.__file__).parent / "configs" / "ppo.toml").read_text()
+    cfg.write_text(text + "\n" + stages if stages.startswith("[[") else stages + text)
+    return cfg
+
+
+def test_stage_env_kwargs_update_the_previous_stage_key_by_key() -> None:
+    cfg = {"env_kwargs": {"horizon_s": 20.0, "init": "random"},
+           "curriculum": [{"from_steps": 10, "env_kwargs": {"init": "paper"}},
+                          {"from_steps": 30, "env_kwargs": {"horizon_s": 30.0}}]}
+    assert train_mod.stage_env_kwargs(cfg) == [
+        (0, {"horizon_s": 20.0, "init": "random"}),
+        (10, {"horizon_s": 20.0, "init": "paper"}),
+        (30, {"horizon_s": 30.0, "init": "paper"}),
+    ]
+    assert train_mod.stage_env_kwargs({}) == [(0, {})]
+    # stage 0 is the run's seed; the later stages' envs get streams of their own
+    seeds = [train_mod.stage_seed(7, k) for k in range(3)]
+    assert seeds[0] == 7 and len(set(seeds)) == 3 and seeds == [train_mod.stage_seed(7, k) for k in range(3)]
+
+
+@pytest.mark.parametrize(("stages", "match"), [
+    ("[[curriculum]]\nfrom_steps = 0\nenv_kwargs = {horizon_s = 10.0}\n",
+     r"invalid curriculum\[0\]\.from_steps = 0: must be a whole number of steps in \[1, "),
+    ("[[curriculum]]\nfrom_steps = 100\nenv_kwargs = {horizon_s = 10.0}\n"
+     "[[curriculum]]\nfrom_steps = 100\nenv_kwargs = {horizon_s = 20.0}\n",
+     r"invalid curriculum\[1\]\.from_steps = 100: must be a whole number of steps in \[101, "),
+    ("[[curriculum]]\nfrom_steps = 1.5e6\nenv_kwargs = {horizon_s = 10.0}\n",
+     r"curriculum\[0\]\.from_steps = 1500000\.0"),
+    ("[[curriculum]]\nfrom_steps = 100\n", r"invalid curriculum\[0\]\.env_kwargs = None: expected a non-empty table"),
+    ("[[curriculum]]\nfrom_steps = 100\nenv_kwargs = {}\nsteps = 3\n", r"unknown key curriculum\[0\]\.steps"),
+    ("curriculum = 3\n", r"invalid curriculum = 3: expected one or more \[\[curriculum\]\] tables"),
+])
+def test_a_bad_curriculum_is_rejected_naming_the_field(tmp_path: Path, stages: str, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        train_mod.load_config(_curriculum_config(tmp_path, stages))
+
+
+def test_a_bad_stage_env_fails_before_training(tmp_path: Path) -> None:
+    pytest.importorskip("stable_baselines3")
+    cfg = _curriculum_config(tmp_path, "[[curriculum]]\nfrom_steps = 100\n"
+                                       'env_kwargs = {init = {kind = "random", heading_offset_max_rad = -1.0}}\n')
+    with pytest.raises(ValueError, match=r"init\.heading_offset_max_rad"):
+        train("ppo", None, 4096, seed=0, out=tmp_path / "r", config=cfg, progress=False, tensorboard=False,
+              eval_enabled=False)
+    assert not list((tmp_path / "r").glob("**/*.zip"))
+
+
+@pytest.mark.slow
+def test_a_curriculum_switches_the_training_env_at_its_stages(tmp_path: Path,
+                                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    import torch
+
+    stages = ("[[curriculum]]\nfrom_steps = 4096\n"
+              'env_kwargs = {init = {kind = "random", heading_offset_max_rad = 1.5}}\n')
+    cfg = _curriculum_config(tmp_path, stages)
+    made: list[tuple[int, int, dict]] = []
+    make = train_mod.make_vec_env
+
+    def spy(env_id: str, n_envs: int, seed: int, env_kwargs: dict, *a: object, **k: object) -> object:
+        made.append((n_envs, seed, env_kwargs))
+        return make(env_id, n_envs, seed, env_kwargs, *a, **k)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(train_mod, "make_vec_env", spy)
+    base = train_mod.load_config(cfg)["env_kwargs"]
+    stage1 = {**base, "init": {"kind": "random", "heading_offset_max_rad": 1.5}}
+    rec = train("ppo", None, 12288, seed=4, out=tmp_path / "c", config=cfg, progress=False, tensorboard=False,
+                eval_enabled=False, checkpoint_every=4096)
+    n = int(rec["config"]["vec"]["n_envs"])
+    # the stage's env is checked first (one env), then stage 0's env trains and, from the first
+    # update at or past 4096 steps (PPO updates every 4096), stage 1's, with a seed of its own
+    assert made == [(1, 4, stage1), (n, 4, base), (n, train_mod.stage_seed(4, 1), stage1)]
+    assert rec["curriculum_stages_started"] == [{"stage": 1, "from_steps": 4096, "started_at_steps": 4096}]
+    assert rec["timesteps"] == 12288
+    # up to the switch, the run is a plain run of the first stage's config, bit for bit: the
+    # checkpoint at 8192 steps (saved while the second rollout is collected) holds the
+    # parameters of the first update
+    plain = tmp_path / "plain.toml"
+    plain.write_text((Path(train_mod.__file__).parent / "configs" / "ppo.toml").read_text())
+    monkeypatch.setattr(train_mod, "make_vec_env", make)
+    train("ppo", None, 4096, seed=4, out=tmp_path / "p", config=plain, progress=False, tensorboard=False,
+          eval_enabled=False)
+    pa = _params(tmp_path / "p" / "model.zip")
+    pc = _params(tmp_path / "c" / "checkpoints" / "model_8192_steps.zip")
+    assert pa and all(torch.equal(x, y) for x, y in zip(pa, pc, strict=True))
+    # and after it, not: the second stage trained on
+    pe = _params(tmp_path / "c" / "model.zip")
+    assert not all(torch.equal(x, y) for x, y in zip(pa, pe, strict=True))
+    # a resumed run goes on in the stage of its checkpoint
+    monkeypatch.setattr(train_mod, "make_vec_env", spy)
+    made.clear()
+    rec = train("ppo", None, 16384, seed=4, out=tmp_path / "c", config=cfg, resume=True, progress=False,
+                tensorboard=False, eval_enabled=False, checkpoint_every=4096)
+    assert made[1:] == [(n, train_mod.stage_seed(4, 1), stage1)] and rec["curriculum_stages_started"] == []
