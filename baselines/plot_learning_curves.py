@@ -83,10 +83,12 @@ def plot_v3(plt: Any, out: Path) -> None:
         ax.set_xlabel(xlabel)
         ax.set_ylabel("validation score (IQM of 13 scenarios)")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+    # one legend beside both panels: inside them it hid the curves
+    handles, labels = ax0.get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="center left", bbox_to_anchor=(1.0, 0.5))
     fig.suptitle("Task version 3 agents (config version 2): validation score during training")
     fig.tight_layout()
-    fig.savefig(out, dpi=100)
+    fig.savefig(out, dpi=100, bbox_inches="tight")
     print(f"wrote {out}")
 
 

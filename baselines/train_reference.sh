@@ -33,3 +33,8 @@ done
 for seed in 0 1 2; do
   auv-gym train --algo ppo --config auv_gym/configs/ppo_circles.toml --timesteps 5000000 --seed "$seed" --out "auv_gym/agents/ppo_circles_v3_seed$seed" --no-progress
 done
+# issue 17, fourth round: ppo_circles.toml with starts up to 90 degrees off course from 5 M
+# steps on (a [[curriculum]] stage), 10 M steps; the first 5 M steps are ppo_circles_v3's
+for seed in 0 1 2; do
+  auv-gym train --algo ppo --config auv_gym/configs/ppo_curriculum.toml --timesteps 10000000 --seed "$seed" --out "auv_gym/agents/ppo_curriculum_v3_seed$seed" --no-progress
+done
