@@ -322,6 +322,11 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
     threads = cfg.get("torch", {}).get("threads", 1)
     if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 256:
         raise ValueError(f"invalid torch.threads = {threads!r}: must be a whole number in [1, 256]")
+    stages = stage_env_kwargs(cfg)
+    if len(stages) > 1:
+        # every stage's env is built once before training: a bad stage fails now, not hours in
+        for _, kw in stages[1:]:
+            make_vec_env(env_id, 1, seed, kw, {}).close()
     torch.set_num_threads(threads)
     out.mkdir(parents=True, exist_ok=True)
     tb = str(out / "tb") if tensorboard and _has_tensorboard() else None
@@ -331,12 +336,7 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
     gamma = float(cfg["hyperparameters"].get("gamma", 0.99))
     if progress:
         _check_progress_bar()
-    stages = stage_env_kwargs(cfg)
     n_envs = int(vec["n_envs"])
-    if len(stages) > 1:
-        # every stage's env is built once before training: a bad stage fails now, not hours in
-        for _, kw in stages[1:]:
-            make_vec_env(env_id, 1, seed, kw, {}).close()
     if ckpt is not None:
         from stable_baselines3 import PPO, SAC
 

@@ -241,7 +241,7 @@ def test_a_bad_stage_env_fails_before_training(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match=r"init\.heading_offset_max_rad"):
         train("ppo", None, 4096, seed=0, out=tmp_path / "r", config=cfg, progress=False, tensorboard=False,
               eval_enabled=False)
-    assert not list((tmp_path / "r").glob("**/*.zip"))
+    assert not (tmp_path / "r").exists()
 
 
 @pytest.mark.slow
