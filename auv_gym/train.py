@@ -325,8 +325,11 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
     stages = stage_env_kwargs(cfg)
     if len(stages) > 1:
         # every stage's env is built once before training: a bad stage fails now, not hours in
-        for _, kw in stages[1:]:
-            make_vec_env(env_id, 1, seed, kw, {}).close()
+        for i, (_, kw) in enumerate(stages[1:]):
+            try:
+                make_vec_env(env_id, 1, seed, kw, {}).close()
+            except (ValueError, TypeError) as e:
+                raise type(e)(f"{cfg_path}: curriculum[{i}].env_kwargs (the stage's env): {e}") from None
     torch.set_num_threads(threads)
     out.mkdir(parents=True, exist_ok=True)
     tb = str(out / "tb") if tensorboard and _has_tensorboard() else None

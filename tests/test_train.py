@@ -238,7 +238,8 @@ def test_a_bad_stage_env_fails_before_training(tmp_path: Path) -> None:
     pytest.importorskip("stable_baselines3")
     cfg = _curriculum_config(tmp_path, "[[curriculum]]\nfrom_steps = 100\n"
                                        'env_kwargs = {init = {kind = "random", heading_offset_max_rad = -1.0}}\n')
-    with pytest.raises(ValueError, match=r"init\.heading_offset_max_rad"):
+    with pytest.raises(ValueError,
+                       match=r"curriculum\[0\]\.env_kwargs \(the stage's env\): .*init\.heading_offset_max_rad"):
         train("ppo", None, 4096, seed=0, out=tmp_path / "r", config=cfg, progress=False, tensorboard=False,
               eval_enabled=False)
     assert not (tmp_path / "r").exists()
