@@ -4,7 +4,7 @@
 # randomisation, on task version 0 (ppo_seed1, the best v0 seed; ppo_dr_seed0) and 1
 # (ppo_v1_seed0, the best v1 seed; ppo_dr_v1_seed0) and 3 (ppo_v3_seed0, the best v3 seed by its
 # last validation score; ppo_dr_v3_seed0), the best seed by validation of each later v3 config (ppo_wide,
-# ppo_circles, ppo_curriculum); SAC v1 and v3. 8 episodes per point, evaluation seeds
+# ppo_circles, ppo_curriculum); SAC v1, v3 and v3 with circles. 8 episodes per point, evaluation seeds
 # 50 000+. A few minutes in all on the 2-core machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,7 +13,7 @@ P=(--policy nftsm --policy ntsmc
    --policy ppo_v1_seed0 --policy ppo_dr_v1_seed0
    --policy ppo_v3_seed0 --policy ppo_dr_v3_seed0
    --policy ppo_wide_v3_seed0 --policy ppo_circles_v3_seed0 --policy ppo_curriculum_v3_seed0
-   --policy sac_v1_seed0 --policy sac_v3_seed0)
+   --policy sac_v1_seed0 --policy sac_v3_seed0 --policy sac_circles_v3_seed0)
 R=baselines/results/robustness
 auv-gym robustness --no-progress --factor disturbance=0:3:13 "${P[@]}" --out $R/disturbance
 auv-gym robustness --no-progress --factor damping_scale=0.5:1.5:11 "${P[@]}" --out $R/damping

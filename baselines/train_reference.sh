@@ -38,3 +38,5 @@ done
 for seed in 0 1 2; do
   auv-gym train --algo ppo --config auv_gym/configs/ppo_curriculum.toml --timesteps 10000000 --seed "$seed" --out "auv_gym/agents/ppo_curriculum_v3_seed$seed" --no-progress
 done
+# issue 17, fourth round: SAC with one training episode in four on a random circle
+auv-gym train --algo sac --config auv_gym/configs/sac_circles.toml --timesteps 1000000 --seed 0 --out auv_gym/agents/sac_circles_v3_seed0 --no-progress

@@ -70,7 +70,7 @@ def test_every_shipped_agent_is_package_data_and_on_the_scoreboard() -> None:
     # the committed scoreboard lists every shipped agent under its name, and nothing else learned
     board = json.loads((REPO / "baselines/results/bench/results.json").read_text())
     learned = [p for p in board["policies"] if p.startswith(("ppo", "sac"))]
-    assert names == sorted(learned) and len(names) == 24
+    assert names == sorted(learned) and len(names) == 25
     for name in names:
         folder = agents.path(name)
         assert folder.resolve().is_relative_to(PACKAGE / "agents")

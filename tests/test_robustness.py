@@ -87,6 +87,6 @@ def test_the_committed_mass_study_regenerates_exactly(tmp_path) -> None:
     committed = json.loads((root / "baselines/results/robustness/mass/robustness.json").read_text())
     policies = ["nftsm", "ntsmc", "ppo_seed1", "ppo_dr_seed0", "ppo_v1_seed0", "ppo_dr_v1_seed0",
                 "ppo_v3_seed0", "ppo_dr_v3_seed0", "ppo_wide_v3_seed0", "ppo_circles_v3_seed0",
-                "ppo_curriculum_v3_seed0", "sac_v1_seed0", "sac_v3_seed0"]
+                "ppo_curriculum_v3_seed0", "sac_v1_seed0", "sac_v3_seed0", "sac_circles_v3_seed0"]
     study = sweep(policies, [parse_factor("mass_scale=0.7:1.3:7")], episodes=8, progress=False)
     assert study["rows"] == committed["rows"]

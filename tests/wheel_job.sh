@@ -149,7 +149,7 @@ from auv_gym import agents
 res = json.load(open(sys.argv[1]))
 missing = [n for n in agents.names() if n not in res["policies"]]
 assert not missing, f"the scoreboard lacks the shipped agents {missing}"
-assert len(agents.names()) == 24 and {"NFTSM", "NTSMC"} <= set(res["policies"]), res["policies"]
+assert len(agents.names()) == 25 and {"NFTSM", "NTSMC"} <= set(res["policies"]), res["policies"]
 print(f"scoreboard: {len(res['policies'])} policies, every shipped agent among them")
 EOF
 for f in scores.png errors.png trajectories.png scoreboard.md; do [ -s "$WORK/bench/$f" ] || { echo "bench wrote no $f" >&2; exit 1; }; done
