@@ -264,29 +264,31 @@ def _switch_env(model: Any, old: Any, new: Any) -> Any:
     return new
 
 
-def checkpoint_steps(path: Path) -> int:
-    """The step count of a checkpoint archive (``model_<n>_steps.zip`` or ``step_<n>/model.zip``)."""
+def checkpoint_steps(path: Path) -> int | None:
+    """The step count of a checkpoint archive, from its name: SB3's ``model_<n>_steps.zip`` or,
+    for runs saved before this version, ``step_<n>/model.zip``; ``None`` for another file."""
     m = _CHECKPOINT.fullmatch(path.name)
     if m is not None:
         return int(m.group(1))
-    return int(path.parent.name[5:])
+    if path.name == "model.zip" and path.parent.name.startswith("step_") and path.parent.name[5:].isdigit():
+        return int(path.parent.name[5:])
+    return None
 
 
 def latest_checkpoint(out: Path) -> tuple[Path, Path] | None:
     """The newest checkpoint of the run folder ``out``: ``(model archive, VecNormalize
-    statistics)`` (the statistics' file may be absent for an unnormalised env), by step count;
-    ``None`` when there is none. Reads SB3's ``checkpoints/model_<n>_steps.zip`` and, for runs
-    saved before this version, ``checkpoints/step_<n>/model.zip``."""
+    statistics)`` (the statistics' file may be absent for an unnormalised env), by step count
+    (:func:`checkpoint_steps`); ``None`` when there is none. Reads SB3's
+    ``checkpoints/model_<n>_steps.zip`` and, for runs saved before this version,
+    ``checkpoints/step_<n>/model.zip``."""
     found: list[tuple[int, Path, Path]] = []
     folder = out / "checkpoints"
-    for p in folder.glob(f"{CHECKPOINT_PREFIX}_*_steps.zip"):
-        m = _CHECKPOINT.fullmatch(p.name)
-        if m is not None:
-            n = int(m.group(1))
-            found.append((n, p, folder / f"{CHECKPOINT_PREFIX}_vecnormalize_{n}_steps.pkl"))
-    for p in folder.glob("step_*/model.zip"):
-        if p.parent.name[5:].isdigit():
-            found.append((int(p.parent.name[5:]), p, p.parent / "vecnormalize.pkl"))
+    for p in [*folder.glob(f"{CHECKPOINT_PREFIX}_*_steps.zip"), *folder.glob("step_*/model.zip")]:
+        n = checkpoint_steps(p)
+        if n is not None:
+            norm = (folder / f"{CHECKPOINT_PREFIX}_vecnormalize_{n}_steps.pkl" if p.parent == folder
+                    else p.parent / "vecnormalize.pkl")
+            found.append((n, p, norm))
     if not found:
         return None
     _, model, norm = max(found)
@@ -344,7 +346,7 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
         from stable_baselines3 import PPO, SAC
 
         ckpt_model, ckpt_norm = ckpt
-        n_done = checkpoint_steps(ckpt_model)
+        n_done = checkpoint_steps(ckpt_model) or 0
         k = max(i for i, (first, _) in enumerate(stages) if first <= n_done)
         venv = make_vec_env(env_id, n_envs, stage_seed(seed, k), stages[k][1], vec, norm_path=ckpt_norm, gamma=gamma)
         model = (PPO if algo == "ppo" else SAC).load(str(ckpt_model), env=venv, device="cpu",
