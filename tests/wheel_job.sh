@@ -3,7 +3,7 @@
 #
 #  1. builds the sdist (`maturin sdist`), then the release wheel FROM that sdist in a temporary
 #     folder (so the sdist is shown to build, and the wheel is what a user of the sdist gets),
-#     and checks the wheel: abi3, its manylinux tag, at most 15 MB, the package data inside
+#     and checks the wheel: abi3, its manylinux tag, at most 20 MB, the package data inside
 #     (shipped agents, training configs, tuned gains), nothing from a training run (checkpoints/,
 #     tb/) and no __pycache__;
 #  2. makes a virtual environment in that temporary folder and installs the wheel with the
@@ -71,7 +71,8 @@ wheel, sdist, root = (pathlib.Path(a) for a in sys.argv[1:4])
 name = wheel.name
 size = wheel.stat().st_size
 print(f"{name}: {size / 1e6:.2f} MB; sdist {sdist.name}: {sdist.stat().st_size / 1e6:.2f} MB")
-assert size <= 15_000_000, f"the wheel is {size / 1e6:.1f} MB, over the 15 MB budget"
+# 25 shipped agents (0.55 MB per PPO agent, 0.95 MB per SAC agent) are most of it
+assert size <= 20_000_000, f"the wheel is {size / 1e6:.1f} MB, over the 20 MB budget"
 assert "-cp311-abi3-" in name, f"not an abi3 wheel: {name}"
 assert "manylinux2014_x86_64" in name or "manylinux_2_17_x86_64" in name, f"not manylinux2014: {name}"
 names = zipfile.ZipFile(wheel).namelist()
