@@ -226,9 +226,22 @@ def test_an_interrupted_sweep_resumes_and_bench_scores_its_best_agent(cluster, t
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[1]),
                                                         os.environ.get("PYTHONPATH", "")])}
     first = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+    def registered() -> bool:
+        # Tune's driver deletes a trial's older checkpoint (num_to_keep = 1) when it registers the
+        # newer one, so a trial folder whose first checkpoint is gone and a later one is there has
+        # a checkpoint the driver knows of and saves in the experiment state on the interrupt. A
+        # checkpoint folder alone may be one the driver has not processed yet: a trial interrupted
+        # then restarts from scratch (this raced once in CI).
+        for trial in out.glob("tiny/trial_*"):
+            names = {p.name for p in trial.glob("checkpoint_*")}
+            if names and "checkpoint_000000" not in names:
+                return True
+        return False
+
     deadline = time.monotonic() + 240
-    while not list(out.glob("tiny/trial_*/checkpoint_*")) and time.monotonic() < deadline and first.poll() is None:
-        time.sleep(0.2)
+    while not registered() and time.monotonic() < deadline and first.poll() is None:
+        time.sleep(0.1)
     assert first.poll() is None, first.communicate()[0][-2000:]
     first.send_signal(signal.SIGINT)
     log1 = first.communicate(timeout=180)[0]
