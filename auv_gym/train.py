@@ -4,7 +4,8 @@ Hyperparameters come from a versioned TOML config: by default the one shipped in
 for the algorithm (``auv_gym/configs/<algo>.toml``, :func:`default_config_path`), or ``--config``.
 A run folder holds ``model.zip`` and ``vecnormalize.pkl`` (the observation and reward
 normalisation statistics), ``checkpoints/`` (SB3's ``CheckpointCallback``:
-``model_<steps>_steps.zip`` with ``model_vecnormalize_<steps>_steps.pkl`` beside it), TensorBoard
+``model_<steps>_steps.zip`` with ``model_vecnormalize_<steps>_steps.pkl`` beside it, and for
+SAC the newest checkpoint's replay buffer ``model_replay_buffer_<steps>_steps.pkl``), TensorBoard
 logs under ``tb/``, ``evaluations.csv`` (periodic scores on held-out benchmark scenarios) and
 ``run.json`` (the exact command, the algorithm, config, versions, hardware and wall time; the
 benchmark reads the algorithm of a saved agent from it). ``--resume`` continues from the newest
@@ -192,9 +193,36 @@ def make_callbacks(out: Path, cfg: dict[str, Any], every_ckpt: int, n_envs: int)
                 self.eval_s += time.perf_counter() - t
             return True
 
-    ckpt = CheckpointCallback(save_freq=max(every_ckpt // n_envs, 1), save_path=str(out / "checkpoints"),
-                              name_prefix=CHECKPOINT_PREFIX, save_vecnormalize=True)
+    class Checkpoints(CheckpointCallback):
+        """SB3's checkpoints; an off-policy algorithm's replay buffer is saved with each one,
+        and only the newest buffer is kept (SAC's holds up to ``buffer_size`` transitions, about
+        80 MB for the shipped configs)."""
+
+        def _on_step(self) -> bool:
+            saved = self.n_calls % self.save_freq == 0
+            cont = super()._on_step()
+            if saved and self.save_replay_buffer:
+                newest = Path(self._checkpoint_path("replay_buffer_", extension="pkl"))
+                for p in Path(self.save_path).glob(f"{CHECKPOINT_PREFIX}_replay_buffer_*_steps.pkl"):
+                    if p != newest:
+                        p.unlink(missing_ok=True)
+            return bool(cont)
+
+    ckpt = Checkpoints(save_freq=max(every_ckpt // n_envs, 1), save_path=str(out / "checkpoints"),
+                       name_prefix=CHECKPOINT_PREFIX, save_vecnormalize=True,
+                       save_replay_buffer=cfg.get("algo") == "sac")
     return CallbackList([ckpt, HeldOutEval()])
+
+
+def replay_buffer_of(checkpoint: Path) -> Path | None:
+    """The replay buffer saved with a checkpoint (``model_replay_buffer_<n>_steps.pkl`` beside
+    ``model_<n>_steps.zip``), or ``None`` when there is none (PPO, a checkpoint of a SAC run
+    made before this version, or an older checkpoint of the run: only the newest keeps it)."""
+    n = checkpoint_steps(checkpoint)
+    if n is None or checkpoint.parent.name != "checkpoints":
+        return None
+    p = checkpoint.parent / f"{CHECKPOINT_PREFIX}_replay_buffer_{n}_steps.pkl"
+    return p if p.is_file() else None
 
 
 def save_run(model: Any, folder: Path) -> None:
@@ -337,6 +365,7 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
     tb = str(out / "tb") if tensorboard and _has_tensorboard() else None
     t0 = time.perf_counter()
     ckpt = latest_checkpoint(out) if resume else None
+    resumed_buffer: Path | None = None
     vec = cfg["vec"]
     gamma = float(cfg["hyperparameters"].get("gamma", 0.99))
     if progress:
@@ -351,6 +380,14 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
         venv = make_vec_env(env_id, n_envs, stage_seed(seed, k), stages[k][1], vec, norm_path=ckpt_norm, gamma=gamma)
         model = (PPO if algo == "ppo" else SAC).load(str(ckpt_model), env=venv, device="cpu",
                                                      tensorboard_log=tb)
+        if isinstance(model, SAC):
+            buffer = replay_buffer_of(ckpt_model)
+            if buffer is not None:
+                model.load_replay_buffer(str(buffer))
+            else:
+                print(f"auv-gym train: warning: {ckpt_model} has no replay buffer beside it; SAC goes on "
+                      "from an empty one", file=sys.stderr)
+            resumed_buffer = buffer
     else:
         k = 0
         venv = make_vec_env(env_id, n_envs, seed, stages[0][1], vec, gamma=gamma)
@@ -379,6 +416,8 @@ def train(algo: str, env_id: str | None, timesteps: int, seed: int, out: Path, c
         "algo": algo, "env": env_id, "seed": seed, "timesteps": int(model.num_timesteps),
         "wall_time_s": round(wall, 1), "config_file": cfg_name, "config": cfg,
         "resumed_from": str(ckpt[0]) if ckpt else None,
+        **({"resumed_replay_buffer": str(resumed_buffer) if resumed_buffer else None}
+           if ckpt is not None and algo == "sac" else {}),
         **({"curriculum_stages_started": started} if len(stages) > 1 else {}),
         "versions": {"python": platform.python_version(), "torch": torch.__version__,
                      "stable_baselines3": stable_baselines3.__version__},

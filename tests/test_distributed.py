@@ -270,6 +270,28 @@ def test_an_interrupted_sweep_resumes_and_bench_scores_its_best_agent(cluster, t
 
 
 @pytest.mark.slow
+def test_a_sac_trial_checkpoints_its_replay_buffer_and_best_leaves_it_out(cluster, tmp_path) -> None:
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    from auv_gym.distributed.sweep import REPLAY_BUFFER, run_sweep
+
+    f = tmp_path / "sac.toml"
+    f.write_text('name = "sac_tiny"\nalgo = "sac"\nenv = "auv_gym/RandomTracking-v1"\nseeds = [0]\n'
+                 'timesteps = 256\ncpus_per_trial = 1\n[grid]\nlearning_rate = [1e-3]\n[vec]\nn_envs = 2\n'
+                 '[hyperparameters]\nbuffer_size = 1000\nlearning_starts = 64\nbatch_size = 32\n'
+                 'net_arch = [16, 16]\n[eval]\nevery_steps = 128\nepisodes = 1\nscenarios = ["circle_calm"]\n')
+    summary = run_sweep(f, tmp_path / "sweep", address=cluster[0].address, progress=False, plots=False)
+    (row,) = summary["rows"]
+    assert row["timesteps"] == 256
+    # the trial's newest checkpoint holds the buffer a resumed trial goes on with: 128 vector
+    # steps of 2 envs
+    (ck,) = (tmp_path / "sweep" / "sac_tiny").glob("trial_*/checkpoint_*")
+    assert load_from_pkl(ck / REPLAY_BUFFER).size() == 128
+    best = tmp_path / "sweep" / "best"
+    assert (best / "model.zip").is_file() and not (best / REPLAY_BUFFER).exists()
+
+
+@pytest.mark.slow
 def test_losing_the_worker_node_mid_run_gives_the_same_results(cluster) -> None:
     c, worker = cluster
     factors = [parse_factor("disturbance=0:1.5:4"), parse_factor("noise_scale=0,1")]

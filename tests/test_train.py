@@ -80,6 +80,41 @@ def test_resume_continues_from_the_newest_checkpoint(tmp_path: Path) -> None:
                          .scores[spec.name]["suite_score"])
 
 
+@pytest.mark.slow
+def test_a_resumed_sac_run_goes_on_with_its_replay_buffer(tmp_path: Path, capsys) -> None:
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    cfg = tmp_path / "sac_small.toml"
+    cfg.write_text(train_mod.default_config_path("sac").read_text()
+                   .replace("buffer_size = 300_000", "buffer_size = 20_000")
+                   .replace("learning_starts = 5_000", "learning_starts = 256"))
+    out = tmp_path / "r"
+
+    def buffers() -> list[str]:
+        return sorted(p.name for p in (out / "checkpoints").glob("model_replay_buffer_*_steps.pkl"))
+
+    train("sac", None, 2000, seed=0, out=out, config=cfg, progress=False, tensorboard=False, eval_enabled=False,
+          checkpoint_every=1000)
+    # only the newest checkpoint keeps its buffer: 250 vector steps of 8 envs, less the last one
+    # (SB3 calls the callbacks before it stores a step's transitions)
+    assert buffers() == ["model_replay_buffer_2000_steps.pkl"]
+    assert load_from_pkl(out / "checkpoints" / buffers()[0]).size() == 249
+    rec = train("sac", None, 4000, seed=0, out=out, config=cfg, resume=True, progress=False, tensorboard=False,
+                eval_enabled=False, checkpoint_every=1000)
+    assert rec["resumed_replay_buffer"] == str(out / "checkpoints" / "model_replay_buffer_2000_steps.pkl")
+    assert buffers() == ["model_replay_buffer_4000_steps.pkl"]
+    # the transitions of before the resume are still in it (from an empty buffer: 249)
+    assert load_from_pkl(out / "checkpoints" / buffers()[0]).size() == 249 + 249
+    # a checkpoint without its buffer (older runs) resumes with a warning, from an empty one
+    for p in (out / "checkpoints").glob("model_replay_buffer_*"):
+        p.unlink()
+    rec = train("sac", None, 5000, seed=0, out=out, config=cfg, resume=True, progress=False, tensorboard=False,
+                eval_enabled=False, checkpoint_every=1000)
+    assert rec["resumed_replay_buffer"] is None
+    assert "no replay buffer beside it; SAC goes on from an empty one" in capsys.readouterr().err
+    assert load_from_pkl(out / "checkpoints" / buffers()[0]).size() == 124
+
+
 def test_shipped_agents_load_and_score() -> None:
     # every agent of the registry, on one scenario (tests/test_package.py checks each one alone)
     names = agents.names()

@@ -177,6 +177,11 @@ def _param_space(sw: dict[str, Any]) -> dict[str, Any]:
             "hp": hp}
 
 
+#: An off-policy trial's replay buffer in its Tune checkpoints (resumed with it; not exported
+#: to ``best/``).
+REPLAY_BUFFER = "replay_buffer.pkl"
+
+
 def _trial(params: dict[str, Any], sweep: dict[str, Any]) -> None:
     """One trial: train, evaluate every ``eval.every_steps`` and report to Tune with a checkpoint."""
     import platform
@@ -200,6 +205,7 @@ def _trial(params: dict[str, Any], sweep: dict[str, Any]) -> None:
     ckpt = tune.get_checkpoint()
     resumed_from = None
     t0 = time.perf_counter()
+    (work / REPLAY_BUFFER).unlink(missing_ok=True)
     if ckpt is not None:
         with ckpt.as_directory() as d:
             for f in Path(d).iterdir():
@@ -208,6 +214,9 @@ def _trial(params: dict[str, Any], sweep: dict[str, Any]) -> None:
         venv = make_vec_env(env_id, int(vec["n_envs"]), seed, env_kwargs, vec, norm_path=work / "vecnormalize.pkl",
                             gamma=gamma)
         model = (PPO if cfg["algo"] == "ppo" else SAC).load(str(work / "model.zip"), env=venv, device="cpu")
+        if isinstance(model, SAC) and (work / REPLAY_BUFFER).is_file():
+            # SAC goes on with the transitions it had collected, not an empty buffer
+            model.load_replay_buffer(str(work / REPLAY_BUFFER))
     else:
         (work / "evaluations.csv").unlink(missing_ok=True)
         venv = make_vec_env(env_id, int(vec["n_envs"]), seed, env_kwargs, vec, gamma=gamma)
@@ -220,6 +229,8 @@ def _trial(params: dict[str, Any], sweep: dict[str, Any]) -> None:
         score = evaluate_into(model, work, cfg, n)
         with tempfile.TemporaryDirectory() as tmp:
             save_run(model, Path(tmp))
+            if isinstance(model, SAC):
+                model.save_replay_buffer(str(Path(tmp) / REPLAY_BUFFER))
             shutil.copy2(work / "evaluations.csv", Path(tmp) / "evaluations.csv")
             record = {
                 "command": f"auv-gym sweep (trial seed {seed}, {params['hp']}, randomization {rz})",
@@ -307,7 +318,7 @@ def run_sweep(path: Path, out: Path, address: str | None = None, progress: bool 
         best_dir = out / "best"
         if best_dir.exists():
             shutil.rmtree(best_dir)
-        shutil.copytree(best["checkpoint"], best_dir)
+        shutil.copytree(best["checkpoint"], best_dir, ignore=shutil.ignore_patterns(REPLAY_BUFFER))
         summary = {"name": sw["name"], "resumed": resumed, "best": {k: v for k, v in best.items() if k != "curve"},
                    "rows": rows, "best_agent": str(best_dir / "model.zip")}
         _write(summary, out, plots)
