@@ -452,12 +452,13 @@ Train PPO or SAC (stable-baselines3) on the native vector env.
 
 Hyperparameters come from a versioned TOML config (default: the one shipped for
 --algo); its [[curriculum]] tables, if any, change the training env from a given
-step on (e.g. auv_gym/configs/ppo_curriculum.toml). The run folder --out holds model.zip and vecnormalize.pkl (the
-observation and reward normalisation statistics), checkpoints/
-(model_<steps>_steps.zip with model_vecnormalize_<steps>_steps.pkl beside
-it), TensorBoard logs under tb/, evaluations.csv (periodic scores on held-out
-benchmark scenarios) and run.json (the exact command, algorithm, config,
-versions, hardware and wall time).
+step on (e.g. auv_gym/configs/ppo_curriculum.toml). The run folder --out holds
+model.zip and vecnormalize.pkl (the observation and reward normalisation
+statistics), checkpoints/ (model_<steps>_steps.zip with
+model_vecnormalize_<steps>_steps.pkl beside it; for SAC, the newest one's
+replay buffer too), TensorBoard logs under tb/, evaluations.csv (periodic
+scores on held-out benchmark scenarios) and run.json (the exact command,
+algorithm, config, versions, hardware and wall time).
 
 --resume continues from the newest checkpoint in --out. Its model.zip and
 vecnormalize.pkl are pickled and run code when loaded: only resume runs whose
