@@ -143,8 +143,12 @@ def test_checkpoints_come_from_sb3s_callback_once_per_period(tmp_path: Path) -> 
     (ck,) = [c for c in cbs if isinstance(c, CheckpointCallback)]
     assert (ck.save_freq, ck.save_path, ck.name_prefix, ck.save_vecnormalize) == (
         62, str(tmp_path / "checkpoints"), "model", True)
+    assert not ck.save_replay_buffer  # PPO has none
     (ck,) = [c for c in train_mod.make_callbacks(tmp_path, {}, 5, 16).callbacks if isinstance(c, CheckpointCallback)]
     assert ck.save_freq == 1
+    (ck,) = [c for c in train_mod.make_callbacks(tmp_path, {"algo": "sac"}, 1000, 8).callbacks
+             if isinstance(c, CheckpointCallback)]
+    assert ck.save_replay_buffer and ck.save_freq == 125
 
 
 def test_resume_finds_the_newest_checkpoint_by_step_count(tmp_path: Path) -> None:
