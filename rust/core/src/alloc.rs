@@ -101,6 +101,142 @@ pub fn try_from_fn<T>(what: &str, len: usize, f: impl FnMut(usize) -> T) -> Resu
     Ok(v)
 }
 
+/// The alignment of a [`LineBuf`]: a cache line.
+pub const LINE_BYTES: usize = 64;
+
+/// A fixed-length buffer of `T` that starts on a cache line ([`LINE_BYTES`]), allocated
+/// fallibly: the per-env state of a batch, one buffer per field
+/// (`batch::soa`). Otherwise a `Vec<T>` that never grows; it derefs to `[T]`.
+///
+/// Why the alignment: the vectorised step loads and stores each field eight `f64` (one
+/// AVX-512 register, 64 bytes) at a time. From a `Vec`, a large buffer starts 16 bytes into a
+/// line (the allocator's header), so every such access spans two lines, and on two threads
+/// the line where one thread's range of envs ends and the next one's begins is written by
+/// both (`docs/performance.md`, "Aligned state"). Results do not depend on it: the
+/// arithmetic of each env is the same.
+pub struct LineBuf<T> {
+    ptr: std::ptr::NonNull<T>,
+    /// Initialised elements (all of them once built).
+    len: usize,
+    /// Elements allocated for.
+    cap: usize,
+    _owns: std::marker::PhantomData<T>,
+}
+
+// SAFETY: a `LineBuf<T>` owns its elements as a `Vec<T>` does; sending or sharing it sends or
+// shares them.
+unsafe impl<T: Send> Send for LineBuf<T> {}
+// SAFETY: as above.
+unsafe impl<T: Sync> Sync for LineBuf<T> {}
+
+impl<T> LineBuf<T> {
+    fn layout(cap: usize) -> Option<std::alloc::Layout> {
+        std::alloc::Layout::array::<T>(cap).ok()?.align_to(LINE_BYTES).ok()
+    }
+
+    /// `(0..len).map(f)`, in a buffer that starts on a cache line.
+    ///
+    /// # Errors
+    /// [`AuvError::OutOfMemory`] naming `what` when the allocation is refused or the size
+    /// overflows.
+    pub fn try_from_fn(what: &str, len: usize, f: impl FnMut(usize) -> T) -> Result<Self> {
+        Self::try_from_iter(what, (0..len).map(f))
+    }
+
+    /// The items of `items` in a buffer that starts on a cache line (room for its
+    /// `ExactSizeIterator::len`; if it yields fewer, the buffer holds those).
+    fn try_from_iter(what: &str, items: impl ExactSizeIterator<Item = T>) -> Result<Self> {
+        let len = items.len();
+        let bytes = bytes_of(len as u128, std::mem::size_of::<T>());
+        let oom = |reason: String| AuvError::OutOfMemory { what: what.to_string(), bytes, reason };
+        let layout =
+            Self::layout(len).ok_or_else(|| oom(format!("{} overflows the address space", human_bytes(bytes))))?;
+        let ptr = if layout.size() == 0 {
+            // nothing to allocate: a dangling pointer, aligned like an allocated one
+            std::ptr::NonNull::new(std::ptr::without_provenance_mut::<T>(layout.align()))
+                .ok_or_else(|| oom("a zero alignment".into()))?
+        } else {
+            // SAFETY: the layout's size is not zero.
+            let p = unsafe { std::alloc::alloc(layout) };
+            std::ptr::NonNull::new(p.cast::<T>())
+                .ok_or_else(|| oom(format!("{} refused by the allocator", human_bytes(bytes))))?
+        };
+        // the elements written so far are dropped, and the memory freed, if `items` panics
+        let mut buf = LineBuf { ptr, len: 0, cap: len, _owns: std::marker::PhantomData };
+        for (i, v) in items.take(len).enumerate() {
+            // SAFETY: `i < cap`: within the allocation, and not yet initialised.
+            unsafe { buf.ptr.as_ptr().add(i).write(v) };
+            buf.len = i + 1;
+        }
+        Ok(buf)
+    }
+}
+
+impl<T> Drop for LineBuf<T> {
+    fn drop(&mut self) {
+        // SAFETY: the first `len` elements are initialised and owned; the memory was allocated
+        // with `layout(cap)` (which exists: it was checked at construction) unless it is empty.
+        unsafe {
+            std::ptr::drop_in_place(std::ptr::slice_from_raw_parts_mut(self.ptr.as_ptr(), self.len));
+            if let Some(layout) = Self::layout(self.cap) {
+                if layout.size() != 0 {
+                    std::alloc::dealloc(self.ptr.as_ptr().cast::<u8>(), layout);
+                }
+            }
+        }
+    }
+}
+
+impl<T> std::ops::Deref for LineBuf<T> {
+    type Target = [T];
+
+    fn deref(&self) -> &[T] {
+        // SAFETY: `len` initialised elements from an aligned, non-null pointer.
+        unsafe { std::slice::from_raw_parts(self.ptr.as_ptr(), self.len) }
+    }
+}
+
+impl<T> std::ops::DerefMut for LineBuf<T> {
+    fn deref_mut(&mut self) -> &mut [T] {
+        // SAFETY: as in `deref`, borrowed exclusively.
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.as_ptr(), self.len) }
+    }
+}
+
+impl<'a, T> IntoIterator for &'a LineBuf<T> {
+    type Item = &'a T;
+    type IntoIter = std::slice::Iter<'a, T>;
+
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
+impl<'a, T> IntoIterator for &'a mut LineBuf<T> {
+    type Item = &'a mut T;
+    type IntoIter = std::slice::IterMut<'a, T>;
+
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter_mut()
+    }
+}
+
+impl<T: Clone> Clone for LineBuf<T> {
+    fn clone(&self) -> Self {
+        match LineBuf::try_from_iter("a copy of a batch buffer", self.iter().cloned()) {
+            Ok(b) => b,
+            // as `Vec::clone` does when the allocator refuses
+            Err(_) => std::alloc::handle_alloc_error(Self::layout(self.len).unwrap_or(std::alloc::Layout::new::<T>())),
+        }
+    }
+}
+
+impl<T: std::fmt::Debug> std::fmt::Debug for LineBuf<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.iter()).finish()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -114,6 +250,34 @@ mod tests {
         let v = try_vec("small", 3, 7u8).unwrap();
         assert_eq!(v, [7, 7, 7]);
         assert_eq!(try_from_fn("idx", 4, |i| i * 2).unwrap(), [0, 2, 4, 6]);
+    }
+
+    #[test]
+    fn line_buffers_start_on_a_line_and_drop_what_they_hold() {
+        use std::rc::Rc;
+        for len in [0usize, 1, 3, 1000, 4097] {
+            let b = LineBuf::try_from_fn("f64s", len, |i| i as f64).unwrap();
+            assert_eq!(b.len(), len);
+            assert_eq!(b.as_ptr() as usize % LINE_BYTES, 0, "len {len}");
+            assert!(b.iter().enumerate().all(|(i, v)| *v == i as f64));
+            let c = b.clone();
+            assert_eq!(&*c, &*b);
+            assert_eq!(c.as_ptr() as usize % LINE_BYTES, 0);
+        }
+        // owned elements are dropped with the buffer, also when its construction panics
+        let token = Rc::new(());
+        let b = LineBuf::try_from_fn("rcs", 5, |_| Rc::clone(&token)).unwrap();
+        assert_eq!(Rc::strong_count(&token), 6);
+        drop(b);
+        assert_eq!(Rc::strong_count(&token), 1);
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            LineBuf::try_from_fn("rcs", 5, |i| if i == 3 { panic!("in f") } else { Rc::clone(&token) })
+        }));
+        assert!(r.is_err());
+        assert_eq!(Rc::strong_count(&token), 1);
+        let e = LineBuf::<u64>::try_from_fn("state (num_envs = huge)", usize::MAX / 4, |_| 0).unwrap_err();
+        assert!(e.to_string().contains("num_envs = huge"), "{e}");
+        assert_eq!(format!("{:?}", LineBuf::try_from_fn("x", 2, |i| i).unwrap()), "[0, 1]");
     }
 
     #[test]

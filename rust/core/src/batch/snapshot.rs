@@ -48,9 +48,9 @@ macro_rules! snapshot_items {
             /// Copies of the stored buffers of `st` (`n` envs).
             fn of(st: &Soa, n: usize) -> Self {
                 Snapshot {
-                    $( $s: st.$s.clone(), )*
+                    $( $s: st.$s.to_vec(), )*
                     medium: (0..n).map(|i| st.medium(i)).collect(),
-                    $( $r: st.$r.clone(), )*
+                    $( $r: st.$r.to_vec(), )*
                 }
             }
 
@@ -73,14 +73,14 @@ macro_rules! snapshot_items {
                 Ok(())
             }
 
-            /// Moves the stored buffers into `st` (lengths checked); the derived ones are left
-            /// for the caller to recompute.
+            /// Moves the stored values into the buffers of `st` (lengths checked: they are
+            /// `st`'s); the derived ones are left for the caller to recompute.
             fn load_into(self, st: &mut Soa) {
-                $( st.$s = self.$s; )*
+                $( for (d, v) in st.$s.iter_mut().zip(self.$s) { *d = v; } )*
                 for (i, w) in self.medium.iter().enumerate() {
                     st.set_medium(i, w);
                 }
-                $( st.$r = self.$r; )*
+                $( for (d, v) in st.$r.iter_mut().zip(self.$r) { *d = v; } )*
             }
         }
     };

@@ -8,7 +8,7 @@
 
 use super::buffers::{columns, split_cols, ColumnOut, SoaFinalOut};
 use super::params::{FastTraj, Params};
-use crate::alloc;
+use crate::alloc::LineBuf;
 use crate::disturbances::CONTEXT_DIM;
 use crate::dynamics::{Coeffs, Medium, State};
 use crate::error::Result;
@@ -136,8 +136,8 @@ macro_rules! soa_items {
         /// `n` long (those of randomisation: empty when it is off).
         #[derive(Debug, Clone)]
         pub(super) struct Soa {
-            $( $(#[$fm])* pub(super) $f: Vec<$ft>, )*
-            $( $(#[$rm])* pub(super) $r: Vec<$rt>, )*
+            $( $(#[$fm])* pub(super) $f: LineBuf<$ft>, )*
+            $( $(#[$rm])* pub(super) $r: LineBuf<$rt>, )*
             /// The random smooth references laid out for the vectorised step (holds nothing
             /// unless [`FastTraj::Bank`](super::params::FastTraj::Bank)); kept equal to `traj`
             /// wherever that is written. Not one of [`per_env_fields!`]: blocks of lanes, not
@@ -173,8 +173,8 @@ macro_rules! soa_items {
             #[allow(unused_variables)]
             fn try_alloc($c: &SoaInit<'_>, n: usize, m: usize, what: &str) -> Result<Self> {
                 Ok(Soa {
-                    $( $f: alloc::try_from_fn(what, n, |$i| $fv)?, )*
-                    $( $r: alloc::try_from_fn(what, m, |$i| $rv)?, )*
+                    $( $f: LineBuf::try_from_fn(what, n, |$i| $fv)?, )*
+                    $( $r: LineBuf::try_from_fn(what, m, |$i| $rv)?, )*
                     bank: RandomBank::off(),
                 })
             }

@@ -43,8 +43,11 @@ struct Harmonic {
 }
 
 /// The references of [`BLOCK`] envs: offset, speed, `(sin θ, cos θ)`, and the harmonics
-/// along-track (`h[0]`) and lateral (`h[1]`).
+/// along-track (`h[0]`) and lateral (`h[1]`). On a cache line, like the batch's per-env
+/// buffers ([`crate::alloc::LineBuf`]): each array is one AVX-512 load (every field is a
+/// multiple of 64 bytes, so the alignment adds no padding).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[repr(align(64))]
 struct Block {
     x0: [f64; BLOCK],
     y0: [f64; BLOCK],
@@ -309,6 +312,10 @@ fn put<const W: usize>(out: &mut [[f64; W]; 8], k: usize, q: &RefPoint) {
         col[k] = v;
     }
 }
+
+// every field a whole number of lines: the alignment adds no padding
+const _: () =
+    assert!(std::mem::size_of::<Block>().is_multiple_of(64) && std::mem::size_of::<Harmonic>().is_multiple_of(64));
 
 #[cfg(test)]
 mod tests {
