@@ -70,15 +70,18 @@ pub fn check_budget(what: &str, bytes: u128) -> Result<()> {
 /// [`AuvError::OutOfMemory`] naming `what` when the allocation is refused or the size overflows.
 pub fn try_with_capacity<T>(what: &str, len: usize) -> Result<Vec<T>> {
     let mut v = Vec::new();
-    v.try_reserve_exact(len).map_err(|e| {
-        let bytes = bytes_of(len as u128, std::mem::size_of::<T>());
-        AuvError::OutOfMemory {
-            what: what.to_string(),
-            bytes,
-            reason: format!("{} refused by the allocator: {e}", human_bytes(bytes)),
-        }
-    })?;
+    v.try_reserve_exact(len).map_err(|e| refused::<T>(what, len, &e.to_string()))?;
     Ok(v)
+}
+
+/// The error of an allocation of `len` values of `T` for `what` that failed for `why`.
+fn refused<T>(what: &str, len: usize, why: &str) -> AuvError {
+    let bytes = bytes_of(len as u128, std::mem::size_of::<T>());
+    AuvError::OutOfMemory {
+        what: what.to_string(),
+        bytes,
+        reason: format!("{} refused by the allocator: {why}", human_bytes(bytes)),
+    }
 }
 
 /// `vec![value; len]`, allocated fallibly.
@@ -88,16 +91,6 @@ pub fn try_with_capacity<T>(what: &str, len: usize) -> Result<Vec<T>> {
 pub fn try_vec<T: Clone>(what: &str, len: usize, value: T) -> Result<Vec<T>> {
     let mut v = try_with_capacity(what, len)?;
     v.resize(len, value);
-    Ok(v)
-}
-
-/// `(0..len).map(f).collect()`, allocated fallibly.
-///
-/// # Errors
-/// As [`try_with_capacity`].
-pub fn try_from_fn<T>(what: &str, len: usize, f: impl FnMut(usize) -> T) -> Result<Vec<T>> {
-    let mut v = try_with_capacity(what, len)?;
-    v.extend((0..len).map(f));
     Ok(v)
 }
 
@@ -147,19 +140,15 @@ impl<T> LineBuf<T> {
     /// `ExactSizeIterator::len`; if it yields fewer, the buffer holds those).
     fn try_from_iter(what: &str, items: impl ExactSizeIterator<Item = T>) -> Result<Self> {
         let len = items.len();
-        let bytes = bytes_of(len as u128, std::mem::size_of::<T>());
-        let oom = |reason: String| AuvError::OutOfMemory { what: what.to_string(), bytes, reason };
-        let layout =
-            Self::layout(len).ok_or_else(|| oom(format!("{} overflows the address space", human_bytes(bytes))))?;
+        let layout = Self::layout(len).ok_or_else(|| refused::<T>(what, len, "the size overflows"))?;
         let ptr = if layout.size() == 0 {
             // nothing to allocate: a dangling pointer, aligned like an allocated one
             std::ptr::NonNull::new(std::ptr::without_provenance_mut::<T>(layout.align()))
-                .ok_or_else(|| oom("a zero alignment".into()))?
+                .ok_or_else(|| refused::<T>(what, len, "a zero alignment"))?
         } else {
             // SAFETY: the layout's size is not zero.
             let p = unsafe { std::alloc::alloc(layout) };
-            std::ptr::NonNull::new(p.cast::<T>())
-                .ok_or_else(|| oom(format!("{} refused by the allocator", human_bytes(bytes))))?
+            std::ptr::NonNull::new(p.cast::<T>()).ok_or_else(|| refused::<T>(what, len, "no memory"))?
         };
         // the elements written so far are dropped, and the memory freed, if `items` panics
         let mut buf = LineBuf { ptr, len: 0, cap: len, _owns: std::marker::PhantomData };
@@ -249,7 +238,7 @@ mod tests {
         assert!(bytes >= (usize::MAX / 8) as u128 * 8);
         let v = try_vec("small", 3, 7u8).unwrap();
         assert_eq!(v, [7, 7, 7]);
-        assert_eq!(try_from_fn("idx", 4, |i| i * 2).unwrap(), [0, 2, 4, 6]);
+        assert_eq!(*LineBuf::try_from_fn("idx", 4, |i| i * 2).unwrap(), [0, 2, 4, 6]);
     }
 
     #[test]
