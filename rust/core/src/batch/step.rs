@@ -119,76 +119,108 @@ pub(super) fn store<T: Copy, const W: usize>(dst: &mut [T], src: &[T; W], o: usi
 
 /// Transposes the observation columns of a chunk (`obs[c][k]`: component `c` of lane `k`)
 /// into the first [`OBS_DIM`] values of the rows of `dst` (rows of `od` values, `m = dst.len() / od`
-/// lanes). Pure data movement.
+/// lanes), and with `ext` the [`EXT_DIM`] extended components into the values after them
+/// (`od >= OBS_DIM + EXT_DIM`). Pure data movement: the values are the same whichever path
+/// writes them.
 #[inline(always)]
-pub(super) fn write_obs_rows<const W: usize>(simd: SimdLevel, obs: &[[f32; W]; OBS_DIM], dst: &mut [f32], od: usize) {
+pub(super) fn write_obs_rows<const W: usize>(
+    simd: SimdLevel,
+    obs: &[[f32; W]; OBS_DIM],
+    ext: Option<&[[f32; W]; EXT_DIM]>,
+    dst: &mut [f32],
+    od: usize,
+) {
     #[cfg(target_arch = "x86_64")]
-    if simd != SimdLevel::Portable && W.is_multiple_of(8) && od == OBS_DIM && dst.len() == W * OBS_DIM {
-        for (g, rows) in dst.chunks_exact_mut(8 * OBS_DIM).enumerate() {
-            let cols: [[f32; 8]; OBS_DIM] = std::array::from_fn(|c| std::array::from_fn(|k| obs[c][8 * g + k]));
-            // SAFETY: `simd` is a level this CPU supports (see `run_lanes`), and both imply AVX.
-            unsafe { obs_rows_avx(&cols, rows) };
+    if simd != SimdLevel::Portable && W.is_multiple_of(8) && dst.len() == W * od {
+        match ext {
+            None if od == OBS_DIM => {
+                for (g, rows) in dst.chunks_exact_mut(8 * OBS_DIM).enumerate() {
+                    // SAFETY: `simd` is a level this CPU supports (see `run_lanes`), and both imply
+                    // AVX; `g < W / 8` (`dst` holds `W` rows).
+                    unsafe { obs_rows_avx(obs, g, rows) };
+                }
+                return;
+            }
+            Some(ext) if od >= OBS_DIM + EXT_DIM => {
+                for (g, rows) in dst.chunks_exact_mut(8 * od).enumerate() {
+                    // SAFETY: as above.
+                    unsafe { obs_ext_rows_avx(obs, ext, g, rows, od) };
+                }
+                return;
+            }
+            _ => {}
         }
-        return;
     }
     let _ = simd;
     for (k, row) in dst.chunks_exact_mut(od).enumerate() {
         for (x, col) in row.iter_mut().zip(obs) {
             *x = col[k];
         }
+        if let Some(ext) = ext {
+            for (x, col) in row[OBS_DIM..].iter_mut().zip(ext) {
+                *x = col[k];
+            }
+        }
     }
 }
 
-/// [`write_obs_rows`] for a full chunk with AVX: two 8 × 8 transposes (components 0-7 and
-/// 8-15, 24 shuffles each) and the last component element by element.
+/// The 8 × 8 transpose of `r` (row `i` of the result: element `i` of every input).
 ///
 /// # Safety
 /// The CPU must support AVX.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 #[inline]
-pub(super) unsafe fn obs_rows_avx(obs: &[[f32; 8]; OBS_DIM], dst: &mut [f32]) {
-    use std::arch::x86_64::{
-        __m256, _mm256_loadu_ps, _mm256_permute2f128_ps, _mm256_shuffle_ps, _mm256_storeu_ps, _mm256_unpackhi_ps,
-        _mm256_unpacklo_ps,
-    };
-    if dst.len() != 8 * OBS_DIM {
+unsafe fn transpose8(r: [std::arch::x86_64::__m256; 8]) -> [std::arch::x86_64::__m256; 8] {
+    use std::arch::x86_64::{_mm256_permute2f128_ps, _mm256_shuffle_ps, _mm256_unpackhi_ps, _mm256_unpacklo_ps};
+    let t0 = _mm256_unpacklo_ps(r[0], r[1]);
+    let t1 = _mm256_unpackhi_ps(r[0], r[1]);
+    let t2 = _mm256_unpacklo_ps(r[2], r[3]);
+    let t3 = _mm256_unpackhi_ps(r[2], r[3]);
+    let t4 = _mm256_unpacklo_ps(r[4], r[5]);
+    let t5 = _mm256_unpackhi_ps(r[4], r[5]);
+    let t6 = _mm256_unpacklo_ps(r[6], r[7]);
+    let t7 = _mm256_unpackhi_ps(r[6], r[7]);
+    let u0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+    let u1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+    let u2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+    let u3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+    let u4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+    let u5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
+    let u6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+    let u7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
+    [
+        _mm256_permute2f128_ps::<0x20>(u0, u4),
+        _mm256_permute2f128_ps::<0x20>(u1, u5),
+        _mm256_permute2f128_ps::<0x20>(u2, u6),
+        _mm256_permute2f128_ps::<0x20>(u3, u7),
+        _mm256_permute2f128_ps::<0x31>(u0, u4),
+        _mm256_permute2f128_ps::<0x31>(u1, u5),
+        _mm256_permute2f128_ps::<0x31>(u2, u6),
+        _mm256_permute2f128_ps::<0x31>(u3, u7),
+    ]
+}
+
+/// [`write_obs_rows`] for lanes `8 g .. 8 g + 8` of a chunk with AVX: two 8 × 8 transposes
+/// (components 0-7 and 8-15, 24 shuffles each) and the last component element by element,
+/// into the 8 rows of `dst`.
+///
+/// # Safety
+/// The CPU must support AVX, and `8 g + 8 <= W`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+pub(super) unsafe fn obs_rows_avx<const W: usize>(obs: &[[f32; W]; OBS_DIM], g: usize, dst: &mut [f32]) {
+    use std::arch::x86_64::{_mm256_loadu_ps, _mm256_storeu_ps};
+    if dst.len() != 8 * OBS_DIM || 8 * g + 8 > W {
         return;
     }
-    #[inline(always)]
-    pub(super) unsafe fn transpose(r: [__m256; 8]) -> [__m256; 8] {
-        let t0 = _mm256_unpacklo_ps(r[0], r[1]);
-        let t1 = _mm256_unpackhi_ps(r[0], r[1]);
-        let t2 = _mm256_unpacklo_ps(r[2], r[3]);
-        let t3 = _mm256_unpackhi_ps(r[2], r[3]);
-        let t4 = _mm256_unpacklo_ps(r[4], r[5]);
-        let t5 = _mm256_unpackhi_ps(r[4], r[5]);
-        let t6 = _mm256_unpacklo_ps(r[6], r[7]);
-        let t7 = _mm256_unpackhi_ps(r[6], r[7]);
-        let u0 = _mm256_shuffle_ps::<0x44>(t0, t2);
-        let u1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
-        let u2 = _mm256_shuffle_ps::<0x44>(t1, t3);
-        let u3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
-        let u4 = _mm256_shuffle_ps::<0x44>(t4, t6);
-        let u5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
-        let u6 = _mm256_shuffle_ps::<0x44>(t5, t7);
-        let u7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
-        [
-            _mm256_permute2f128_ps::<0x20>(u0, u4),
-            _mm256_permute2f128_ps::<0x20>(u1, u5),
-            _mm256_permute2f128_ps::<0x20>(u2, u6),
-            _mm256_permute2f128_ps::<0x20>(u3, u7),
-            _mm256_permute2f128_ps::<0x31>(u0, u4),
-            _mm256_permute2f128_ps::<0x31>(u1, u5),
-            _mm256_permute2f128_ps::<0x31>(u2, u6),
-            _mm256_permute2f128_ps::<0x31>(u3, u7),
-        ]
-    }
-    // SAFETY: every load reads 8 floats of one `[f32; LANES]` column (LANES = 8); every store
-    // writes 8 floats at `17 k` or `17 k + 8` for `k < 8`, inside `dst` (length 136, checked).
+    // SAFETY: every load reads the 8 floats `8 g .. 8 g + 8` of one `[f32; W]` column (checked
+    // above); every store writes 8 floats at `17 k` or `17 k + 8` for `k < 8`, inside `dst`
+    // (length 136, checked).
     unsafe {
-        let lo = transpose(std::array::from_fn(|c| _mm256_loadu_ps(obs[c].as_ptr())));
-        let hi = transpose(std::array::from_fn(|c| _mm256_loadu_ps(obs[8 + c].as_ptr())));
+        let lo = transpose8(std::array::from_fn(|c| _mm256_loadu_ps(obs[c].as_ptr().add(8 * g))));
+        let hi = transpose8(std::array::from_fn(|c| _mm256_loadu_ps(obs[8 + c].as_ptr().add(8 * g))));
         let d = dst.as_mut_ptr();
         for k in 0..8 {
             _mm256_storeu_ps(d.add(k * OBS_DIM), lo[k]);
@@ -196,7 +228,67 @@ pub(super) unsafe fn obs_rows_avx(obs: &[[f32; 8]; OBS_DIM], dst: &mut [f32]) {
         }
     }
     for (k, row) in dst.chunks_exact_mut(OBS_DIM).enumerate() {
-        row[16] = obs[16][k];
+        row[16] = obs[16][8 * g + k];
+    }
+}
+
+/// [`write_obs_rows`] with the extended components, for lanes `8 g .. 8 g + 8` of a chunk with
+/// AVX: the [`OBS_DIM`] base components, then the [`EXT_DIM`] extended ones, in four 8 × 8
+/// transposes into the 8 rows of `od` values of `dst` (the last one of three components,
+/// stored under a mask). Writes only the first `OBS_DIM + EXT_DIM` values of each row.
+///
+/// # Safety
+/// The CPU must support AVX, and `8 g + 8 <= W`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+pub(super) unsafe fn obs_ext_rows_avx<const W: usize>(
+    obs: &[[f32; W]; OBS_DIM],
+    ext: &[[f32; W]; EXT_DIM],
+    g: usize,
+    dst: &mut [f32],
+    od: usize,
+) {
+    use std::arch::x86_64::{_mm256_loadu_ps, _mm256_maskstore_ps, _mm256_setr_epi32, _mm256_storeu_ps};
+    const ALL: usize = OBS_DIM + EXT_DIM;
+    if od < ALL || dst.len() != 8 * od || 8 * g + 8 > W {
+        return;
+    }
+    // component `c` of the row (past the last one: the last one again, stored under the mask)
+    let col = |c: usize| match c {
+        c if c < OBS_DIM => &obs[c],
+        c if c < ALL => &ext[c - OBS_DIM],
+        _ => &ext[EXT_DIM - 1],
+    };
+    let d = dst.as_mut_ptr();
+    // SAFETY: every load reads the 8 floats `8 g .. 8 g + 8` of one `[f32; W]` column (checked
+    // above). The full stores write the 8 floats `k od + 8 h .. k od + 8 h + 8` for `k < 8`,
+    // `h < 3`, the masked ones the 3 floats `k od + 24 .. k od + 27`: at most `7 od + 27 <= 8 od`
+    // (`od >= 27`), inside `dst` (length `8 od`, checked).
+    unsafe {
+        for h in 0..ALL.div_ceil(8) {
+            let rows = transpose8(std::array::from_fn(|j| _mm256_loadu_ps(col(8 * h + j).as_ptr().add(8 * g))));
+            if 8 * h + 8 <= ALL {
+                for (k, r) in rows.iter().enumerate() {
+                    _mm256_storeu_ps(d.add(k * od + 8 * h), *r);
+                }
+            } else {
+                let n = (ALL - 8 * h) as i32;
+                let mask = _mm256_setr_epi32(
+                    -i32::from(n > 0),
+                    -i32::from(n > 1),
+                    -i32::from(n > 2),
+                    -i32::from(n > 3),
+                    -i32::from(n > 4),
+                    -i32::from(n > 5),
+                    -i32::from(n > 6),
+                    0,
+                );
+                for (k, r) in rows.iter().enumerate() {
+                    _mm256_maskstore_ps(d.add(k * od + 8 * h), mask, *r);
+                }
+            }
+        }
     }
 }
 
@@ -535,15 +627,7 @@ pub(super) fn step_chunk<M: MathMode, const W: usize, const DR: bool>(
     store(i_pe, &pe, o, m);
     store(i_t, &t, o, m);
     let od = l.od;
-    write_obs_rows(p.simd, &obs, &mut l.obs[o * od..(o + m) * od], od);
-    if p.ext {
-        for k in 0..m {
-            let row = &mut l.obs[(o + k) * od + OBS_DIM..(o + k) * od + OBS_DIM + EXT_DIM];
-            for (x, col) in row.iter_mut().zip(&ext) {
-                *x = col[k];
-            }
-        }
-    }
+    write_obs_rows(p.simd, &obs, p.ext.then_some(&ext), &mut l.obs[o * od..(o + m) * od], od);
     if p.int {
         integral_obs(p.dt, &obs, l, o, m);
     }

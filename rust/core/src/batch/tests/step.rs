@@ -45,7 +45,11 @@ fn batch_of_n_equals_n_single_envs() {
 #[test]
 fn results_do_not_depend_on_threads_simd_level_or_batch_size() {
     for mode in [Autoreset::NextStep, Autoreset::SameStep] {
-        for cfg in [TaskConfig { horizon_s: 1.0, ..TaskConfig::default() }, random_cfg(), dr_cfg(), v1_dr_cfg()] {
+        let v3 = TaskConfig { observation: ObservationSpec::Integral, ..v1_dr_cfg() };
+        let v2_plain = TaskConfig { observation: ObservationSpec::Extended, ..random_cfg() };
+        for cfg in
+            [TaskConfig { horizon_s: 1.0, ..TaskConfig::default() }, random_cfg(), dr_cfg(), v1_dr_cfg(), v3, v2_plain]
+        {
             let n = 3 * SPLIT + 7;
             let seeds: Vec<u64> = (0..n as u64).map(|i| 1000 + i).collect();
             let mut reference = BatchEnv::with_threads(cfg.clone(), n, mode, ThreadSetting::Fixed(1)).unwrap();
@@ -295,4 +299,39 @@ fn a_panic_mid_step_poisons_the_batch_until_a_restore() {
     e.step(&mut b.soa(), None).unwrap();
     clean.step(&mut c.soa(), None).unwrap();
     assert_eq!(b.obs, c.obs);
+}
+
+#[test]
+fn observation_rows_are_the_same_from_every_writer() {
+    use super::super::step::write_obs_rows;
+    // rows of every width a task has (base; extended; extended with the integral or the
+    // context after it), a full chunk and a partial one, every instruction set
+    let mut rng = EnvRng::new(17);
+    let obs: [[f32; 8]; OBS_DIM] = std::array::from_fn(|_| std::array::from_fn(|_| rng.uniform(-9.0, 9.0) as f32));
+    let ext: [[f32; 8]; EXT_DIM] = std::array::from_fn(|_| std::array::from_fn(|_| rng.uniform(-9.0, 9.0) as f32));
+    let cases =
+        [(OBS_DIM, false), (OBS_DIM + EXT_DIM, true), (OBS_DIM + EXT_DIM + 4, true), (OBS_DIM + EXT_DIM + 13, true)];
+    for (od, with_ext) in cases {
+        for m in [8, 5] {
+            let want: Vec<f32> = (0..m * od)
+                .map(|j| {
+                    let (k, c) = (j / od, j % od);
+                    match c {
+                        c if c < OBS_DIM => obs[c][k],
+                        c if with_ext && c < OBS_DIM + EXT_DIM => ext[c - OBS_DIM][k],
+                        _ => -1.0,
+                    }
+                })
+                .collect();
+            for level in [SimdLevel::Portable, SimdLevel::Avx2, SimdLevel::Avx512].into_iter().filter(|l| l.supported())
+            {
+                let mut dst = vec![-1.0f32; m * od];
+                write_obs_rows(level, &obs, with_ext.then_some(&ext), &mut dst, od);
+                assert!(
+                    dst.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()),
+                    "od = {od}, m = {m}, {level:?}"
+                );
+            }
+        }
+    }
 }
