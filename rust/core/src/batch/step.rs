@@ -133,18 +133,19 @@ pub(super) fn write_obs_rows<const W: usize>(
     #[cfg(target_arch = "x86_64")]
     if simd != SimdLevel::Portable && W.is_multiple_of(8) && dst.len() == W * od {
         match ext {
-            None if od == OBS_DIM => {
-                for (g, rows) in dst.chunks_exact_mut(8 * OBS_DIM).enumerate() {
+            None if od >= OBS_DIM => {
+                for (g, rows) in dst.chunks_exact_mut(8 * od).enumerate() {
                     // SAFETY: `simd` is a level this CPU supports (see `run_lanes`), and both imply
                     // AVX; `g < W / 8` (`dst` holds `W` rows).
-                    unsafe { obs_rows_avx(obs, g, rows) };
+                    unsafe { obs_rows_avx::<W, OBS_DIM>(|c| &obs[c], g, rows, od) };
                 }
                 return;
             }
             Some(ext) if od >= OBS_DIM + EXT_DIM => {
+                let col = |c: usize| if c < OBS_DIM { &obs[c] } else { &ext[c - OBS_DIM] };
                 for (g, rows) in dst.chunks_exact_mut(8 * od).enumerate() {
                     // SAFETY: as above.
-                    unsafe { obs_ext_rows_avx(obs, ext, g, rows, od) };
+                    unsafe { obs_rows_avx::<W, { OBS_DIM + EXT_DIM }>(col, g, rows, od) };
                 }
                 return;
             }
@@ -201,91 +202,52 @@ unsafe fn transpose8(r: [std::arch::x86_64::__m256; 8]) -> [std::arch::x86_64::_
     ]
 }
 
-/// [`write_obs_rows`] for lanes `8 g .. 8 g + 8` of a chunk with AVX: two 8 × 8 transposes
-/// (components 0-7 and 8-15, 24 shuffles each) and the last component element by element,
-/// into the 8 rows of `dst`.
+/// [`write_obs_rows`] for lanes `8 g .. 8 g + 8` of a chunk with AVX: the first `C` values of
+/// the 8 rows of `od` values of `dst` (`od >= C`) from the columns `col(0) .. col(C - 1)`, in
+/// 8 × 8 transposes. A last group of three or more components is transposed too and stored
+/// under a mask, one or two are stored element by element (the base observation's last one).
 ///
 /// # Safety
 /// The CPU must support AVX, and `8 g + 8 <= W`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 #[inline]
-pub(super) unsafe fn obs_rows_avx<const W: usize>(obs: &[[f32; W]; OBS_DIM], g: usize, dst: &mut [f32]) {
-    use std::arch::x86_64::{_mm256_loadu_ps, _mm256_storeu_ps};
-    if dst.len() != 8 * OBS_DIM || 8 * g + 8 > W {
-        return;
-    }
-    // SAFETY: every load reads the 8 floats `8 g .. 8 g + 8` of one `[f32; W]` column (checked
-    // above); every store writes 8 floats at `17 k` or `17 k + 8` for `k < 8`, inside `dst`
-    // (length 136, checked).
-    unsafe {
-        let lo = transpose8(std::array::from_fn(|c| _mm256_loadu_ps(obs[c].as_ptr().add(8 * g))));
-        let hi = transpose8(std::array::from_fn(|c| _mm256_loadu_ps(obs[8 + c].as_ptr().add(8 * g))));
-        let d = dst.as_mut_ptr();
-        for k in 0..8 {
-            _mm256_storeu_ps(d.add(k * OBS_DIM), lo[k]);
-            _mm256_storeu_ps(d.add(k * OBS_DIM + 8), hi[k]);
-        }
-    }
-    for (k, row) in dst.chunks_exact_mut(OBS_DIM).enumerate() {
-        row[16] = obs[16][8 * g + k];
-    }
-}
-
-/// [`write_obs_rows`] with the extended components, for lanes `8 g .. 8 g + 8` of a chunk with
-/// AVX: the [`OBS_DIM`] base components, then the [`EXT_DIM`] extended ones, in four 8 × 8
-/// transposes into the 8 rows of `od` values of `dst` (the last one of three components,
-/// stored under a mask). Writes only the first `OBS_DIM + EXT_DIM` values of each row.
-///
-/// # Safety
-/// The CPU must support AVX, and `8 g + 8 <= W`.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-#[inline]
-pub(super) unsafe fn obs_ext_rows_avx<const W: usize>(
-    obs: &[[f32; W]; OBS_DIM],
-    ext: &[[f32; W]; EXT_DIM],
+pub(super) unsafe fn obs_rows_avx<'a, const W: usize, const C: usize>(
+    col: impl Fn(usize) -> &'a [f32; W],
     g: usize,
     dst: &mut [f32],
     od: usize,
 ) {
     use std::arch::x86_64::{_mm256_loadu_ps, _mm256_maskstore_ps, _mm256_setr_epi32, _mm256_storeu_ps};
-    const ALL: usize = OBS_DIM + EXT_DIM;
-    if od < ALL || dst.len() != 8 * od || 8 * g + 8 > W {
+    if od < C || dst.len() != 8 * od || 8 * g + 8 > W {
         return;
     }
-    // component `c` of the row (past the last one: the last one again, stored under the mask)
-    let col = |c: usize| match c {
-        c if c < OBS_DIM => &obs[c],
-        c if c < ALL => &ext[c - OBS_DIM],
-        _ => &ext[EXT_DIM - 1],
-    };
+    let (full, tail) = (C / 8, C % 8);
     let d = dst.as_mut_ptr();
+    let at = |h: usize, j: usize| col((8 * h + j).min(C - 1)).as_ptr();
     // SAFETY: every load reads the 8 floats `8 g .. 8 g + 8` of one `[f32; W]` column (checked
-    // above). The full stores write the 8 floats `k od + 8 h .. k od + 8 h + 8` for `k < 8`,
-    // `h < 3`, the masked ones the 3 floats `k od + 24 .. k od + 27`: at most `7 od + 27 <= 8 od`
-    // (`od >= 27`), inside `dst` (length `8 od`, checked).
+    // above; past the last component the last column again, stored under the mask). The full
+    // stores write the floats `k od + 8 h .. k od + 8 h + 8` for `k < 8`, `8 h + 8 <= C`, the
+    // masked and single ones `k od + 8 h .. k od + C`: at most `7 od + C <= 8 od`, inside `dst`
+    // (length `8 od`, checked).
     unsafe {
-        for h in 0..ALL.div_ceil(8) {
-            let rows = transpose8(std::array::from_fn(|j| _mm256_loadu_ps(col(8 * h + j).as_ptr().add(8 * g))));
-            if 8 * h + 8 <= ALL {
-                for (k, r) in rows.iter().enumerate() {
-                    _mm256_storeu_ps(d.add(k * od + 8 * h), *r);
-                }
-            } else {
-                let n = (ALL - 8 * h) as i32;
-                let mask = _mm256_setr_epi32(
-                    -i32::from(n > 0),
-                    -i32::from(n > 1),
-                    -i32::from(n > 2),
-                    -i32::from(n > 3),
-                    -i32::from(n > 4),
-                    -i32::from(n > 5),
-                    -i32::from(n > 6),
-                    0,
-                );
-                for (k, r) in rows.iter().enumerate() {
-                    _mm256_maskstore_ps(d.add(k * od + 8 * h), mask, *r);
+        for h in 0..full {
+            let rows = transpose8(std::array::from_fn(|j| _mm256_loadu_ps(at(h, j).add(8 * g))));
+            for (k, r) in rows.iter().enumerate() {
+                _mm256_storeu_ps(d.add(k * od + 8 * h), *r);
+            }
+        }
+        if tail >= 3 {
+            let on = |j: usize| -i32::from(j < tail);
+            let mask = _mm256_setr_epi32(on(0), on(1), on(2), on(3), on(4), on(5), on(6), on(7));
+            let rows = transpose8(std::array::from_fn(|j| _mm256_loadu_ps(at(full, j).add(8 * g))));
+            for (k, r) in rows.iter().enumerate() {
+                _mm256_maskstore_ps(d.add(k * od + 8 * full), mask, *r);
+            }
+        } else {
+            for k in 0..8 {
+                for c in 8 * full..C {
+                    *d.add(k * od + c) = *at(full, c - 8 * full).add(8 * g + k);
                 }
             }
         }

@@ -304,13 +304,19 @@ fn a_panic_mid_step_poisons_the_batch_until_a_restore() {
 #[test]
 fn observation_rows_are_the_same_from_every_writer() {
     use super::super::step::write_obs_rows;
-    // rows of every width a task has (base; extended; extended with the integral or the
-    // context after it), a full chunk and a partial one, every instruction set
+    // rows of every width a task has (base, with or without the context after it; extended,
+    // with the integral or the context after it), a full chunk and a partial one, every
+    // instruction set
     let mut rng = EnvRng::new(17);
     let obs: [[f32; 8]; OBS_DIM] = std::array::from_fn(|_| std::array::from_fn(|_| rng.uniform(-9.0, 9.0) as f32));
     let ext: [[f32; 8]; EXT_DIM] = std::array::from_fn(|_| std::array::from_fn(|_| rng.uniform(-9.0, 9.0) as f32));
-    let cases =
-        [(OBS_DIM, false), (OBS_DIM + EXT_DIM, true), (OBS_DIM + EXT_DIM + 4, true), (OBS_DIM + EXT_DIM + 13, true)];
+    let cases = [
+        (OBS_DIM, false),
+        (OBS_DIM + 13, false),
+        (OBS_DIM + EXT_DIM, true),
+        (OBS_DIM + EXT_DIM + 4, true),
+        (OBS_DIM + EXT_DIM + 13, true),
+    ];
     for (od, with_ext) in cases {
         for m in [8, 5] {
             let want: Vec<f32> = (0..m * od)
