@@ -207,7 +207,7 @@ impl CurrentProcess {
 
     /// Stationary initial variations from the process stream (one Box-Muller pair, `δV` then
     /// `δβ`) when the current is time-varying.
-    pub(crate) fn begin_process(&self, st: &mut CurrentState, rng: &mut EnvRng) {
+    pub(crate) fn begin_process<R: crate::rng::Units>(&self, st: &mut CurrentState, rng: &mut R) {
         if self.time_varying {
             let [n_v, n_b] = if self.fast { normals_fast(rng) } else { normals(rng) };
             st.d_speed = self.sigma_speed * n_v;
@@ -218,7 +218,7 @@ impl CurrentProcess {
     /// The current `[V_c,x, V_c,y]` in {I} [m/s] held over the next step, then the advance of
     /// the variations (one Box-Muller pair of the process stream when time-varying).
     #[inline]
-    pub(crate) fn step(&self, st: &mut CurrentState, rng: &mut EnvRng) -> [f64; 2] {
+    pub(crate) fn step<R: crate::rng::Units>(&self, st: &mut CurrentState, rng: &mut R) -> [f64; 2] {
         if !self.time_varying {
             return st.vc_mean;
         }

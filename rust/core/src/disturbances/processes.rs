@@ -19,7 +19,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::DisturbanceSpec;
-use crate::rng::EnvRng;
+use crate::rng::{EnvRng, Units};
 
 /// Exact discretisation of a first-order Gauss-Markov (Ornstein-Uhlenbeck) process with
 /// correlation time `τ` sampled every `dt`:
@@ -131,7 +131,7 @@ pub fn step_average_gain(omega_rad_s: f64, dt_s: f64) -> f64 {
 /// assert_relative_eq!(z[0], EnvRng::new(4).normal(), epsilon = 0.0);
 /// ```
 #[inline]
-pub fn normals<const N: usize>(rng: &mut EnvRng) -> [f64; N] {
+pub fn normals<const N: usize, R: Units + ?Sized>(rng: &mut R) -> [f64; N] {
     let mut out = [0.0; N];
     for pair in out.chunks_mut(2) {
         let u1 = 1.0 - rng.unit(); // (0, 1]
@@ -171,7 +171,7 @@ pub fn normal_fast(rng: &mut EnvRng) -> f64 {
 /// }
 /// ```
 #[inline]
-pub fn normals_fast<const N: usize>(rng: &mut EnvRng) -> [f64; N] {
+pub fn normals_fast<const N: usize, R: Units + ?Sized>(rng: &mut R) -> [f64; N] {
     let mut out = [0.0; N];
     for pair in out.chunks_mut(2) {
         let (u1, u2) = rng.unit_pair();
@@ -299,7 +299,7 @@ impl AccelProcess {
     }
 
     /// Initial process values, from the process stream (see the module table).
-    pub(crate) fn begin_process(&self, st: &mut AccelState, rng: &mut EnvRng) {
+    pub(crate) fn begin_process<R: Units>(&self, st: &mut AccelState, rng: &mut R) {
         match self.spec {
             DisturbanceSpec::PiecewiseConstant { d_u, d_v, d_r, .. } => {
                 st.value = [rng.uniform(d_u[0], d_u[1]), rng.uniform(d_v[0], d_v[1]), rng.uniform(d_r[0], d_r[1])];
@@ -317,7 +317,7 @@ impl AccelProcess {
     /// The accelerations `[d_u, d_v, d_r]` held over the step that starts at `t_s`, then the
     /// advance of the process to the next step.
     #[inline]
-    pub(crate) fn step(&self, st: &mut AccelState, t_s: f64, rng: &mut EnvRng) -> [f64; 3] {
+    pub(crate) fn step<R: Units>(&self, st: &mut AccelState, t_s: f64, rng: &mut R) -> [f64; 3] {
         match self.spec {
             DisturbanceSpec::None | DisturbanceSpec::Constant { .. } | DisturbanceSpec::UniformConstant { .. } => {
                 st.value
