@@ -18,7 +18,11 @@
   bits on every platform; faster random references);
 - ``-v3`` of each: the ``-v2`` task with the integral observation (31 components: the integral
   of the body-frame error and the previous error appended, :data:`auv_gym.INT_NAMES`), for policies
-  that remove a steady offset.
+  that remove a steady offset;
+- ``auv_gym/RandomTrackingDR-v4``: RandomTrackingDR-v3 with the randomisation's within-episode
+  variates from counter-based random streams (``streams="counter"``), drawn for many envs at
+  once (faster; the same distributions, other draws). The other tasks draw nothing within an
+  episode, so their ``-v3`` ids are already version 4's task bit for bit.
 
 The benchmark suite is the same for every version; each policy reads the observation width
 it was trained on.
@@ -73,6 +77,9 @@ PRESETS: dict[str, dict[str, Any]] = {
 for _id, _kw in list(PRESETS.items()):
     for _v in (1, 2, 3):
         PRESETS[_id.replace("-v0", f"-v{_v}")] = {**_kw, "task_version": _v}
+# The -v4 id: task version 4 (version 3 with the counter-based random streams), for the one
+# task whose randomisation draws within episodes.
+PRESETS["auv_gym/RandomTrackingDR-v4"] = {**PRESETS["auv_gym/RandomTrackingDR-v0"], "task_version": 4}
 
 ENV_IDS: tuple[str, ...] = tuple(PRESETS)
 

@@ -108,6 +108,7 @@ _NAME_FIELDS: dict[str, tuple[str, ...] | None] = {
     "kind": None, "source": None, "heading": None, "observation": None,
     "context": ("off", "info", "observation"),
     "numerics": ("legacy", "portable"),
+    "streams": ("per_env", "counter"),
 }
 #: Fields whose values are integers >= 0 (the rest are real numbers).
 _INT_FIELDS = ("substeps", "delay_steps", "num_legs", "num_harmonics")

@@ -225,6 +225,7 @@ class TaskConfig(TypedDict, total=False):
     randomization: RandomizationConfig
     observation: Literal["base", "extended", "integral"]
     numerics: Literal["legacy", "portable"]
+    streams: Literal["per_env", "counter"]
 
 
 def _typed_dicts(annotation: Any) -> list[Any]:
@@ -519,13 +520,23 @@ def _params(value: Any, base: Mapping[str, Any]) -> dict[str, Any]:
 #: :data:`auv_gym.INT_NAMES`), and a fine tracking term in the reward, ``w_fine exp(-|e| /
 #: fine_scale_m)`` with 0.5 and 0.05 m, beside the broad one (1 m), so that the reward is no
 #: longer flat near zero error (baselines/README.md, "Why v3"). The dynamics, distributions and
-#: the first 27 components are version 2's.
+#: the first 27 components are version 2's. Version 4 (``auv_gym/RandomTrackingDR-v4``, issue
+#: 16): version 3 with the counter-based random streams (``streams = "counter"``): the
+#: randomisation's within-episode variates (Gauss-Markov and current innovations, switches,
+#: observation noise) come from the ChaCha8 block function keyed per episode and evaluated at
+#: the episode's step counter, computed for a chunk's envs together, instead of two buffered
+#: per-env streams (rust/core/src/rng.rs). The same task and distributions as version 3, with
+#: 32-bit uniforms; other draws. Where nothing is drawn within an episode (no process, no
+#: noise: every other registered task) version 4 is version 3 bit for bit, so only the DR id
+#: has a ``-v4``.
 TASK_VERSIONS: dict[int, dict[str, Any]] = {
     0: {},
     1: {"observation": "extended", "reward": {"heading": "body"}},
     2: {"observation": "extended", "reward": {"heading": "body"}, "numerics": "portable"},
     3: {"observation": "integral", "reward": {"heading": "body", "w_fine": 0.5, "fine_scale_m": 0.05},
         "numerics": "portable"},
+    4: {"observation": "integral", "reward": {"heading": "body", "w_fine": 0.5, "fine_scale_m": 0.05},
+        "numerics": "portable", "streams": "counter"},
 }
 
 
@@ -541,8 +552,10 @@ def merge_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
     ``.json``/``.toml`` path, or a dict whose fields replace the base's; see
     :mod:`auv_gym.randomization`), ``observation`` (``"base"``: 17 components,
     ``"extended"``: 27, or ``"integral"``: 31), ``numerics`` (``"legacy"`` or ``"portable"``: the numerics of the random
-    reference, start and randomisation; task version 2 sets ``"portable"``), ``task_version``
-    (0, 1, 2 or 3, applied first: :data:`TASK_VERSIONS`), and
+    reference, start and randomisation; task version 2 sets ``"portable"``), ``streams``
+    (``"per_env"`` or ``"counter"``: where the randomisation's within-episode variates come
+    from; task version 4 sets ``"counter"``, which needs ``"portable"``), ``task_version``
+    (0 to 4, applied first: :data:`TASK_VERSIONS`), and
     the scalars ``tau_u_max_n``, ``tau_r_max_nm``, ``dt_s``, ``substeps``,
     ``horizon_s``, ``lost_track_m``.
 
@@ -600,6 +613,10 @@ def merge_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
             if not isinstance(value, str):
                 raise TypeError(f"numerics must be a string ('legacy' or 'portable'), got {type(value).__name__}")
             cfg["numerics"] = value  # the kernel checks the name
+        elif key == "streams":
+            if not isinstance(value, str):
+                raise TypeError(f"streams must be a string ('per_env' or 'counter'), got {type(value).__name__}")
+            cfg["streams"] = value  # the kernel checks the name
         elif key in _SCALARS:
             cfg[key] = as_real(value, key)
         else:

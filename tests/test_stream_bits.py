@@ -1,8 +1,9 @@
 """The committed bits of rollouts: the observation, reward and flag stream of each trained-on
 env for fixed seeds and actions, hashed and held to the values of the build before the
-throughput work of issue 16 (commit a52170c). A change of any result bit of any task version
-(a reordering of floating-point operations, a different stream layout, a flush) fails here;
-one that only moves memory (the layout of the per-env state) does not."""
+throughput work of issue 16 (commit a52170c; task version 4's from its first build). A change
+of any result bit of any task version (a reordering of floating-point operations, a different
+stream layout, a flush) fails here; one that only moves memory (the layout of the per-env
+state) does not."""
 
 from __future__ import annotations
 
@@ -32,6 +33,9 @@ GOLDEN: dict[tuple[str, int, int, int], str] = {
     ("auv_gym/RandomTrackingDR-v2", 1024, 2, 60): "c4e0de8f5f9fb985",
     ("auv_gym/RandomTrackingDR-v0", 203, 1, 300): "3de61b96b3db8809",
     ("auv_gym/RandomTrackingDR-v0", 1024, 2, 60): "1cfda66a97c06714",
+    # task version 4 (issue 16, the counter-based streams): held from its first build on
+    ("auv_gym/RandomTrackingDR-v4", 203, 1, 300): "9a3f230ebc478606",
+    ("auv_gym/RandomTrackingDR-v4", 1024, 2, 60): "96de89466f550c8b",
 }
 
 

@@ -181,7 +181,7 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     | ``envelope`` | dict | 10, 10, 10 | velocity envelope |
     | ``observation`` | str | ``"base"`` | ``base`` (17), ``extended`` (27, -v1/-v2) or ``integral`` (31, -v3) |
     | ``randomization`` | str or dict | off | domain randomisation (:mod:`auv_gym.randomization`) |
-    | ``task_version`` | int | 0 | 0 to 3, applied before the other keywords (:data:`auv_gym.config.TASK_VERSIONS`) |
+    | ``task_version`` | int | 0 | 0 to 4, applied before the other keywords (:data:`auv_gym.config.TASK_VERSIONS`) |
 
     Trajectory presets: ``paper_line``, ``paper_circle``, ``line``, ``circle`` (R 5 m,
     0.15 rad/s), ``lemniscate``, ``lawnmower``, ``random`` (:data:`auv_gym.config.TRAJECTORY_PRESETS`).
@@ -201,6 +201,12 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Version History
 
+    - v4 (``task_version=4``, registered for ``RandomTrackingDR`` only): v3 with
+      ``streams="counter"``: the randomisation's within-episode variates (process innovations
+      and switches, observation noise) come from the ChaCha8 block function keyed per episode
+      at the episode's step counter, with 32-bit uniforms, computed for many envs at once
+      (issue 16). The same task and distributions as v3; other draws, so other results. A
+      task that draws nothing within an episode is v3 bit for bit.
     - v3 (``task_version=3``): v2 with ``observation="integral"`` (31 components: 4 appended,
       :data:`auv_gym.INT_NAMES`, the integral of the body-frame error with anti-windup and the
       previous error) and a fine tracking term in the reward (``reward={"w_fine": 0.5,

@@ -164,6 +164,8 @@ RANDOM_TRACKING_DR = "auv_gym/RandomTrackingDR-v1"
 #: Task version 2 of the same two: the random reference vectorised, the portable numerics.
 RANDOM_TRACKING_V2 = "auv_gym/RandomTracking-v2"
 RANDOM_TRACKING_DR_V2 = "auv_gym/RandomTrackingDR-v2"
+#: Task version 4 of the DR path: the counter-based random streams, drawn across lanes.
+RANDOM_TRACKING_DR_V4 = "auv_gym/RandomTrackingDR-v4"
 DR_FIELDS: tuple[tuple[str, str], ...] = (
     ("accel", "Gauss-Markov accelerations"),
     ("current", "random current with slow variation"),
@@ -189,6 +191,8 @@ def realistic_paths() -> list[tuple[str, str, dict[str, Any]]]:
     paths.append(("dr", "RandomTrackingDR-v1 (the `dr` preset)", dict(auv_gym.PRESETS[RANDOM_TRACKING_DR])))
     paths.append(("dr_v2", "RandomTrackingDR-v2 (the `dr` preset, task version 2)",
                   dict(auv_gym.PRESETS[RANDOM_TRACKING_DR_V2])))
+    paths.append(("dr_v4", "RandomTrackingDR-v4 (the `dr` preset, task version 4: counter-based streams)",
+                  dict(auv_gym.PRESETS[RANDOM_TRACKING_DR_V4])))
     return paths
 
 
@@ -198,6 +202,7 @@ RESET_PATHS: tuple[tuple[str, str, str], ...] = (
     ("random_v2", "RandomTracking-v2", RANDOM_TRACKING_V2),
     ("dr", "RandomTrackingDR-v1", RANDOM_TRACKING_DR),
     ("dr_v2", "RandomTrackingDR-v2", RANDOM_TRACKING_DR_V2),
+    ("dr_v4", "RandomTrackingDR-v4", RANDOM_TRACKING_DR_V4),
 )
 
 

@@ -1,6 +1,7 @@
 //! Task version 2's randomisation: the block normals, the lane-wise pre-pass, determinism of the
 //! batched rollouts across batch sizes, threads and instruction sets, the flush of tiny
-//! velocities, and versions 0 and 1 left on their scalar path.
+//! velocities, and versions 0 and 1 left on their scalar path. Task version 4's counter-based
+//! draws: their layout, their distribution and the same determinism.
 
 #![allow(clippy::unwrap_used, clippy::needless_range_loop)]
 
@@ -10,8 +11,8 @@ use auv_core::disturbances::{RandomizationConfig, RandomizationState, Randomizer
 use auv_core::dynamics::{Medium, ModelParams, State};
 use auv_core::fastmath::{box_muller, box_muller_block, flush_tiny, FLUSH_TINY};
 use auv_core::parallel::ThreadSetting;
-use auv_core::rng::EnvRng;
-use auv_core::task::{HeadingTerm, InitSpec, Numerics, ObservationSpec, TaskConfig, FLAG_DIM, INFO_DIM};
+use auv_core::rng::{chacha8_block, counter_key, unit32, EnvRng};
+use auv_core::task::{HeadingTerm, InitSpec, Numerics, ObservationSpec, Streams, TaskConfig, FLAG_DIM, INFO_DIM};
 use auv_core::trajectories::{RandomSmoothSpec, TrajectorySpec};
 
 /// Every randomisation at once (the `dr` preset's kinds, a sinusoid elsewhere), the context in
@@ -46,6 +47,15 @@ fn numerics_of(version: u32) -> Numerics {
     }
 }
 
+/// The streams of task version `version`: counter-based from 4.
+fn streams_of(version: u32) -> Streams {
+    if version >= 4 {
+        Streams::Counter
+    } else {
+        Streams::PerEnv
+    }
+}
+
 fn task(version: u32, accel: &str) -> TaskConfig {
     let mut c = TaskConfig {
         trajectory: TrajectorySpec::Random { family: RandomSmoothSpec::DEFAULT },
@@ -58,6 +68,7 @@ fn task(version: u32, accel: &str) -> TaskConfig {
         randomization: RandomizationConfig::from_json(&dr_json(accel)).unwrap(),
         observation: ObservationSpec::Extended,
         numerics: numerics_of(version),
+        streams: streams_of(version),
         ..TaskConfig::default()
     };
     c.reward.heading = HeadingTerm::Body;
@@ -94,11 +105,11 @@ fn rollout(e: &mut BatchEnv, steps: usize) -> Vec<Vec<u64>> {
 }
 
 #[test]
-fn v2_rollouts_do_not_depend_on_batch_size_threads_or_instruction_set() {
+fn v2_and_v4_rollouts_do_not_depend_on_batch_size_threads_or_instruction_set() {
     // 30 steps of 0.05 s with a 1 s horizon: every env autoresets at least once
     // every randomisation field on, with each time-varying acceleration kind
-    for accel in [GM, PIECEWISE, SINE] {
-        let cfg = task(2, accel);
+    for (version, accel) in [2, 4].into_iter().flat_map(|v| [GM, PIECEWISE, SINE].map(|a| (v, a))) {
+        let cfg = task(version, accel);
         let mut reference =
             BatchEnv::with_threads(cfg.clone(), 1000, Autoreset::NextStep, ThreadSetting::Fixed(1)).unwrap();
         reference.set_simd_level(SimdLevel::Portable).unwrap();
@@ -141,7 +152,10 @@ fn v2_rollouts_follow_v1_to_rounding() {
 /// A randomiser of `version` and `n` env states begun from seeds `500 + i`.
 fn begun(version: u32, accel: &str, n: usize) -> (Randomizer, Vec<RandomizationState>) {
     let cfg = RandomizationConfig::from_json(&dr_json(accel)).unwrap();
-    let rz = Randomizer::new(&cfg, 0.05, ModelParams::PAPER).unwrap().with_portable(version >= 2);
+    let rz = Randomizer::new(&cfg, 0.05, ModelParams::PAPER)
+        .unwrap()
+        .with_portable(version >= 2)
+        .with_counter_streams(version >= 4);
     let mut st = vec![RandomizationState::default(); n];
     for (i, z) in st.iter_mut().enumerate() {
         rz.begin_episode(z, &mut EnvRng::new(500 + i as u64));
@@ -151,8 +165,9 @@ fn begun(version: u32, accel: &str, n: usize) -> (Randomizer, Vec<RandomizationS
 
 #[test]
 fn step_lanes_equals_the_scalar_methods_env_by_env() {
-    for accel in [GM, SINE] {
-        let (rz, mut block) = begun(2, accel, 8);
+    for (version, accel) in [(2, GM), (2, SINE), (4, GM), (4, SINE), (4, PIECEWISE)] {
+        let (rz, mut block) = begun(version, accel, 8);
+        assert_eq!(rz.is_counter(), version >= 4);
         let mut scalar = block.clone();
         let zero = State::default();
         for k in 0..50 {
@@ -356,4 +371,101 @@ fn numerics_round_trips_and_an_unknown_value_is_rejected() {
     assert_eq!(TaskConfig::from_json(&c.to_json()).unwrap(), c);
     let e = TaskConfig::from_json(&c.to_json().replace("\"portable\"", "\"fast\"")).unwrap_err().to_string();
     assert!(e.contains("fast") && e.contains("portable"), "{e}");
+}
+
+#[test]
+fn v4_draws_come_from_the_documented_block_slots() {
+    // an independent reading of the layout (Randomizer::begin_episode, rng::BLOCK_PROC,
+    // rng::BLOCK_NOISE): the episode stream gives the parameter scales (m_kg uniform: 1 word;
+    // xu_kg_s normal: 2 words), the current's mean speed and direction (2 words), then the
+    // four words of the key; block 0 the Gauss-Markov initial values and the reset's noise,
+    // block c + 1 the noise of the observation after step c
+    let (rz, mut st) = begun(4, GM, 3);
+    let sd = [0.05, 0.05, 0.01, 0.01, 0.01, 0.01];
+    let pairs = |b: &[u32; 16], first: usize| -> Vec<f64> {
+        (0..3)
+            .flat_map(|j| {
+                let (a, c) = box_muller(1.0 - unit32(b[first + 2 * j]), unit32(b[first + 2 * j + 1]));
+                [a, c]
+            })
+            .collect()
+    };
+    for (i, z) in st.iter_mut().enumerate() {
+        let mut episode = EnvRng::new(500 + i as u64);
+        for _ in 0..5 {
+            episode.next_u64();
+        }
+        let key = counter_key(&mut episode);
+        // the stationary start of the acceleration: mean + sigma n, n from block 0's slots 0-3
+        let n0 = pairs(&chacha8_block(&key, 0), 0);
+        let m = rz.medium(z, 0.0);
+        let want = [0.2 * n0[0], 0.05 * n0[1], 0.1 * n0[2]];
+        assert_eq!([m.d_u, m.d_v, m.d_r].map(f64::to_bits), want.map(f64::to_bits), "env {i}");
+        for c in 1..20u64 {
+            if c > 1 {
+                rz.medium(z, 0.05 * (c - 1) as f64);
+            }
+            let s = rz.measure(z, &State::default());
+            let n = pairs(&chacha8_block(&key, c), 6);
+            let got = [s.x, s.y, s.psi, s.u, s.v, s.r];
+            for j in 0..6 {
+                assert_eq!(got[j].to_bits(), (sd[j] * n[j]).to_bits(), "env {i}, block {c}, normal {j}");
+            }
+        }
+    }
+}
+
+#[test]
+fn v4_normals_are_standard_normal_and_the_process_keeps_its_spread() {
+    // the 32-bit uniforms' normals: moments and tails over 1.2e6 draws of 20,000 episodes
+    let cfg = RandomizationConfig::from_json(&dr_json(GM)).unwrap();
+    let rz = Randomizer::new(&cfg, 0.05, ModelParams::PAPER).unwrap().with_portable(true).with_counter_streams(true);
+    let mut z = Vec::with_capacity(1_200_000);
+    let mut du = Vec::new();
+    let mut st = RandomizationState::default();
+    let unit = State::default();
+    for e in 0..20_000u64 {
+        rz.begin_episode(&mut st, &mut EnvRng::new(e));
+        for k in 0..10 {
+            let s = rz.measure(&mut st, &unit);
+            z.extend([s.x / 0.05, s.y / 0.05, s.psi / 0.01, s.u / 0.01, s.v / 0.01, s.r / 0.01]);
+            du.push(rz.medium(&mut st, 0.05 * f64::from(k)).d_u);
+        }
+    }
+    let n = z.len() as f64;
+    let mean = z.iter().sum::<f64>() / n;
+    let var = z.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n;
+    let kurt = z.iter().map(|x| (x - mean).powi(4)).sum::<f64>() / n / (var * var);
+    assert!(mean.abs() < 5.0 / n.sqrt(), "mean {mean}");
+    assert!((var - 1.0).abs() < 5.0 * (2.0 / n).sqrt(), "variance {var}");
+    assert!((kurt - 3.0).abs() < 5.0 * (24.0 / n).sqrt(), "kurtosis {kurt}");
+    for (c, p) in [(3.0, 2.699_796e-3), (4.0, 6.334_248e-5)] {
+        let k = z.iter().filter(|x| x.abs() > c).count() as f64;
+        let sd = (n * p * (1.0 - p)).sqrt();
+        assert!((k - n * p).abs() < 5.0 * sd, "|z| > {c}: {k} vs {}", n * p);
+    }
+    // the largest radius of a 32-bit first uniform, sqrt(-2 ln 2^-32)
+    let r_max = (2.0 * 32.0 * std::f64::consts::LN_2).sqrt();
+    assert!(z.iter().all(|x| x.abs() <= r_max * (1.0 + 1e-9)), "beyond {r_max}");
+    // the Gauss-Markov acceleration is stationary: every step's d_u has the std sigma_u = 0.2
+    // (the values of one episode are correlated: 20,000 episodes, std error about 0.2 / 200)
+    let m = du.len() as f64;
+    let s2 = du.iter().map(|x| x * x).sum::<f64>() / m;
+    assert!((s2.sqrt() - 0.2).abs() < 0.006, "std of d_u {}", s2.sqrt());
+}
+
+#[test]
+fn counter_streams_need_the_portable_numerics_and_round_trip() {
+    let mut c = task(4, GM);
+    assert!(c.to_json().contains("\"streams\":\"counter\""));
+    assert_eq!(TaskConfig::from_json(&c.to_json()).unwrap(), c);
+    c.validate().unwrap();
+    // the default writes no key: the JSON of older configurations is unchanged
+    assert!(!task(3, GM).to_json().contains("streams"));
+    assert_eq!(TaskConfig::from_json(&task(3, GM).to_json()).unwrap().streams, Streams::PerEnv);
+    c.numerics = Numerics::Legacy;
+    let e = c.validate().unwrap_err().to_string();
+    assert!(e.contains("streams") && e.contains("counter") && e.contains("portable"), "{e}");
+    let e = TaskConfig::from_json(&task(4, GM).to_json().replace("\"counter\"", "\"ctr\"")).unwrap_err().to_string();
+    assert!(e.contains("ctr") && e.contains("per_env"), "{e}");
 }

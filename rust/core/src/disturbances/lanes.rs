@@ -14,6 +14,12 @@
 //! env's own stream and nothing else, and [`Randomizer::medium`] (`W = 1`) gives the same bits
 //! as any block.
 //!
+//! Task version 4 ([`Randomizer::with_counter_streams`]) keeps the arithmetic and replaces the
+//! words: each env's variates of a step are the slots of one ChaCha8 block of its episode key
+//! at its step counter ([`crate::rng`]), and the blocks of the `W` envs are computed together
+//! on `u32` lanes ([`crate::rng::chacha8_lanes`]) for the processes and the noise at once
+//! ([`Randomizer::step_lanes`]); no env reads a stream buffer.
+//!
 //! The argument ranges: Box-Muller's inputs are always in range ([`fastmath::box_muller`]);
 //! the sinusoid phases `ω t + φ` and the current directions `β̄ + δβ` are checked with
 //! [`fastmath::sin_cos_in_range`], and a block with one out of range is recomputed lane by
@@ -28,6 +34,11 @@ use super::randomization::{RandomizationState, Randomizer};
 use super::DisturbanceSpec;
 use crate::dynamics::Medium;
 use crate::fastmath;
+use crate::rng::{chacha8_lanes, unit32, BlockUnits, BLOCK_NOISE, BLOCK_PROC, BLOCK_WORDS};
+
+/// The counter-based blocks of one step of `W` lanes (task version 4), lane-major:
+/// `b[w][k]` word `w` of lane `k`'s block.
+type Blocks<const W: usize> = [[u32; W]; BLOCK_WORDS];
 
 /// `(sin x, cos x)` of every lane: the fast kernel, and the checked function for all lanes
 /// when some lane is out of its range (the same values in range).
@@ -56,6 +67,44 @@ impl Randomizer {
     /// the [module docs](self)). Lanes beyond `st.len()` get unspecified finite values.
     #[inline(always)]
     pub fn medium_lanes<const W: usize>(&self, st: &mut [RandomizationState], t_s: &[f64; W], out: &mut [Medium; W]) {
+        if self.counter {
+            let mut b = [[0u32; W]; BLOCK_WORDS];
+            self.advance_blocks(st, self.uses_proc_rng(), &mut b);
+            self.medium_from(st, t_s, Some(&b), out);
+        } else {
+            self.medium_from(st, t_s, None, out);
+        }
+    }
+
+    /// Task version 4: advances the counters of the envs `st` (`st.len() <= W`) by one step
+    /// and, when `compute`, writes their blocks at the new counters to `b` (lane `k` env
+    /// `st[k]`; lanes beyond `st.len()` get the block of key 0 at counter 0).
+    #[inline(always)]
+    fn advance_blocks<const W: usize>(&self, st: &mut [RandomizationState], compute: bool, b: &mut Blocks<W>) {
+        let mut key = [[0u32; W]; 8];
+        let mut ctr = [0u64; W];
+        for (k, z) in st.iter_mut().take(W).enumerate() {
+            z.ctr = z.ctr.wrapping_add(1);
+            ctr[k] = z.ctr;
+            for w in 0..8 {
+                key[w][k] = z.key[w];
+            }
+        }
+        if compute {
+            chacha8_lanes(&key, &ctr, b);
+        }
+    }
+
+    /// [`Randomizer::medium_lanes`] with the variates of the buffered streams (`blocks` none)
+    /// or of the counter-based blocks `blocks`.
+    #[inline(always)]
+    fn medium_from<const W: usize>(
+        &self,
+        st: &mut [RandomizationState],
+        t_s: &[f64; W],
+        blocks: Option<&Blocks<W>>,
+        out: &mut [Medium; W],
+    ) {
         let m = st.len().min(W);
         let st = &mut st[..m];
         let cur = self.current.time_varying;
@@ -65,16 +114,26 @@ impl Randomizer {
         let mut c1 = [1.0; W];
         let mut c2 = [0.0; W];
         let mut d = [[0.0; W]; 3];
+        let p0 = BLOCK_PROC.start;
         for (k, z) in st.iter_mut().enumerate() {
             match self.accel.spec {
                 DisturbanceSpec::GaussMarkov { .. } => {
                     for j in 0..2 {
-                        (g1[j][k], g2[j][k]) = z.proc_rng.unit_pair();
+                        (g1[j][k], g2[j][k]) = match blocks {
+                            Some(b) => (1.0 - unit32(b[p0 + 2 * j][k]), unit32(b[p0 + 2 * j + 1][k])),
+                            None => z.proc_rng.unit_pair(),
+                        };
                     }
                 }
                 DisturbanceSpec::PiecewiseConstant { .. } => {
                     // uniforms and a comparison only: the scalar step, in stream order
-                    let v = self.accel.step(&mut z.accel, t_s[k], &mut z.proc_rng);
+                    let v = match blocks {
+                        Some(b) => {
+                            let mut u = BlockUnits::new([0, 1, 2, 3].map(|j| b[p0 + j][k]));
+                            self.accel.step(&mut z.accel, t_s[k], &mut u)
+                        }
+                        None => self.accel.step(&mut z.accel, t_s[k], &mut z.proc_rng),
+                    };
                     for c in 0..3 {
                         d[c][k] = v[c];
                     }
@@ -87,7 +146,10 @@ impl Randomizer {
                 }
             }
             if cur {
-                (c1[k], c2[k]) = z.proc_rng.unit_pair();
+                (c1[k], c2[k]) = match blocks {
+                    Some(b) => (1.0 - unit32(b[p0 + 4][k]), unit32(b[p0 + 5][k])),
+                    None => z.proc_rng.unit_pair(),
+                };
             }
         }
         match self.accel.spec {
@@ -164,6 +226,13 @@ impl Randomizer {
         if !self.uses_noise_rng() {
             return;
         }
+        if self.counter {
+            // task version 4: the noise slots of each env's block at its counter
+            for (k, z) in st.iter().take(W).enumerate() {
+                out[k] = super::randomization::noise_normals(&crate::rng::chacha8_block(&z.key, z.ctr));
+            }
+            return;
+        }
         let m = st.len().min(W);
         let mut u1 = [[1.0; W]; 3];
         let mut u2 = [[0.0; W]; 3];
@@ -188,8 +257,9 @@ impl Randomizer {
     /// vector), and the normals of the observation that ends the step
     /// ([`Randomizer::noise_lanes`]; `noise` untouched when the noise is off). For an env,
     /// equal to `medium`, `actuate` and the draws of `measure` in that order, bit for bit,
-    /// for a randomiser of task version 2; for one of versions 0 and 1 the media and noise
-    /// are still `fastmath`'s (use the scalar methods there).
+    /// for a randomiser of task version 2 or 4 (version 4: one block per env for the media
+    /// and the noise); for one of versions 0 and 1 the media and noise are still
+    /// `fastmath`'s (use the scalar methods there).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub fn step_lanes<const W: usize>(
@@ -201,10 +271,38 @@ impl Randomizer {
         tau: &mut [[f64; 2]; W],
         noise: &mut [[f64; 6]; W],
     ) {
-        self.medium_lanes(st, t_s, medium);
+        if !self.counter {
+            self.medium_lanes(st, t_s, medium);
+            for (k, z) in st.iter_mut().enumerate().take(W) {
+                tau[k] = self.actuate(z, tau_cmd[k]);
+            }
+            self.noise_lanes(st, noise);
+            return;
+        }
+        // task version 4: one block per env for the processes and the noise
+        let mut b = [[0u32; W]; BLOCK_WORDS];
+        self.advance_blocks(st, self.uses_proc_rng() || self.uses_noise_rng(), &mut b);
+        self.medium_from(st, t_s, Some(&b), medium);
         for (k, z) in st.iter_mut().enumerate().take(W) {
             tau[k] = self.actuate(z, tau_cmd[k]);
         }
-        self.noise_lanes(st, noise);
+        if self.uses_noise_rng() {
+            let m = st.len().min(W);
+            let n0 = BLOCK_NOISE.start;
+            for j in 0..3 {
+                let mut u1 = [1.0; W];
+                let mut u2 = [0.0; W];
+                for k in 0..W {
+                    u1[k] = 1.0 - unit32(b[n0 + 2 * j][k]);
+                    u2[k] = unit32(b[n0 + 2 * j + 1][k]);
+                }
+                let (mut z0, mut z1) = ([0.0; W], [0.0; W]);
+                fastmath::box_muller_block(&u1, &u2, &mut z0, &mut z1);
+                for k in 0..m {
+                    noise[k][2 * j] = z0[k];
+                    noise[k][2 * j + 1] = z1[k];
+                }
+            }
+        }
     }
 }

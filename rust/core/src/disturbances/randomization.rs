@@ -10,7 +10,7 @@ use super::processes::{AccelProcess, AccelState};
 use super::{ActuatorSpec, CurrentSpec, DisturbanceSpec, NoiseSpec, ParamRandomization};
 use crate::dynamics::{Medium, ModelParams, State};
 use crate::error::{check_range_open_lo, AuvError, Result};
-use crate::rng::EnvRng;
+use crate::rng::{chacha8_block, counter_key, BlockUnits, CounterKey, EnvRng, BLOCK_NOISE, BLOCK_PROC};
 
 /// Where the CARL-style context vector ([`Randomizer::context`]) goes. JSON: `"off"`,
 /// `"info"` or `"observation"`.
@@ -174,6 +174,14 @@ pub struct RandomizationState {
     pub(super) accel: AccelState,
     pub(super) actuator: ActuatorState,
     pub(super) scales: [f64; PARAM_DIM],
+    /// The episode's key of the counter-based draws (task version 4; zeros otherwise, and in
+    /// a snapshot made before version 4 existed).
+    #[serde(default)]
+    pub(super) key: CounterKey,
+    /// Control steps since the episode started: the counter of the next block (task version
+    /// 4; 0 otherwise).
+    #[serde(default)]
+    pub(super) ctr: u64,
     /// Stream of within-episode process draws (switching, Gauss-Markov innovations).
     pub(super) proc_rng: EnvRng,
     /// Stream of observation-noise draws.
@@ -187,6 +195,8 @@ impl Default for RandomizationState {
             accel: AccelState { gain: [1.0; 3], ..AccelState::default() },
             current: CurrentState::default(),
             actuator: ActuatorState::default(),
+            key: [0; 8],
+            ctr: 0,
             proc_rng: EnvRng::new(0),
             noise_rng: EnvRng::new(0),
         }
@@ -296,6 +306,8 @@ pub struct Randomizer {
     uses_noise_rng: bool,
     /// Task version 2 ([`Randomizer::with_portable`]).
     pub(super) fast: bool,
+    /// Task version 4 ([`Randomizer::with_counter_streams`]).
+    pub(super) counter: bool,
 }
 
 impl Randomizer {
@@ -334,6 +346,7 @@ impl Randomizer {
             uses_proc_rng: accel.uses_process_stream() || cfg.current.is_time_varying(),
             uses_noise_rng: cfg.obs_noise.is_on(),
             fast: false,
+            counter: false,
         })
     }
 
@@ -358,9 +371,37 @@ impl Randomizer {
         self
     }
 
+    /// This randomiser with the counter-based draws of task version 4 when `counter`
+    /// (`TaskConfig.streams = "counter"`; false: the buffered per-env streams of versions 0
+    /// to 3). Needs the portable numerics ([`Randomizer::with_portable`]`(true)`, which
+    /// [`crate::task::TaskConfig::validate`] checks; without them this is a no-op).
+    ///
+    /// Then an episode draws one [`CounterKey`] (four words of the episode stream) instead of
+    /// seeding a process and a noise stream, and every within-episode variate comes from the
+    /// ChaCha8 block of that key at the counter `c`, the number of control steps since the
+    /// episode start ([`crate::rng::chacha8_block`]): block 0 gives the processes' initial
+    /// values and the reset's observation noise, block `c + 1` the advance of the processes
+    /// over step `c` and the noise of the observation that ends it, each from its fixed slots
+    /// ([`BLOCK_PROC`], [`BLOCK_NOISE`]) as 32-bit uniforms ([`crate::rng::unit32`]). Nothing
+    /// is buffered per env, and the batch computes the blocks of its lanes together.
+    pub fn with_counter_streams(mut self, counter: bool) -> Self {
+        self.counter = counter && self.fast;
+        self
+    }
+
+    /// True with the counter-based draws of task version 4.
+    pub fn is_counter(&self) -> bool {
+        self.counter
+    }
+
     /// True when observation noise is on (the noise stream is drawn from).
     pub(super) fn uses_noise_rng(&self) -> bool {
         self.uses_noise_rng
+    }
+
+    /// True when a process draws within the episode (the process stream is drawn from).
+    pub(super) fn uses_proc_rng(&self) -> bool {
+        self.uses_proc_rng
     }
 
     /// True with the portable numerics of task version 2 (see [`Randomizer::with_portable`]).
@@ -399,6 +440,10 @@ impl Randomizer {
     ///    (`piecewise_constant`, `gauss_markov`, or a `random` current with a non-zero std);
     /// 5. one `u64` seeding the noise stream, only if observation noise is on.
     ///
+    /// With the counter-based draws of task version 4 ([`Randomizer::with_counter_streams`]),
+    /// 4 and 5 are replaced by four words, the episode's [`CounterKey`], if either stream is
+    /// used, and the process values below come from the slots of block 0 instead.
+    ///
     /// Then from the process stream: `piecewise_constant` initial values (3 uniforms) or
     /// `gauss_markov` stationary initial values (3 normals, 4 words), then the current's
     /// stationary initial `δV`, `δβ` (one Box-Muller pair, 2 words). With only constant kinds (`none`, `constant`,
@@ -407,6 +452,20 @@ impl Randomizer {
         st.scales = self.cfg.params.sample_with(rng, self.fast);
         self.accel.begin_settings(&mut st.accel, rng);
         self.current.begin_settings(&mut st.current, rng);
+        st.actuator = ActuatorState::default();
+        if self.counter {
+            st.ctr = 0;
+            if self.uses_proc_rng || self.uses_noise_rng {
+                st.key = counter_key(rng);
+            }
+            if self.uses_proc_rng {
+                let b = chacha8_block(&st.key, 0);
+                let mut u = BlockUnits::new(proc_slots(&b));
+                self.accel.begin_process(&mut st.accel, &mut u);
+                self.current.begin_process(&mut st.current, &mut u);
+            }
+            return apply_scales(&self.nominal, &st.scales);
+        }
         if self.uses_proc_rng {
             st.proc_rng = EnvRng::new(rng.next_u64());
         }
@@ -415,7 +474,6 @@ impl Randomizer {
         }
         self.accel.begin_process(&mut st.accel, &mut st.proc_rng);
         self.current.begin_process(&mut st.current, &mut st.proc_rng);
-        st.actuator = ActuatorState::default();
         apply_scales(&self.nominal, &st.scales)
     }
 
@@ -452,6 +510,13 @@ impl Randomizer {
     /// otherwise.
     #[inline]
     pub fn measure(&self, st: &mut RandomizationState, s: &State) -> State {
+        if self.counter {
+            if !self.uses_noise_rng {
+                return *s;
+            }
+            let b = chacha8_block(&st.key, st.ctr);
+            return self.cfg.obs_noise.measure_with(s, &noise_normals(&b));
+        }
         if self.fast {
             self.cfg.obs_noise.measure_fast(s, &mut st.noise_rng)
         } else {
@@ -534,6 +599,34 @@ impl Randomizer {
             f64::from(self.cfg.actuator.delay_steps),
         ]
     }
+}
+
+/// The process slots of a counter-based block ([`BLOCK_PROC`]).
+#[inline(always)]
+pub(super) fn proc_slots(b: &[u32; crate::rng::BLOCK_WORDS]) -> [u32; 6] {
+    let mut w = [0u32; 6];
+    for (o, i) in w.iter_mut().zip(BLOCK_PROC) {
+        *o = b.get(i).copied().unwrap_or(0);
+    }
+    w
+}
+
+/// The six normals of the observation noise from a counter-based block ([`BLOCK_NOISE`]):
+/// three Box-Muller pairs by [`crate::fastmath::box_muller`], in the order
+/// `x, y, ψ, u, v, r` of [`super::NoiseSpec::measure_with`].
+#[inline]
+pub(super) fn noise_normals(b: &[u32; crate::rng::BLOCK_WORDS]) -> [f64; 6] {
+    let mut u = [0u32; 6];
+    for (o, i) in u.iter_mut().zip(BLOCK_NOISE) {
+        *o = b.get(i).copied().unwrap_or(0);
+    }
+    let mut n = [0.0; 6];
+    for (pair, w) in n.chunks_exact_mut(2).zip(u.chunks_exact(2)) {
+        if let ([a, b], [w1, w2]) = (pair, w) {
+            (*a, *b) = crate::fastmath::box_muller(1.0 - crate::rng::unit32(*w1), crate::rng::unit32(*w2));
+        }
+    }
+    n
 }
 
 #[cfg(test)]

@@ -87,6 +87,17 @@ fn v1_dr_cfg() -> TaskConfig {
     c
 }
 
+/// Task version 4 with every randomisation: [`v1_dr_cfg`] with the portable numerics, the
+/// integral observation and the counter-based draws.
+fn v4_dr_cfg() -> TaskConfig {
+    TaskConfig {
+        observation: ObservationSpec::Integral,
+        numerics: task::Numerics::Portable,
+        streams: task::Streams::Counter,
+        ..v1_dr_cfg()
+    }
+}
+
 /// Steps `env` (one env) with `actions` and returns (observations, rewards, states).
 fn run_one(env: &mut BatchEnv, seed: u64, actions: &[[f64; 2]]) -> (Vec<Vec<f32>>, Vec<f64>, Vec<State>) {
     let mut b = env.output_buffers();

@@ -4,12 +4,18 @@ use super::*;
 
 #[test]
 fn randomized_snapshot_restore_reproduces_the_next_steps() {
-    let mut e = BatchEnv::new(dr_cfg(), 9, Autoreset::NextStep).unwrap();
+    for cfg in [dr_cfg(), v4_dr_cfg()] {
+        randomized_snapshot_restore_reproduces_the_next_steps_of(cfg);
+    }
+}
+
+fn randomized_snapshot_restore_reproduces_the_next_steps_of(cfg: TaskConfig) {
+    let mut e = BatchEnv::new(cfg.clone(), 9, Autoreset::NextStep).unwrap();
     let seeds: Vec<u64> = (0..9).collect();
     rollout(&mut e, &seeds, 13);
     let snap = e.snapshot();
     let json = serde_json::to_string(&snap).unwrap();
-    let mut copy = BatchEnv::new(dr_cfg(), 9, Autoreset::NextStep).unwrap();
+    let mut copy = BatchEnv::new(cfg, 9, Autoreset::NextStep).unwrap();
     copy.restore(serde_json::from_str(&json).unwrap()).unwrap();
     // continue both with the same actions and no reseeding
     let od = e.obs_dim();

@@ -47,9 +47,15 @@ fn results_do_not_depend_on_threads_simd_level_or_batch_size() {
     for mode in [Autoreset::NextStep, Autoreset::SameStep] {
         let v3 = TaskConfig { observation: ObservationSpec::Integral, ..v1_dr_cfg() };
         let v2_plain = TaskConfig { observation: ObservationSpec::Extended, ..random_cfg() };
-        for cfg in
-            [TaskConfig { horizon_s: 1.0, ..TaskConfig::default() }, random_cfg(), dr_cfg(), v1_dr_cfg(), v3, v2_plain]
-        {
+        for cfg in [
+            TaskConfig { horizon_s: 1.0, ..TaskConfig::default() },
+            random_cfg(),
+            dr_cfg(),
+            v1_dr_cfg(),
+            v3,
+            v2_plain,
+            v4_dr_cfg(),
+        ] {
             let n = 3 * SPLIT + 7;
             let seeds: Vec<u64> = (0..n as u64).map(|i| 1000 + i).collect();
             let mut reference = BatchEnv::with_threads(cfg.clone(), n, mode, ThreadSetting::Fixed(1)).unwrap();

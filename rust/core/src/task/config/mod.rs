@@ -73,6 +73,32 @@ pub enum Numerics {
     Portable,
 }
 
+/// Where the randomisation's within-episode variates come from ([`crate::rng`]). JSON:
+/// `"per_env"` (the default) or `"counter"`; a configuration with the default writes no
+/// `streams` key, so its JSON is what it was before the field existed.
+/// - `PerEnv`: two buffered ChaCha8 streams per env (process and noise), seeded at each episode
+///   start and read word by word (task versions 0 to 3).
+/// - `Counter`: the ChaCha8 block function keyed per episode and evaluated at the episode's
+///   step counter, the blocks of a chunk's lanes computed together, with 32-bit uniforms
+///   ([`crate::disturbances::Randomizer::with_counter_streams`]; task version 4). Needs
+///   `numerics = "portable"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Streams {
+    /// Task versions 0 to 3.
+    #[default]
+    PerEnv,
+    /// Task version 4: counter-based, across lanes.
+    Counter,
+}
+
+impl Streams {
+    /// True for the default ([`Streams::PerEnv`]).
+    pub fn is_per_env(&self) -> bool {
+        *self == Streams::PerEnv
+    }
+}
+
 /// What the heading term of the reward compares with the reference course. JSON: `"course"`
 /// (the default, `-v0`) or `"body"` (`-v1`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -353,6 +379,10 @@ pub struct TaskConfig {
     /// `"portable"` from task version 2).
     #[serde(default)]
     pub numerics: Numerics,
+    /// Where the randomisation's within-episode variates come from ([`Streams`]; `"counter"`
+    /// from task version 4).
+    #[serde(default, skip_serializing_if = "Streams::is_per_env")]
+    pub streams: Streams,
 }
 
 impl Default for TaskConfig {
@@ -380,6 +410,7 @@ impl Default for TaskConfig {
             randomization: RandomizationConfig::default(),
             observation: ObservationSpec::Base,
             numerics: Numerics::Legacy,
+            streams: Streams::PerEnv,
         }
     }
 }
@@ -453,6 +484,13 @@ impl TaskConfig {
         check_range_open_lo("envelope.r_max_rad_s", self.envelope.r_max_rad_s, 0.0, 100.0)?;
         self.reward.validate()?;
         self.init.validate()?;
+        if self.streams == Streams::Counter && self.numerics != Numerics::Portable {
+            return Err(AuvError::invalid(
+                "streams",
+                "counter",
+                "needs numerics = 'portable' (task version 2 and later); with the legacy numerics use 'per_env'",
+            ));
+        }
         self.randomization.validate_for(self.dt_s, &self.params)
     }
 
