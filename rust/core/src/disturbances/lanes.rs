@@ -81,6 +81,12 @@ impl Randomizer {
     /// `st[k]`; lanes beyond `st.len()` get the block of key 0 at counter 0).
     #[inline(always)]
     fn advance_blocks<const W: usize>(&self, st: &mut [RandomizationState], compute: bool, b: &mut Blocks<W>) {
+        if !compute {
+            for z in st.iter_mut().take(W) {
+                z.ctr = z.ctr.wrapping_add(1);
+            }
+            return;
+        }
         let mut key = [[0u32; W]; 8];
         let mut ctr = [0u64; W];
         for (k, z) in st.iter_mut().take(W).enumerate() {
@@ -90,9 +96,7 @@ impl Randomizer {
                 key[w][k] = z.key[w];
             }
         }
-        if compute {
-            chacha8_lanes(&key, &ctr, b);
-        }
+        chacha8_lanes(&key, &ctr, b);
     }
 
     /// [`Randomizer::medium_lanes`] with the variates of the buffered streams (`blocks` none)
