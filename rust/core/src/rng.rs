@@ -139,10 +139,10 @@ pub type CounterKey = [u32; 8];
 pub const BLOCK_WORDS: usize = 16;
 
 /// The slots of block `c` that the processes read (task version 4): the acceleration's
-/// variates first (`gauss_markov`: two Box-Muller pairs, 4 words, the last sine unused;
-/// `piecewise_constant`: the switch and three candidates, 4 words), then the current's pair
-/// (2 words). Block 0 gives the processes' initial values, block `c + 1` the advance over step
-/// `c`.
+/// variates in words 0-3 (`gauss_markov`: two Box-Muller pairs, the last sine unused;
+/// `piecewise_constant`: the switch and three candidates, or at block 0 the three initial
+/// values), then the current's pair in words 4 and 5, whichever acceleration kind. Block 0
+/// gives the processes' initial values, block `c + 1` the advance over step `c`.
 pub const BLOCK_PROC: std::ops::Range<usize> = 0..6;
 
 /// The slots of block `c` that the observation noise reads: three Box-Muller pairs, the six

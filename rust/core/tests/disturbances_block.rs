@@ -416,6 +416,26 @@ fn v4_draws_come_from_the_documented_block_slots() {
 }
 
 #[test]
+fn v4_processes_read_their_own_slots_of_block_0_whatever_the_acceleration() {
+    // piecewise_constant's three initial values from slots 0-2, the current's initial pair
+    // from slots 4 and 5 (the slots it reads at every later block), not from slot 3
+    let (rz, st) = begun(4, PIECEWISE, 6);
+    for (i, z) in st.iter().enumerate() {
+        let mut episode = EnvRng::new(500 + i as u64);
+        for _ in 0..5 {
+            episode.next_u64();
+        }
+        let b = chacha8_block(&counter_key(&mut episode), 0);
+        let want = [-0.3 + 0.6 * unit32(b[0]), -0.1 + 0.2 * unit32(b[1]), -0.2 + 0.4 * unit32(b[2])];
+        assert_eq!(z.accel_value().map(f64::to_bits), want.map(f64::to_bits), "env {i}");
+        let (n_v, n_b) = box_muller(1.0 - unit32(b[4]), unit32(b[5]));
+        let (dv, db) = z.current_variation();
+        assert_eq!([dv, db].map(f64::to_bits), [0.02 * n_v, 0.1 * n_b].map(f64::to_bits), "env {i}");
+    }
+    assert!(rz.is_counter());
+}
+
+#[test]
 fn v4_normals_are_standard_normal_and_the_process_keeps_its_spread() {
     // the 32-bit uniforms' normals: moments and tails over 1.2e6 draws of 20,000 episodes
     let cfg = RandomizationConfig::from_json(&dr_json(GM)).unwrap();

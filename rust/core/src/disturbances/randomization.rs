@@ -442,7 +442,9 @@ impl Randomizer {
     ///
     /// With the counter-based draws of task version 4 ([`Randomizer::with_counter_streams`]),
     /// 4 and 5 are replaced by four words, the episode's [`CounterKey`], if either stream is
-    /// used, and the process values below come from the slots of block 0 instead.
+    /// used, and the process values below come from block 0 instead: the acceleration's from
+    /// its slots 0-3 (`piecewise_constant` 3 uniforms, `gauss_markov` two pairs), the
+    /// current's pair from slots 4 and 5, as in every later block ([`BLOCK_PROC`]).
     ///
     /// Then from the process stream: `piecewise_constant` initial values (3 uniforms) or
     /// `gauss_markov` stationary initial values (3 normals, 4 words), then the current's
@@ -459,10 +461,13 @@ impl Randomizer {
                 st.key = counter_key(rng);
             }
             if self.uses_proc_rng {
+                // each process from its own slots, as in every later block
                 let b = chacha8_block(&st.key, 0);
-                let mut u = BlockUnits::new(proc_slots(&b));
-                self.accel.begin_process(&mut st.accel, &mut u);
-                self.current.begin_process(&mut st.current, &mut u);
+                let w = proc_slots(&b);
+                let mut accel = BlockUnits::new([w[0], w[1], w[2], w[3]]);
+                self.accel.begin_process(&mut st.accel, &mut accel);
+                let mut current = BlockUnits::new([w[4], w[5]]);
+                self.current.begin_process(&mut st.current, &mut current);
             }
             return apply_scales(&self.nominal, &st.scales);
         }
