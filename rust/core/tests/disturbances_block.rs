@@ -285,6 +285,14 @@ fn block_normals_are_standard_normal() {
         z.extend(z0);
         z.extend(z1);
     }
+    assert_standard_normal(&mut z, 8.58);
+}
+
+/// Holds the draws `z` to a standard normal: mean, variance and kurtosis within 5 standard
+/// errors, the counts beyond 3 and 4 within 5 binomial standard deviations, every draw at most
+/// `r_max` in magnitude (the largest radius of the uniforms' resolution), and the
+/// Kolmogorov-Smirnov distance below its 0.1 % critical value. Sorts `z`.
+fn assert_standard_normal(z: &mut [f64], r_max: f64) {
     let n = z.len() as f64;
     let mean = z.iter().sum::<f64>() / n;
     let var = z.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n;
@@ -299,7 +307,7 @@ fn block_normals_are_standard_normal() {
         let sd = (n * p * (1.0 - p)).sqrt();
         assert!((k - n * p).abs() < 5.0 * sd, "|z| > {c}: {k} vs {}", n * p);
     }
-    assert!(z.iter().all(|x| x.abs() <= 8.58), "beyond the largest radius sqrt(-2 ln 2^-53)");
+    assert!(z.iter().all(|x| x.abs() <= r_max), "beyond the largest radius {r_max}");
     // Kolmogorov-Smirnov: sup |F_n - Φ| below the 0.1 % critical value 1.95 / sqrt(n)
     z.sort_by(f64::total_cmp);
     let mut d: f64 = 0.0;
@@ -437,7 +445,8 @@ fn v4_processes_read_their_own_slots_of_block_0_whatever_the_acceleration() {
 
 #[test]
 fn v4_normals_are_standard_normal_and_the_process_keeps_its_spread() {
-    // the 32-bit uniforms' normals: moments and tails over 1.2e6 draws of 20,000 episodes
+    // the 32-bit uniforms' normals: moments, tails and the KS distance over 1.2e6 draws of
+    // 20,000 episodes
     let cfg = RandomizationConfig::from_json(&dr_json(GM)).unwrap();
     let rz = Randomizer::new(&cfg, 0.05, ModelParams::PAPER).unwrap().with_portable(true).with_counter_streams(true);
     let mut z = Vec::with_capacity(1_200_000);
@@ -452,21 +461,8 @@ fn v4_normals_are_standard_normal_and_the_process_keeps_its_spread() {
             du.push(rz.medium(&mut st, 0.05 * f64::from(k)).d_u);
         }
     }
-    let n = z.len() as f64;
-    let mean = z.iter().sum::<f64>() / n;
-    let var = z.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n;
-    let kurt = z.iter().map(|x| (x - mean).powi(4)).sum::<f64>() / n / (var * var);
-    assert!(mean.abs() < 5.0 / n.sqrt(), "mean {mean}");
-    assert!((var - 1.0).abs() < 5.0 * (2.0 / n).sqrt(), "variance {var}");
-    assert!((kurt - 3.0).abs() < 5.0 * (24.0 / n).sqrt(), "kurtosis {kurt}");
-    for (c, p) in [(3.0, 2.699_796e-3), (4.0, 6.334_248e-5)] {
-        let k = z.iter().filter(|x| x.abs() > c).count() as f64;
-        let sd = (n * p * (1.0 - p)).sqrt();
-        assert!((k - n * p).abs() < 5.0 * sd, "|z| > {c}: {k} vs {}", n * p);
-    }
     // the largest radius of a 32-bit first uniform, sqrt(-2 ln 2^-32)
-    let r_max = (2.0 * 32.0 * std::f64::consts::LN_2).sqrt();
-    assert!(z.iter().all(|x| x.abs() <= r_max * (1.0 + 1e-9)), "beyond {r_max}");
+    assert_standard_normal(&mut z, (2.0 * 32.0 * std::f64::consts::LN_2).sqrt() * (1.0 + 1e-9));
     // the Gauss-Markov acceleration is stationary: every step's d_u has the std sigma_u = 0.2
     // (the values of one episode are correlated: 20,000 episodes, std error about 0.2 / 200)
     let m = du.len() as f64;
