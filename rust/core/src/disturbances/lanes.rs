@@ -40,6 +40,21 @@ use crate::rng::{chacha8_lanes, unit32, BlockUnits, BLOCK_NOISE, BLOCK_PROC, BLO
 /// `b[w][k]` word `w` of lane `k`'s block.
 type Blocks<const W: usize> = [[u32; W]; BLOCK_WORDS];
 
+/// The six normals of the observation noise of the first `m` lanes from their three
+/// Box-Muller pairs `(u1[j][k], u2[j][k])`, in the order of [`super::NoiseSpec::measure_with`]
+/// (pair `j` gives normals `2j` and `2j + 1`), whichever stream the uniforms came from.
+#[inline(always)]
+fn noise_of_pairs<const W: usize>(u1: &[[f64; W]; 3], u2: &[[f64; W]; 3], m: usize, out: &mut [[f64; 6]; W]) {
+    for j in 0..3 {
+        let (mut z0, mut z1) = ([0.0; W], [0.0; W]);
+        fastmath::box_muller_block(&u1[j], &u2[j], &mut z0, &mut z1);
+        for k in 0..m.min(W) {
+            out[k][2 * j] = z0[k];
+            out[k][2 * j + 1] = z1[k];
+        }
+    }
+}
+
 /// `(sin x, cos x)` of every lane: the fast kernel, and the checked function for all lanes
 /// when some lane is out of its range (the same values in range).
 #[inline(always)]
@@ -245,14 +260,7 @@ impl Randomizer {
                 (u1[j][k], u2[j][k]) = z.noise_rng.unit_pair();
             }
         }
-        for j in 0..3 {
-            let (mut z0, mut z1) = ([0.0; W], [0.0; W]);
-            fastmath::box_muller_block(&u1[j], &u2[j], &mut z0, &mut z1);
-            for k in 0..m {
-                out[k][2 * j] = z0[k];
-                out[k][2 * j + 1] = z1[k];
-            }
-        }
+        noise_of_pairs(&u1, &u2, m, out);
     }
 
     /// One control step of the randomisation of the envs `st` (`st.len() <= W`) in blocks:
@@ -291,22 +299,16 @@ impl Randomizer {
             tau[k] = self.actuate(z, tau_cmd[k]);
         }
         if self.uses_noise_rng() {
-            let m = st.len().min(W);
             let n0 = BLOCK_NOISE.start;
+            let mut u1 = [[1.0; W]; 3];
+            let mut u2 = [[0.0; W]; 3];
             for j in 0..3 {
-                let mut u1 = [1.0; W];
-                let mut u2 = [0.0; W];
                 for k in 0..W {
-                    u1[k] = 1.0 - unit32(b[n0 + 2 * j][k]);
-                    u2[k] = unit32(b[n0 + 2 * j + 1][k]);
-                }
-                let (mut z0, mut z1) = ([0.0; W], [0.0; W]);
-                fastmath::box_muller_block(&u1, &u2, &mut z0, &mut z1);
-                for k in 0..m {
-                    noise[k][2 * j] = z0[k];
-                    noise[k][2 * j + 1] = z1[k];
+                    u1[j][k] = 1.0 - unit32(b[n0 + 2 * j][k]);
+                    u2[j][k] = unit32(b[n0 + 2 * j + 1][k]);
                 }
             }
+            noise_of_pairs(&u1, &u2, st.len().min(W), noise);
         }
     }
 }
