@@ -2,6 +2,28 @@
 //! one body once per level and picks the build at run time. A leaf: it depends on nothing in
 //! the crate, and `batch` and `policy` build on it.
 
+/// Asks the CPU to bring the cache line at `p` into its caches ahead of a use: into every
+/// level with `L1`, into L2 and up without (`_MM_HINT_T0`, `_MM_HINT_T1`). No effect on the
+/// program's state (a hint never faults, whatever the address); a no-op on other
+/// architectures.
+#[inline(always)]
+pub fn prefetch_line<const L1: bool>(p: *const u8) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0, _MM_HINT_T1};
+        // SAFETY: a prefetch is a hint; it reads nothing the program sees and never faults.
+        unsafe {
+            if L1 {
+                _mm_prefetch::<_MM_HINT_T0>(p.cast::<i8>());
+            } else {
+                _mm_prefetch::<_MM_HINT_T1>(p.cast::<i8>());
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 /// The instruction set the vectorised passes are compiled for. Results do not depend on it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SimdLevel {

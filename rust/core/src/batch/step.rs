@@ -19,17 +19,10 @@ use crate::trajectories::RefPoint;
 /// program's state, a no-op on other architectures.
 #[inline(always)]
 pub(super) fn prefetch<T>(x: &T) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
-        let p = (x as *const T).cast::<i8>();
-        for k in 0..std::mem::size_of::<T>().div_ceil(64) {
-            // SAFETY: a prefetch is a hint; it never faults, whatever the address.
-            unsafe { _mm_prefetch::<_MM_HINT_T1>(p.wrapping_add(64 * k)) };
-        }
+    let p = (x as *const T).cast::<u8>();
+    for k in 0..std::mem::size_of::<T>().div_ceil(64) {
+        crate::simd::prefetch_line::<false>(p.wrapping_add(64 * k));
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = x;
 }
 
 /// `|p - p_d| = sqrt(x_e² + y_e²)` \[m\] (no `hypot`: it does not vectorise; positions are

@@ -25,10 +25,12 @@ pub(super) fn run_lanes_with<const DR: bool>(p: &Params, cfg: &TaskConfig, mode:
     let mut o = 0;
     let mut dr8 = DrChunk::<LANES>::nominal(p);
     let mut dr1 = DrChunk::<1>::nominal(p);
+    let rz_lines = p.rz.as_ref().map_or(0, |rz| rz.step_lines());
     while o < n {
         // full chunks of LANES envs, the remainder one env at a time
         if n - o >= LANES {
             if DR {
+                prefetch_rz(l, o + PREFETCH_AHEAD * LANES, rz_lines);
                 dr8.fill(p, l, o, LANES);
             }
             if step_chunk::<Fast, LANES, DR>(p, cfg, mode, l, o, LANES, &dr8) {
@@ -38,6 +40,22 @@ pub(super) fn run_lanes_with<const DR: bool>(p: &Params, cfg: &TaskConfig, mode:
         } else {
             step_one::<DR>(p, cfg, mode, l, o, &mut dr1);
             o += 1;
+        }
+    }
+}
+
+/// How many chunks ahead of its step the vector driver asks for the randomisation states
+/// ([`prefetch_rz`]). One to four measured alike (`docs/performance.md`, "Prefetching the
+/// randomisation state").
+const PREFETCH_AHEAD: usize = 2;
+
+/// Asks for the lines `lines` of the randomisation states of the chunk at `o`
+/// ([`crate::disturbances::RandomizationState::prefetch_step`]); nothing past the range.
+#[inline(always)]
+fn prefetch_rz(l: &Lanes<'_>, o: usize, lines: u32) {
+    if let Some(zs) = l.st.rz.get(o..o + LANES) {
+        for z in zs {
+            z.prefetch_step(lines);
         }
     }
 }

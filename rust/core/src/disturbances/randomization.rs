@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::actuator::{ActuatorProcess, ActuatorState};
+use super::actuator::{ActuatorProcess, ActuatorState, MAX_DELAY_STEPS};
 use super::current::{CurrentProcess, CurrentState};
 use super::params::{apply_scales, PARAM_DIM};
 use super::processes::{AccelProcess, AccelState};
@@ -204,6 +204,22 @@ impl Default for RandomizationState {
 }
 
 impl RandomizationState {
+    /// Asks the CPU to bring the lines `lines` of this state ([`Randomizer::step_lines`])
+    /// into its caches ahead of a step. A hint only: nothing the state holds changes. The
+    /// batch asks a few chunks ahead of its step: these lines, a few per env at the stride of
+    /// the whole state, are the step's accesses that the hardware prefetchers do not follow
+    /// (`docs/performance.md`, "Prefetching the randomisation state").
+    #[inline(always)]
+    pub fn prefetch_step(&self, lines: u32) {
+        let base = (self as *const RandomizationState).cast::<u8>();
+        let mut rest = lines;
+        while rest != 0 {
+            let line = rest.trailing_zeros() as usize;
+            crate::simd::prefetch_line::<true>(base.wrapping_add(64 * line));
+            rest &= rest - 1;
+        }
+    }
+
     /// Checks a state read from outside (a snapshot): every value finite and in the range the
     /// randomiser `rz` can produce (loosely where a process is unbounded: accelerations within
     /// `10 D_MAX`, current speeds within `10 CURRENT_SPEED_MAX_M_S`), the actuator state within
@@ -412,6 +428,36 @@ impl Randomizer {
     /// The configuration.
     pub fn config(&self) -> &RandomizationConfig {
         &self.cfg
+    }
+
+    /// The cache lines of a [`RandomizationState`] that a step of this randomiser reads or
+    /// writes, as a mask (bit `l`: bytes `64 l` to `64 l + 63` of the state, which is
+    /// 64-byte aligned): the current; the acceleration's value, mean and spread (and a
+    /// sinusoid's frequency, phase and gain); the actuator's lag, ring head and the ring slots
+    /// of its delay; with the counter-based streams of task version 4 the key and the counter.
+    /// For [`RandomizationState::prefetch_step`].
+    pub fn step_lines(&self) -> u32 {
+        use std::mem::{offset_of, size_of};
+        type Rs = RandomizationState;
+        let mut mask = 0u32;
+        let mut add = |offset: usize, len: usize| {
+            for line in offset / 64..(offset + len).div_ceil(64) {
+                mask |= 1u32.checked_shl(line as u32).unwrap_or(0);
+            }
+        };
+        add(offset_of!(Rs, current), size_of::<CurrentState>());
+        let accel = match self.cfg.accel {
+            DisturbanceSpec::Sinusoidal { .. } => size_of::<AccelState>(),
+            _ => offset_of!(AccelState, omega),
+        };
+        add(offset_of!(Rs, accel), accel);
+        let slots = self.actuator.delay().clamp(1, MAX_DELAY_STEPS) as usize;
+        add(offset_of!(Rs, actuator), offset_of!(ActuatorState, buf) + slots * size_of::<[f64; 2]>());
+        if self.counter {
+            add(offset_of!(Rs, key), size_of::<CounterKey>());
+            add(offset_of!(Rs, ctr), size_of::<u64>());
+        }
+        mask
     }
 
     /// The control period \[s\].
@@ -657,6 +703,91 @@ mod tests {
 
     const GM: &str = r#"{"kind": "gauss_markov", "sigma_u": 0.1, "sigma_v": 0.03, "sigma_r": 0.1, "tau_s": 5.0}"#;
     const PIECEWISE: &str = r#"{"kind": "piecewise_constant", "d_u": [-0.3, 0.3], "d_v": [-0.1, 0.1], "d_r": [-0.2, 0.2], "mean_dwell_s": 2.0}"#;
+
+    /// The fields a step may change, as (name, byte offset in the state, size).
+    fn fields(z: &RandomizationState) -> Vec<(String, usize, usize, Vec<u64>)> {
+        use std::mem::{offset_of, size_of, size_of_val};
+        type Rs = RandomizationState;
+        let f = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+        let c = &z.current;
+        let (a, acc) = (offset_of!(Rs, accel), &z.accel);
+        let t = offset_of!(Rs, actuator);
+        let mut out = vec![
+            (
+                "current".to_string(),
+                offset_of!(Rs, current),
+                size_of::<CurrentState>(),
+                f(&[c.mean_speed, c.mean_dir, c.vc_mean[0], c.vc_mean[1], c.d_speed, c.d_dir]),
+            ),
+            ("accel.value".into(), a + offset_of!(AccelState, value), 24, f(&acc.value)),
+            ("accel.mean".into(), a + offset_of!(AccelState, mean), 24, f(&acc.mean)),
+            ("accel.amp".into(), a + offset_of!(AccelState, amp), 24, f(&acc.amp)),
+            ("accel.omega".into(), a + offset_of!(AccelState, omega), 24, f(&acc.omega)),
+            ("accel.phase".into(), a + offset_of!(AccelState, phase), 24, f(&acc.phase)),
+            ("accel.gain".into(), a + offset_of!(AccelState, gain), 24, f(&acc.gain)),
+            ("actuator.lag".into(), t + offset_of!(ActuatorState, lag), 16, f(&z.actuator.lag)),
+            ("actuator.head".into(), t + offset_of!(ActuatorState, head), 4, vec![u64::from(z.actuator.head)]),
+            ("scales".into(), offset_of!(Rs, scales), size_of_val(&z.scales), f(&z.scales)),
+            ("key".into(), offset_of!(Rs, key), size_of::<CounterKey>(), z.key.iter().map(|&w| u64::from(w)).collect()),
+            ("ctr".into(), offset_of!(Rs, ctr), 8, vec![z.ctr]),
+        ];
+        for (k, slot) in z.actuator.buf.iter().enumerate() {
+            out.push((format!("actuator.buf[{k}]"), t + offset_of!(ActuatorState, buf) + 16 * k, 16, f(slot)));
+        }
+        out
+    }
+
+    #[test]
+    fn every_field_a_step_writes_is_on_the_lines_it_prefetches() {
+        // writes are what a test can see; the reads of a step are of the same fields. The
+        // mask counts lines from the state's start, which is a line boundary:
+        assert_eq!(std::mem::align_of::<RandomizationState>(), 64);
+        let sinusoid = r#"{"kind": "sinusoidal", "amp_u": [0.1, 0.2], "amp_v": [0.0, 0.05], "amp_r": [0.0, 0.1], "freq_hz": [0.05, 0.2]}"#;
+        let delayed = r#"{"accel": {"kind": "gauss_markov", "sigma_u": 0.1, "sigma_v": 0.03, "sigma_r": 0.1, "tau_s": 5.0},
+                          "actuator": {"lag_tau_s": 0.1, "delay_steps": 5}, "obs_noise": {"pos_std_m": 0.1}}"#;
+        let configs = [dr(GM), dr(PIECEWISE), dr(sinusoid), RandomizationConfig::from_json(delayed).unwrap()];
+        for (c, cfg) in configs.iter().enumerate() {
+            for counter in [false, true] {
+                let rz = Randomizer::new(cfg, DT, ModelParams::PAPER)
+                    .unwrap()
+                    .with_portable(true)
+                    .with_counter_streams(counter);
+                let lines = rz.step_lines();
+                let on = |off: usize, len: usize| (off / 64..(off + len).div_ceil(64)).all(|l| lines & (1 << l) != 0);
+                let mut z = RandomizationState::default();
+                rz.begin_episode(&mut z, &mut EnvRng::new(7 + c as u64));
+                let mut written = std::collections::BTreeSet::new();
+                for k in 0..200u32 {
+                    let before = fields(&z);
+                    rz.medium(&mut z, DT * f64::from(k));
+                    rz.actuate(&mut z, [10.0 * f64::from(k % 7), -3.0]);
+                    rz.measure(&mut z, &State::default());
+                    for ((name, off, len, old), (_, _, _, new)) in before.iter().zip(fields(&z)) {
+                        if *old != new {
+                            assert!(
+                                on(*off, *len),
+                                "config {c} counter {counter}: {name} is written but not in {lines:#b}"
+                            );
+                            written.insert(name.clone());
+                        }
+                    }
+                }
+                // the check saw the step's state change, and the mask is not every line
+                assert!(
+                    written.contains("actuator.lag") && (c == 2 || written.contains("accel.value")),
+                    "config {c}: {written:?}"
+                );
+                if c == 3 {
+                    assert!(written.contains("actuator.head") && written.contains("actuator.buf[4]"), "{written:?}");
+                }
+                assert_eq!(written.contains("ctr"), counter);
+                assert!(
+                    !on(std::mem::offset_of!(RandomizationState, proc_rng), 64)
+                        && !on(std::mem::offset_of!(RandomizationState, scales), 8)
+                );
+            }
+        }
+    }
 
     fn bits(gm: GaussMarkov) -> [u64; 2] {
         [gm.a.to_bits(), gm.b.to_bits()]
