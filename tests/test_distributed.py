@@ -92,7 +92,7 @@ def test_a_stale_ray_record_does_not_hang_the_default_address(tmp_path, capsys) 
     import socket
 
     from ray._common.utils import reset_ray_address
-    from ray._private.utils import write_ray_address
+    from ray._private.utils import get_ray_address_file, write_ray_address
 
     from auv_gym.distributed.ray_backend import pin_loopback
 
@@ -101,6 +101,8 @@ def test_a_stale_ray_record_does_not_hang_the_default_address(tmp_path, capsys) 
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]  # nothing listens there once closed
+    # the dead head's folder (on a machine where Ray never ran, this is the first test to need it)
+    os.makedirs(os.path.dirname(get_ray_address_file(None)), exist_ok=True)
     write_ray_address(f"127.0.0.1:{port}")
     args = ["robustness", "--factor", "disturbance=0,1", "--policy", "random", "--episodes", "2", "--no-plots",
             "--no-progress"]
