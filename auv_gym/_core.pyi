@@ -1,6 +1,6 @@
 """Type stubs of the compiled extension ``auv_gym._core`` (rust/py)."""
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, final
 
 import numpy as np
@@ -19,6 +19,7 @@ __all__ = [
     "PARALLEL_MIN_ENVS",
     "Controller",
     "Kernel",
+    "Mlp",
     "__version__",
     "check_config",
     "check_controller_params",
@@ -176,6 +177,21 @@ class Controller:
     def __getnewargs__(self) -> tuple[dict[str, float], dict[str, float], float, float, float, int]: ...
     def __getstate__(self) -> tuple[list[tuple[float, int, int]], list[int]]: ...
     def __setstate__(self, state: tuple[list[tuple[float, int, int]], list[int]]) -> None: ...
+
+@final
+class Mlp:
+    def __new__(
+        cls,
+        layers: Sequence[tuple[NDArray[np.float64], NDArray[np.float64], str]],
+        squash: str,
+        low: tuple[float, float],
+        high: tuple[float, float],
+        norm: tuple[NDArray[np.float64], NDArray[np.float64], float, float] | None = None,
+    ) -> Mlp: ...
+    @property
+    def obs_dim(self) -> int: ...
+    def shape(self) -> list[tuple[int, int]]: ...
+    def act(self, obs: NDArray[np.float32]) -> NDArray[np.float32]: ...
 
 def controller_preset(name: str, ntsmc: bool = False) -> dict[str, float]: ...
 def controller_preset_names() -> list[str]: ...

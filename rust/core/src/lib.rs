@@ -6,7 +6,9 @@
 //! - [`control`]: the control laws: DVTER desired velocities and the NFTSM/NTSMC controllers
 //!   (SPEC §2-5), their parameters and the SPEC §6 closed-loop simulator.
 //! - [`task`]: the tracking task: observation, reward, termination, initial states.
-//! - [`policy`]: the controllers as policies: the adaptor from the observation to the laws.
+//! - [`policy`]: the controllers as policies: the adaptor from the observation to the laws;
+//!   and [`policy::Mlp`], a learned agent's network evaluated in a fixed order (the same bits
+//!   on every machine).
 //! - [`batch`]: struct-of-arrays batched stepping with autoreset; the single env is `n = 1`.
 //! - [`parallel`]: the persistent worker threads of a large batch.
 //! - [`interrupt`]: the interrupt check of long computations and how often it is polled.

@@ -6,6 +6,7 @@ mod config;
 mod controllers;
 mod error;
 mod kernel;
+mod mlp;
 mod signals;
 
 use pyo3::prelude::*;
@@ -63,5 +64,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(eval_trajectory, m)?)?;
     m.add_class::<kernel::Kernel>()?;
     controllers::register(m)?;
+    m.add_class::<mlp::Mlp>()?;
     Ok(())
 }

@@ -10,9 +10,12 @@
 //! - [`decision`]: [`Decision`] (one env) and [`DecisionLanes`] (`W` envs as a struct of arrays).
 //! - [`baseline`]: [`BaselinePolicy`], the law as a policy, scalar and vectorised.
 //! - [`rows`]: [`PolicyBatch`], `n` envs with their memories and [`PolicyStats`] counters.
+//! - [`mlp`]: [`Mlp`], a learned agent's network evaluated in a fixed order, so that its
+//!   actions are the same bits on every machine.
 
 pub mod baseline;
 pub mod decision;
+pub mod mlp;
 pub mod observation;
 pub mod rows;
 #[cfg(test)]
@@ -20,5 +23,6 @@ mod tests;
 
 pub use baseline::BaselinePolicy;
 pub use decision::{Decision, DecisionLanes};
+pub use mlp::{Activation, Dense, Mlp, Normalizer, Squash};
 pub use observation::input_from_obs;
 pub use rows::{PolicyBatch, PolicyStats, MAX_POLICY_ROWS};
