@@ -220,6 +220,8 @@ def sweep(policies: Sequence[str], factors: Sequence[Factor], episodes: int = 8,
         "seeds": list(range(EVAL_SEED_BASE, EVAL_SEED_BASE + episodes)),
         "score_definition": "mean RMS error of the tuned NFTSM at nominal conditions / the policy's mean RMS error",
         "randomization": base_rz,
+        # how the learned agents' networks were evaluated (auv_gym.benchmark.policies.INFERENCE)
+        "agent_inference": "portable",
         "rows": rows,
     }
 

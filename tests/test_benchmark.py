@@ -133,9 +133,15 @@ def test_sb3_model_with_vecnormalize_is_scored(tmp_path) -> None:
     assert spec.kind == "sb3"
     res = run_benchmark([spec], scenarios=["paper_line"], progress=False)
     assert math.isfinite(res.scores["agent"]["suite_score"])  # named after its folder
-    # the normalisation statistics are applied: the policy sees normalised observations
-    norm = spec.build({}, 0)._normalize  # type: ignore[attr-defined]
-    assert norm is not None
+    # the normalisation statistics are applied, through either inference: the policy acts as
+    # the model on normalised observations
+    venv.training = False
+    obs = np.random.default_rng(0).normal(0.0, 3.0, (16, 17)).astype(np.float32)
+    want, _ = model.predict(np.asarray(venv.normalize_obs(obs), dtype=np.float32), deterministic=True)
+    start = np.zeros(16, dtype=np.bool_)
+    for inference in ("portable", "torch"):
+        got = spec.build({}, 0, inference).act(obs, start)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-4 if inference == "portable" else 0)
 
 
 def test_cli_writes_results(tmp_path, capsys) -> None:
@@ -187,7 +193,7 @@ def test_suite_v1_is_suite_v0_on_the_portable_numerics() -> None:
     from auv_gym import robustness
     from auv_gym.benchmark import DEFAULT_SUITE
 
-    assert DEFAULT_SUITE == "v1" and [s.name for s in get_suite()] == [s.name for s in get_suite("v1")]
+    assert DEFAULT_SUITE == "v2" and [s.name for s in get_suite()] == [s.name for s in get_suite("v2")]
     for name in ("v1", "v1-validation"):
         old, new = get_suite(name.replace("v1", "v0")), get_suite(name)
         for a, b in zip(old, new, strict=True):
@@ -197,7 +203,24 @@ def test_suite_v1_is_suite_v0_on_the_portable_numerics() -> None:
                 a.name, a.split, a.seeds(), a.settle_s, a.eps_m, a.success_bound_m)
     calm = get_suite(scenarios=["random_calm"])[0]
     assert build_config(**robustness._base_kwargs()) == build_config(**calm.env_kwargs)
-    assert run_benchmark(["zero"], scenarios=["paper_line"], progress=False).suite == "v1"
+    assert run_benchmark(["zero"], scenarios=["paper_line"], progress=False).suite == "v2"
+
+
+def test_suite_v2_is_suite_v1_with_the_portable_agent_inference() -> None:
+    """Suite v2 (the default) changes only how a learned agent's network is evaluated: the
+    same scenarios, and the controllers' episodes the same bits as under v1."""
+    for name in ("v2", "v2-validation"):
+        old, new = get_suite(name.replace("v2", "v1")), get_suite(name)
+        for a, b in zip(old, new, strict=True):
+            assert (a.agent_inference, b.agent_inference) == ("torch", "portable")
+            assert b.to_dict() == a.to_dict()
+    scen = ["paper_circle", "random_disturbed"]
+    a = run_benchmark(["nftsm", "ntsmc"], suite="v1", scenarios=scen, episodes=3, progress=False)
+    b = run_benchmark(["nftsm", "ntsmc"], suite="v2", scenarios=scen, episodes=3, progress=False)
+    assert (a.suite, b.suite) == ("v1", "v2")
+    for key, ra in a.runs.items():
+        np.testing.assert_array_equal(b.runs[key].errors, ra.errors)
+        assert b.runs[key].metrics == ra.metrics
 
 
 def test_suites_v0_and_v1_differ_only_in_the_last_bits() -> None:

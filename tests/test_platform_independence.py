@@ -4,7 +4,8 @@ The test builds a small shared library that overrides the C library's ``sin``, `
 ``sincos``, ``exp``, ``expm1``, ``log``, ``atan2``, ``hypot`` and ``pow`` with results one ulp
 above the real ones (the kind of difference another C library gives), and runs the same probe
 with and without it in ``LD_PRELOAD``. What is promised to be platform-independent (task
-versions 2 and 3, benchmark suite v1, the robustness study, the paper reproduction) must give the
+versions 2 and 3, benchmark suites v1 and v2, the latter with learned agents on the portable
+inference, the robustness study, the paper reproduction) must give the
 same bits; what runs on the legacy numerics (task version 1, suite v0) must change, which shows
 that the override reached the kernel.
 """
@@ -69,6 +70,9 @@ scen = ["paper_line", "paper_circle", "random_disturbed", "lawnmower_calm", "cir
 for suite in ("v0", "v1"):
     res = run_benchmark(["nftsm", "ntsmc"], suite=suite, scenarios=scen, episodes=2, progress=False)
     out["suite " + suite] = hashlib.sha256(res.to_json().encode()).hexdigest()
+# learned agents on the portable inference (PPO: tanh layers; SAC: ReLU layers and a tanh squash)
+res = run_benchmark(["ppo_v3_seed0", "sac_v3_seed0"], suite="v2", scenarios=scen[:3], episodes=2, progress=False)
+out["suite v2 agents"] = hashlib.sha256(res.to_json().encode()).hexdigest()
 rob = sweep(["ntsmc"], [Factor("mass_scale", (0.9, 1.1))], episodes=2, progress=False,
             randomization="dr")
 out["robustness"] = hashlib.sha256(json.dumps(rob, sort_keys=True).encode()).hexdigest()
@@ -79,7 +83,7 @@ print(json.dumps(out))
 """
 
 PORTABLE = ["auv_gym/RandomTrackingDR-v2", "auv_gym/RandomTrackingDR-v3", "auv_gym/RandomTracking-v3",
-            "lawnmower-v3 bounds", "suite v1", "robustness", "reproduce"]
+            "lawnmower-v3 bounds", "suite v1", "suite v2 agents", "robustness", "reproduce"]
 LEGACY = ["auv_gym/RandomTrackingDR-v1", "auv_gym/RandomTracking-v1", "suite v0"]
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 
 import pytest
 
@@ -79,31 +78,19 @@ def test_base_randomisation_is_applied_at_every_point_and_recorded() -> None:
     assert dr["rows"][0]["rms_error_m"]["mean"] != plain["rows"][0]["rms_error_m"]["mean"]
 
 
-def _matches(got: object, want: object, rel: float) -> bool:
-    """``got == want``, floats within a relative ``rel`` (0: exactly), at every level."""
-    if isinstance(got, dict) and isinstance(want, dict):
-        return got.keys() == want.keys() and all(_matches(got[k], want[k], rel) for k in got)
-    if isinstance(got, float) and isinstance(want, float):
-        return got == want or math.isclose(got, want, rel_tol=rel, abs_tol=0.0)
-    return got == want
-
-
 def test_the_committed_mass_study_regenerates_exactly(tmp_path) -> None:
     # baselines/robustness_reference.sh regenerates every committed study; the smallest is
-    # rerun here with the shipped agents and must match the committed table bit for bit on a
-    # host like the one that recorded it (AVX-512). The env and the controllers are the same
-    # bits on every x86-64 SIMD level (tests/test_stream_bits.py), so the controllers' rows are
-    # exact everywhere. A learned agent's actions come from torch's float32 kernels, which
-    # round differently under AVX2, and the closed loop amplifies the difference: on an AMD
-    # EPYC host (AVX2) the agents' metrics moved by up to 2.6e-4 relative (ppo_dr_v3_seed0's
-    # bootstrap bound; 1e-8 to 3e-5 for most), with every count and flag the same. There a
-    # learned agent's rows are held to 1e-3 relative instead.
+    # rerun here with the shipped agents and must match the committed table bit for bit, on any
+    # x86-64 host: the env and the controllers are the same bits on every SIMD level
+    # (tests/test_stream_bits.py), and the agents act through the portable inference
+    # (auv_gym.benchmark.policies.portable_network), not torch's float32 kernels, whose
+    # rounding differs between AVX2 and AVX-512 (before it, an AMD EPYC host moved the agents'
+    # metrics by up to 2.6e-4 relative from the AVX-512 host's record).
     from pathlib import Path
-
-    import torch
 
     root = Path(__file__).resolve().parents[1]
     committed = json.loads((root / "baselines/results/robustness/mass/robustness.json").read_text())
+    assert committed["agent_inference"] == "portable"
     policies = ["nftsm", "ntsmc", "ppo_seed1", "ppo_dr_seed0", "ppo_v1_seed0", "ppo_dr_v1_seed0",
                 "ppo_v3_seed0", "ppo_dr_v3_seed0", "ppo_wide_v3_seed0", "ppo_circles_v3_seed0",
                 "ppo_curriculum_v3_seed0", "sac_v1_seed0", "sac_v3_seed0", "sac_circles_v3_seed0"]
@@ -111,7 +98,5 @@ def test_the_committed_mass_study_regenerates_exactly(tmp_path) -> None:
     rows, want = study["rows"], committed["rows"]
     assert len(rows) == len(want) == 7 * len(policies)
     assert {r["policy"] for r in rows} >= {"NFTSM", "NTSMC"}
-    as_recorded = torch.backends.cpu.get_cpu_capability() == "AVX512"
     for got, row in zip(rows, want, strict=True):
-        exact = as_recorded or row["policy"] in ("NFTSM", "NTSMC")
-        assert _matches(got, row, 0.0 if exact else 1e-3), (got, row)
+        assert got == row, (got, row)

@@ -120,4 +120,4 @@ def load(name: str) -> PolicySpec:
     """
     from auv_gym.benchmark.policies import PolicySpec, sb3_policy_builder
 
-    return PolicySpec(name, sb3_policy_builder(path(name) / "model.zip"), "sb3")
+    return PolicySpec(name, sb3_policy_builder(path(name) / "model.zip"), "sb3", inference_aware=True)

@@ -18,7 +18,10 @@ Policy specs accepted by :func:`load_policy` and ``auv-gym bench --policy``:
   ``run.json``, see :func:`sb3_algorithm`), with ``vecnormalize.pkl`` beside it (or a
   checkpoint's own statistics, :func:`vecnormalize_path`) applied to the observations if
   present. Both files are pickled: loading them runs the code they contain, so only load files
-  you trust;
+  you trust. The network acts through :func:`portable_network` (double precision, a fixed order
+  of operations: the same actions on every CPU) where the suite asks for it (``agent_inference``
+  of :class:`~auv_gym.benchmark.Scenario`, suite ``v2``) and its policy is one it covers, else
+  through torch (see :data:`~auv_gym.benchmark.policies.INFERENCE`);
 - ``module:attribute``: a Python callable ``f(obs_batch) -> action_batch`` or an object with
   SB3's ``predict(observation, state=None, episode_start=None, deterministic=True)``.
 """
@@ -30,19 +33,25 @@ import importlib.util
 import json
 import pickle
 import re
+import warnings
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
+if TYPE_CHECKING:
+    from auv_gym._core import Mlp
+
 __all__ = [
+    "INFERENCE",
     "SB3_ALGOS",
     "BuiltPolicy",
     "PolicySpec",
     "load_policy",
+    "portable_network",
     "run_record",
     "sb3_algorithm",
     "sb3_policy_builder",
@@ -59,16 +68,43 @@ class BuiltPolicy(Protocol):
     def act(self, obs: Obs, episode_start: NDArray[np.bool_]) -> Act: ...
 
 
-class PolicySpec:
-    """A named policy and how to build it for a scenario."""
+#: ``"portable"`` and ``"torch"``, the ways a learned agent's network may be evaluated (the
+#: values of :attr:`Scenario.agent_inference <auv_gym.benchmark.Scenario.agent_inference>`).
+#: ``"portable"`` is :func:`portable_network`, double precision with each sum in a fixed order
+#: and no fused multiply-add, the same bits on every machine. ``"torch"`` is the model's own
+#: ``predict``, torch's float32 kernels, whose rounding depends on the CPU's instruction set, so
+#: scores agree across machines to about 1e-4 only.
+INFERENCE: tuple[str, ...] = ("portable", "torch")
 
-    def __init__(self, name: str, build: Callable[[dict[str, Any], int], BuiltPolicy], kind: str) -> None:
+
+class PolicySpec:
+    """A named policy and how to build it for a scenario.
+
+    ``build(config, seed)`` makes the policy; with ``inference_aware``, ``build(config, seed,
+    inference)`` also takes how a learned network is evaluated (one of
+    :data:`~auv_gym.benchmark.policies.INFERENCE`).
+    """
+
+    def __init__(self, name: str, build: Callable[..., BuiltPolicy], kind: str, *,
+                 inference_aware: bool = False) -> None:
         self.name = name
         self.kind = kind
         self._build = build
+        self._inference_aware = inference_aware
 
-    def build(self, config: dict[str, Any], seed: int) -> BuiltPolicy:
-        """The policy for a scenario with validated ``config``; ``seed`` seeds any randomness."""
+    def build(self, config: dict[str, Any], seed: int, inference: str = "portable") -> BuiltPolicy:
+        """The policy for a scenario with validated ``config``; ``seed`` seeds any randomness;
+        ``inference`` (one of :data:`~auv_gym.benchmark.policies.INFERENCE`) is how a learned
+        agent's network is evaluated, the scenario's
+        :attr:`~auv_gym.benchmark.Scenario.agent_inference` (other policies ignore it).
+
+        Raises:
+            ValueError: ``inference`` is not one of :data:`~auv_gym.benchmark.policies.INFERENCE`.
+        """
+        if inference not in INFERENCE:
+            raise ValueError(f"inference: {inference!r} is not one of {', '.join(map(repr, INFERENCE))}")
+        if self._inference_aware:
+            return self._build(config, seed, inference)
         return self._build(config, seed)
 
     def __repr__(self) -> str:
@@ -110,6 +146,23 @@ class _Predictor:
         except Exception as e:
             raise RuntimeError(f"policy {self._name!r}: predict() raised {_why(e)}") from e
         return _actions(action, obs.shape[0], self._name)
+
+
+class _Portable:
+    """An SB3 agent acting through :func:`portable_network` (its observation statistics
+    included)."""
+
+    def __init__(self, net: Mlp, name: str) -> None:
+        self._net = net
+        self._name = name
+        #: observation width the network takes (see :class:`_Predictor`)
+        self.obs_dim: int = net.obs_dim
+
+    def act(self, obs: Obs, episode_start: NDArray[np.bool_]) -> Act:
+        try:
+            return self._net.act(np.ascontiguousarray(obs, dtype=np.float32))
+        except ValueError as e:
+            raise ValueError(f"policy {self._name!r}: {e}") from e
 
 
 class _Callable:
@@ -252,6 +305,80 @@ def _load_sb3_model(path: Path, algo: str) -> Any:
     return model
 
 
+def portable_network(model: Any, vecnormalize: Any = None) -> Mlp | None:
+    """The deterministic action of the stable-baselines3 ``model`` (``predict(obs,
+    deterministic=True)``), with the observation normalisation of ``vecnormalize`` (SB3's
+    ``VecNormalize``, or None), as an :class:`auv_gym._core.Mlp`: the same network in double
+    precision with a fixed order of operations, whose actions are the same bits on every
+    machine (torch's float32 kernels round differently under AVX2 and AVX-512). They agree
+    with torch's to float32 rounding (about 1e-6).
+
+    Covered: PPO and A2C (``ActorCriticPolicy`` without gSDE: the Gaussian's mean, clipped to
+    the action space), SAC (without gSDE: ``tanh`` of the mean, rescaled to the action space),
+    TD3 and DDPG (the actor, rescaled), each with a flattening feature extractor and an MLP of
+    ``Linear``, ``Tanh`` and ``ReLU`` layers, on a 1-D observation Box and a ``(2,)`` action Box.
+    For anything else (a CNN, another activation, a Dict observation space) this returns None,
+    and the caller falls back to torch.
+    """
+    from auv_gym._core import Mlp as _Mlp
+
+    try:
+        from stable_baselines3.common.policies import ActorCriticPolicy
+        from stable_baselines3.common.torch_layers import FlattenExtractor
+        from stable_baselines3.sac.policies import SACPolicy
+        from stable_baselines3.td3.policies import TD3Policy
+        from torch import nn
+    except ImportError:
+        return None
+    pol = getattr(model, "policy", None)
+    obs_space, act_space = getattr(model, "observation_space", None), getattr(model, "action_space", None)
+    if len(getattr(obs_space, "shape", ()) or ()) != 1 or getattr(act_space, "shape", None) != (2,):
+        return None
+    modules: list[Any]
+    if isinstance(pol, ActorCriticPolicy):
+        if pol.use_sde or pol.squash_output or not isinstance(pol.pi_features_extractor, FlattenExtractor):
+            return None
+        modules, squash = [*pol.mlp_extractor.policy_net, pol.action_net], "clip"
+    elif isinstance(pol, SACPolicy):
+        sac = pol.actor
+        if sac.use_sde or not isinstance(sac.features_extractor, FlattenExtractor):
+            return None
+        modules, squash = [*sac.latent_pi, sac.mu], "tanh"
+    elif isinstance(pol, TD3Policy):
+        td3 = pol.actor
+        mods: list[Any] = list(td3.mu) if isinstance(td3.mu, nn.Sequential) else []
+        if not isinstance(td3.features_extractor, FlattenExtractor) or not mods or not isinstance(mods[-1], nn.Tanh):
+            return None
+        modules, squash = mods[:-1], "tanh"
+    else:
+        return None
+    layers: list[tuple[NDArray[np.float64], NDArray[np.float64], str]] = []
+    for m in modules:
+        if isinstance(m, nn.Linear) and m.bias is not None:
+            w = m.weight.detach().cpu().numpy().astype(np.float64)
+            b = m.bias.detach().cpu().numpy().astype(np.float64)
+            layers.append((np.ascontiguousarray(w), np.ascontiguousarray(b), "identity"))
+        elif isinstance(m, (nn.Tanh, nn.ReLU)) and layers and layers[-1][2] == "identity":
+            layers[-1] = (*layers[-1][:2], "tanh" if isinstance(m, nn.Tanh) else "relu")
+        elif not isinstance(m, (nn.Identity, nn.Flatten)):
+            return None
+    if not layers or layers[-1][2] != "identity":
+        return None
+    norm = None
+    if vecnormalize is not None and getattr(vecnormalize, "norm_obs", False):
+        rms = vecnormalize.obs_rms
+        mean, var = getattr(rms, "mean", None), getattr(rms, "var", None)
+        if not isinstance(mean, np.ndarray) or not isinstance(var, np.ndarray):
+            return None
+        norm = (np.ascontiguousarray(mean, dtype=np.float64), np.ascontiguousarray(var, dtype=np.float64),
+                float(vecnormalize.epsilon), float(vecnormalize.clip_obs))
+    low = np.asarray(getattr(act_space, "low", None), dtype=np.float64)
+    high = np.asarray(getattr(act_space, "high", None), dtype=np.float64)
+    if low.shape != (2,) or high.shape != (2,):
+        return None
+    return _Mlp(layers, squash, (float(low[0]), float(low[1])), (float(high[0]), float(high[1])), norm)
+
+
 def _load_vecnormalize(path: Path) -> Any:
     """The VecNormalize statistics pickled in ``path``; a ValueError naming the file if it
     cannot be read or holds something else."""
@@ -268,13 +395,21 @@ def _load_vecnormalize(path: Path) -> Any:
     return vn
 
 
-def sb3_policy_builder(path: Path, name: str | None = None) -> Callable[[dict[str, Any], int], BuiltPolicy]:
+#: the policies already warned of falling back to torch (once per name and process)
+_warned_torch: set[str] = set()
+
+
+def sb3_policy_builder(path: Path, name: str | None = None) -> Callable[..., BuiltPolicy]:
     """The builder of a :class:`PolicySpec` for the stable-baselines3 model archive ``path``:
     the algorithm is read now from the run record, else told from the archive (see
     :func:`sb3_algorithm`), the weights are loaded per scenario, and the VecNormalize statistics
     beside the archive (:func:`vecnormalize_path`), if present, normalise the observations. The
-    model is loaded once now, so that a broken file is an error before any scenario runs. ``name``
-    (default: the folder of a ``model.zip``, else the file's stem) names the policy in errors.
+    builder takes ``(config, seed, inference="portable")``: with ``"portable"`` the network acts
+    through :func:`portable_network` (through torch, with a warning, if it is not one that
+    covers), with ``"torch"`` through the model's ``predict``; pass it to
+    ``PolicySpec(..., inference_aware=True)``. The model is loaded once now, so that a broken
+    file is an error before any scenario runs. ``name`` (default: the folder of a
+    ``model.zip``, else the file's stem) names the policy in errors.
 
     Raises:
         ValueError: ``path`` is not a readable SB3 model archive.
@@ -287,21 +422,33 @@ def sb3_policy_builder(path: Path, name: str | None = None) -> Callable[[dict[st
     algo = sb3_algorithm(path)
     norm_path = vecnormalize_path(path)
 
-    def build(config: dict[str, Any], seed: int) -> BuiltPolicy:
+    def build(config: dict[str, Any], seed: int, inference: str = "portable") -> BuiltPolicy:
         model = _load_sb3_model(path, algo)
-        normalize = None
+        vn = None
         if norm_path.exists():
             vn = _load_vecnormalize(norm_path)
             vn.training = False
+        if inference == "portable":
+            net = portable_network(model, vn)
+            if net is not None:
+                return _Portable(net, name)
+            if name not in _warned_torch:
+                _warned_torch.add(name)
+                warnings.warn(f"policy {name!r}: its network is not one the portable inference covers "
+                              "(see auv_gym.benchmark.policies.portable_network); it acts through torch, "
+                              "whose float32 results depend on the CPU", RuntimeWarning, stacklevel=2)
+        normalize = None
+        if vn is not None:
+            stats = vn
 
             def normalize(obs: Obs) -> Obs:
-                out: Obs = np.asarray(vn.normalize_obs(obs), dtype=np.float32)
+                out: Obs = np.asarray(stats.normalize_obs(obs), dtype=np.float32)
                 return out
 
         return _Predictor(model, normalize, name)
 
     # load once now, so that a broken file is an error before any scenario runs
-    build({}, 0)
+    build({}, 0, "torch")
     return build
 
 
@@ -332,7 +479,7 @@ def load_policy(spec: str) -> PolicySpec:
             raise ValueError(f"policy file {s!r} does not exist")
         # agents are stored as <name>/model.zip: name them after their folder
         name = path.parent.name if path.stem == "model" and path.parent.name else path.stem
-        return PolicySpec(name, sb3_policy_builder(path, name), "sb3")
+        return PolicySpec(name, sb3_policy_builder(path, name), "sb3", inference_aware=True)
     if ":" in s:
         mod_name, _, attr = s.partition(":")
         try:

@@ -276,7 +276,7 @@ def run_scenario(scenario: Scenario, policy: PolicySpec, episodes: int | None = 
     check_episodes(episodes)
     cfg = scenario_config(scenario)
     seeds = scenario.seeds(episodes)
-    built = policy.build(cfg, scenario.seed_base)
+    built = policy.build(cfg, scenario.seed_base, scenario.agent_inference)
     ro = rollout(cfg, seeds, built, policy.name, scenario.name)
     metrics = ro.metrics(settle_s=scenario.settle_s, eps_m=scenario.eps_m, success_bound_m=scenario.success_bound_m)
     return ScenarioRun(scenario=scenario.name, policy=policy.name, seeds=seeds, dt_s=ro.dt_s, metrics=metrics,

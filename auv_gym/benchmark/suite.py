@@ -11,7 +11,13 @@ randomisation, as task versions 0 and 1); ``v1`` (the default since issue 13) is
 scenarios, seeds, limits and horizons on the portable numerics (``numerics = "portable"``, as
 task version 2 and later: ``fastmath`` and the pure-Rust ``libm``), so that its results do not
 depend on the C library. The two differ only in the last bits of those draws; scores move
-accordingly (CHANGELOG).
+accordingly (CHANGELOG). ``v2`` (the default since issue 16's follow-up) is ``v1``'s scenarios
+with learned agents acting through the portable inference (``agent_inference = "portable"``:
+:func:`~auv_gym.benchmark.policies.portable_network`, double precision in a fixed order, the
+same bits on every CPU); under ``v0`` and ``v1`` they act through torch's float32 kernels
+(``"torch"``), whose rounding depends on the CPU's instruction set, so a learned agent's ``v1``
+scores are reproducible bit for bit only on a CPU like the one that recorded them (AVX-512).
+The controllers' episodes are the same under ``v1`` and ``v2``.
 
 Splits:
 
@@ -53,6 +59,10 @@ class Scenario:
     success_bound_m: float = 0.5
     description: str = ""
     tags: tuple[str, ...] = field(default_factory=tuple)
+    #: ``"portable"`` or ``"torch"`` (:data:`auv_gym.benchmark.policies.INFERENCE`), how a
+    #: learned agent's network is evaluated. Not part of ``to_dict()``; the suite's name says
+    #: it.
+    agent_inference: str = "portable"
 
     def seeds(self, episodes: int | None = None) -> list[int]:
         n = self.episodes if episodes is None else (1 if self.episodes == 1 else episodes)
@@ -113,13 +123,18 @@ def _suite_v0() -> list[Scenario]:
     out = []
     for k, (name, split, kwargs, episodes, desc) in enumerate(specs):
         out.append(Scenario(name=name, split=split, env_kwargs=kwargs, episodes=episodes,
-                            seed_base=EVAL_SEED_BASE + 1000 * k, description=desc))
+                            seed_base=EVAL_SEED_BASE + 1000 * k, description=desc, agent_inference="torch"))
     return out
 
 
 def _suite_v1() -> list[Scenario]:
     """Suite v1: suite v0's scenarios on the portable numerics (``numerics = "portable"``)."""
     return [replace(s, env_kwargs={**s.env_kwargs, "numerics": "portable"}) for s in _suite_v0()]
+
+
+def _suite_v2() -> list[Scenario]:
+    """Suite v2: suite v1's scenarios with learned agents on the portable inference."""
+    return [replace(s, agent_inference="portable") for s in _suite_v1()]
 
 
 #: First validation seed: scenario ``k`` of a validation suite starts at
@@ -137,16 +152,18 @@ def validation_of(scenarios: list[Scenario], episodes: int = 8) -> list[Scenario
     return out
 
 
-#: The registered suites, by name. ``v1`` is the evaluation suite on the portable numerics,
-#: ``v0`` the same on the legacy numerics (what results before issue 13 used), and
-#: ``v1-validation`` / ``v0-validation`` their scenarios on validation seeds (``validation_of``).
-SUITES: dict[str, list[Scenario]] = {"v0": _suite_v0(), "v1": _suite_v1()}
+#: The registered suites, by name. ``v2`` is the evaluation suite on the portable numerics
+#: and the portable agent inference, ``v1`` the same with agents on torch (what results
+#: before it used), ``v0`` that on the legacy numerics (before issue 13), and
+#: ``v*-validation`` their scenarios on validation seeds (``validation_of``).
+SUITES: dict[str, list[Scenario]] = {"v0": _suite_v0(), "v1": _suite_v1(), "v2": _suite_v2()}
 SUITES["v0-validation"] = validation_of(SUITES["v0"])
 SUITES["v1-validation"] = validation_of(SUITES["v1"])
+SUITES["v2-validation"] = validation_of(SUITES["v2"])
 
 #: The suite ``auv-gym bench``, :func:`~auv_gym.benchmark.run_benchmark` and the robustness
 #: study use unless told otherwise.
-DEFAULT_SUITE = "v1"
+DEFAULT_SUITE = "v2"
 
 
 def get_suite(name: str = DEFAULT_SUITE, scenarios: list[str] | None = None) -> list[Scenario]:

@@ -77,12 +77,12 @@ def run_chunk(scenario: Scenario, spec: PolicySpec, episodes: int | None, start:
         raise ValueError(f"policy {spec.name!r} (kind {spec.kind!r}) cannot be split into chunks of episodes")
     seed_base = scenario.seed_base
 
-    def build(config: dict[str, Any], _seed: int) -> BuiltPolicy:
-        inner = spec.build(config, seed_base)
+    def build(config: dict[str, Any], _seed: int, inference: str) -> BuiltPolicy:
+        inner = spec.build(config, seed_base, inference)
         return _FullWidth(inner, start, stop, total) if full_width else inner
 
     sub = dataclasses.replace(scenario, seed_base=seeds[start], episodes=stop - start)
-    run = run_scenario(sub, PolicySpec(spec.name, build, spec.kind), stop - start)
+    run = run_scenario(sub, PolicySpec(spec.name, build, spec.kind, inference_aware=True), stop - start)
     if run.seeds != seeds[start:stop]:  # the suite's seeds are consecutive; a chunk must keep them
         raise ValueError(f"chunk seeds {run.seeds} differ from the scenario's {seeds[start:stop]}")
     return run
