@@ -210,7 +210,13 @@ def bootstrap_ci(
         return (s, s)
     rng = np.random.default_rng(seed)
     idx = rng.integers(0, v.size, size=(n_boot, v.size))
-    stats = np.array([stat(v[i]) for i in idx])
+    if stat is np.mean:
+        # one reduction over the rows: each row is summed by the same pairwise loop as a
+        # 1-D mean, so the bits are those of the loop below (tests/test_metrics.py), at a
+        # fraction of its cost (it was most of `auv-gym bench`'s time)
+        stats = v[idx].mean(axis=1)
+    else:
+        stats = np.array([stat(v[i]) for i in idx])
     a = (1.0 - level) / 2
     return (float(np.quantile(stats, a)), float(np.quantile(stats, 1 - a)))
 

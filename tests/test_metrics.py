@@ -111,6 +111,23 @@ def test_bootstrap_ci_is_reproducible_and_brackets_the_mean() -> None:
     assert bootstrap_ci([2.0, 2.0]) == (2.0, 2.0)
 
 
+@pytest.mark.parametrize("n", [2, 7, 8, 9, 16, 31, 32, 127, 128, 129, 300])
+def test_the_bootstrap_of_the_mean_is_the_per_resample_loop_bit_for_bit(n: int) -> None:
+    # bootstrap_ci reduces the resamples of np.mean in one call; every committed interval was
+    # made by the loop over resamples, so the two must agree to the last bit, at the episode
+    # counts of the suite (1-32) and past numpy's pairwise block (128)
+    x = np.random.default_rng(n).lognormal(0.0, 2.0, n)
+    idx = np.random.default_rng(5).integers(0, n, size=(2000, n))
+    a = (1.0 - 0.95) / 2  # as bootstrap_ci forms it (not quite 0.025)
+
+    def interval(stats: list[float]) -> tuple[float, float]:
+        return (float(np.quantile(stats, a)), float(np.quantile(stats, 1 - a)))
+
+    assert bootstrap_ci(x, seed=5) == interval([np.mean(x[i]) for i in idx])
+    # any other statistic still goes through the loop
+    assert bootstrap_ci(x, np.median, seed=5) == interval([np.median(x[i]) for i in idx])
+
+
 def test_aggregate_fields() -> None:
     a = aggregate([1.0, 2.0, 3.0, 4.0])
     assert a.mean == 2.5 and a.median == 2.5 and a.iqm == 2.5 and a.n == 4

@@ -169,3 +169,23 @@ def test_bad_networks_and_observations_are_value_errors_naming_the_field() -> No
     huge = Mlp([spread, (np.full((2, 2), 1e300), np.zeros(2), "identity")], "clip", (-1.0, -1.0), (1.0, 1.0))
     with pytest.raises(ValueError, match=r"action\[0\]\[0\]"):
         huge.act(np.array([[1e10]], dtype=np.float32))
+
+
+def test_a_builder_loads_its_model_once_and_a_pickled_copy_loads_its_own() -> None:
+    # every scenario's policy shares the loaded model and network; a copy sent to another
+    # process (what the Ray backend does, with cloudpickle) carries neither and loads its own
+    import pickle
+
+    import cloudpickle
+
+    spec = load_policy("ppo_v3_seed0")
+    a, b = spec.build({}, 0), spec.build({}, 1)
+    assert isinstance(a, _Portable) and isinstance(b, _Portable) and a._net is b._net
+    blob = cloudpickle.dumps(spec)
+    assert len(blob) < 20_000  # the archive is 0.5 MB
+    copy = pickle.loads(blob)
+    c = copy.build({}, 0)
+    assert isinstance(c, _Portable) and c._net is not a._net
+    obs = _observations(a.obs_dim, 64, seed=4)
+    start = np.zeros(64, dtype=np.bool_)
+    np.testing.assert_array_equal(c.act(obs, start), a.act(obs, start))

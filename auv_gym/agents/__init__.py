@@ -112,8 +112,8 @@ def evaluations(name: str) -> list[dict[str, float | str]]:
 def load(name: str) -> PolicySpec:
     """The shipped agent ``name`` as a benchmark policy (scored under its own name, e.g.
     ``ppo_v1_seed0``), with its VecNormalize statistics applied to the observations. The model
-    archive is read here, so an unreadable agent fails now rather than mid-benchmark; the
-    weights are loaded per scenario when the benchmark builds the policy.
+    archive is loaded here, so an unreadable agent fails now rather than mid-benchmark, and
+    every scenario's policy shares it.
 
     Raises:
         ValueError: unknown or incomplete agent, or an unreadable model archive.

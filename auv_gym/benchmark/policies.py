@@ -395,6 +395,40 @@ def _load_vecnormalize(path: Path) -> Any:
     return vn
 
 
+class _LoadedOnce:
+    """The model and VecNormalize statistics of an SB3 archive, loaded on first use and then
+    shared by every scenario's policy in this process, with the portable network made from
+    them: an MLP policy and statistics in evaluation mode hold no state between calls, and
+    loading is a large part of scoring an agent (SB3 builds and initialises the network before
+    it reads the weights). Not pickled: a copy sent to another process (a Ray task) loads its
+    own."""
+
+    def __init__(self, path: Path, algo: str, norm_path: Path) -> None:
+        self._path, self._algo, self._norm_path = path, algo, norm_path
+        self._pair: tuple[Any, Any] | None = None
+        self._net: tuple[Mlp | None] | None = None
+
+    def get(self) -> tuple[Any, Any]:
+        """``(model, vecnormalize or None)``."""
+        if self._pair is None:
+            model = _load_sb3_model(self._path, self._algo)
+            vn = None
+            if self._norm_path.exists():
+                vn = _load_vecnormalize(self._norm_path)
+                vn.training = False
+            self._pair = (model, vn)
+        return self._pair
+
+    def network(self) -> Mlp | None:
+        """:func:`portable_network` of the model and statistics (None if it does not cover it)."""
+        if self._net is None:
+            self._net = (portable_network(*self.get()),)
+        return self._net[0]
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {**self.__dict__, "_pair": None, "_net": None}
+
+
 #: the policies already warned of falling back to torch (once per name and process)
 _warned_torch: set[str] = set()
 
@@ -402,13 +436,14 @@ _warned_torch: set[str] = set()
 def sb3_policy_builder(path: Path, name: str | None = None) -> Callable[..., BuiltPolicy]:
     """The builder of a :class:`PolicySpec` for the stable-baselines3 model archive ``path``:
     the algorithm is read now from the run record, else told from the archive (see
-    :func:`sb3_algorithm`), the weights are loaded per scenario, and the VecNormalize statistics
-    beside the archive (:func:`vecnormalize_path`), if present, normalise the observations. The
+    :func:`sb3_algorithm`), and the VecNormalize statistics beside the archive
+    (:func:`vecnormalize_path`), if present, normalise the observations. The
     builder takes ``(config, seed, inference="portable")``: with ``"portable"`` the network acts
     through :func:`portable_network` (through torch, with a warning, if it is not one that
     covers), with ``"torch"`` through the model's ``predict``; pass it to
-    ``PolicySpec(..., inference_aware=True)``. The model is loaded once now, so that a broken
-    file is an error before any scenario runs. ``name`` (default: the folder of a
+    ``PolicySpec(..., inference_aware=True)``. The model is loaded now, so that a broken file
+    is an error before any scenario runs, and every scenario's policy shares it (a copy of the
+    builder in another process loads its own). ``name`` (default: the folder of a
     ``model.zip``, else the file's stem) names the policy in errors.
 
     Raises:
@@ -422,14 +457,12 @@ def sb3_policy_builder(path: Path, name: str | None = None) -> Callable[..., Bui
     algo = sb3_algorithm(path)
     norm_path = vecnormalize_path(path)
 
+    loaded = _LoadedOnce(path, algo, norm_path)
+
     def build(config: dict[str, Any], seed: int, inference: str = "portable") -> BuiltPolicy:
-        model = _load_sb3_model(path, algo)
-        vn = None
-        if norm_path.exists():
-            vn = _load_vecnormalize(norm_path)
-            vn.training = False
+        model, vn = loaded.get()
         if inference == "portable":
-            net = portable_network(model, vn)
+            net = loaded.network()
             if net is not None:
                 return _Portable(net, name)
             if name not in _warned_torch:
