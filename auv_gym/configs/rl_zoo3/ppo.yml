@@ -34,3 +34,7 @@ auv_gym/RandomTrackingDR-v3:
 
 auv_gym/Tracking-v3:
   <<: *auv_ppo
+
+# task version 4: the `dr` preset on counter-based random streams (the fastest DR path)
+auv_gym/RandomTrackingDR-v4:
+  <<: *auv_ppo
