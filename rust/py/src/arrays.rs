@@ -1,6 +1,7 @@
 //! New NumPy arrays whose allocation can fail: rust-numpy's constructors (`PyArray::zeros`,
 //! `PyArray::new`, `from_slice`) panic when NumPy returns NULL (no memory), which would reach
 //! Python as a `PanicException`. These raise NumPy's `MemoryError` instead.
+//! And [`contiguous`], a read-only array's elements as a slice, or a `ValueError`.
 
 use std::ffi::c_int;
 
@@ -41,4 +42,13 @@ pub fn try_new<'py, T: Element, D: numpy::ndarray::Dimension, const N: usize>(
     // dimensions (checked above).
     let any = unsafe { Bound::from_owned_ptr_or_err(py, ptr) }?;
     Ok(unsafe { any.cast_into_unchecked() })
+}
+
+/// The elements of the read-only array `a` as a slice, or a `ValueError` saying that `what`
+/// must be C-contiguous.
+pub fn contiguous<'a, T: Element, D: numpy::ndarray::Dimension>(
+    what: &str,
+    a: &'a numpy::PyReadonlyArray<'_, T, D>,
+) -> PyResult<&'a [T]> {
+    a.as_slice().map_err(|_| pyo3::exceptions::PyValueError::new_err(format!("{what} must be a C-contiguous array")))
 }

@@ -27,7 +27,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::arrays;
+use crate::arrays::{self, contiguous};
 use crate::config::{checked, to_py};
 use crate::error::PyAuvError;
 use crate::signals::SignalCheck;
@@ -38,13 +38,6 @@ fn model(obj: Option<&Bound<'_, PyAny>>, root: &str) -> PyResult<ModelParams> {
         None => Ok(ModelParams::PAPER),
         Some(m) => checked(m, root),
     }
-}
-
-fn contiguous<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
-    what: &str,
-    a: &'a numpy::PyReadonlyArray<'_, T, D>,
-) -> PyResult<&'a [T]> {
-    a.as_slice().map_err(|_| PyValueError::new_err(format!("{what} must be a C-contiguous array")))
 }
 
 /// NFTSM or NTSMC (by its parameters) acting on `num_envs` envs from their observations, with

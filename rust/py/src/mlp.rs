@@ -10,15 +10,8 @@ use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUnty
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::arrays;
+use crate::arrays::{self, contiguous};
 use crate::error::PyAuvError;
-
-fn slice<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
-    what: &str,
-    a: &'a numpy::PyReadonlyArray<'_, T, D>,
-) -> PyResult<&'a [T]> {
-    a.as_slice().map_err(|_| PyValueError::new_err(format!("{what} must be a C-contiguous array")))
-}
 
 /// A multilayer perceptron policy in double precision with a fixed order of operations
 /// (`auv_core::policy::mlp`).
@@ -58,14 +51,14 @@ impl Mlp {
                 ))
                 .into());
             }
-            let w = slice(&format!("{field}.weight"), w)?;
-            let b = slice(&format!("{field}.bias"), b)?;
+            let w = contiguous(&format!("{field}.weight"), w)?;
+            let b = contiguous(&format!("{field}.bias"), b)?;
             dense.push(Dense::new(&field, w, b, n_in, act).map_err(PyAuvError)?);
         }
         let norm = match &norm {
             None => None,
             Some((mean, var, eps, clip)) => Some(
-                Normalizer::new("norm", slice("norm.mean", mean)?, slice("norm.var", var)?, *eps, *clip)
+                Normalizer::new("norm", contiguous("norm.mean", mean)?, contiguous("norm.var", var)?, *eps, *clip)
                     .map_err(PyAuvError)?,
             ),
         };
@@ -96,7 +89,7 @@ impl Mlp {
                 obs.shape()
             )));
         }
-        let o = slice("obs", &obs)?;
+        let o = contiguous("obs", &obs)?;
         let out = arrays::try_new::<f32, numpy::Ix2, 2>(py, [n, 2], true)?;
         {
             let mut rw = out.try_readwrite().map_err(|e| PyValueError::new_err(format!("internal: {e}")))?;
