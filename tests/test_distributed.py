@@ -63,6 +63,24 @@ def test_other_policies_run_as_one_chunk() -> None:
         run_chunk(get_suite("v0", ["random_calm"])[0], spec, 4, 0, 2)
 
 
+@pytest.mark.parametrize("agent", ["ppo_v3_seed0", "sac_v3_seed0"])
+def test_an_agent_on_the_portable_inference_splits_into_chunks_bit_for_bit(agent) -> None:
+    # suite v2 evaluates the network row by row (auv_gym._core.Mlp), so an agent's scenario
+    # splits into chunks of episodes like a controller's; through torch (suite v1) it does not
+    pytest.importorskip("stable_baselines3")
+    spec = load_policy(agent)
+    assert spec.kind == "sb3" and spec.rows_independent("portable") and not spec.rows_independent("torch")
+    scen, = get_suite("v2", ["random_disturbed"])
+    full = run_scenario(scen, spec, 5)
+    bounds = chunk_bounds(spec, 5, 2, scen.agent_inference)
+    assert bounds == [(0, 2), (2, 4), (4, 5)]
+    assert _same_run(merge_chunks([run_chunk(scen, spec, 5, a, b) for a, b in bounds]), full)
+    v1, = get_suite("v1", ["random_disturbed"])
+    assert chunk_bounds(spec, 5, 2, v1.agent_inference) == [(0, 5)]
+    with pytest.raises(ValueError, match="cannot be split"):
+        run_chunk(v1, spec, 5, 0, 2)
+
+
 def test_backend_ray_without_ray_says_what_to_install(monkeypatch, capsys) -> None:
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
     rc = main(["robustness", "--factor", "disturbance=0,1", "--episodes", "1", "--no-plots", "--no-progress",
@@ -179,6 +197,21 @@ def test_bench_on_two_nodes_is_bit_identical_to_local(cluster) -> None:
     assert len(b.tasks) == len(policies) * len(SCENARIOS) * 4
     assert {t.node_id for t in b.tasks} == _node_ids(cluster[0])
     assert len(_node_ids(cluster[0])) == 2
+
+
+def test_an_agent_s_scenarios_split_over_both_nodes_bit_identical_to_local(cluster) -> None:
+    # suite v2's portable inference: the agent's episodes run in chunks, like the controllers'
+    pytest.importorskip("stable_baselines3")
+    scenarios = ["random_calm", "circle_disturbed"]
+    local = run_benchmark(["ppo_v3_seed0"], scenarios=scenarios, episodes=4, progress=False)
+    with _backend(per_task=2) as b:
+        dist = run_benchmark(["ppo_v3_seed0"], scenarios=scenarios, episodes=4, progress=False, backend=b)
+    assert dist.to_json() == local.to_json()
+    chunks: dict[object, list[tuple[int, int]]] = {}
+    for t in b.tasks:
+        chunks.setdefault(t.key, []).append((t.start, t.stop))
+    assert len(chunks) >= len(scenarios)
+    assert all(sorted(c) == [(0, 2), (2, 4)] for c in chunks.values()), chunks
 
 
 def test_robustness_on_two_nodes_is_bit_identical_to_local(cluster, tmp_path, capsys) -> None:

@@ -98,6 +98,8 @@ def test_a_network_it_does_not_cover_falls_back_to_torch_with_a_warning(tmp_path
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert isinstance(spec.build({}, 0, "torch"), _Predictor)
+    # through torch its rows are not independent: a Ray run keeps its scenarios whole
+    assert not spec.rows_independent("portable") and not spec.rows_independent("torch")
 
 
 def test_suite_v2_routes_agents_through_the_portable_inference_and_v1_through_torch() -> None:

@@ -118,6 +118,6 @@ def load(name: str) -> PolicySpec:
     Raises:
         ValueError: unknown or incomplete agent, or an unreadable model archive.
     """
-    from auv_gym.benchmark.policies import PolicySpec, sb3_policy_builder
+    from auv_gym.benchmark.policies import sb3_policy_spec
 
-    return PolicySpec(name, sb3_policy_builder(path(name) / "model.zip"), "sb3", inference_aware=True)
+    return sb3_policy_spec(path(name) / "model.zip", name)

@@ -55,6 +55,7 @@ __all__ = [
     "run_record",
     "sb3_algorithm",
     "sb3_policy_builder",
+    "sb3_policy_spec",
     "vecnormalize_path",
 ]
 
@@ -86,11 +87,25 @@ class PolicySpec:
     """
 
     def __init__(self, name: str, build: Callable[..., BuiltPolicy], kind: str, *,
-                 inference_aware: bool = False) -> None:
+                 inference_aware: bool = False, rows_independent: Callable[[str], bool] | None = None) -> None:
         self.name = name
         self.kind = kind
         self._build = build
         self._inference_aware = inference_aware
+        self._rows_independent = rows_independent
+
+    def rows_independent(self, inference: str = "portable") -> bool:
+        """True when the policy built for ``inference`` acts on each row alone, so that its
+        action for an episode does not depend on the other episodes of the batch, and a run
+        splits into chunks of episodes with the same numbers (the Ray backend,
+        :mod:`auv_gym.distributed.chunks`): the built-in controllers (``kind == "baseline"``),
+        and a learned agent whose network the portable inference covers, under
+        ``inference="portable"`` (:func:`~auv_gym.benchmark.policies.portable_network`; row by row it gives the batch's
+        bits). Not a batched torch network, whose float32 result may depend on the batch
+        size, nor a Python policy, which may keep state across rows."""
+        if self.kind == "baseline":
+            return True
+        return self._rows_independent is not None and bool(self._rows_independent(inference))
 
     def build(self, config: dict[str, Any], seed: int, inference: str = "portable") -> BuiltPolicy:
         """The policy for a scenario with validated ``config``; ``seed`` seeds any randomness;
@@ -450,10 +465,34 @@ def sb3_policy_builder(path: Path, name: str | None = None) -> Callable[..., Bui
         ValueError: ``path`` is not a readable SB3 model archive.
         ImportError: stable-baselines3 is not installed (the message says what to install).
     """
+    return _sb3_builder(path, name)[0]
+
+
+def sb3_policy_spec(path: Path, name: str | None = None) -> PolicySpec:
+    """The :class:`~auv_gym.benchmark.PolicySpec` (kind ``"sb3"``) of the stable-baselines3 model
+    archive ``path``, built by ``sb3_policy_builder`` (``name`` as there). Its
+    :meth:`~auv_gym.benchmark.PolicySpec.rows_independent` is true under the portable inference
+    when the network is one :func:`~auv_gym.benchmark.policies.portable_network` covers, so the
+    Ray backend splits its scenarios into chunks of episodes like the controllers'.
+
+    Raises:
+        ValueError: ``path`` is not a readable SB3 model archive.
+        ImportError: stable-baselines3 is not installed (the message says what to install).
+    """
+    build, loaded, name = _sb3_builder(path, name)
+
+    def rows_independent(inference: str) -> bool:
+        return inference == "portable" and loaded.network() is not None
+
+    return PolicySpec(name, build, "sb3", inference_aware=True, rows_independent=rows_independent)
+
+
+def _sb3_builder(path: Path, name: str | None) -> tuple[Callable[..., BuiltPolicy], _LoadedOnce, str]:
+    """:func:`sb3_policy_builder`'s builder, its loaded model and the policy's name."""
     if importlib.util.find_spec("stable_baselines3") is None:
         raise ImportError(f"scoring the SB3 model {path} needs stable-baselines3: pip install 'auv-gym[sb3]'")
-    if name is None:
-        name = path.parent.name if path.stem == "model" and path.parent.name else path.stem
+    label: str = name if name is not None else (
+        path.parent.name if path.stem == "model" and path.parent.name else path.stem)
     algo = sb3_algorithm(path)
     norm_path = vecnormalize_path(path)
 
@@ -464,10 +503,10 @@ def sb3_policy_builder(path: Path, name: str | None = None) -> Callable[..., Bui
         if inference == "portable":
             net = loaded.network()
             if net is not None:
-                return _Portable(net, name)
-            if name not in _warned_torch:
-                _warned_torch.add(name)
-                warnings.warn(f"policy {name!r}: its network is not one the portable inference covers "
+                return _Portable(net, label)
+            if label not in _warned_torch:
+                _warned_torch.add(label)
+                warnings.warn(f"policy {label!r}: its network is not one the portable inference covers "
                               "(see auv_gym.benchmark.policies.portable_network); it acts through torch, "
                               "whose float32 results depend on the CPU", RuntimeWarning, stacklevel=2)
         normalize = None
@@ -478,11 +517,11 @@ def sb3_policy_builder(path: Path, name: str | None = None) -> Callable[..., Bui
                 out: Obs = np.asarray(stats.normalize_obs(obs), dtype=np.float32)
                 return out
 
-        return _Predictor(model, normalize, name)
+        return _Predictor(model, normalize, label)
 
     # load once now, so that a broken file is an error before any scenario runs
     build({}, 0, "torch")
-    return build
+    return build, loaded, label
 
 
 def load_policy(spec: str) -> PolicySpec:
@@ -512,7 +551,7 @@ def load_policy(spec: str) -> PolicySpec:
             raise ValueError(f"policy file {s!r} does not exist")
         # agents are stored as <name>/model.zip: name them after their folder
         name = path.parent.name if path.stem == "model" and path.parent.name else path.stem
-        return PolicySpec(name, sb3_policy_builder(path, name), "sb3", inference_aware=True)
+        return sb3_policy_spec(path, name)
     if ":" in s:
         mod_name, _, attr = s.partition(":")
         try:

@@ -37,8 +37,8 @@ def add_backend_arguments(p: argparse.ArgumentParser) -> None:
                    help="Ray cluster to join (e.g. 127.0.0.1:6379 or auto); default: join a running local "
                         "instance, else start one on 127.0.0.1 (only with --backend ray)")
     p.add_argument("--episodes-per-task", type=int, default=8,
-                   help="episodes per Ray task for the built-in controllers and references (default 8; "
-                        "trained agents run one task per scenario)")
+                   help="episodes per Ray task for the built-in controllers, the references and, under "
+                        "suite v2, SB3 agents (default 8; other trained policies run one task per scenario)")
 
 
 def backend_from_args(args: argparse.Namespace) -> Any:

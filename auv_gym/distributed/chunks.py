@@ -4,14 +4,17 @@ Episode ``j`` of a scenario is fixed by its seed (``scenario.seeds()[j]``): the 
 every episode of a batch independently, so a batch of episodes ``[a, b)`` gives exactly the
 per-episode numbers of the same rows of the full batch. What can couple rows is the *policy*:
 
-- the built-in baselines (``kind == "baseline"``) act row by row: a chunk runs only its rows;
+- the policies whose :meth:`~auv_gym.benchmark.PolicySpec.rows_independent` is true for the
+  scenario's :attr:`~auv_gym.benchmark.Scenario.agent_inference` act row by row: a chunk runs
+  only its rows. These are the built-in baselines (``kind == "baseline"``) and, under the
+  portable inference (suite v2), the SB3 agents whose network it covers;
 - the references (``kind == "reference"``: ``zero``, ``random``) are cheap but ``random`` draws
   one ``(n, 2)`` array per step from one generator: a chunk runs the policy on the full width
   (``n`` rows, its own observations in its rows) and keeps its rows, so it sees the same draws;
-- any other policy (SB3 models, Python callables) runs as one chunk per scenario: a batched
-  network's floating-point result may depend on the batch size (the BLAS kernel it picks), and
-  a Python policy may keep state across rows. Such runs still spread over scenarios, grid
-  points and policies.
+- any other policy (SB3 models acting through torch, Python callables) runs as one chunk per
+  scenario: a batched network's floating-point result may depend on the batch size (the BLAS
+  kernel it picks), and a Python policy may keep state across rows. Such runs still spread over
+  scenarios, grid points and policies.
 
 The per-scenario seed that ``PolicySpec.build`` receives is the scenario's, in every chunk.
 """
@@ -31,17 +34,18 @@ from auv_gym.benchmark.suite import Scenario
 
 __all__ = ["chunk_bounds", "merge_chunks", "run_chunk"]
 
-#: policy kinds whose rows are independent of each other (a chunk runs only its rows)
-ROW_INDEPENDENT = ("baseline",)
 #: policy kinds that a chunk runs on the full batch width, keeping its rows
 FULL_WIDTH = ("reference",)
 
 
-def chunk_bounds(spec: PolicySpec, n_episodes: int, episodes_per_task: int) -> list[tuple[int, int]]:
-    """The ``[start, stop)`` episode ranges the run of ``spec`` on ``n_episodes`` is split into."""
+def chunk_bounds(spec: PolicySpec, n_episodes: int, episodes_per_task: int,
+                 inference: str = "torch") -> list[tuple[int, int]]:
+    """The ``[start, stop)`` episode ranges the run of ``spec`` on ``n_episodes`` is split into,
+    for a scenario whose learned agents act through ``inference`` (its
+    :attr:`~auv_gym.benchmark.Scenario.agent_inference`)."""
     if episodes_per_task < 1:
         raise ValueError(f"invalid episodes_per_task = {episodes_per_task!r}: must be a positive integer")
-    if spec.kind not in ROW_INDEPENDENT + FULL_WIDTH:
+    if not (spec.rows_independent(inference) or spec.kind in FULL_WIDTH):
         return [(0, n_episodes)]
     return [(a, min(a + episodes_per_task, n_episodes)) for a in range(0, n_episodes, episodes_per_task)]
 
@@ -73,7 +77,7 @@ def run_chunk(scenario: Scenario, spec: PolicySpec, episodes: int | None, start:
     if (start, stop) == (0, total):
         return run_scenario(scenario, spec, episodes)
     full_width = spec.kind in FULL_WIDTH
-    if spec.kind not in ROW_INDEPENDENT and not full_width:
+    if not (full_width or spec.rows_independent(scenario.agent_inference)):
         raise ValueError(f"policy {spec.name!r} (kind {spec.kind!r}) cannot be split into chunks of episodes")
     seed_base = scenario.seed_base
 

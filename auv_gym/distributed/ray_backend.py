@@ -186,7 +186,7 @@ class RayBackend:
         parts: list[dict[int, ScenarioRun]] = [{} for _ in jobs]
         n_chunks: list[int] = []
         for j, (_key, scen, spec) in enumerate(jobs):
-            bounds = chunk_bounds(spec, len(scen.seeds(episodes)), self.episodes_per_task)
+            bounds = chunk_bounds(spec, len(scen.seeds(episodes)), self.episodes_per_task, scen.agent_inference)
             n_chunks.append(len(bounds))
             for c, (a, b) in enumerate(bounds):
                 pending[remote.remote(scen, spec, episodes, a, b)] = (j, c, a, b)
