@@ -234,3 +234,26 @@ def test_suites_v0_and_v1_differ_only_in_the_last_bits() -> None:
         np.testing.assert_allclose(rb.score_error_m, ra.score_error_m, rtol=1e-9, atol=0)
         np.testing.assert_allclose(rb.errors, ra.errors, rtol=1e-7, atol=1e-9)
     np.testing.assert_array_equal(b.runs[("NTSMC", "paper_line")].errors, a.runs[("NTSMC", "paper_line")].errors)
+
+
+def test_the_error_curves_quantiles_are_numpy_s_nanquantile_bit_for_bit() -> None:
+    # the plots' interquartile band: episodes end at different steps, so columns hold different
+    # numbers of values (NaN after the end); the grouped computation must give nanquantile's bits
+    import warnings
+
+    from auv_gym.benchmark.report import _nanquantile_columns
+
+    rng = np.random.default_rng(0)
+    checked = 0
+    for _ in range(200):
+        n_ep, n_steps = int(rng.integers(1, 70)), int(rng.integers(1, 60))
+        e = rng.lognormal(size=(n_ep, n_steps)) * rng.choice([1e-3, 1.0, 1e3])
+        for i, end in enumerate(rng.integers(0, n_steps + 1, size=n_ep)):
+            e[i, end:] = np.nan
+        for q in (0.1, 0.25, 0.5, 0.75, 0.9):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns
+                want = np.nanquantile(e, q, axis=0)
+            assert np.array_equal(_nanquantile_columns(e, q), want, equal_nan=True)
+            checked += int(np.isfinite(want).sum())
+    assert checked > 10_000

@@ -10,6 +10,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
+    from numpy.typing import NDArray
+
     from auv_gym.benchmark import BenchmarkResult
 
 __all__ = ["scoreboard_markdown", "write_report"]
@@ -85,6 +87,23 @@ def _write_csv(res: BenchmarkResult, path: Path) -> None:
                            + [summ[k].get("ci_high", "") for k in keys])
 
 
+def _nanquantile_columns(e: NDArray[np.float64], q: float) -> NDArray[np.float64]:
+    """``np.nanquantile(e, q, axis=0)``, the same bits, for the error curves (episodes × steps,
+    NaN after an episode ends). NumPy computes a NaN-holding 2-D nanquantile column by column in
+    Python (``apply_along_axis``): 600 and more calls per curve, most of ``auv-gym bench``'s
+    plotting time. A column's quantile depends only on its number of values and its sorted
+    values, so the columns are sorted once (NaNs last) and those with the same number of values
+    go through one ``np.quantile`` (the same interpolation, column by column)."""
+    n_valid = np.count_nonzero(~np.isnan(e), axis=0)
+    out = np.full(e.shape[1], np.nan)
+    srt = np.sort(e, axis=0)
+    for n in np.unique(n_valid):
+        if n > 0:
+            cols = np.flatnonzero(n_valid == n)
+            out[cols] = np.quantile(srt[:n, cols], q, axis=0)
+    return out
+
+
 def _plots(res: BenchmarkResult, out: Path) -> list[Path]:
     from auv_gym.plotting import _plt
 
@@ -125,7 +144,7 @@ def _plots(res: BenchmarkResult, out: Path) -> list[Path]:
             seen = np.isfinite(e).any(axis=0)
             e, t = e[:, seen], t[seen]
             med = np.nanmedian(e, axis=0)
-            q1, q3 = np.nanquantile(e, 0.25, axis=0), np.nanquantile(e, 0.75, axis=0)
+            q1, q3 = _nanquantile_columns(e, 0.25), _nanquantile_columns(e, 0.75)
             ax.semilogy(t, np.maximum(med, 1e-4), color=f"C{j}", lw=1.0, label=p)
             ax.fill_between(t, np.maximum(q1, 1e-4), np.maximum(q3, 1e-4), color=f"C{j}", alpha=0.2)
         ax.set_title(s, fontsize=9)
