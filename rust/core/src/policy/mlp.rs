@@ -181,8 +181,15 @@ impl Dense {
                 *yj += xk * wkj;
             }
         }
-        for yj in y.iter_mut() {
-            *yj = self.act.apply(*yj);
+        // tanh in a loop of its own (not behind a `match` per value), so that it vectorises
+        if self.act == Activation::Tanh {
+            for yj in y.iter_mut() {
+                *yj = fastmath::tanh(*yj);
+            }
+        } else {
+            for yj in y.iter_mut() {
+                *yj = self.act.apply(*yj);
+            }
         }
     }
 }
