@@ -491,6 +491,7 @@ def _sb3_builder(path: Path, name: str | None) -> tuple[Callable[..., BuiltPolic
     """:func:`sb3_policy_builder`'s builder, its loaded model and the policy's name."""
     if importlib.util.find_spec("stable_baselines3") is None:
         raise ImportError(f"scoring the SB3 model {path} needs stable-baselines3: pip install 'auv-gym[sb3]'")
+    # agents are stored as <name>/model.zip: name them after their folder
     label: str = name if name is not None else (
         path.parent.name if path.stem == "model" and path.parent.name else path.stem)
     algo = sb3_algorithm(path)
@@ -549,9 +550,7 @@ def load_policy(spec: str) -> PolicySpec:
         path = Path(s)
         if not path.is_file():
             raise ValueError(f"policy file {s!r} does not exist")
-        # agents are stored as <name>/model.zip: name them after their folder
-        name = path.parent.name if path.stem == "model" and path.parent.name else path.stem
-        return sb3_policy_spec(path, name)
+        return sb3_policy_spec(path)
     if ":" in s:
         mod_name, _, attr = s.partition(":")
         try:
