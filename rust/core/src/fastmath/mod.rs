@@ -521,6 +521,108 @@ pub fn box_muller_block<const W: usize>(u1: &[f64; W], u2: &[f64; W], z0: &mut [
     }
 }
 
+// Single-precision normals (task version 5, `normals = "single"`)
+
+/// `ln 2` in two parts for single precision (fdlibm `e_logf.c`): `LN2_HI_F` has 16
+/// significant bits, so `k LN2_HI_F` is exact for `|k| < 2^8`.
+const LN2_HI_F: f32 = f32::from_bits(0x3F31_7180); // 6.931_381_225_6e-1
+const LN2_LO_F: f32 = f32::from_bits(0x3717_F7D1); // 9.058_000_614_5e-6
+/// fdlibm `e_logf.c`: `|(ln(1+s) - ln(1-s))/s - Lg(s)| < 2^-34.24`.
+const LG1_F: f32 = f32::from_bits(0x3F2A_AAAA); // 0.666_666_626_93
+const LG2_F: f32 = f32::from_bits(0x3ECC_CE13); // 0.400_009_721_52
+const LG3_F: f32 = f32::from_bits(0x3E91_E9EE); // 0.284_987_866_88
+const LG4_F: f32 = f32::from_bits(0x3E78_9E26); // 0.242_790_788_41
+/// Cephes `sinf.c`/`cosf.c`: minimax polynomials of `sin` and `cos` on `[-π/4, π/4]` in
+/// single precision (peak relative error about `3e-8`).
+const SF1: f32 = f32::from_bits(0xBE2A_AAA3); // -1.666_665_461_1e-1
+const SF2: f32 = f32::from_bits(0x3C08_839E); // 8.332_160_873_6e-3
+const SF3: f32 = f32::from_bits(0xB94C_A1F9); // -1.951_529_589_1e-4
+const CF1: f32 = f32::from_bits(0x3D2A_AAA5); // 4.166_664_568_298_827e-2
+const CF2: f32 = f32::from_bits(0xBAB6_061A); // -1.388_731_625_493_765e-3
+const CF3: f32 = f32::from_bits(0x37CC_F5CE); // 2.443_315_711_809_948e-5
+/// `2^-31`.
+const TWO_M31_F: f32 = 1.0 / 2_147_483_648.0;
+/// `π 2^-23`: the angle of one step of the 24-bit phase of [`box_muller32`].
+const PI_2M23_F: f32 = std::f32::consts::PI / 8_388_608.0;
+
+/// `ln x` in single precision for positive normal `x` (fdlibm `e_logf.c`'s kernel, without
+/// its branches for zero, negative, subnormal and non-finite `x`, which [`box_muller32`]
+/// never passes): within 1 ulp of `ln x` in `f32`.
+#[inline(always)]
+fn ln_f32_kernel(x: f32) -> f32 {
+    // x = 2^k m with m in [sqrt(2)/2, sqrt(2))
+    let ix = x.to_bits().wrapping_add(0x3F80_0000 - 0x3F35_04F3);
+    let k = (ix >> 23) as i32 - 0x7F;
+    let m = f32::from_bits((ix & 0x007F_FFFF) + 0x3F35_04F3);
+    let f = m - 1.0;
+    let s = f / (2.0 + f);
+    let z = s * s;
+    let w = z * z;
+    let t1 = w * (LG2_F + w * LG4_F);
+    let t2 = z * (LG1_F + w * LG3_F);
+    let r = t2 + t1;
+    let hfsq = 0.5 * f * f;
+    let dk = k as f32;
+    s * (hfsq + r) + dk * LN2_LO_F - hfsq + f + dk * LN2_HI_F
+}
+
+/// One Box-Muller pair in single precision from two 32-bit words (task version 5, the
+/// counter-based blocks' words, [`crate::rng::chacha8_block`]): `(ρ cos θ, ρ sin θ)` with
+///
+/// - `u1 = (⌊(2^32 - 1 - w1) / 2⌋ + 1) 2^-31` rounded to `f32`, in `[2^-31, 1]` (the
+///   uniform `1 - w1 2^-32` of [`box_muller`]'s callers to 31 bits), and `ρ = sqrt(-2 ln u1)`
+///   in `f32` (fdlibm's `logf` kernel), so `|z| <= sqrt(62 ln 2) ≈ 6.56`;
+/// - `θ = 2π ⌊w2 / 2^8⌋ 2^-24` (their `2π w2 2^-32` to 24 bits), reduced exactly in integers
+///   to the nearest quadrant `q` and a remainder `|θ - q π/2| <= π/4` before one `f32`
+///   product, then Cephes' single-precision `sin`/`cos` polynomials;
+///
+/// widened to `f64`. Branch-free on IEEE `f32` operations only (no FMA), so it vectorises
+/// (eight lanes to an AVX2 register) and every lane of every instruction set gives the same
+/// bits. Each output is within `2e-7 (1 + ρ)` of the exact pair of the same `u1` and `θ`
+/// (largest seen `1.3e-7 (1 + ρ)` over 200,000 random pairs and the edge words: a few `f32`
+/// ulps), far below anything the randomisation's processes resolve, at a fraction of the
+/// cost of [`box_muller`].
+///
+/// ```
+/// use approx::assert_relative_eq;
+/// let (w1, w2) = (0xC000_0000u32, 0x2000_0000u32);
+/// let (z0, z1) = auv_core::fastmath::box_muller32(w1, w2);
+/// let u1 = 1.0 - f64::from(w1) / 2f64.powi(32);
+/// let th = std::f64::consts::TAU * f64::from(w2 >> 8) / 2f64.powi(24);
+/// let rho = (-2.0 * u1.ln()).sqrt();
+/// assert_relative_eq!(z0, rho * th.cos(), max_relative = 1e-6);
+/// assert_relative_eq!(z1, rho * th.sin(), max_relative = 1e-6);
+/// ```
+#[inline(always)]
+pub fn box_muller32(w1: u32, w2: u32) -> (f64, f64) {
+    // (2^32 - 1 - w1) / 2 + 1 <= 2^31 converts to f32 rounded to nearest (exactly below 2^24)
+    let u1 = ((!w1 >> 1) as i32 as f32 + 1.0) * TWO_M31_F;
+    let rho = (-2.0 * ln_f32_kernel(u1)).sqrt();
+    // the 24-bit phase v: quadrant q = round(v / 2^22) (mod 4), remainder v - q 2^22 exact
+    let v = w2 >> 8;
+    let qr = v.wrapping_add(1 << 21) >> 22;
+    let rem = v as i32 - (qr << 22) as i32;
+    let t = rem as f32 * PI_2M23_F;
+    let z = t * t;
+    let s = t + t * z * (SF1 + z * (SF2 + z * SF3));
+    let c = 1.0 - 0.5 * z + z * z * (CF1 + z * (CF2 + z * CF3));
+    let q = qr & 3;
+    let (a, b) = if q & 1 != 0 { (c, s) } else { (s, c) };
+    let neg_sin = (q & 2) << 30;
+    let neg_cos = (q.wrapping_add(1) & 2) << 30;
+    let (sin, cos) = (f32::from_bits(a.to_bits() ^ neg_sin), f32::from_bits(b.to_bits() ^ neg_cos));
+    (f64::from(rho * cos), f64::from(rho * sin))
+}
+
+/// [`box_muller32`] over `W` lanes: `z0[k], z1[k]` from `w1[k], w2[k]`, each lane equal to the
+/// scalar function bit for bit.
+#[inline(always)]
+pub fn box_muller32_block<const W: usize>(w1: &[u32; W], w2: &[u32; W], z0: &mut [f64; W], z1: &mut [f64; W]) {
+    for (((a, b), x), y) in z0.iter_mut().zip(z1.iter_mut()).zip(w1).zip(w2) {
+        (*a, *b) = box_muller32(*x, *y);
+    }
+}
+
 /// Magnitude below which [`flush_tiny`] returns 0: `2^-450 ≈ 3.5e-136`. Chosen so that the
 /// product of two values at or above it, times factors (model coefficients, step sizes) down
 /// to `2^-120`, is still a normal number (`2^-1020 > f64::MIN_POSITIVE = 2^-1022`): a state

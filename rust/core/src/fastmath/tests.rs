@@ -338,3 +338,91 @@ const LN_GOLDEN: [(u64, u64); 24] = [
     (0x54E244535180AA8B, 0x406D0AC71FFC20EA),
     (0x3FF646C8E6028775, 0x3FD52E2E93D6C99D),
 ];
+
+/// The exact pair of [`box_muller32`]'s own uniforms: `u1` as the function rounds it to `f32`,
+/// `θ = 2π ⌊w2 / 2^8⌋ 2^-24`, in `f64` with `std`.
+fn exact_pair32(w1: u32, w2: u32) -> (f64, f64) {
+    let u1 = f64::from(((!w1 >> 1) as i32 as f32 + 1.0) / 2_147_483_648.0);
+    let rho = (-2.0 * u1.ln()).sqrt();
+    let th = std::f64::consts::TAU * f64::from(w2 >> 8) / 16_777_216.0;
+    (rho * th.cos(), rho * th.sin())
+}
+
+#[test]
+fn box_muller32_tracks_the_exact_pair_of_its_uniforms() {
+    // random words, and the edges: the extreme radii, the quadrant boundaries of the phase
+    // (v = j 2^22 and the rounding points j 2^22 ± 2^21), each with its neighbours
+    let mut rng = EnvRng::new(2024);
+    let mut words: Vec<(u32, u32)> = (0..200_000).map(|_| (rng.next_u64() as u32, rng.next_u64() as u32)).collect();
+    let w1_edges = [0u32, 1, 2, 3, 1 << 24, 1 << 25, u32::MAX / 2, u32::MAX - 1, u32::MAX];
+    for j in 0..=4u32 {
+        for off in [0i64, -(1 << 21), 1 << 21] {
+            for d in -1..=1i64 {
+                let v = (i64::from(j) << 22) + off + d;
+                if (0..1 << 24).contains(&v) {
+                    let w2 = (v as u32) << 8;
+                    for w1 in w1_edges {
+                        words.extend([(w1, w2), (w1, w2 | 0xFF)]);
+                    }
+                }
+            }
+        }
+    }
+    let mut worst: f64 = 0.0;
+    for &(w1, w2) in &words {
+        let (z0, z1) = box_muller32(w1, w2);
+        let (e0, e1) = exact_pair32(w1, w2);
+        let rho = e0.hypot(e1);
+        for (z, e) in [(z0, e0), (z1, e1)] {
+            assert!(z.is_finite() && z.abs() <= 6.56, "{w1:#x} {w2:#x}: {z}");
+            let err = (z - e).abs() / (1.0 + rho);
+            worst = worst.max(err);
+            assert!(err < 2e-7, "{w1:#x} {w2:#x}: {z} against {e}");
+        }
+    }
+    // the radius of the smallest word is exactly 0 (u1 rounds to 1), the largest the largest
+    assert_eq!(box_muller32(0, 0x1234_5600), (0.0, 0.0));
+    let (a, b) = box_muller32(u32::MAX, 0);
+    assert!((a - (62.0 * std::f64::consts::LN_2).sqrt()).abs() < 1e-6 && b == 0.0, "{a} {b}");
+    assert!(worst > 0.0, "single precision cannot be exact everywhere");
+}
+
+#[test]
+fn box_muller32_block_equals_the_scalar_function_lane_by_lane() {
+    let mut rng = EnvRng::new(5);
+    for _ in 0..1000 {
+        let w1: [u32; 8] = std::array::from_fn(|_| rng.next_u64() as u32);
+        let w2: [u32; 8] = std::array::from_fn(|_| rng.next_u64() as u32);
+        let (mut z0, mut z1) = ([0.0; 8], [0.0; 8]);
+        box_muller32_block(&w1, &w2, &mut z0, &mut z1);
+        let (mut y0, mut y1) = ([0.0; 3], [0.0; 3]);
+        box_muller32_block(&[w1[5], w1[6], w1[7]], &[w2[5], w2[6], w2[7]], &mut y0, &mut y1);
+        for k in 0..8 {
+            let (a, b) = box_muller32(w1[k], w2[k]);
+            assert_eq!((z0[k].to_bits(), z1[k].to_bits()), (a.to_bits(), b.to_bits()), "lane {k}");
+        }
+        for k in 0..3 {
+            assert_eq!((y0[k].to_bits(), y1[k].to_bits()), (z0[k + 5].to_bits(), z1[k + 5].to_bits()));
+        }
+    }
+}
+
+#[test]
+fn box_muller32_is_box_muller_of_the_same_words_to_single_precision() {
+    // task version 5 against version 4: the same words, version 4's uniforms `1 - w1 2^-32`
+    // and `w2 2^-32`. The gap is a few f32 ulps but at the smallest radii, where rounding a
+    // uniform near 1 to 24 bits moves `1 - u1` (largest seen over 2e6 pairs: 7.3e-5, and 0.18 %
+    // of the pairs above 1e-6)
+    let mut rng = EnvRng::new(77);
+    let n = 500_000;
+    let mut above = 0;
+    for _ in 0..n {
+        let (w1, w2) = (rng.next_u64() as u32, rng.next_u64() as u32);
+        let (a, b) = box_muller32(w1, w2);
+        let (c, d) = box_muller(1.0 - crate::rng::unit32(w1), crate::rng::unit32(w2));
+        let gap = (a - c).abs().max((b - d).abs());
+        assert!(gap < 1e-4, "{w1:#x} {w2:#x}: ({a}, {b}) against ({c}, {d})");
+        above += usize::from(gap > 1e-6);
+    }
+    assert!(above < n / 200, "{above} of {n} pairs more than 1e-6 from version 4's");
+}
