@@ -101,6 +101,15 @@ pub trait Units {
         (u1, self.unit())
     }
 
+    /// The two words of one single-precision normal pair (task version 5, `normals =
+    /// "single"`: `crate::fastmath::box_muller32` takes them), or `None` where this source's
+    /// normals are the double-precision Box-Muller of [`Units::unit_pair`] (every source but
+    /// a [`BlockUnits`] made [`BlockUnits::single`]). Consumes two slots when it returns words.
+    #[inline]
+    fn single_words(&mut self) -> Option<(u32, u32)> {
+        None
+    }
+
     /// Uniform on `[lo, hi)`; `lo` when `hi <= lo` (one variate consumed either way, so the
     /// layout does not depend on the range).
     #[inline]
@@ -239,13 +248,32 @@ pub fn counter_key(rng: &mut EnvRng) -> CounterKey {
 pub struct BlockUnits<const N: usize> {
     words: [u32; N],
     next: usize,
+    /// Normals from the words themselves ([`Units::single_words`]; task version 5).
+    single: bool,
 }
 
 impl<const N: usize> BlockUnits<N> {
     /// The slots `words`, read from the first.
     #[inline]
     pub fn new(words: [u32; N]) -> Self {
-        BlockUnits { words, next: 0 }
+        BlockUnits { words, next: 0, single: false }
+    }
+
+    /// These slots with their normals in single precision when `single` (task version 5):
+    /// [`Units::single_words`] then hands out the next two words.
+    #[inline]
+    pub fn single(mut self, single: bool) -> Self {
+        self.single = single;
+        self
+    }
+
+    /// The next slot's word (0 past the last one).
+    #[inline]
+    fn word(&mut self) -> u32 {
+        let w = self.words.get(self.next).copied().unwrap_or(0);
+        debug_assert!(self.next < N, "a counter block's slots were overread");
+        self.next += 1;
+        w
     }
 
     /// How many slots have been read.
@@ -268,10 +296,16 @@ impl<const N: usize> Units for BlockUnits<N> {
     /// every process to its slots); past the last one it returns 0.
     #[inline]
     fn unit(&mut self) -> f64 {
-        let w = self.words.get(self.next).copied().unwrap_or(0);
-        debug_assert!(self.next < N, "a counter block's slots were overread");
-        self.next += 1;
-        unit32(w)
+        unit32(self.word())
+    }
+
+    #[inline]
+    fn single_words(&mut self) -> Option<(u32, u32)> {
+        if !self.single {
+            return None;
+        }
+        let w1 = self.word();
+        Some((w1, self.word()))
     }
 }
 

@@ -1,7 +1,8 @@
 //! Task version 2's randomisation: the block normals, the lane-wise pre-pass, determinism of the
 //! batched rollouts across batch sizes, threads and instruction sets, the flush of tiny
 //! velocities, and versions 0 and 1 left on their scalar path. Task version 4's counter-based
-//! draws: their layout, their distribution and the same determinism.
+//! draws: their layout, their distribution and the same determinism. Task version 5's
+//! single-precision normals: the same slots, their distribution and the same determinism.
 
 #![allow(clippy::unwrap_used, clippy::needless_range_loop)]
 
@@ -9,10 +10,12 @@ use auv_core::batch::{Autoreset, BatchEnv, SimdLevel, SoaOut};
 use auv_core::disturbances::processes::{normals, normals_fast};
 use auv_core::disturbances::{RandomizationConfig, RandomizationState, Randomizer};
 use auv_core::dynamics::{Medium, ModelParams, State};
-use auv_core::fastmath::{box_muller, box_muller_block, flush_tiny, FLUSH_TINY};
+use auv_core::fastmath::{box_muller, box_muller32, box_muller_block, flush_tiny, FLUSH_TINY};
 use auv_core::parallel::ThreadSetting;
 use auv_core::rng::{chacha8_block, counter_key, unit32, EnvRng};
-use auv_core::task::{HeadingTerm, InitSpec, Numerics, ObservationSpec, Streams, TaskConfig, FLAG_DIM, INFO_DIM};
+use auv_core::task::{
+    HeadingTerm, InitSpec, Normals, Numerics, ObservationSpec, Streams, TaskConfig, FLAG_DIM, INFO_DIM,
+};
 use auv_core::trajectories::{RandomSmoothSpec, TrajectorySpec};
 
 /// Every randomisation at once (the `dr` preset's kinds, a sinusoid elsewhere), the context in
@@ -56,6 +59,15 @@ fn streams_of(version: u32) -> Streams {
     }
 }
 
+/// The normals of task version `version`: single precision from 5.
+fn normals_of(version: u32) -> Normals {
+    if version >= 5 {
+        Normals::Single
+    } else {
+        Normals::Double
+    }
+}
+
 fn task(version: u32, accel: &str) -> TaskConfig {
     let mut c = TaskConfig {
         trajectory: TrajectorySpec::Random { family: RandomSmoothSpec::DEFAULT },
@@ -69,6 +81,7 @@ fn task(version: u32, accel: &str) -> TaskConfig {
         observation: ObservationSpec::Extended,
         numerics: numerics_of(version),
         streams: streams_of(version),
+        normals: normals_of(version),
         ..TaskConfig::default()
     };
     c.reward.heading = HeadingTerm::Body;
@@ -105,10 +118,10 @@ fn rollout(e: &mut BatchEnv, steps: usize) -> Vec<Vec<u64>> {
 }
 
 #[test]
-fn v2_and_v4_rollouts_do_not_depend_on_batch_size_threads_or_instruction_set() {
+fn v2_v4_and_v5_rollouts_do_not_depend_on_batch_size_threads_or_instruction_set() {
     // 30 steps of 0.05 s with a 1 s horizon: every env autoresets at least once
     // every randomisation field on, with each time-varying acceleration kind
-    for (version, accel) in [2, 4].into_iter().flat_map(|v| [GM, PIECEWISE, SINE].map(|a| (v, a))) {
+    for (version, accel) in [2, 4, 5].into_iter().flat_map(|v| [GM, PIECEWISE, SINE].map(|a| (v, a))) {
         let cfg = task(version, accel);
         let mut reference =
             BatchEnv::with_threads(cfg.clone(), 1000, Autoreset::NextStep, ThreadSetting::Fixed(1)).unwrap();
@@ -155,7 +168,8 @@ fn begun(version: u32, accel: &str, n: usize) -> (Randomizer, Vec<RandomizationS
     let rz = Randomizer::new(&cfg, 0.05, ModelParams::PAPER)
         .unwrap()
         .with_portable(version >= 2)
-        .with_counter_streams(version >= 4);
+        .with_counter_streams(version >= 4)
+        .with_single_normals(version >= 5);
     let mut st = vec![RandomizationState::default(); n];
     for (i, z) in st.iter_mut().enumerate() {
         rz.begin_episode(z, &mut EnvRng::new(500 + i as u64));
@@ -165,9 +179,11 @@ fn begun(version: u32, accel: &str, n: usize) -> (Randomizer, Vec<RandomizationS
 
 #[test]
 fn step_lanes_equals_the_scalar_methods_env_by_env() {
-    for (version, accel) in [(2, GM), (2, SINE), (4, GM), (4, SINE), (4, PIECEWISE)] {
+    for (version, accel) in [(2, GM), (2, SINE), (4, GM), (4, SINE), (4, PIECEWISE), (5, GM), (5, SINE), (5, PIECEWISE)]
+    {
         let (rz, mut block) = begun(version, accel, 8);
         assert_eq!(rz.is_counter(), version >= 4);
+        assert_eq!(rz.is_single_normals(), version >= 5);
         let mut scalar = block.clone();
         let zero = State::default();
         for k in 0..50 {
@@ -381,19 +397,35 @@ fn numerics_round_trips_and_an_unknown_value_is_rejected() {
     assert!(e.contains("fast") && e.contains("portable"), "{e}");
 }
 
+/// The Box-Muller pair of version `version` from a block's two words.
+fn pair_of(version: u32, w1: u32, w2: u32) -> (f64, f64) {
+    if version >= 5 {
+        box_muller32(w1, w2)
+    } else {
+        box_muller(1.0 - unit32(w1), unit32(w2))
+    }
+}
+
 #[test]
-fn v4_draws_come_from_the_documented_block_slots() {
+fn v4_and_v5_draws_come_from_the_documented_block_slots() {
     // an independent reading of the layout (Randomizer::begin_episode, rng::BLOCK_PROC,
     // rng::BLOCK_NOISE): the episode stream gives the parameter scales (m_kg uniform: 1 word;
     // xu_kg_s normal: 2 words), the current's mean speed and direction (2 words), then the
     // four words of the key; block 0 the Gauss-Markov initial values and the reset's noise,
-    // block c + 1 the noise of the observation after step c
-    let (rz, mut st) = begun(4, GM, 3);
+    // block c + 1 the noise of the observation after step c. Version 5 reads the same slots,
+    // each pair in single precision from its two words
+    for version in [4, 5] {
+        draws_come_from_the_documented_block_slots(version);
+    }
+}
+
+fn draws_come_from_the_documented_block_slots(version: u32) {
+    let (rz, mut st) = begun(version, GM, 3);
     let sd = [0.05, 0.05, 0.01, 0.01, 0.01, 0.01];
     let pairs = |b: &[u32; 16], first: usize| -> Vec<f64> {
         (0..3)
             .flat_map(|j| {
-                let (a, c) = box_muller(1.0 - unit32(b[first + 2 * j]), unit32(b[first + 2 * j + 1]));
+                let (a, c) = pair_of(version, b[first + 2 * j], b[first + 2 * j + 1]);
                 [a, c]
             })
             .collect()
@@ -417,7 +449,7 @@ fn v4_draws_come_from_the_documented_block_slots() {
             let n = pairs(&chacha8_block(&key, c), 6);
             let got = [s.x, s.y, s.psi, s.u, s.v, s.r];
             for j in 0..6 {
-                assert_eq!(got[j].to_bits(), (sd[j] * n[j]).to_bits(), "env {i}, block {c}, normal {j}");
+                assert_eq!(got[j].to_bits(), (sd[j] * n[j]).to_bits(), "v{version} env {i}, block {c}, normal {j}");
             }
         }
     }
@@ -444,44 +476,117 @@ fn v4_processes_read_their_own_slots_of_block_0_whatever_the_acceleration() {
 }
 
 #[test]
-fn v4_normals_are_standard_normal_and_the_process_keeps_its_spread() {
-    // the 32-bit uniforms' normals: moments, tails and the KS distance over 1.2e6 draws of
-    // 20,000 episodes
+fn v4_and_v5_normals_are_standard_normal_and_the_process_keeps_its_spread() {
+    // the 32-bit uniforms' normals (version 4) and their single-precision pairs (version 5):
+    // moments, tails and the KS distance over 1.2e6 draws of 20,000 episodes each
     let cfg = RandomizationConfig::from_json(&dr_json(GM)).unwrap();
-    let rz = Randomizer::new(&cfg, 0.05, ModelParams::PAPER).unwrap().with_portable(true).with_counter_streams(true);
-    let mut z = Vec::with_capacity(1_200_000);
-    let mut du = Vec::new();
-    let mut st = RandomizationState::default();
-    let unit = State::default();
-    for e in 0..20_000u64 {
-        rz.begin_episode(&mut st, &mut EnvRng::new(e));
-        for k in 0..10 {
-            let s = rz.measure(&mut st, &unit);
-            z.extend([s.x / 0.05, s.y / 0.05, s.psi / 0.01, s.u / 0.01, s.v / 0.01, s.r / 0.01]);
-            du.push(rz.medium(&mut st, 0.05 * f64::from(k)).d_u);
+    // the largest radius of the first uniform: sqrt(-2 ln 2^-32), and 2^-31 for version 5
+    for (single, bits) in [(false, 32.0), (true, 31.0)] {
+        let rz = Randomizer::new(&cfg, 0.05, ModelParams::PAPER)
+            .unwrap()
+            .with_portable(true)
+            .with_counter_streams(true)
+            .with_single_normals(single);
+        assert_eq!(rz.is_single_normals(), single);
+        let mut z = Vec::with_capacity(1_200_000);
+        let mut du = Vec::new();
+        let mut st = RandomizationState::default();
+        let unit = State::default();
+        for e in 0..20_000u64 {
+            rz.begin_episode(&mut st, &mut EnvRng::new(e));
+            for k in 0..10 {
+                let s = rz.measure(&mut st, &unit);
+                z.extend([s.x / 0.05, s.y / 0.05, s.psi / 0.01, s.u / 0.01, s.v / 0.01, s.r / 0.01]);
+                du.push(rz.medium(&mut st, 0.05 * f64::from(k)).d_u);
+            }
         }
+        assert_standard_normal(&mut z, (2.0 * bits * std::f64::consts::LN_2).sqrt() * (1.0 + 1e-6));
+        // the Gauss-Markov acceleration is stationary: every step's d_u has the std sigma_u = 0.2
+        // (the values of one episode are correlated: 20,000 episodes, std error about 0.2 / 200)
+        let m = du.len() as f64;
+        let s2 = du.iter().map(|x| x * x).sum::<f64>() / m;
+        assert!((s2.sqrt() - 0.2).abs() < 0.006, "single {single}: std of d_u {}", s2.sqrt());
     }
-    // the largest radius of a 32-bit first uniform, sqrt(-2 ln 2^-32)
-    assert_standard_normal(&mut z, (2.0 * 32.0 * std::f64::consts::LN_2).sqrt() * (1.0 + 1e-9));
-    // the Gauss-Markov acceleration is stationary: every step's d_u has the std sigma_u = 0.2
-    // (the values of one episode are correlated: 20,000 episodes, std error about 0.2 / 200)
-    let m = du.len() as f64;
-    let s2 = du.iter().map(|x| x * x).sum::<f64>() / m;
-    assert!((s2.sqrt() - 0.2).abs() < 0.006, "std of d_u {}", s2.sqrt());
 }
 
 #[test]
-fn counter_streams_need_the_portable_numerics_and_round_trip() {
-    let mut c = task(4, GM);
-    assert!(c.to_json().contains("\"streams\":\"counter\""));
-    assert_eq!(TaskConfig::from_json(&c.to_json()).unwrap(), c);
-    c.validate().unwrap();
-    // the default writes no key: the JSON of older configurations is unchanged
-    assert!(!task(3, GM).to_json().contains("streams"));
-    assert_eq!(TaskConfig::from_json(&task(3, GM).to_json()).unwrap().streams, Streams::PerEnv);
-    c.numerics = Numerics::Legacy;
-    let e = c.validate().unwrap_err().to_string();
-    assert!(e.contains("streams") && e.contains("counter") && e.contains("portable"), "{e}");
-    let e = TaskConfig::from_json(&task(4, GM).to_json().replace("\"counter\"", "\"ctr\"")).unwrap_err().to_string();
-    assert!(e.contains("ctr") && e.contains("per_env"), "{e}");
+fn v5_draws_are_v4_s_to_single_precision_from_the_same_episode_settings() {
+    // the slots are version 4's (above); the episode's settings and key as well, and the
+    // values are version 4's to single precision
+    let (rz, mut st) = begun(5, GM, 3);
+    let (r4, mut st4) = begun(4, GM, 3);
+    for (i, (z, z4)) in st.iter_mut().zip(st4.iter_mut()).enumerate() {
+        assert_eq!(z.scales(), z4.scales(), "env {i}");
+        assert_eq!(z.current_mean(), z4.current_mean(), "env {i}");
+        for k in 0..20u32 {
+            let (m, m4) = (rz.medium(z, 0.05 * f64::from(k)), r4.medium(z4, 0.05 * f64::from(k)));
+            for (a, b) in [m.d_u, m.d_v, m.d_r].into_iter().zip([m4.d_u, m4.d_v, m4.d_r]) {
+                assert!((a - b).abs() < 1e-6 && (k > 0 || a != b), "env {i}, step {k}: {a} against {b}");
+            }
+        }
+    }
+    // the current's stationary start: slots 4 and 5 of block 0
+    let (_, st) = begun(5, PIECEWISE, 4);
+    for (i, z) in st.iter().enumerate() {
+        let mut episode = EnvRng::new(500 + i as u64);
+        for _ in 0..5 {
+            episode.next_u64();
+        }
+        let b = chacha8_block(&counter_key(&mut episode), 0);
+        let (n_v, n_b) = box_muller32(b[4], b[5]);
+        let (dv, db) = z.current_variation();
+        assert_eq!([dv, db].map(f64::to_bits), [0.02 * n_v, 0.1 * n_b].map(f64::to_bits), "env {i}");
+    }
+}
+
+#[test]
+fn counter_streams_and_single_normals_need_their_prerequisite_and_round_trip() {
+    // (version, the field's JSON, its name, the version before it, how to break its
+    // prerequisite, the words of that error, an unknown value and a word of its error)
+    type Break = fn(&mut TaskConfig);
+    type Case<'a> = (u32, &'a str, &'a str, u32, Break, [&'a str; 2], (&'a str, &'a str), &'a str);
+    let cases: [Case; 2] = [
+        (
+            4,
+            "\"streams\":\"counter\"",
+            "streams",
+            3,
+            |c| c.numerics = Numerics::Legacy,
+            ["counter", "portable"],
+            ("\"counter\"", "\"ctr\""),
+            "per_env",
+        ),
+        (
+            5,
+            "\"normals\":\"single\"",
+            "normals",
+            4,
+            |c| c.streams = Streams::PerEnv,
+            ["single", "counter"],
+            ("\"single\"", "\"half\""),
+            "double",
+        ),
+    ];
+    for (version, json, field, before, prerequisite, words, (from, to), allowed) in cases {
+        let mut c = task(version, GM);
+        assert!(c.to_json().contains(json), "{field}");
+        assert_eq!(TaskConfig::from_json(&c.to_json()).unwrap(), c);
+        c.validate().unwrap();
+        // the default writes no key: the JSON of older configurations is unchanged
+        let old = task(before, GM);
+        assert!(!old.to_json().contains(field));
+        assert_eq!(TaskConfig::from_json(&old.to_json()).unwrap(), old);
+        prerequisite(&mut c);
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.contains(field) && words.iter().all(|w| e.contains(w)), "{e}");
+        let e = TaskConfig::from_json(&task(version, GM).to_json().replace(from, to)).unwrap_err().to_string();
+        assert!(e.contains(to.trim_matches('"')) && e.contains(allowed), "{e}");
+    }
+    assert_eq!(task(3, GM).streams, Streams::PerEnv);
+    assert_eq!(task(4, GM).normals, Normals::Double);
+    // without the counter streams the randomiser ignores the single normals (validation
+    // refuses such a configuration before a batch is built)
+    let cfg = RandomizationConfig::from_json(&dr_json(GM)).unwrap();
+    let rz = Randomizer::new(&cfg, 0.05, ModelParams::PAPER).unwrap().with_portable(true).with_single_normals(true);
+    assert!(!rz.is_single_normals());
 }

@@ -4,7 +4,7 @@ use crate::disturbances::{ContextSpec, Randomizer};
 use crate::dynamics::Coeffs;
 use crate::error::Result;
 use crate::simd::SimdLevel;
-use crate::task::{Envelope, Numerics, ObservationSpec, RewardWeights, Streams, TaskConfig, EXT_DIM, OBS_DIM};
+use crate::task::{Envelope, Normals, Numerics, ObservationSpec, RewardWeights, Streams, TaskConfig, EXT_DIM, OBS_DIM};
 use crate::trajectories::{Circle, Lemniscate, Line, RefPoint, Trajectory, TrajectorySpec};
 
 /// Index of `d_u_mean` in the context ([`crate::disturbances::CONTEXT_NAMES`]).
@@ -86,7 +86,8 @@ impl Params {
             Some(
                 Randomizer::new(&cfg.randomization, cfg.dt_s, cfg.params)?
                     .with_portable(portable)
-                    .with_counter_streams(cfg.streams == Streams::Counter),
+                    .with_counter_streams(cfg.streams == Streams::Counter)
+                    .with_single_normals(cfg.normals == Normals::Single),
             )
         };
         let mut ob_row = cfg.obs_bounds().to_vec();

@@ -134,8 +134,11 @@ impl Randomizer {
         let mut c2 = [0.0; W];
         let mut d = [[0.0; W]; 3];
         let p0 = BLOCK_PROC.start;
+        // task version 5: the normals come from the blocks' words, not from these uniforms
+        let single = blocks.filter(|_| self.single);
         for (k, z) in st.iter_mut().enumerate() {
             match self.accel.spec {
+                DisturbanceSpec::GaussMarkov { .. } if single.is_some() => {}
                 DisturbanceSpec::GaussMarkov { .. } => {
                     for j in 0..2 {
                         (g1[j][k], g2[j][k]) = match blocks {
@@ -164,7 +167,7 @@ impl Randomizer {
                     }
                 }
             }
-            if cur {
+            if cur && single.is_none() {
                 (c1[k], c2[k]) = match blocks {
                     Some(b) => (1.0 - unit32(b[p0 + 4][k]), unit32(b[p0 + 5][k])),
                     None => z.proc_rng.unit_pair(),
@@ -177,8 +180,17 @@ impl Randomizer {
                 let mut unused = [0.0; W];
                 {
                     let [n0, n1, n2] = &mut n;
-                    fastmath::box_muller_block(&g1[0], &g2[0], n0, n1);
-                    fastmath::box_muller_block(&g1[1], &g2[1], n2, &mut unused);
+                    match single {
+                        // task version 5: the pairs of the words themselves
+                        Some(b) => {
+                            fastmath::box_muller32_block(&b[p0], &b[p0 + 1], n0, n1);
+                            fastmath::box_muller32_block(&b[p0 + 2], &b[p0 + 3], n2, &mut unused);
+                        }
+                        None => {
+                            fastmath::box_muller_block(&g1[0], &g2[0], n0, n1);
+                            fastmath::box_muller_block(&g1[1], &g2[1], n2, &mut unused);
+                        }
+                    }
                 }
                 let gm = self.accel.gm;
                 for (k, z) in st.iter_mut().enumerate() {
@@ -218,7 +230,10 @@ impl Randomizer {
             let (mut s, mut co) = ([0.0; W], [0.0; W]);
             sin_cos_lanes(&dir, &mut s, &mut co);
             let (mut n_v, mut n_b) = ([0.0; W], [0.0; W]);
-            fastmath::box_muller_block(&c1, &c2, &mut n_v, &mut n_b);
+            match single {
+                Some(b) => fastmath::box_muller32_block(&b[p0 + 4], &b[p0 + 5], &mut n_v, &mut n_b),
+                None => fastmath::box_muller_block(&c1, &c2, &mut n_v, &mut n_b),
+            }
             for (k, z) in st.iter_mut().enumerate() {
                 let q = &mut z.current;
                 q.d_speed = cp.gm_speed.step(q.d_speed, 0.0, cp.sigma_speed, n_v[k]);
@@ -248,7 +263,7 @@ impl Randomizer {
         if self.counter {
             // task version 4: the noise slots of each env's block at its counter
             for (k, z) in st.iter().take(W).enumerate() {
-                out[k] = super::randomization::noise_normals(&crate::rng::chacha8_block(&z.key, z.ctr));
+                out[k] = super::randomization::noise_normals(&crate::rng::chacha8_block(&z.key, z.ctr), self.single);
             }
             return;
         }
@@ -298,7 +313,19 @@ impl Randomizer {
         for (k, z) in st.iter_mut().enumerate().take(W) {
             tau[k] = self.actuate(z, tau_cmd[k]);
         }
-        if self.uses_noise_rng() {
+        if self.uses_noise_rng() && self.single {
+            // task version 5: the pairs of the noise slots' words
+            let n0 = BLOCK_NOISE.start;
+            let m = st.len().min(W);
+            for j in 0..3 {
+                let (mut z0, mut z1) = ([0.0; W], [0.0; W]);
+                fastmath::box_muller32_block(&b[n0 + 2 * j], &b[n0 + 2 * j + 1], &mut z0, &mut z1);
+                for k in 0..m {
+                    noise[k][2 * j] = z0[k];
+                    noise[k][2 * j + 1] = z1[k];
+                }
+            }
+        } else if self.uses_noise_rng() {
             let n0 = BLOCK_NOISE.start;
             let mut u1 = [[1.0; W]; 3];
             let mut u2 = [[0.0; W]; 3];

@@ -159,7 +159,9 @@ pub fn normal_fast(rng: &mut EnvRng) -> f64 {
 
 /// [`normals`] on `fastmath` ([`crate::fastmath::box_muller`] instead of `std` `ln` and
 /// `sin_cos`): the same words in the same order, values within a few ulp of [`normals`], and the
-/// same bits on every machine and instruction set (task version 2).
+/// same bits on every machine and instruction set (task version 2). From a source whose
+/// [`Units::single_words`] hands out words (a [`crate::rng::BlockUnits::single`] block, task
+/// version 5), each pair is [`crate::fastmath::box_muller32`] of two words instead.
 ///
 /// ```
 /// use approx::assert_relative_eq;
@@ -174,8 +176,14 @@ pub fn normal_fast(rng: &mut EnvRng) -> f64 {
 pub fn normals_fast<const N: usize, R: Units + ?Sized>(rng: &mut R) -> [f64; N] {
     let mut out = [0.0; N];
     for pair in out.chunks_mut(2) {
-        let (u1, u2) = rng.unit_pair();
-        let (a, b) = crate::fastmath::box_muller(u1, u2);
+        // task version 5's blocks: the single-precision pair of two words
+        let (a, b) = match rng.single_words() {
+            Some((w1, w2)) => crate::fastmath::box_muller32(w1, w2),
+            None => {
+                let (u1, u2) = rng.unit_pair();
+                crate::fastmath::box_muller(u1, u2)
+            }
+        };
         if let Some(x) = pair.first_mut() {
             *x = a;
         }

@@ -324,6 +324,8 @@ pub struct Randomizer {
     pub(super) fast: bool,
     /// Task version 4 ([`Randomizer::with_counter_streams`]).
     pub(super) counter: bool,
+    /// Task version 5 ([`Randomizer::with_single_normals`]).
+    pub(super) single: bool,
 }
 
 impl Randomizer {
@@ -363,6 +365,7 @@ impl Randomizer {
             uses_noise_rng: cfg.obs_noise.is_on(),
             fast: false,
             counter: false,
+            single: false,
         })
     }
 
@@ -402,12 +405,35 @@ impl Randomizer {
     /// is buffered per env, and the batch computes the blocks of its lanes together.
     pub fn with_counter_streams(mut self, counter: bool) -> Self {
         self.counter = counter && self.fast;
+        self.single &= self.counter;
         self
     }
 
     /// True with the counter-based draws of task version 4.
     pub fn is_counter(&self) -> bool {
         self.counter
+    }
+
+    /// This randomiser with the single-precision normals of task version 5 when `single`
+    /// (`TaskConfig.normals = "single"`; false: the double-precision Box-Muller of versions 2
+    /// to 4). Needs the counter-based draws ([`Randomizer::with_counter_streams`]`(true)`,
+    /// which [`crate::task::TaskConfig::validate`] checks; without them this is a no-op).
+    ///
+    /// Then every within-episode normal (the processes' stationary starts and innovations, the
+    /// observation noise) is [`crate::fastmath::box_muller32`] of the two words of its pair's
+    /// slots, where version 4 takes [`crate::fastmath::box_muller`] of their 32-bit uniforms:
+    /// the same slots, the same pairs in the same order, the same distribution to `f32`
+    /// precision (within `2e-7 (1 + |z|)` of the exact pair), at a fraction of the cost, and
+    /// `|z| <= 6.56` instead of `6.66`. The episode settings (the parameter scales) are drawn
+    /// as in version 4.
+    pub fn with_single_normals(mut self, single: bool) -> Self {
+        self.single = single && self.counter;
+        self
+    }
+
+    /// True with the single-precision normals of task version 5.
+    pub fn is_single_normals(&self) -> bool {
+        self.single
     }
 
     /// True when observation noise is on (the noise stream is drawn from).
@@ -510,9 +536,9 @@ impl Randomizer {
                 // each process from its own slots, as in every later block
                 let b = chacha8_block(&st.key, 0);
                 let w = proc_slots(&b);
-                let mut accel = BlockUnits::new([w[0], w[1], w[2], w[3]]);
+                let mut accel = BlockUnits::new([w[0], w[1], w[2], w[3]]).single(self.single);
                 self.accel.begin_process(&mut st.accel, &mut accel);
-                let mut current = BlockUnits::new([w[4], w[5]]);
+                let mut current = BlockUnits::new([w[4], w[5]]).single(self.single);
                 self.current.begin_process(&mut st.current, &mut current);
             }
             return apply_scales(&self.nominal, &st.scales);
@@ -566,7 +592,7 @@ impl Randomizer {
                 return *s;
             }
             let b = chacha8_block(&st.key, st.ctr);
-            return self.cfg.obs_noise.measure_with(s, &noise_normals(&b));
+            return self.cfg.obs_noise.measure_with(s, &noise_normals(&b, self.single));
         }
         if self.fast {
             self.cfg.obs_noise.measure_fast(s, &mut st.noise_rng)
@@ -663,10 +689,11 @@ pub(super) fn proc_slots(b: &[u32; crate::rng::BLOCK_WORDS]) -> [u32; 6] {
 }
 
 /// The six normals of the observation noise from a counter-based block ([`BLOCK_NOISE`]):
-/// three Box-Muller pairs by [`crate::fastmath::box_muller`], in the order
+/// three Box-Muller pairs by [`crate::fastmath::box_muller`] (by
+/// [`crate::fastmath::box_muller32`] of the words when `single`, task version 5), in the order
 /// `x, y, ψ, u, v, r` of [`super::NoiseSpec::measure_with`].
 #[inline]
-pub(super) fn noise_normals(b: &[u32; crate::rng::BLOCK_WORDS]) -> [f64; 6] {
+pub(super) fn noise_normals(b: &[u32; crate::rng::BLOCK_WORDS], single: bool) -> [f64; 6] {
     let mut u = [0u32; 6];
     for (o, i) in u.iter_mut().zip(BLOCK_NOISE) {
         *o = b.get(i).copied().unwrap_or(0);
@@ -674,7 +701,11 @@ pub(super) fn noise_normals(b: &[u32; crate::rng::BLOCK_WORDS]) -> [f64; 6] {
     let mut n = [0.0; 6];
     for (pair, w) in n.chunks_exact_mut(2).zip(u.chunks_exact(2)) {
         if let ([a, b], [w1, w2]) = (pair, w) {
-            (*a, *b) = crate::fastmath::box_muller(1.0 - crate::rng::unit32(*w1), crate::rng::unit32(*w2));
+            (*a, *b) = if single {
+                crate::fastmath::box_muller32(*w1, *w2)
+            } else {
+                crate::fastmath::box_muller(1.0 - crate::rng::unit32(*w1), crate::rng::unit32(*w2))
+            };
         }
     }
     n

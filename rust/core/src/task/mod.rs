@@ -9,7 +9,9 @@ use crate::dynamics::{Medium, State};
 use crate::trajectories::RefPoint;
 
 // the configuration's types keep their historical paths (`auv_core::task::TaskConfig`, ...)
-pub use config::{Envelope, HeadingTerm, InitSpec, Numerics, ObservationSpec, RewardWeights, Streams, TaskConfig};
+pub use config::{
+    Envelope, HeadingTerm, InitSpec, Normals, Numerics, ObservationSpec, RewardWeights, Streams, TaskConfig,
+};
 
 /// Number of observation components.
 pub const OBS_DIM: usize = 17;

@@ -99,6 +99,31 @@ impl Streams {
     }
 }
 
+/// The arithmetic of the randomisation's within-episode normals. JSON: `"double"` (the
+/// default) or `"single"`; a configuration with the default writes no `normals` key, so its
+/// JSON is what it was before the field existed.
+/// - `Double`: Box-Muller in double precision on `fastmath`'s `ln` and `sin_cos`
+///   ([`crate::fastmath::box_muller`]; task versions 2 to 4).
+/// - `Single`: Box-Muller in single precision from the two 32-bit words of each pair's slots
+///   ([`crate::fastmath::box_muller32`]; task version 5): the same slots and distribution to
+///   `f32` precision (within `2e-7 (1 + |z|)` of the exact pair), at a fraction of the cost. Needs `streams = "counter"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Normals {
+    /// Task versions 0 to 4.
+    #[default]
+    Double,
+    /// Task version 5: single precision, from the counter-based blocks' words.
+    Single,
+}
+
+impl Normals {
+    /// True for the default ([`Normals::Double`]).
+    pub fn is_double(&self) -> bool {
+        *self == Normals::Double
+    }
+}
+
 /// What the heading term of the reward compares with the reference course. JSON: `"course"`
 /// (the default, `-v0`) or `"body"` (`-v1`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -383,6 +408,10 @@ pub struct TaskConfig {
     /// from task version 4).
     #[serde(default, skip_serializing_if = "Streams::is_per_env")]
     pub streams: Streams,
+    /// The arithmetic of the randomisation's within-episode normals ([`Normals`];
+    /// `"single"` from task version 5).
+    #[serde(default, skip_serializing_if = "Normals::is_double")]
+    pub normals: Normals,
 }
 
 impl Default for TaskConfig {
@@ -411,6 +440,7 @@ impl Default for TaskConfig {
             observation: ObservationSpec::Base,
             numerics: Numerics::Legacy,
             streams: Streams::PerEnv,
+            normals: Normals::Double,
         }
     }
 }
@@ -489,6 +519,13 @@ impl TaskConfig {
                 "streams",
                 "counter",
                 "needs numerics = 'portable' (task version 2 and later); with the legacy numerics use 'per_env'",
+            ));
+        }
+        if self.normals == Normals::Single && self.streams != Streams::Counter {
+            return Err(AuvError::invalid(
+                "normals",
+                "single",
+                "needs streams = 'counter' (task version 4 and later); with the per-env streams use 'double'",
             ));
         }
         self.randomization.validate_for(self.dt_s, &self.params)

@@ -144,9 +144,14 @@ fn collect(v: &Value, path: &str, out: &mut FieldMap) {
 /// into a [`TaskConfig`], so a sample is a configuration serde accepts).
 fn sample_configs() -> Result<Vec<TaskConfig>> {
     let base = to_value(&TaskConfig::default())?;
-    // the streams field is not written at its default: one sample with the other value
-    let counter =
-        TaskConfig { numerics: super::Numerics::Portable, streams: super::Streams::Counter, ..TaskConfig::default() };
+    // the streams and normals fields are not written at their defaults: one sample with the
+    // other values
+    let counter = TaskConfig {
+        numerics: super::Numerics::Portable,
+        streams: super::Streams::Counter,
+        normals: super::Normals::Single,
+        ..TaskConfig::default()
+    };
     let mut out = vec![TaskConfig::default(), counter];
     for (path, v) in variant_samples()? {
         let doc = replaced(&base, &path, v)
