@@ -22,7 +22,11 @@
 - ``auv_gym/RandomTrackingDR-v4``: RandomTrackingDR-v3 with the randomisation's within-episode
   variates from counter-based random streams (``streams="counter"``), drawn for many envs at
   once (faster; the same distributions, other draws). The other tasks draw nothing within an
-  episode, so their ``-v3`` ids are already version 4's task bit for bit.
+  episode, so their ``-v3`` ids are already version 4's task bit for bit;
+- ``auv_gym/RandomTrackingDR-v5``: RandomTrackingDR-v4 with the randomisation's within-episode
+  normals computed in single precision from the same random words (``normals="single"``:
+  cheaper; version 4's normals to within 1e-6, the same episode settings, other results). Only the DR task has a
+  ``-v5``, as only it has a ``-v4``.
 
 The benchmark suite is the same for every version; each policy reads the observation width
 it was trained on.
@@ -77,9 +81,11 @@ PRESETS: dict[str, dict[str, Any]] = {
 for _id, _kw in list(PRESETS.items()):
     for _v in (1, 2, 3):
         PRESETS[_id.replace("-v0", f"-v{_v}")] = {**_kw, "task_version": _v}
-# The -v4 id: task version 4 (version 3 with the counter-based random streams), for the one
-# task whose randomisation draws within episodes.
+# The -v4 id: task version 4 (version 3 with the counter-based random streams), and the -v5
+# id: task version 5 (version 4 with the single-precision normals), for the one task whose
+# randomisation draws within episodes.
 PRESETS["auv_gym/RandomTrackingDR-v4"] = {**PRESETS["auv_gym/RandomTrackingDR-v0"], "task_version": 4}
+PRESETS["auv_gym/RandomTrackingDR-v5"] = {**PRESETS["auv_gym/RandomTrackingDR-v0"], "task_version": 5}
 
 ENV_IDS: tuple[str, ...] = tuple(PRESETS)
 

@@ -109,6 +109,7 @@ _NAME_FIELDS: dict[str, tuple[str, ...] | None] = {
     "context": ("off", "info", "observation"),
     "numerics": ("legacy", "portable"),
     "streams": ("per_env", "counter"),
+    "normals": ("double", "single"),
 }
 #: Fields whose values are integers >= 0 (the rest are real numbers).
 _INT_FIELDS = ("substeps", "delay_steps", "num_legs", "num_harmonics")

@@ -226,6 +226,7 @@ class TaskConfig(TypedDict, total=False):
     observation: Literal["base", "extended", "integral"]
     numerics: Literal["legacy", "portable"]
     streams: Literal["per_env", "counter"]
+    normals: Literal["double", "single"]
 
 
 def _typed_dicts(annotation: Any) -> list[Any]:
@@ -528,7 +529,18 @@ def _params(value: Any, base: Mapping[str, Any]) -> dict[str, Any]:
 #: per-env streams (rust/core/src/rng.rs). The same task and distributions as version 3, with
 #: 32-bit uniforms; other draws. Where nothing is drawn within an episode (no process, no
 #: noise: every other registered task) version 4 is version 3 bit for bit, so only the DR id
-#: has a ``-v4``.
+#: has a ``-v4``. Version 5 (``auv_gym/RandomTrackingDR-v5``, issue 16): version 4 with the
+#: single-precision normals (``normals = "single"``): each within-episode normal of the
+#: randomisation (the Gauss-Markov processes' stationary starts and innovations, the slowly
+#: varying current's, the observation noise) is a Box-Muller pair computed in ``f32``
+#: (``auv_core::fastmath::box_muller32``) from the two 32-bit words of the slots version 4 reads
+#: for that pair, the same pairs in the same order, and cheaper than version 4's
+#: double-precision pair. Each value is within ``2e-7 (1 + |z|)`` of the exact pair of its own
+#: uniforms and at most 6.56 in magnitude (6.66 before). Its uniforms are version 4's to 31 and
+#: 24 bits, so its normals are version 4's to within 1e-6 (1e-4 at the smallest radii), not bit
+#: for bit: the same distributions, other results. The episode settings drawn at reset are
+#: version 4's bit for bit; where no normal is drawn within an episode version 5 is version 4 bit for
+#: bit, so only the DR id has a ``-v5``.
 TASK_VERSIONS: dict[int, dict[str, Any]] = {
     0: {},
     1: {"observation": "extended", "reward": {"heading": "body"}},
@@ -537,6 +549,8 @@ TASK_VERSIONS: dict[int, dict[str, Any]] = {
         "numerics": "portable"},
     4: {"observation": "integral", "reward": {"heading": "body", "w_fine": 0.5, "fine_scale_m": 0.05},
         "numerics": "portable", "streams": "counter"},
+    5: {"observation": "integral", "reward": {"heading": "body", "w_fine": 0.5, "fine_scale_m": 0.05},
+        "numerics": "portable", "streams": "counter", "normals": "single"},
 }
 
 
@@ -554,8 +568,10 @@ def merge_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
     ``"extended"``: 27, or ``"integral"``: 31), ``numerics`` (``"legacy"`` or ``"portable"``: the numerics of the random
     reference, start and randomisation; task version 2 sets ``"portable"``), ``streams``
     (``"per_env"`` or ``"counter"``: where the randomisation's within-episode variates come
-    from; task version 4 sets ``"counter"``, which needs ``"portable"``), ``task_version``
-    (0 to 4, applied first: :data:`TASK_VERSIONS`), and
+    from; task version 4 sets ``"counter"``, which needs ``"portable"``), ``normals``
+    (``"double"`` or ``"single"``: the precision of the Box-Muller normals drawn within an
+    episode; task version 5 sets ``"single"``, which needs ``"counter"``), ``task_version``
+    (0 to 5, applied first: :data:`TASK_VERSIONS`), and
     the scalars ``tau_u_max_n``, ``tau_r_max_nm``, ``dt_s``, ``substeps``,
     ``horizon_s``, ``lost_track_m``.
 
@@ -617,6 +633,10 @@ def merge_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
             if not isinstance(value, str):
                 raise TypeError(f"streams must be a string ('per_env' or 'counter'), got {type(value).__name__}")
             cfg["streams"] = value  # the kernel checks the name
+        elif key == "normals":
+            if not isinstance(value, str):
+                raise TypeError(f"normals must be a string ('double' or 'single'), got {type(value).__name__}")
+            cfg["normals"] = value  # the kernel checks the name
         elif key in _SCALARS:
             cfg[key] = as_real(value, key)
         else:

@@ -69,9 +69,9 @@ def test_perf_quick_has_every_realistic_row(tmp_path) -> None:
     paths = realistic_paths()
     # one row per path and N, with each DR field exactly as in the "dr" preset
     assert [p[0] for p in paths] == ["paper_circle", "random", "random_v2", *(f"random+{f}" for f, _ in DR_FIELDS),
-                                     "dr", "dr_v2", "dr_v4"]
+                                     "dr", "dr_v2", "dr_v4", "dr_v5"]
     assert next(p[2] for p in paths if p[0] == "random_v2")["task_version"] == 2
-    for key, version in (("dr_v2", 2), ("dr_v4", 4)):
+    for key, version in (("dr_v2", 2), ("dr_v4", 4), ("dr_v5", 5)):
         kw = next(p[2] for p in paths if p[0] == key)
         assert kw == {**next(p[2] for p in paths if p[0] == "dr"), "task_version": version}
     assert {f for f, _ in DR_FIELDS} == set(PRESETS["dr"])

@@ -23,15 +23,16 @@ def _zoo() -> dict[str, Any]:
     return data
 
 
-def test_the_zoo_file_is_package_data_for_registered_v1_v3_and_v4_ids() -> None:
+def test_the_zoo_file_is_package_data_for_registered_v1_v3_v4_and_v5_ids() -> None:
     hyper = _zoo()
-    assert {"auv_gym/RandomTracking-v1", "auv_gym/RandomTracking-v3", "auv_gym/RandomTrackingDR-v4"} <= set(hyper)
+    assert {"auv_gym/RandomTracking-v1", "auv_gym/RandomTracking-v3", "auv_gym/RandomTrackingDR-v4",
+            "auv_gym/RandomTrackingDR-v5"} <= set(hyper)
     for env_id in hyper:
         assert env_id in auv_gym.ENV_IDS and env_id in gym.registry
-        assert env_id.endswith(("-v1", "-v3", "-v4"))
-    # every id of the newest task version that has one
-    newest = [i for i in auv_gym.ENV_IDS if i.endswith("-v4")]
-    assert newest and set(newest) <= set(hyper)
+        assert env_id.endswith(("-v1", "-v3", "-v4", "-v5"))
+    # every id of the two newest task versions (each has only the DR id)
+    newest = [i for i in auv_gym.ENV_IDS if i.endswith(("-v4", "-v5"))]
+    assert len(newest) == 2 and set(newest) <= set(hyper)
 
 
 def test_the_zoo_hyperparameters_are_the_train_config() -> None:

@@ -1,6 +1,6 @@
 """The committed bits of rollouts: the observation, reward and flag stream of each trained-on
 env for fixed seeds and actions, hashed and held to the values of the build before the
-throughput work of issue 16 (commit a52170c; task version 4's from its first build). A change
+throughput work of issue 16 (commit a52170c; task versions 4's and 5's from their first builds). A change
 of any result bit of any task version (a reordering of floating-point operations, a different
 stream layout, a flush) fails here; one that only moves memory (the layout of the per-env
 state) does not."""
@@ -36,6 +36,9 @@ GOLDEN: dict[tuple[str, int, int, int], str] = {
     # task version 4 (issue 16, the counter-based streams): held from its first build on
     ("auv_gym/RandomTrackingDR-v4", 203, 1, 300): "9a3f230ebc478606",
     ("auv_gym/RandomTrackingDR-v4", 1024, 2, 60): "96de89466f550c8b",
+    # task version 5 (issue 16, the single-precision normals): held from its first build on
+    ("auv_gym/RandomTrackingDR-v5", 203, 1, 300): "7c909c6b8fa633fa",
+    ("auv_gym/RandomTrackingDR-v5", 1024, 2, 60): "e7ab0597b487b589",
 }
 
 

@@ -44,7 +44,7 @@ class Integral:
 
 def test_every_v0_id_has_a_v3_id_at_task_version_3() -> None:
     assert sorted(V3_IDS) == sorted(i.replace("-v0", "-v3") for i in auv_gym.ENV_IDS if i.endswith("-v0"))
-    assert len(auv_gym.ENV_IDS) == 25  # and RandomTrackingDR-v4 (tests/test_task_v4.py)
+    assert len(auv_gym.ENV_IDS) == 26  # and RandomTrackingDR-v4 and -v5 (tests/test_task_v4.py, test_task_v5.py)
     assert TASK_VERSIONS[3] == {**TASK_VERSIONS[2], "observation": "integral",
                                 "reward": {"heading": "body", "w_fine": 0.5, "fine_scale_m": 0.05}}
     assert auv_gym.INT_NAMES == ("i_surge_m_s", "i_sway_m_s", "e_surge_prev_m", "e_sway_prev_m")

@@ -10,28 +10,12 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from rollouts import rollout, vector_stream
 
 import auv_gym
 from auv_gym.config import TASK_VERSIONS, build_config
-from auv_gym.envs.vector import TrackingVectorEnv
 
 DR4 = "auv_gym/RandomTrackingDR-v4"
-
-
-def _rollout(env_id: str, steps: int = 150, seed: int = 3, **kwargs: object) -> tuple[np.ndarray, np.ndarray]:
-    env = gym.make(env_id, **kwargs)
-    obs, _ = env.reset(seed=seed)
-    rng = np.random.default_rng(0)
-    out, rew = [obs], []
-    for _ in range(steps):
-        obs, r, term, trunc, _ = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
-        out.append(obs)
-        rew.append(r)
-        if term or trunc:
-            obs, _ = env.reset()
-            out.append(obs)
-    env.close()
-    return np.array(out), np.array(rew)
 
 
 def test_version_4_is_version_3_with_counter_streams_and_only_dr_has_an_id() -> None:
@@ -52,8 +36,8 @@ def test_dr_v4_is_the_v3_task_with_other_draws() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(v4)
-    a, _ = _rollout("auv_gym/RandomTrackingDR-v3")
-    b, _ = _rollout(DR4)
+    a, _ = rollout("auv_gym/RandomTrackingDR-v3")
+    b, _ = rollout(DR4)
     # the reset's observation noise is drawn from the new streams already
     assert a.shape[1:] == b.shape[1:] and not np.array_equal(a[0], b[0])
     # the episode's settings come from the same episode stream (the key is drawn after them):
@@ -68,33 +52,21 @@ def test_dr_v4_is_the_v3_task_with_other_draws() -> None:
 
 @pytest.mark.parametrize("family", ["Tracking", "PaperLine", "PaperCircle", "PaperLineDisturbed", "RandomTracking"])
 def test_without_draws_within_episodes_version_4_is_version_3_bit_for_bit(family: str) -> None:
-    a, ra = _rollout(f"auv_gym/{family}-v3")
-    b, rb = _rollout(f"auv_gym/{family}-v3", task_version=4)
+    a, ra = rollout(f"auv_gym/{family}-v3")
+    b, rb = rollout(f"auv_gym/{family}-v3", task_version=4)
     assert np.array_equal(a, b) and np.array_equal(ra, rb)
     # and a randomisation that draws only per episode (parameter scaling, constant current)
     rz = {"params": {"m_kg": {"kind": "uniform", "lo": 0.9, "hi": 1.1}},
           "current": {"kind": "random", "speed_m_s": [0.0, 0.2], "direction_rad": [-3.0, 3.0]}}
-    a, ra = _rollout(f"auv_gym/{family}-v3", randomization=rz)
-    b, rb = _rollout(f"auv_gym/{family}-v3", randomization=rz, task_version=4)
+    a, ra = rollout(f"auv_gym/{family}-v3", randomization=rz)
+    b, rb = rollout(f"auv_gym/{family}-v3", randomization=rz, task_version=4)
     assert np.array_equal(a, b) and np.array_equal(ra, rb)
 
 
-def _vector_stream(n: int, threads: int, steps: int = 60) -> np.ndarray:
-    env = TrackingVectorEnv(n, num_threads=threads, **auv_gym.PRESETS[DR4])
-    obs, _ = env.reset(seed=[100 + i for i in range(n)])
-    out = [obs]
-    for k in range(steps):
-        a = np.stack([np.random.default_rng(1000 * i + k).uniform(-1, 1, 2) for i in range(n)]).astype(np.float32)
-        obs, rew, term, trunc, _ = env.step(a)
-        out.append(np.concatenate([obs, rew[:, None], term[:, None], trunc[:, None]], 1))
-    env.close()
-    return np.stack(out[1:])
-
-
 def test_dr_v4_rollouts_do_not_depend_on_batch_size_or_threads() -> None:
-    want = _vector_stream(37, 1)
+    want = vector_stream(DR4, 37, 1)
     for n, threads in [(37, 2), (300, 2), (5, 1)]:
-        got = _vector_stream(n, threads)
+        got = vector_stream(DR4, n, threads)
         m = min(n, 37)
         assert np.array_equal(got[:, :m], want[:, :m]), (n, threads)
 

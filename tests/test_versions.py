@@ -74,11 +74,11 @@ def test_the_body_heading_term_penalises_spinning() -> None:
     assert heading_reward("auv_gym/Tracking-v1") < 0.6
 
 
-@pytest.mark.parametrize(("value", "exc"), [(5, ValueError), (-1, ValueError), ("1", TypeError), (True, TypeError)])
+@pytest.mark.parametrize(("value", "exc"), [(6, ValueError), (-1, ValueError), ("1", TypeError), (True, TypeError)])
 def test_invalid_task_version(value: object, exc: type) -> None:
     with pytest.raises(exc, match="task_version"):
         build_config(task_version=value)
-    assert sorted(TASK_VERSIONS) == [0, 1, 2, 3, 4]
+    assert sorted(TASK_VERSIONS) == [0, 1, 2, 3, 4, 5]
 
 
 V2_IDS = [i for i in auv_gym.ENV_IDS if i.endswith("-v2")]

@@ -181,7 +181,7 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
     | ``envelope`` | dict | 10, 10, 10 | velocity envelope |
     | ``observation`` | str | ``"base"`` | ``base`` (17), ``extended`` (27, -v1/-v2) or ``integral`` (31, -v3) |
     | ``randomization`` | str or dict | off | domain randomisation (:mod:`auv_gym.randomization`) |
-    | ``task_version`` | int | 0 | 0 to 4, applied before the other keywords (:data:`auv_gym.config.TASK_VERSIONS`) |
+    | ``task_version`` | int | 0 | 0 to 5, applied before the other keywords (:data:`auv_gym.config.TASK_VERSIONS`) |
 
     Trajectory presets: ``paper_line``, ``paper_circle``, ``line``, ``circle`` (R 5 m,
     0.15 rad/s), ``lemniscate``, ``lawnmower``, ``random`` (:data:`auv_gym.config.TRAJECTORY_PRESETS`).
@@ -201,6 +201,14 @@ class TrackingEnv(KernelView, gym.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Version History
 
+    - v5 (``task_version=5``, registered for ``RandomTrackingDR`` only): v4 with
+      ``normals="single"``: each normal the randomisation draws within an episode (the
+      processes' stationary starts and innovations, the observation noise) is a
+      single-precision Box-Muller pair of the same two 32-bit words of v4's block, in the same
+      pairs and order, and cheaper (issue 16). The normals are v4's to within 1e-6 (1e-4 at
+      the smallest radii; at most 6.56 instead of 6.66), not bit for bit: the same task and
+      distributions, other results. The episode settings drawn at reset are v4's bit for
+      bit, and a task that draws no normal within an episode is v4 bit for bit.
     - v4 (``task_version=4``, registered for ``RandomTrackingDR`` only): v3 with
       ``streams="counter"``: the randomisation's within-episode variates (process innovations
       and switches, observation noise) come from the ChaCha8 block function keyed per episode

@@ -37,9 +37,9 @@ kernel's call overhead and the batched NFTSM evaluation. Then the paths people
 train on, in ns per env-step at N = 1024 and 4096 on 1 and 2 threads:
 PaperCircle-v1 (fixed reference), RandomTracking-v1 and -v2, RandomTracking-v1
 with each field of the "dr" randomisation preset alone, and RandomTrackingDR-v1,
--v2 and -v4, each as a ratio to PaperCircle-v1 and with its 2-thread speed-up;
-and the cost of one reset of a RandomTracking-v1/-v2 and of a
-RandomTrackingDR-v1/-v2/-v4 env (--realistic-only: that table alone).
+-v2, -v4 and -v5, each as a ratio to PaperCircle-v1 and with its 2-thread
+speed-up; and the cost of one reset of a RandomTracking-v1/-v2 and of a
+RandomTrackingDR-v1/-v2/-v4/-v5 env (--realistic-only: that table alone).
 
 Every figure is the median of several repeats on the same machine in the same
 run; the repeats are interleaved across measurements, so that a busy spell of a

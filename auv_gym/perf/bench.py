@@ -166,6 +166,8 @@ RANDOM_TRACKING_V2 = "auv_gym/RandomTracking-v2"
 RANDOM_TRACKING_DR_V2 = "auv_gym/RandomTrackingDR-v2"
 #: Task version 4 of the DR path: the counter-based random streams, drawn across lanes.
 RANDOM_TRACKING_DR_V4 = "auv_gym/RandomTrackingDR-v4"
+#: Task version 5 of the DR path: version 4 with the single-precision normals.
+RANDOM_TRACKING_DR_V5 = "auv_gym/RandomTrackingDR-v5"
 DR_FIELDS: tuple[tuple[str, str], ...] = (
     ("accel", "Gauss-Markov accelerations"),
     ("current", "random current with slow variation"),
@@ -193,6 +195,8 @@ def realistic_paths() -> list[tuple[str, str, dict[str, Any]]]:
                   dict(auv_gym.PRESETS[RANDOM_TRACKING_DR_V2])))
     paths.append(("dr_v4", "RandomTrackingDR-v4 (the `dr` preset, task version 4: counter-based streams)",
                   dict(auv_gym.PRESETS[RANDOM_TRACKING_DR_V4])))
+    paths.append(("dr_v5", "RandomTrackingDR-v5 (the `dr` preset, task version 5: single-precision normals)",
+                  dict(auv_gym.PRESETS[RANDOM_TRACKING_DR_V5])))
     return paths
 
 
@@ -203,6 +207,7 @@ RESET_PATHS: tuple[tuple[str, str, str], ...] = (
     ("dr", "RandomTrackingDR-v1", RANDOM_TRACKING_DR),
     ("dr_v2", "RandomTrackingDR-v2", RANDOM_TRACKING_DR_V2),
     ("dr_v4", "RandomTrackingDR-v4", RANDOM_TRACKING_DR_V4),
+    ("dr_v5", "RandomTrackingDR-v5", RANDOM_TRACKING_DR_V5),
 )
 
 

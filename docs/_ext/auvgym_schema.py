@@ -97,7 +97,7 @@ KEYWORDS: dict[str, tuple[str, str]] = {
     "lost_track_m": ("lost_track_m", "termination distance from the reference"),
     "numerics": ("numerics", "``legacy`` (versions 0 and 1) or ``portable`` (version 2): platform-independent, "
                  "vectorised numerics of the random reference, start and randomisation"),
-    "task_version": ("", "0, 1 or 2, applied before the other keywords (TASK_VERSIONS)"),
+    "task_version": ("", "0 to 5, applied before the other keywords (TASK_VERSIONS)"),
 }
 
 

@@ -35,6 +35,10 @@ auv_gym/RandomTrackingDR-v3:
 auv_gym/Tracking-v3:
   <<: *auv_ppo
 
-# task version 4: the `dr` preset on counter-based random streams (the fastest DR path)
+# task version 4: the `dr` preset on counter-based random streams
 auv_gym/RandomTrackingDR-v4:
+  <<: *auv_ppo
+
+# task version 5: version 4 with the randomisation's normals in single precision
+auv_gym/RandomTrackingDR-v5:
   <<: *auv_ppo
