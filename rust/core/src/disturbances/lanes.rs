@@ -20,6 +20,11 @@
 //! on `u32` lanes ([`crate::rng::chacha8_lanes`]) for the processes and the noise at once
 //! ([`Randomizer::step_lanes`]); no env reads a stream buffer.
 //!
+//! Task version 5 ([`Randomizer::with_single_normals`]) keeps version 4's words and slots and
+//! replaces the normals' arithmetic: each pair is [`fastmath::box_muller32`] of its two words,
+//! taken from the blocks' slot arrays as they are (no uniforms are formed), eight lanes to an
+//! AVX2 register.
+//!
 //! The argument ranges: Box-Muller's inputs are always in range ([`fastmath::box_muller`]);
 //! the sinusoid phases `ω t + φ` and the current directions `β̄ + δβ` are checked with
 //! [`fastmath::sin_cos_in_range`], and a block with one out of range is recomputed lane by

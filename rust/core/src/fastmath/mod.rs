@@ -30,6 +30,9 @@
 //!   (within 1.5 ulp); `tanh` and `sech²` come from one fdlibm `expm1` reduction
 //!   ([`tanh_sech2`], within 2.5 and 4 ulp). `tanh_sech2` is total (selects only); `pow` and
 //!   `ln` have a fast range ([`pow_in_range`], [`ln_in_range`]) with `libm` beyond, as above.
+//! - Normals: [`box_muller`] in double precision on the kernels above (task versions 2 to 4),
+//!   and [`box_muller32`] in single precision from two 32-bit words (task version 5: fdlibm's
+//!   `logf` kernel, Cephes' `sinf`/`cosf` polynomials, the phase reduced exactly in integers).
 //!
 //! Constants are given by their bit patterns, as printed in fdlibm. Source: Sun Microsystems
 //! fdlibm 5.3 (`e_rem_pio2.c`, `k_sin.c`, `k_cos.c`, `e_exp.c`, `e_log.c`, `s_expm1.c`), as
