@@ -29,7 +29,7 @@ from gymnasium.vector import AutoresetMode
 # the type checks and scalar rules live in a leaf module (no import cycle with randomization);
 # they stay importable from here, where they have always been
 from auv_gym import _core
-from auv_gym._checks import _U32_MAX, _brief, as_int, as_real, check_seed, fmt_num
+from auv_gym._checks import _NAME_FIELDS, _U32_MAX, _brief, as_int, as_real, check_seed, fmt_num
 from auv_gym._checks import MAX_DEPTH as MAX_DEPTH
 from auv_gym._checks import check_types as check_types
 from auv_gym._checks import plain as plain
@@ -625,18 +625,11 @@ def merge_config(base: Mapping[str, Any] | None = None, **kwargs: Any) -> dict[s
             cfg["substeps"] = as_int(value, "substeps")
             if not 0 <= cfg["substeps"] <= _U32_MAX:  # the kernel's own check covers [1, 1000]
                 raise ValueError(f"invalid substeps = {fmt_num(value)}: must be an integer in [1, 1000]")
-        elif key == "numerics":
+        elif key in ("numerics", "streams", "normals"):
             if not isinstance(value, str):
-                raise TypeError(f"numerics must be a string ('legacy' or 'portable'), got {type(value).__name__}")
-            cfg["numerics"] = value  # the kernel checks the name
-        elif key == "streams":
-            if not isinstance(value, str):
-                raise TypeError(f"streams must be a string ('per_env' or 'counter'), got {type(value).__name__}")
-            cfg["streams"] = value  # the kernel checks the name
-        elif key == "normals":
-            if not isinstance(value, str):
-                raise TypeError(f"normals must be a string ('double' or 'single'), got {type(value).__name__}")
-            cfg["normals"] = value  # the kernel checks the name
+                names = " or ".join(f"'{n}'" for n in _NAME_FIELDS[key] or ())
+                raise TypeError(f"{key} must be a string ({names}), got {type(value).__name__}")
+            cfg[key] = value  # the kernel checks the name
         elif key in _SCALARS:
             cfg[key] = as_real(value, key)
         else:
