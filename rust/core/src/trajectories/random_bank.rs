@@ -22,7 +22,7 @@
 // which the batch checks at construction.
 #![allow(clippy::indexing_slicing)]
 
-use super::random_smooth::{combine, RandomSmooth, RandomSmoothSpec};
+use super::random_smooth::{combine, combine_lanes, RandomSmooth, RandomSmoothSpec};
 use super::RefPoint;
 use crate::alloc;
 use crate::error::Result;
@@ -281,19 +281,9 @@ impl<'a> RandomBankLanes<'a> {
                 }
             }
             let [hx, hy] = acc;
-            for k in 0..W {
-                let q = combine(
-                    b.x0[k],
-                    b.y0[k],
-                    b.speed[k],
-                    b.sn[k],
-                    b.cs[k],
-                    t[k],
-                    [hx[0][k], hx[1][k], hx[2][k], hx[3][k]],
-                    [hy[0][k], hy[1][k], hy[2][k], hy[3][k]],
-                );
-                put(out, k, &q);
-            }
+            // the block's fields as `W` lanes (`W == BLOCK` here)
+            let w = |a: &[f64; BLOCK]| -> [f64; W] { std::array::from_fn(|k| a[k]) };
+            combine_lanes(&w(&b.x0), &w(&b.y0), &w(&b.speed), &w(&b.sn), &w(&b.cs), t, &hx, &hy, out);
         } else {
             for (k, &tk) in t.iter().enumerate().take(m) {
                 let i = o + k;

@@ -82,20 +82,51 @@ fn harmonics(
 }
 
 /// The reference point from the harmonic sums `hx` (along-track) and `hy` (lateral) at `t`,
-/// the offset `(x0, y0)`, the speed `v` and the base direction's `(sn, cs)`. The one
-/// definition of this arithmetic: [`RandomSmooth::eval`] and [`super::RandomBank`] both call
-/// it, so that their results are the same bits.
+/// the offset `(x0, y0)`, the speed `v` and the base direction's `(sn, cs)`: one lane of
+/// [`combine_lanes`], which is the one definition of this arithmetic.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn combine(x0: f64, y0: f64, v: f64, sn: f64, cs: f64, t: f64, hx: [f64; 4], hy: [f64; 4]) -> RefPoint {
+    let mut out = [[0.0; 1]; 8];
+    combine_lanes(&[x0], &[y0], &[v], &[sn], &[cs], &[t], &hx.map(|h| [h]), &hy.map(|h| [h]), &mut out);
+    let [[px], [py], [vx], [vy], [ax], [ay], [jx], [jy]] = out;
+    RefPoint { p: [px, py], v: [vx, vy], a: [ax, ay], j: [jx, jy] }
+}
+
+/// [`combine`] for `W` lanes at once (lane `k` of every argument), written column by column
+/// into `out`, the columns `x_d, y_d` and their first, second and third derivatives: the same
+/// operations in the same order for every lane, so a lane's bits do not depend on `W`.
+/// [`RandomSmooth::eval`] (through [`combine`]) and the vectorised [`super::RandomBank`] both
+/// call it, so that their results are the same bits. As columns the compiler vectorises it
+/// across lanes, where a [`RefPoint`] per lane left it scalar.
+#[inline(always)]
+// `k < W` indexes arrays of length `W`
+#[allow(clippy::too_many_arguments, clippy::indexing_slicing)]
+pub(super) fn combine_lanes<const W: usize>(
+    x0: &[f64; W],
+    y0: &[f64; W],
+    v: &[f64; W],
+    sn: &[f64; W],
+    cs: &[f64; W],
+    t: &[f64; W],
+    hx: &[[f64; W]; 4],
+    hy: &[[f64; W]; 4],
+    out: &mut [[f64; W]; 8],
+) {
     let [x0h, x1, x2, x3] = hx;
     let [y0h, y1, y2, y3] = hy;
-    let (s0, s1) = (v * t + x0h, v + x1);
-    RefPoint {
-        p: [x0 + s0 * cs - y0h * sn, y0 + s0 * sn + y0h * cs],
-        v: [s1 * cs - y1 * sn, s1 * sn + y1 * cs],
-        a: [x2 * cs - y2 * sn, x2 * sn + y2 * cs],
-        j: [x3 * cs - y3 * sn, x3 * sn + y3 * cs],
+    let [px, py, vx, vy, ax, ay, jx, jy] = out;
+    for k in 0..W {
+        let (s0, s1) = (v[k] * t[k] + x0h[k], v[k] + x1[k]);
+        let (sn, cs) = (sn[k], cs[k]);
+        px[k] = x0[k] + s0 * cs - y0h[k] * sn;
+        py[k] = y0[k] + s0 * sn + y0h[k] * cs;
+        vx[k] = s1 * cs - y1[k] * sn;
+        vy[k] = s1 * sn + y1[k] * cs;
+        ax[k] = x2[k] * cs - y2[k] * sn;
+        ay[k] = x2[k] * sn + y2[k] * cs;
+        jx[k] = x3[k] * cs - y3[k] * sn;
+        jy[k] = x3[k] * sn + y3[k] * cs;
     }
 }
 
@@ -559,6 +590,33 @@ mod tests {
                 assert!(k_max >= 0.2 * spec.curvature_max_1_m, "k_max {k_max}");
                 assert!(v_hi - v_lo >= 0.8 * (spec.speed_max_m_s - spec.speed_min_m_s), "{v_lo}..{v_hi}");
             }
+        }
+    }
+
+    #[test]
+    fn combine_lanes_is_combine_in_every_lane() {
+        // the lanes of one call are the scalar definition's bits, whatever the other lanes hold
+        let mut rng = EnvRng::new(41);
+        let mut x = || rng.uniform(-3.0, 3.0);
+        for _ in 0..200 {
+            let cols: [[f64; 8]; 6] = std::array::from_fn(|_| std::array::from_fn(|_| x()));
+            let hx: [[f64; 8]; 4] = std::array::from_fn(|_| std::array::from_fn(|_| x()));
+            let hy: [[f64; 8]; 4] = std::array::from_fn(|_| std::array::from_fn(|_| x()));
+            let [x0, y0, v, sn, cs, t] = &cols;
+            let mut out = [[0.0; 8]; 8];
+            combine_lanes(x0, y0, v, sn, cs, t, &hx, &hy, &mut out);
+            for k in 0..8 {
+                let q = combine(x0[k], y0[k], v[k], sn[k], cs[k], t[k], hx.map(|h| h[k]), hy.map(|h| h[k]));
+                let want = [q.p[0], q.p[1], q.v[0], q.v[1], q.a[0], q.a[1], q.j[0], q.j[1]];
+                for (c, w) in want.iter().enumerate() {
+                    assert_eq!(out[c][k].to_bits(), w.to_bits(), "lane {k} column {c}");
+                }
+            }
+            // and the columns are the formula of the type's docs
+            let k = 5;
+            let s0 = v[k] * t[k] + hx[0][k];
+            assert_eq!(out[0][k], x0[k] + s0 * cs[k] - hy[0][k] * sn[k]);
+            assert_eq!(out[7][k], hx[3][k] * sn[k] + hy[3][k] * cs[k]);
         }
     }
 
