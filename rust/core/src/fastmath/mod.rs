@@ -598,6 +598,13 @@ fn ln_f32_kernel(x: f32) -> f32 {
 /// ```
 #[inline(always)]
 pub fn box_muller32(w1: u32, w2: u32) -> (f64, f64) {
+    let (z0, z1) = box_muller32_f32(w1, w2);
+    (f64::from(z0), f64::from(z1))
+}
+
+/// [`box_muller32`] before the widening to `f64`.
+#[inline(always)]
+fn box_muller32_f32(w1: u32, w2: u32) -> (f32, f32) {
     // (2^32 - 1 - w1) / 2 + 1 <= 2^31 converts to f32 rounded to nearest (exactly below 2^24)
     let u1 = ((!w1 >> 1) as i32 as f32 + 1.0) * TWO_M31_F;
     let rho = (-2.0 * ln_f32_kernel(u1)).sqrt();
@@ -614,15 +621,21 @@ pub fn box_muller32(w1: u32, w2: u32) -> (f64, f64) {
     let neg_sin = (q & 2) << 30;
     let neg_cos = (q.wrapping_add(1) & 2) << 30;
     let (sin, cos) = (f32::from_bits(a.to_bits() ^ neg_sin), f32::from_bits(b.to_bits() ^ neg_cos));
-    (f64::from(rho * cos), f64::from(rho * sin))
+    (rho * cos, rho * sin)
 }
 
 /// [`box_muller32`] over `W` lanes: `z0[k], z1[k]` from `w1[k], w2[k]`, each lane equal to the
 /// scalar function bit for bit.
 #[inline(always)]
 pub fn box_muller32_block<const W: usize>(w1: &[u32; W], w2: &[u32; W], z0: &mut [f64; W], z1: &mut [f64; W]) {
-    for (((a, b), x), y) in z0.iter_mut().zip(z1.iter_mut()).zip(w1).zip(w2) {
-        (*a, *b) = box_muller32(*x, *y);
+    // in `f32` first, then widened: one loop that also widened ran the `f32` arithmetic at
+    // the `f64` outputs' width (four lanes to an AVX2 register instead of eight)
+    let (mut s0, mut s1) = ([0.0f32; W], [0.0f32; W]);
+    for (((a, b), x), y) in s0.iter_mut().zip(s1.iter_mut()).zip(w1).zip(w2) {
+        (*a, *b) = box_muller32_f32(*x, *y);
+    }
+    for (((a, b), x), y) in z0.iter_mut().zip(z1.iter_mut()).zip(s0).zip(s1) {
+        (*a, *b) = (f64::from(x), f64::from(y));
     }
 }
 
