@@ -14,6 +14,7 @@ from rollouts import rollout, vector_stream
 
 import auv_gym
 from auv_gym.config import TASK_VERSIONS, build_config
+from auv_gym.randomization import PRESETS as RANDOMIZATION_PRESETS
 
 DR4 = "auv_gym/RandomTrackingDR-v4"
 
@@ -42,12 +43,19 @@ def test_dr_v4_is_the_v3_task_with_other_draws() -> None:
     assert a.shape[1:] == b.shape[1:] and not np.array_equal(a[0], b[0])
     # the episode's settings come from the same episode stream (the key is drawn after them):
     # the context (scales, current, actuator) of each episode is v3's
-    c3 = gym.make("auv_gym/RandomTrackingDR-v3", randomization={"context": "info"}).unwrapped
-    c4 = gym.make(DR4, randomization={"context": "info"}).unwrapped
+    # (a `randomization` argument replaces the preset, so the preset is merged in: with
+    # `{"context": "info"}` alone the randomisation is off and every context the defaults)
+    dr = {**RANDOMIZATION_PRESETS["dr"], "context": "info"}
+    c3 = gym.make("auv_gym/RandomTrackingDR-v3", randomization=dr).unwrapped
+    c4 = gym.make(DR4, randomization=dr).unwrapped
+    contexts = []
     for seed in range(5):
         _, i3 = c3.reset(seed=seed)
         _, i4 = c4.reset(seed=seed)
         assert np.array_equal(i3["context"], i4["context"])
+        contexts.append(i4["context"])
+    # the episodes are randomised: their contexts differ
+    assert len({c.tobytes() for c in contexts}) == len(contexts)
 
 
 @pytest.mark.parametrize("family", ["Tracking", "PaperLine", "PaperCircle", "PaperLineDisturbed", "RandomTracking"])
