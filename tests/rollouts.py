@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import gymnasium as gym
 import numpy as np
 
@@ -42,3 +45,22 @@ def vector_stream(env_id: str, n: int, threads: int, steps: int = 60) -> np.ndar
         out.append(np.concatenate([obs, rew[:, None], term[:, None], trunc[:, None]], 1))
     env.close()
     return np.stack(out[1:])
+
+
+def clone_mid_episode(env_id: str, clone: Callable[[Any], Any], before: int = 37,
+                      after: int = 40) -> tuple[Any, Any, list[tuple[Any, Any]]]:
+    """``gym.make(env_id).unwrapped`` reset with seed 11 and stepped ``before`` times, then
+    ``clone(env)`` taken and both stepped ``after`` more times with the same actions (uniform in
+    [-1, 1], NumPy's generator seeded 2). Returns the env, the clone and the pairs of their step
+    results, for tests that a clone continues the episode bit for bit."""
+    env = gym.make(env_id).unwrapped
+    env.reset(seed=11)
+    rng = np.random.default_rng(2)
+    for _ in range(before):
+        env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+    twin = clone(env)
+    pairs = []
+    for _ in range(after):
+        a = rng.uniform(-1, 1, 2).astype(np.float32)
+        pairs.append((env.step(a), twin.step(a)))
+    return env, twin, pairs

@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from rollouts import rollout, vector_stream
+from rollouts import clone_mid_episode, rollout, vector_stream
 
 import auv_gym
 from auv_gym.config import TASK_VERSIONS, build_config
@@ -80,15 +80,8 @@ def test_dr_v4_rollouts_do_not_depend_on_batch_size_or_threads() -> None:
 
 
 def test_dr_v4_pickle_mid_episode_continues_bit_for_bit() -> None:
-    env = gym.make(DR4).unwrapped
-    env.reset(seed=11)
-    rng = np.random.default_rng(2)
-    for _ in range(37):
-        env.step(rng.uniform(-1, 1, 2).astype(np.float32))
-    twin = pickle.loads(pickle.dumps(env))
-    for _ in range(40):
-        a = rng.uniform(-1, 1, 2).astype(np.float32)
-        x, y = env.step(a), twin.step(a)
+    _, _, pairs = clone_mid_episode(DR4, lambda e: pickle.loads(pickle.dumps(e)))
+    for x, y in pairs:
         assert np.array_equal(x[0], y[0]) and x[1:4] == y[1:4]
 
 

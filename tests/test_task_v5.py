@@ -19,7 +19,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from rollouts import rollout, vector_stream
+from rollouts import clone_mid_episode, rollout, vector_stream
 
 import auv_gym
 from auv_gym.config import TASK_VERSIONS, build_config
@@ -157,18 +157,12 @@ def test_dr_v5_vector_rows_are_the_single_envs_bit_for_bit() -> None:
     envs.close()
 
 
-@pytest.mark.parametrize("clone", [pickle.loads, copy.deepcopy], ids=["pickle", "deepcopy"])
+@pytest.mark.parametrize("clone", [lambda e: pickle.loads(pickle.dumps(e)), copy.deepcopy],
+                         ids=["pickle", "deepcopy"])
 def test_dr_v5_clone_mid_episode_continues_bit_for_bit(clone) -> None:
-    env = gym.make(DR5).unwrapped
-    env.reset(seed=11)
-    rng = np.random.default_rng(2)
-    for _ in range(37):
-        env.step(rng.uniform(-1, 1, 2).astype(np.float32))
-    twin = clone(pickle.dumps(env)) if clone is pickle.loads else clone(env)
+    env, twin, pairs = clone_mid_episode(DR5, clone)
     assert twin.config == env.config and twin.config["normals"] == "single"
-    for _ in range(40):
-        a = rng.uniform(-1, 1, 2).astype(np.float32)
-        x, y = env.step(a), twin.step(a)
+    for x, y in pairs:
         assert np.array_equal(x[0], y[0]) and x[1:4] == y[1:4]
 
 
