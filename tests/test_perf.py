@@ -5,12 +5,17 @@ from __future__ import annotations
 
 import json
 import math
+import platform
+import subprocess
+import sys
 
 import numpy as np
+import pytest
 
 import auv_gym
 from auv_gym.cli import main as cli_main
 from auv_gym.envs.vector import TrackingVectorEnv
+from auv_gym.perf import bench
 from auv_gym.perf.numpy_env import NumpyTrackingVectorEnv, PyTrackingEnv
 
 
@@ -53,6 +58,8 @@ def test_perf_quick_writes_the_report(tmp_path) -> None:
     assert cli_main(["perf", "--quick", "--json", str(js), "--markdown", str(md)]) == 0
     report = json.loads(js.read_text())
     assert report["machine"]["cores"] >= 1 and report["machine"]["cpu"]
+    glibc = platform.system() == "Linux" and platform.libc_ver()[0] == "glibc"
+    assert report["heap_top_pad"] == report["machine"]["heap_top_pad"] == (bench.HEAP_TOP_PAD if glibc else None)
     assert {t["target"].split(",")[0] for t in report["targets"]} >= {"single env via gymnasium.make"}
     assert all(r["median"] > 0 for r in report["results"].values())
     text = md.read_text()
@@ -103,6 +110,34 @@ def test_perf_realistic_only_measures_that_table_alone(tmp_path) -> None:
     js = tmp_path / "perf.json"
     assert cli_main(["perf", "--quick", "--realistic-only", "--json", str(js)]) == 0
     report = json.loads(js.read_text())
-    assert set(report) == {"markdown", "realistic"}
+    assert set(report) == {"markdown", "realistic", "heap_top_pad"}
     assert report["markdown"] == report["realistic"]["markdown"]
     assert "| RandomTracking-v2 (the same, vectorised portable numerics) | 64 |" in report["markdown"]
+
+
+_FAULTS = """
+import resource, sys
+from auv_gym.perf import bench
+from auv_gym.perf.numpy_env import NumpyTrackingVectorEnv
+pad = bench.steady_heap() if sys.argv[1] == "pad" else None
+work = bench._vector_steps_of(4096, NumpyTrackingVectorEnv, 4096)
+work(3)
+before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+work(20)
+print(pad, (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 20)
+"""
+
+
+@pytest.mark.skipif(platform.system() != "Linux" or platform.libc_ver()[0] != "glibc", reason="glibc's mallopt")
+def test_steady_heap_keeps_the_numpy_baseline_from_faulting() -> None:
+    """In a fresh process (the heap as a perf run starts with it), the NumPy baseline's steps
+    fault its temporaries in again and again unless ``steady_heap`` has set the heap's top pad."""
+    def faults(mode: str) -> tuple[str, float]:
+        out = subprocess.run([sys.executable, "-c", _FAULTS, mode], capture_output=True, text=True, check=True)
+        pad, per_step = out.stdout.split()
+        return pad, float(per_step)
+
+    (pad, padded), (none, bare) = faults("pad"), faults("bare")
+    assert pad == str(bench.HEAP_TOP_PAD) and none == "None"
+    assert padded <= 10, (padded, bare)
+    assert bare > 10 * max(padded, 1.0), (padded, bare)

@@ -43,7 +43,9 @@ RandomTrackingDR-v1/-v2/-v4/-v5 env (--realistic-only: that table alone).
 
 Every figure is the median of several repeats on the same machine in the same
 run; the repeats are interleaved across measurements, so that a busy spell of a
-shared machine hits all of them alike. Prints a Markdown table and the target
+shared machine hits all of them alike. On glibc the run keeps 64 MiB at the top
+of the heap (M_TOP_PAD), so that the NumPy baseline does not fault its
+temporaries in again at every step. Prints a Markdown table and the target
 ratios; --json and --markdown also write them to files. The default run takes
 about three minutes; --sizes does not change the realistic-paths table."""
 

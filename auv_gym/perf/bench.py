@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import ctypes
 import json
 import os
 import platform
@@ -31,6 +32,33 @@ NFTSM = {"g_x": 2.0, "g_y": 2.0, "h_x": 0.5, "h_y": 0.5, "alpha1": 1.0, "alpha2"
 
 Work = Callable[[int], int]
 """Runs ``k`` iterations and returns the number of env-steps (or controller steps) done."""
+
+#: Bytes that glibc's ``malloc`` keeps at the top of the heap when it trims (``M_TOP_PAD``),
+#: set by :func:`steady_heap` for the whole run. With the default (128 KiB), the batched NumPy
+#: implementation's temporaries, about 2.5 MiB per step at N = 4096, go back to the system when
+#: a step frees them and are faulted in again by the next (about 650 minor page faults per
+#: step), unless an allocation of some other measurement of the same run sits above them in the
+#: heap. That made the NumPy row, and the ratio of the native env to it, depend on which other
+#: rows a run measured: 0.8 M against 1.5 M env-steps/s at N = 4096 on one host
+#: (``docs/performance.md``, "The NumPy baseline and the heap").
+HEAP_TOP_PAD = 64 << 20
+
+_M_TOP_PAD = -2  # glibc <malloc.h>
+
+
+def steady_heap(pad: int = HEAP_TOP_PAD) -> int | None:
+    """Sets glibc's ``M_TOP_PAD`` to ``pad`` bytes (:data:`HEAP_TOP_PAD`), so that no measurement
+    of the run pays for the heap being trimmed and grown again between its steps. Returns ``pad``,
+    or ``None`` where the C library is not glibc or the call fails (then nothing is changed)."""
+    if platform.system() != "Linux" or platform.libc_ver()[0] != "glibc":
+        return None
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return None
+    mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
+    mallopt.restype = ctypes.c_int
+    return pad if mallopt(_M_TOP_PAD, pad) == 1 else None
 
 
 def calibrate(work: Work, min_time: float) -> int:
@@ -248,6 +276,7 @@ def main(args: argparse.Namespace) -> int:
     sync_max = 64 if args.quick else args.sync_max
     works: dict[str, Work] = {}
     realistic_only = bool(getattr(args, "realistic_only", False))
+    heap_top_pad = steady_heap()
 
     def m(key: str, make: Callable[..., Work], *args: Any, **kwargs: Any) -> None:
         if realistic_only and not key.startswith(("real/", "reset/")):
@@ -286,7 +315,9 @@ def main(args: argparse.Namespace) -> int:
     print(f"{len(works)} measurements, {repeats} interleaved rounds of about {min_time} s each", flush=True)
     res = measure_all(works, repeats, min_time)
     realistic = build_realistic(res, real_sizes, reset_n)
-    report: dict[str, Any] = {"markdown": ""} if realistic_only else build_report(res, sizes, sync_max, eval_n)
+    report: dict[str, Any] = ({"markdown": ""} if realistic_only
+                              else build_report(res, sizes, sync_max, eval_n, heap_top_pad))
+    report["heap_top_pad"] = heap_top_pad
     report["realistic"] = realistic
     report["markdown"] += ("" if realistic_only else "\n") + realistic["markdown"]
     print()
@@ -363,7 +394,8 @@ def _fmt_time(seconds: float) -> str:
     return f"{seconds * 1e6:.2f} µs" if seconds < 1e-3 else f"{seconds * 1e3:.2f} ms"
 
 
-def build_report(res: dict[str, Any], sizes: list[int], sync_max: int, eval_n: int) -> dict[str, Any]:
+def build_report(res: dict[str, Any], sizes: list[int], sync_max: int, eval_n: int,
+                 heap_top_pad: int | None = None) -> dict[str, Any]:
     med = {k: v["median"] for k, v in res.items()}
     probe = _core.Kernel(auv_gym.default_config(), 1)
     machine = {
@@ -375,10 +407,13 @@ def build_report(res: dict[str, Any], sizes: list[int], sync_max: int, eval_n: i
         "gymnasium": gym.__version__,
         "auv_gym": auv_gym.__version__,
         "parallel_min_envs": _core.PARALLEL_MIN_ENVS,
+        "heap_top_pad": heap_top_pad,
     }
+    heap = ("glibc heap top pad not set" if heap_top_pad is None
+            else f"glibc heap top pad {heap_top_pad >> 20} MiB")
     lines = [
         f"Machine: {machine['cpu']}, {machine['cores']} cores, SIMD {machine['simd']}; Python "
-        f"{machine['python']}, NumPy {machine['numpy']}, Gymnasium {machine['gymnasium']}. Medians of "
+        f"{machine['python']}, NumPy {machine['numpy']}, Gymnasium {machine['gymnasium']}; {heap}. Medians of "
         f"{len(next(iter(res.values()))['rates'])} interleaved repeats, env-steps per second (higher is better).",
         "",
         "| env | " + " | ".join(f"N = {n}" for n in sizes) + " |",
