@@ -18,6 +18,9 @@ from auv_gym.envs.vector import TrackingVectorEnv
 from auv_gym.perf import bench
 from auv_gym.perf.numpy_env import NumpyTrackingVectorEnv, PyTrackingEnv
 
+#: Where ``bench.steady_heap`` can set the heap's top pad.
+GLIBC = platform.system() == "Linux" and platform.libc_ver()[0] == "glibc"
+
 
 def test_numpy_and_python_baselines_reproduce_the_kernel() -> None:
     cfg = auv_gym.build_config(lost_track_m=50.0, horizon_s=6.0)
@@ -58,8 +61,7 @@ def test_perf_quick_writes_the_report(tmp_path) -> None:
     assert cli_main(["perf", "--quick", "--json", str(js), "--markdown", str(md)]) == 0
     report = json.loads(js.read_text())
     assert report["machine"]["cores"] >= 1 and report["machine"]["cpu"]
-    glibc = platform.system() == "Linux" and platform.libc_ver()[0] == "glibc"
-    assert report["heap_top_pad"] == report["machine"]["heap_top_pad"] == (bench.HEAP_TOP_PAD if glibc else None)
+    assert report["heap_top_pad"] == report["machine"]["heap_top_pad"] == (bench.HEAP_TOP_PAD if GLIBC else None)
     assert {t["target"].split(",")[0] for t in report["targets"]} >= {"single env via gymnasium.make"}
     assert all(r["median"] > 0 for r in report["results"].values())
     text = md.read_text()
@@ -128,7 +130,7 @@ print(pad, (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 20)
 """
 
 
-@pytest.mark.skipif(platform.system() != "Linux" or platform.libc_ver()[0] != "glibc", reason="glibc's mallopt")
+@pytest.mark.skipif(not GLIBC, reason="glibc's mallopt")
 def test_steady_heap_keeps_the_numpy_baseline_from_faulting() -> None:
     """In a fresh process (the heap as a perf run starts with it), the NumPy baseline's steps
     fault its temporaries in again and again unless ``steady_heap`` has set the heap's top pad."""
